@@ -1,0 +1,55 @@
+"""socialtrack-plugins: the SocialTrack motion models (VACKF, GMCS, STMP) for existing trackers.
+
+Public face (contract): ``VACKF``, ``GMCS``, ``STMP``, ``SocialTrackConfig``, ``patch``.
+Names are imported lazily so that ``import socialtrack_plugins`` stays cheap (no torch import) and
+never patches anything.
+
+Paper: "SocialTrack: Multi-Object Tracking in Complex Urban Traffic Scenes Inspired by Social Behavior"
+(see README for the full citation).
+"""
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "SocialTrackConfig": ("socialtrack_plugins.config", "SocialTrackConfig"),
+    "VACKF": ("socialtrack_plugins.motion.vackf", "VACKF"),
+    "GMCS": ("socialtrack_plugins.social.gmcs", "GMCS"),
+    "STMP": ("socialtrack_plugins.social.stmp", "STMP"),
+    "LowQualityHandler": ("socialtrack_plugins.social.handler", "LowQualityHandler"),
+}
+
+__all__ = ["__version__", "patch", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        module, attr = _LAZY[name]
+        value = getattr(import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'socialtrack_plugins' has no attribute {name!r}")
+
+
+def patch(tracker: Any, vackf: bool = True, gmcs: bool = True, stmp: bool = True, config: Any = None) -> Any:
+    """Patch a host tracker instance in place, choosing the adapter from the tracker's class.
+
+    Supported hosts: boxmot 25 ``ByteTrack`` / ``BotSort``, ultralytics ``BYTETracker`` / ``BOTSORT``, and the
+    official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else raises ``TypeError``.
+    """
+    module = type(tracker).__module__ or ""
+    if module.startswith("boxmot"):
+        from socialtrack_plugins.adapters import boxmot as adapter
+    elif module.startswith("ultralytics"):
+        from socialtrack_plugins.adapters import ultralytics as adapter
+    elif module.startswith(("yolox.tracker", "tracker.bot_sort", "tracker.")):
+        from socialtrack_plugins.adapters import official as adapter
+    else:
+        raise TypeError(
+            f"unknown host tracker {type(tracker).__module__}.{type(tracker).__qualname__}; supported: boxmot "
+            "ByteTrack/BotSort, ultralytics BYTETracker/BOTSORT, official ByteTrack/BoT-SORT"
+        )
+    return adapter.patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config)

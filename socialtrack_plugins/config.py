@@ -1,0 +1,115 @@
+"""SocialTrackConfig: every threshold of the plug-ins, named once, with its unit and provenance.
+
+One frozen dataclass. ``SocialTrackConfig.from_yaml(path)`` / ``.to_yaml(path)`` and ``from_dict`` /
+``to_dict`` round-trip it; unknown keys raise ``ValueError`` naming the key (a typo never silently falls
+back to a default).
+
+How the defaults were chosen (none was tuned on the MOT17 val half unless the field says so):
+
+* ``accel_threshold`` and ``accel_decay_rate`` are the constants of Eq. 3 of the paper
+  (|a| <= 0.1 -> 0, else a * exp(-0.1 dt)).
+* Kalman noise weights (``std_weight_position`` 1/20, ``std_weight_velocity`` 1/160) are the hosts' own
+  (ByteTrack / BoT-SORT / boxmot / ultralytics), so ``adaptive=False`` reproduces the host filter exactly.
+* ``std_weight_acceleration``: see the field comment.
+* GMCS / STMP values are documented at their fields.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+_ORDERINGS = ("before_second", "after_second")
+
+
+@dataclass(frozen=True)
+class SocialTrackConfig:
+    # ---- module toggles -------------------------------------------------------------------------
+    vackf: bool = True
+    """Replace the host's linear Kalman filter by VACKF (paper §3.C)."""
+    gmcs: bool = True
+    """Group motion compensation for tracks unmatched after the first association (paper §3.D)."""
+    stmp: bool = True
+    """Cascade-LSTM fallback when GMCS finds no neighbour (paper §3.E)."""
+
+    # ---- VACKF: acceleration law (Eq. 3) -------------------------------------------------------
+    accel_threshold: float = 0.1
+    """|a| at or below this is snapped to 0 (constant-velocity mode). Unit: the acceleration's unit,
+    pixels / frame^2 along the velocity direction. Paper Eq. 3."""
+    accel_decay_rate: float = 0.1
+    """Decay rate lambda of a_{k+1} = a_k exp(-lambda dt) above the threshold. Unit: 1 / frame. Paper Eq. 3."""
+    std_weight_position: float = 1.0 / 20
+    """Host Kalman noise weight for positions (fraction of box height / width). Host default."""
+    std_weight_velocity: float = 1.0 / 160
+    """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default."""
+    std_weight_acceleration: float = 1.0 / 160
+    """Process-noise std of the acceleration state, as a fraction of box height (xyah) or of the box's
+    size (xywh), per frame^2. Chosen equal to the host's velocity weight: one frame of acceleration noise
+    then moves the velocity by as much as the host's own velocity noise, so VACKF is never more confident
+    than the host filter. Not tuned on MOT17 val."""
+
+    # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
+    gmcs_similarity_threshold: float = 0.5
+    """A matched track is a neighbour of a low-quality track when S = 1 / (D_sim * V_sim) exceeds this.
+    Unitless (D_sim is a distance in units of the low track's width, V_sim in [1, 3))."""
+    gmcs_min_speed: float = 0.5
+    """Velocities below this norm (pixels / frame) count as 'standing'; see GMCS degenerate cases."""
+    gmcs_noise_scale: float = 2.0
+    """Measurement-noise std multiplier for a GMCS pseudo-update relative to a real detection's R."""
+
+    # ---- STMP (§3.E) ---------------------------------------------------------------------------
+    stmp_weights: str = "mot17"
+    """Name of the shipped STMP weights ("mot17" or "uavdt"), or a path to a .pt file with a card."""
+    stmp_noise_scale: float = 3.0
+    """Measurement-noise std multiplier for an STMP pseudo-update relative to a real detection's R."""
+
+    # ---- handler -------------------------------------------------------------------------------
+    ordering: str = "before_second"
+    """When pseudo-updates run: "before_second" (before the host's second, low-score association, as in
+    the paper's Algorithm 1 order) or "after_second" (only for tracks still unmatched after it)."""
+
+    def __post_init__(self) -> None:
+        if self.ordering not in _ORDERINGS:
+            raise ValueError(f"ordering must be one of {_ORDERINGS}; got {self.ordering!r}")
+        for name in ("accel_threshold", "accel_decay_rate", "std_weight_acceleration", "gmcs_min_speed"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
+        for name in ("std_weight_position", "std_weight_velocity", "gmcs_noise_scale", "stmp_noise_scale"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
+
+    # ---- (de)serialisation ---------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any] | None) -> "SocialTrackConfig":
+        data = dict(data or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown SocialTrackConfig key(s) {unknown}; known keys: {sorted(known)}")
+        return cls(**data)
+
+    def replace(self, **changes: Any) -> "SocialTrackConfig":
+        return self.from_dict({**self.to_dict(), **changes})
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> "SocialTrackConfig":
+        import yaml
+
+        with open(path, "r", encoding="utf-8") as fh:
+            data = yaml.safe_load(fh) or {}
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: expected a mapping of SocialTrackConfig keys, got {type(data).__name__}")
+        # allow the keys to sit under a "socialtrack:" section (as in the shipped tracker YAMLs)
+        if "socialtrack" in data and isinstance(data["socialtrack"], dict):
+            data = data["socialtrack"]
+        return cls.from_dict(data)
+
+    def to_yaml(self, path: str | Path) -> None:
+        import yaml
+
+        with open(path, "w", encoding="utf-8") as fh:
+            yaml.safe_dump(self.to_dict(), fh, sort_keys=False)
