@@ -1,0 +1,48 @@
+"""The ``socialtrack`` command.
+
+Each sub-command lives beside the code it drives and exposes ``register(subparsers)``, which adds its parser and
+sets ``func`` (called with the parsed namespace, returns an exit code). This file only dispatches, so importing it
+stays cheap: torch, boxmot and TrackEval are imported by the sub-command that needs them, when it runs.
+"""
+from __future__ import annotations
+
+import argparse
+from importlib import import_module
+from typing import Sequence
+
+# (module, human description) — a module that fails to import is reported when its command is used.
+_COMMAND_MODULES = (
+    "socialtrack_plugins.evaluation.commands",  # ablation, speed
+    "socialtrack_plugins.social.train",  # train-stmp
+    "socialtrack_plugins.detector.commands",  # detector train / export
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="socialtrack",
+        description="SocialTrack plug-ins: MOT17 ablation, speed benchmark, STMP training, SOFEPNet detector.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _COMMAND_MODULES:
+        try:
+            module = import_module(name)
+        except ModuleNotFoundError as exc:  # only our own missing module is tolerated, not a missing dependency
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
