@@ -1,0 +1,49 @@
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from socialtrack_plugins.config import SocialTrackConfig
+
+
+def test_defaults_are_the_paper_and_host_constants():
+    c = SocialTrackConfig()
+    assert (c.accel_threshold, c.accel_decay_rate) == (0.1, 0.1)  # Eq. 3
+    assert (c.std_weight_position, c.std_weight_velocity) == (1 / 20, 1 / 160)  # host Kalman filters
+
+
+def test_yaml_round_trip(tmp_path):
+    c = SocialTrackConfig().replace(gmcs=False, gmcs_similarity_threshold=0.75, ordering="after_second")
+    path = tmp_path / "st.yaml"
+    c.to_yaml(path)
+    assert SocialTrackConfig.from_yaml(path) == c
+
+
+def test_yaml_under_socialtrack_section(tmp_path):
+    path = tmp_path / "tracker.yaml"
+    path.write_text("tracker_type: bytetrack\nsocialtrack:\n  stmp: false\n  gmcs_noise_scale: 4.0\n")
+    c = SocialTrackConfig.from_yaml(path)
+    assert c.stmp is False and c.gmcs_noise_scale == 4.0
+
+
+def test_unknown_key_is_named():
+    with pytest.raises(ValueError, match="gmcs_treshold"):
+        SocialTrackConfig.from_dict({"gmcs_treshold": 1.0})
+
+
+@pytest.mark.parametrize(
+    "change, word",
+    [({"ordering": "sideways"}, "ordering"), ({"stmp_noise_scale": 0.0}, "stmp_noise_scale"),
+     ({"accel_threshold": -1.0}, "accel_threshold"), ({"std_weight_position": float("nan")}, "std_weight_position")],
+)
+def test_invalid_values_raise_naming_the_field(change, word):
+    with pytest.raises(ValueError, match=word):
+        SocialTrackConfig().replace(**change)
+
+
+def test_frozen_and_hashable():
+    c = SocialTrackConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.gmcs = False  # type: ignore[misc]
+    assert hash(c) == hash(SocialTrackConfig())
