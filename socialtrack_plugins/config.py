@@ -57,6 +57,15 @@ class SocialTrackConfig:
     """Velocities below this norm (pixels / frame) count as 'standing'; see GMCS degenerate cases."""
     gmcs_noise_scale: float = 2.0
     """Measurement-noise std multiplier for a GMCS pseudo-update relative to a real detection's R."""
+    gmcs_min_distance: float = 0.01
+    """Floor of D_sim (Eq. 7), in units of the low track's width: keeps S = 1 / (D_sim * V_sim) finite when
+    two centres coincide (then that neighbour dominates the weighted mean of Eq. 9). A numerical guard, not a
+    tuned value: 1/100 of a box width is below any meaningful localisation accuracy."""
+    gmcs_velocity: str = "kalman"
+    """How a GMCS pseudo-update changes the centre velocity: "kalman" (only through the filter's gain, like
+    any position measurement; Algorithm 1's VACKF_update) or "group" (set to the group-motion velocity of
+    Eq. 9, T̄_v + the similarity-weighted change of the neighbours' velocities, pixels / frame). Default: the
+    paper's update."""
 
     # ---- STMP (§3.E) ---------------------------------------------------------------------------
     stmp_weights: str = "mot17"
@@ -68,10 +77,27 @@ class SocialTrackConfig:
     ordering: str = "before_second"
     """When pseudo-updates run: "before_second" (before the host's second, low-score association, as in
     the paper's Algorithm 1 order) or "after_second" (only for tracks still unmatched after it)."""
+    lowq_max_missed: int = 0
+    """GMCS / STMP treat a low-quality track only while its frames since the last real detection, counting
+    the current frame, are at most this many (1 = only in the first frame it goes unmatched). Unit: frames;
+    0 = no limit, the paper's Algorithm 1 (every track unmatched in the first association, Lost ones
+    included, every frame)."""
+    pseudo_update_covariance: str = "kalman"
+    """Covariance after a GMCS / STMP pseudo-update: "kalman" (the Kalman posterior, shrinking like a real
+    update; Algorithm 1's VACKF_update) or "keep" (the mean moves by the same gain but the predicted
+    covariance is kept, so pseudo-measurements never make a track more confident)."""
 
     def __post_init__(self) -> None:
         if self.ordering not in _ORDERINGS:
             raise ValueError(f"ordering must be one of {_ORDERINGS}; got {self.ordering!r}")
+        if self.gmcs_velocity not in ("kalman", "group"):
+            raise ValueError(f"gmcs_velocity must be 'kalman' or 'group'; got {self.gmcs_velocity!r}")
+        if self.pseudo_update_covariance not in ("kalman", "keep"):
+            raise ValueError(f"pseudo_update_covariance must be 'kalman' or 'keep'; got {self.pseudo_update_covariance!r}")
+        if isinstance(self.lowq_max_missed, bool) or not isinstance(self.lowq_max_missed, int) or self.lowq_max_missed < 0:
+            raise ValueError(f"lowq_max_missed must be an int >= 0 frames (0 = no limit); got {self.lowq_max_missed!r}")
+        if not (self.gmcs_min_distance > 0 and self.gmcs_min_distance < float("inf")):
+            raise ValueError(f"gmcs_min_distance must be > 0 and finite; got {self.gmcs_min_distance!r}")
         for name in ("accel_threshold", "accel_decay_rate", "std_weight_acceleration", "gmcs_min_speed"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
