@@ -1,0 +1,616 @@
+r"""VACKF: the velocity-adaptive cubature Kalman filter of SocialTrack (paper §3.C, Eq. 3-6).
+
+A drop-in replacement for the host trackers' linear Kalman filters (boxmot ``KalmanFilterXYAH`` /
+``KalmanFilterXYWH``, ultralytics' and the official ByteTrack / BoT-SORT ``KalmanFilter``), with the same
+method names and signatures, batched over tracks.
+
+State (9)
+---------
+The host's 8 states in the host's order, then a scalar acceleration at index 8:
+
+* ``measurement="xyah"`` (ByteTrack): ``[x, y, a, h, vx, vy, va, vh, acc]``; (x, y) box centre, a = w / h,
+  h box height.
+* ``measurement="xywh"`` (BoT-SORT): ``[x, y, w, h, vx, vy, vw, vh, acc]``.
+
+Units (``noise_config.time_unit == "frames"``, the default): positions and sizes in pixels (a unitless),
+velocities per frame, ``acc`` in pixels / frame^2 *along the direction of the centre velocity* (a signed
+tangential acceleration: > 0 speeds the target up, < 0 slows it down; it never changes the heading).
+With boxmot's ``time_unit == "seconds"`` every "frame" above reads "second"; the Eq. 3 constants (given per
+frame in :class:`SocialTrackConfig`) are then converted with boxmot's fixed ``reference_dt_s``
+(threshold / ref^2, rate / ref).
+
+Motion model f (paper Eq. 3 + tangential acceleration)
+------------------------------------------------------
+For a step of length ``dt`` (1 frame unless the host passes ``dt=``), threshold ``tau``
+(``config.accel_threshold``) and decay rate ``lam`` (``config.accel_decay_rate``), applied to every
+cubature point:
+
+.. math::
+
+    \tilde a &= \begin{cases} 0 & |a_k| \le \tau \\ a_k & |a_k| > \tau \end{cases}
+    \qquad a(t) = \tilde a\, e^{-\lambda t},\ 0 \le t \le dt  \quad\text{(Eq. 3 in continuous form)}\\
+    u &= v / \lVert v \rVert,\ v = (v_x, v_y)\quad (u = 0 \text{ when } v = 0)\\
+    \phi_1 &= \int_0^{dt} e^{-\lambda t} dt = (1 - e^{-\lambda dt}) / \lambda, \qquad
+    \phi_2 = \int_0^{dt}\!\!\int_0^{t} e^{-\lambda s} ds\,dt = (dt - \phi_1) / \lambda \\
+    (x, y)' &= (x, y) + v\,dt + \tilde a\,\phi_2\,u, \qquad v' = v + \tilde a\,\phi_1\,u \\
+    (s_1, s_2)' &= (s_1, s_2) + (\dot s_1, \dot s_2)\,dt \quad (s = (a, h) \text{ or } (w, h):
+                 \text{constant velocity, acceleration acts on the centre only}) \\
+    a_{k+1} &= \tilde a\, e^{-\lambda\,dt} \qquad \text{(paper Eq. 3: } |a_k| \le \tau \to 0,
+               \text{ else } a_k e^{-\lambda \Delta t})
+
+(``phi_1 -> dt``, ``phi_2 -> dt^2 / 2`` for ``lam = 0``.) The heading is kept as long as a deceleration
+does not exceed the current speed within one step; beyond that the point moves back along the same line.
+``f`` is nonlinear through ``u`` (the heading of the velocity) and through the dead zone of Eq. 3, so the
+time update is the cubature rule of Eq. 4 (:mod:`socialtrack_plugins.motion.cubature`, 2n = 18 points).
+The box measurement ``h(x) = H x = x[:4]`` is linear, and for it Eq. 5-6 with points drawn from the
+predicted mean and covariance are *exactly* the linear Kalman update, which is what :meth:`VACKF.update`
+computes (``cubature_measurement_update`` is the general version; the tests check they agree).
+
+How the acceleration is learned
+-------------------------------
+``acc`` is never measured. After a prediction the cubature rule gives it a cross-covariance with the centre
+position (``~ phi_2 u P_aa``) and velocity (``~ phi_1 u P_aa``) wherever the points of ``acc`` lie outside
+the dead zone, and the measurement update corrects it through that cross-covariance (a persistent speed-up
+shows up as a position innovation along ``u``). Inside the dead zone the points map to 0 and the
+acceleration forgets what it knew, which is the paper's "constant-velocity mode". The process noise
+``Q_aa`` below keeps enough spread in ``acc`` for the filter to leave the dead zone when the data demand it.
+
+Noise
+-----
+The first 8 states use the host noise exactly (boxmot / ultralytics / official): P0, Q and R with
+``sigma_p = 1/20``, ``sigma_v = 1/160`` scaled by ``h`` (xyah; the aspect entries are the constants 1e-2,
+1e-5, 1e-1) or by ``w`` and ``h`` (xywh), NSA confidence scaling ``std * (1 - confidence)`` of R (boxmot's
+convention), boxmot's ``KalmanNoiseConfig`` multipliers, and, with ``dt``, boxmot's continuous-noise
+integration ``Q(dt) = dt L + dt^2/2 (A L + L A^T) + dt^3/3 A L A^T``, ``F = I + dt A``. The size entries
+(a, h) / (w, h) of the mean are clamped at >= 1e-4 after every step, as boxmot does.
+
+The acceleration adds (``sigma_a = config.std_weight_acceleration``, default 1/160, provenance in
+:class:`SocialTrackConfig`):
+
+* process noise ``Q_aa = (sigma_a * r)^2`` per frame step (``* dt`` with an explicit ``dt``: a random walk
+  of the acceleration, entering the acceleration state only, after Eq. 3's decay). ``r`` is the box scale
+  *along the heading*: ``h`` for xyah, ``sqrt((w u_x)^2 + (h u_y)^2)`` for xywh (``sqrt((w^2+h^2)/2)`` when
+  the box stands still), so one step of acceleration noise moves the velocity by as much as the host's own
+  velocity noise along the heading. ``noise_config.process_velocity_scale`` applies to it (boxmot counts all
+  derivative states as "velocity").
+* initial std ``ACC_INIT_FACTOR * sigma_a * r`` (= one step of process noise): a new track starts as a
+  constant-velocity track and earns an acceleration from the data.
+
+``adaptive=False`` drops the acceleration from f (the point set still runs through the cubature rule, which
+is exact for the linear f) and sets ``Q_aa = 0``; the first 8 states then reproduce the host filter.
+
+The instance is hashable by identity (boxmot groups tracks by their filter object).
+"""
+from __future__ import annotations
+
+import math
+from numbers import Real
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.motion.cubature import cubature_transform, robust_cholesky
+
+__all__ = ["VACKF", "camera_motion", "ACC_INIT_FACTOR", "MIN_SIZE"]
+
+#: P0 std of the acceleration in units of one step of its process-noise std (see module docstring)
+ACC_INIT_FACTOR = 1.0
+#: boxmot clamps the two size entries of the mean (a, h) / (w, h) at this value after every step
+MIN_SIZE = 1e-4
+
+_XYAH_POS_CONST = 1e-2  # host constants for the aspect ratio (P0 / Q position entry)
+_XYAH_VEL_CONST = 1e-5  # (P0 / Q velocity entry)
+_XYAH_MEAS_CONST = 1e-1  # (R entry)
+
+_SQRT9 = 3.0
+
+
+class _Noise:
+    """The five multipliers and the time unit of a boxmot ``KalmanNoiseConfig`` (duck-typed; None = default)."""
+
+    __slots__ = ("pp", "pv", "ms", "ip", "iv", "seconds", "ref")
+
+    def __init__(self, cfg: Any) -> None:
+        get = (lambda n, d: d) if cfg is None else (lambda n, d: getattr(cfg, n, d))
+        vals = {}
+        for attr, name in (
+            ("pp", "process_position_scale"),
+            ("pv", "process_velocity_scale"),
+            ("ms", "measurement_noise_scale"),
+            ("ip", "initial_position_scale"),
+            ("iv", "initial_velocity_scale"),
+            ("ref", "reference_dt_s"),
+        ):
+            v = get(name, 1.0 if attr != "ref" else 1.0 / 30.0)
+            if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(float(v)) or float(v) <= 0:
+                raise ValueError(f"noise_config.{name} must be a finite positive real; got {v!r}")
+            vals[attr] = float(v)
+        unit = get("time_unit", "frames")
+        if unit not in ("frames", "seconds"):
+            raise ValueError(f"noise_config.time_unit must be 'frames' or 'seconds'; got {unit!r}")
+        for k, v in vals.items():
+            setattr(self, k, v)
+        self.seconds = unit == "seconds"
+
+
+def _validate_dt(dt: Any) -> float | None:
+    if dt is None:
+        return None
+    if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, Real):
+        raise ValueError(f"dt must be a finite, strictly positive real scalar; got {dt!r}")
+    dt = float(dt)
+    if not math.isfinite(dt) or dt <= 0.0:
+        raise ValueError(f"dt must be a finite, strictly positive real scalar; got {dt!r}")
+    return dt
+
+
+def _sym(P: np.ndarray) -> np.ndarray:
+    return 0.5 * (P + np.swapaxes(P, -1, -2))
+
+
+class VACKF:
+    """Velocity-adaptive cubature Kalman filter with a host face (see the module docstring for the model).
+
+    Parameters
+    ----------
+    measurement : ``"xyah"`` (ByteTrack hosts) or ``"xywh"`` (BoT-SORT hosts).
+    adaptive : ``True`` for VACKF, ``False`` for the constant-velocity special case (= the host filter).
+    config : :class:`SocialTrackConfig` (Eq. 3 constants and noise weights); ``None`` = defaults.
+    noise_config : a boxmot ``KalmanNoiseConfig`` (or ``None``); its scales are applied as boxmot does.
+    std_weight_position, std_weight_velocity : override the config's host noise weights.
+    """
+
+    ndim = 4
+    dim_z = 4
+    dim_x = 9
+
+    def __init__(
+        self,
+        measurement: str = "xyah",
+        adaptive: bool = True,
+        *,
+        config: SocialTrackConfig | None = None,
+        noise_config: Any = None,
+        std_weight_position: float | None = None,
+        std_weight_velocity: float | None = None,
+    ) -> None:
+        if measurement not in ("xyah", "xywh"):
+            raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
+        if config is None:
+            config = SocialTrackConfig()
+        if not isinstance(config, SocialTrackConfig):
+            raise ValueError(f"config must be a SocialTrackConfig or None; got {type(config).__name__}")
+        self.measurement = measurement
+        self._xyah = measurement == "xyah"
+        self.adaptive = bool(adaptive)
+        self.config = config
+        self.noise_config = noise_config
+        self._noise = _Noise(noise_config)
+        sp = config.std_weight_position if std_weight_position is None else std_weight_position
+        sv = config.std_weight_velocity if std_weight_velocity is None else std_weight_velocity
+        for name, v in (("std_weight_position", sp), ("std_weight_velocity", sv)):
+            if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(float(v)) or float(v) <= 0:
+                raise ValueError(f"{name} must be a finite positive real; got {v!r}")
+        self._std_weight_position = float(sp)
+        self._std_weight_velocity = float(sv)
+        self._std_weight_acceleration = float(config.std_weight_acceleration)
+        nz = self._noise
+        # Eq. 3 constants in the filter's time unit
+        ref = nz.ref if nz.seconds else 1.0
+        self.accel_threshold = float(config.accel_threshold) / ref**2
+        self.accel_decay_rate = float(config.accel_decay_rate) / ref
+        # diagonal scale vectors for Q (discrete / continuous) and P0, in the time unit
+        self._q_disc = np.array([nz.pp] * 4 + [nz.pv] * 5)
+        if nz.seconds:
+            self._q_cont = np.array([nz.pp / ref] * 4 + [nz.pv / ref**3] * 4 + [nz.pv / ref**5])
+            self._p0 = np.array([nz.ip] * 4 + [nz.iv / ref**2] * 4 + [nz.iv / ref**4])
+        else:
+            self._q_cont = self._q_disc
+            self._p0 = np.array([nz.ip] * 4 + [nz.iv] * 5)
+        self._r_scale = nz.ms
+        self._diag9 = np.arange(9)
+
+    # identity hash / equality (boxmot groups tracks by their filter object)
+    __hash__ = object.__hash__
+
+    def __repr__(self) -> str:
+        return f"VACKF(measurement={self.measurement!r}, adaptive={self.adaptive})"
+
+    # ------------------------------------------------------------------ validation
+    def _size_names(self) -> tuple[str, str]:
+        return ("aspect ratio a", "height h") if self._xyah else ("width w", "height h")
+
+    def _check_z(self, z: Any, name: str = "measurement") -> np.ndarray:
+        z = np.asarray(z, dtype=np.float64)
+        if z.shape != (4,):
+            raise ValueError(f"{name} must have shape (4,) ({self.measurement}); got {z.shape}")
+        if not np.isfinite(z).all():
+            raise ValueError(f"{name} contains NaN or inf: {z}")
+        if not (z[2] > 0 and z[3] > 0):
+            a, b = self._size_names()
+            raise ValueError(f"{name}: {a} and {b} must be > 0; got {z[2]!r}, {z[3]!r}")
+        return z
+
+    def _check_zs(self, zs: Any, n: int, name: str = "measurements") -> np.ndarray:
+        zs = np.asarray(zs, dtype=np.float64)
+        if zs.shape != (n, 4):
+            raise ValueError(f"{name} must have shape ({n}, 4); got {zs.shape}")
+        if not np.isfinite(zs).all():
+            raise ValueError(f"{name} contain NaN or inf")
+        if not ((zs[:, 2] > 0).all() and (zs[:, 3] > 0).all()):
+            a, b = self._size_names()
+            raise ValueError(f"{name}: {a} and {b} must be > 0")
+        return zs
+
+    def _check_state(self, mean: Any, cov: Any) -> tuple[np.ndarray, np.ndarray]:
+        mean = np.asarray(mean, dtype=np.float64)
+        cov = np.asarray(cov, dtype=np.float64)
+        if mean.shape != (9,):
+            raise ValueError(f"mean must have shape (9,) (8 host states + acceleration); got {mean.shape}")
+        if cov.shape != (9, 9):
+            raise ValueError(f"covariance must have shape (9, 9); got {cov.shape}")
+        if not (math.isfinite(mean.sum()) and np.isfinite(mean).all() and np.isfinite(cov).all()):
+            raise ValueError("mean or covariance contains NaN or inf")
+        if not (mean[2] > 0 and mean[3] > 0):
+            a, b = self._size_names()
+            raise ValueError(f"mean: {a} and {b} must be > 0; got {mean[2]!r}, {mean[3]!r}")
+        return mean, cov
+
+    def _check_states(self, means: Any, covs: Any) -> tuple[np.ndarray, np.ndarray]:
+        means = np.asarray(means, dtype=np.float64)
+        covs = np.asarray(covs, dtype=np.float64)
+        if means.ndim != 2 or means.shape[1] != 9:
+            raise ValueError(f"means must have shape (N, 9); got {means.shape}")
+        if covs.shape != (means.shape[0], 9, 9):
+            raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
+        if not (np.isfinite(means).all() and np.isfinite(covs).all()):
+            raise ValueError("means or covariances contain NaN or inf")
+        if not ((means[:, 2] > 0).all() and (means[:, 3] > 0).all()):
+            a, b = self._size_names()
+            raise ValueError(f"means: {a} and {b} must be > 0")
+        return means, covs
+
+    @staticmethod
+    def _check_confidence(confidence: Any) -> float:
+        if confidence is None:
+            return 0.0
+        c = float(confidence)
+        if not (0.0 <= c <= 1.0):
+            raise ValueError(f"confidence must be in [0, 1] or None; got {confidence!r}")
+        return c
+
+    # ------------------------------------------------------------------ noise models
+    def _scales(self, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Host scale of the x- and y-like entries: (h, h) for xyah, (w, h) for xywh. Shapes (N,)."""
+        h = means[:, 3]
+        return (h, h) if self._xyah else (means[:, 2], h)
+
+    def _acc_scale(self, means: np.ndarray) -> np.ndarray:
+        """r of the module docstring: the box scale along the heading."""
+        if self._xyah:
+            return means[:, 3]
+        w, h = means[:, 2], means[:, 3]
+        vx, vy = means[:, 4], means[:, 5]
+        s2 = vx * vx + vy * vy
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r2 = np.where(s2 > 0, (w * w * vx * vx + h * h * vy * vy) / np.where(s2 > 0, s2, 1.0), 0.5 * (w * w + h * h))
+        return np.sqrt(r2)
+
+    def _base_process_var(self, means: np.ndarray) -> np.ndarray:
+        """Unscaled per-frame process variances (N, 9) of the host (+ acceleration)."""
+        sx, sy = self._scales(means)
+        sp, sv = self._std_weight_position, self._std_weight_velocity
+        q = np.empty((means.shape[0], 9))
+        if self._xyah:
+            h2 = sy * sy
+            q[:, 0] = q[:, 1] = q[:, 3] = sp * sp * h2
+            q[:, 2] = _XYAH_POS_CONST**2
+            q[:, 4] = q[:, 5] = q[:, 7] = sv * sv * h2
+            q[:, 6] = _XYAH_VEL_CONST**2
+        else:
+            w2, h2 = sx * sx, sy * sy
+            q[:, 0] = q[:, 2] = sp * sp * w2
+            q[:, 1] = q[:, 3] = sp * sp * h2
+            q[:, 4] = q[:, 6] = sv * sv * w2
+            q[:, 5] = q[:, 7] = sv * sv * h2
+        if self.adaptive:
+            r = self._acc_scale(means)
+            q[:, 8] = (self._std_weight_acceleration * r) ** 2
+        else:
+            q[:, 8] = 0.0
+        return q
+
+    def _process_noise(self, means: np.ndarray, dt: float | None) -> np.ndarray:
+        """Q (N, 9, 9) for one step (module docstring, 'Noise')."""
+        n = means.shape[0]
+        q = self._base_process_var(means)
+        Q = np.zeros((n, 9, 9))
+        d = self._diag9
+        if dt is None:
+            Q[:, d, d] = q * self._q_disc
+            return Q
+        L = q * self._q_cont
+        Lp, Lv = L[:, :4], L[:, 4:8]
+        i4 = d[:4]
+        Q[:, i4, i4] = dt * Lp + (dt**3 / 3.0) * Lv
+        Q[:, i4 + 4, i4 + 4] = dt * Lv
+        Q[:, i4, i4 + 4] = Q[:, i4 + 4, i4] = (dt**2 / 2.0) * Lv
+        Q[:, 8, 8] = dt * L[:, 8]
+        return Q
+
+    def _meas_var(self, means: np.ndarray, conf: np.ndarray | float) -> np.ndarray:
+        """Diagonal of R (N, 4) at the (predicted) means, NSA-scaled by (1 - confidence)^2."""
+        sx, sy = self._scales(means)
+        sp = self._std_weight_position
+        r = np.empty((means.shape[0], 4))
+        if self._xyah:
+            r[:, 0] = r[:, 1] = r[:, 3] = (sp * sy) ** 2
+            r[:, 2] = _XYAH_MEAS_CONST**2
+        else:
+            r[:, 0] = r[:, 2] = (sp * sx) ** 2
+            r[:, 1] = r[:, 3] = (sp * sy) ** 2
+        f = (1.0 - np.asarray(conf, dtype=np.float64)) ** 2 * self._r_scale
+        return r * (f[:, None] if np.ndim(f) == 1 else f)
+
+    # ------------------------------------------------------------------ motion model f
+    def _phi(self, dt: float) -> tuple[float, float, float]:
+        lam = self.accel_decay_rate
+        if lam * dt < 1e-8:
+            return dt, 0.5 * dt * dt, 1.0
+        e = math.exp(-lam * dt)
+        phi1 = -math.expm1(-lam * dt) / lam
+        phi2 = (dt - phi1) / lam
+        return phi1, phi2, e
+
+    def transition(self, points: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """The motion model f of the module docstring applied to points ``(..., 9)`` (vectorised)."""
+        dt = 1.0 if dt is None else dt
+        X = np.asarray(points, dtype=np.float64)
+        Y = X.copy()
+        Y[..., :4] += dt * X[..., 4:8]
+        if not self.adaptive:
+            return Y
+        phi1, phi2, decay = self._phi(dt)
+        acc = X[..., 8]
+        at = np.where(np.abs(acc) > self.accel_threshold, acc, 0.0)
+        vx, vy = X[..., 4], X[..., 5]
+        s = np.hypot(vx, vy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            g = np.where(s > 0, at / np.where(s > 0, s, 1.0), 0.0)  # acc / speed
+        gx, gy = g * vx, g * vy  # acc * u
+        Y[..., 0] += phi2 * gx
+        Y[..., 1] += phi2 * gy
+        Y[..., 4] += phi1 * gx
+        Y[..., 5] += phi1 * gy
+        Y[..., 8] = at * decay
+        return Y
+
+    def _dt_for_predict(self, dt: Any) -> float | None:
+        dt = _validate_dt(dt)
+        if dt is None and self._noise.seconds:
+            raise ValueError("a filter configured in seconds (noise_config.time_unit='seconds') requires dt")
+        return dt
+
+    def _predict_batch(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 4 for a batch: cubature points -> f -> mean / covariance + Q."""
+        Q = self._process_noise(means, dt)
+        L = robust_cholesky(covs)
+        offs = _SQRT9 * np.swapaxes(L, 1, 2)  # (N, 9, 9): row i = 3 * column i of L
+        pts = np.concatenate((means[:, None, :] + offs, means[:, None, :] - offs), axis=1)
+        prop = self.transition(pts, dt)
+        m, P = cubature_transform(prop, Q)
+        np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
+        return m, P
+
+    # ------------------------------------------------------------------ host API
+    def initiate(self, measurement: Any) -> tuple[np.ndarray, np.ndarray]:
+        """New track from a box ``(4,)``: mean = [z, 0 velocities, 0 acceleration], host P0 (+ acc)."""
+        z = self._check_z(measurement)
+        mean = np.zeros(9)
+        mean[:4] = z
+        np.maximum(mean[2:4], MIN_SIZE, out=mean[2:4])
+        sp, sv = self._std_weight_position, self._std_weight_velocity
+        if self._xyah:
+            h = z[3]
+            std = [2 * sp * h, 2 * sp * h, _XYAH_POS_CONST, 2 * sp * h,
+                   10 * sv * h, 10 * sv * h, _XYAH_VEL_CONST, 10 * sv * h]
+        else:
+            w, h = z[2], z[3]
+            std = [2 * sp * w, 2 * sp * h, 2 * sp * w, 2 * sp * h,
+                   10 * sv * w, 10 * sv * h, 10 * sv * w, 10 * sv * h]
+        acc_std = ACC_INIT_FACTOR * self._std_weight_acceleration * float(self._acc_scale(mean[None])[0])
+        var = np.square(np.array(std + [acc_std])) * self._p0
+        return mean, np.diag(var)
+
+    def predict(self, mean: Any, covariance: Any, *, dt: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """One-track time update (Eq. 3-4); ``dt`` in the filter's time unit (default: one frame)."""
+        mean, covariance = self._check_state(mean, covariance)
+        dt = self._dt_for_predict(dt)
+        m, P = self._predict_batch(mean[None], covariance[None], dt)
+        return m[0], P[0]
+
+    def multi_predict(self, mean: Any, covariance: Any, *, dt: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Batched time update of ``(N, 9)`` means and ``(N, 9, 9)`` covariances (Eq. 3-4)."""
+        dt = self._dt_for_predict(dt)
+        means, covs = self._check_states(mean, covariance)
+        if means.shape[0] == 0:
+            return means.copy(), covs.copy()
+        return self._predict_batch(means, covs, dt)
+
+    def project(self, mean: Any, covariance: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Measurement-space mean ``(4,)`` and innovation covariance ``H P H^T + R`` ``(4, 4)``."""
+        mean, covariance = self._check_state(mean, covariance)
+        c = self._check_confidence(confidence)
+        r = self._meas_var(mean[None], c)[0]
+        S = covariance[:4, :4].copy()
+        S[range(4), range(4)] += r
+        return mean[:4].copy(), S
+
+    def update(self, mean: Any, covariance: Any, measurement: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """One-track measurement update (Eq. 5-6; exact for the linear box measurement)."""
+        mean, covariance = self._check_state(mean, covariance)
+        z = self._check_z(measurement)
+        c = self._check_confidence(confidence)
+        r = self._meas_var(mean[None], c)[0]
+        S = covariance[:4, :4].copy()
+        S[range(4), range(4)] += r
+        PHt = covariance[:, :4]
+        Kt = _solve_spd(S, PHt.T)  # (4, 9) = K^T
+        new_mean = mean + (z - mean[:4]) @ Kt
+        new_cov = covariance - PHt @ Kt
+        new_cov = 0.5 * (new_cov + new_cov.T)
+        np.maximum(new_mean[2:4], MIN_SIZE, out=new_mean[2:4])
+        return new_mean, new_cov
+
+    def multi_update(self, means: Any, covariances: Any, measurements: Any, confidence: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Batched :meth:`update`: ``(N, 9)``, ``(N, 9, 9)``, ``(N, 4)``; confidence None, scalar or ``(N,)``."""
+        means, covs = self._check_states(means, covariances)
+        n = means.shape[0]
+        zs = self._check_zs(measurements, n)
+        if confidence is None:
+            conf: np.ndarray | float = 0.0
+        else:
+            conf = np.asarray(confidence, dtype=np.float64)
+            if conf.ndim == 0:
+                conf = float(conf)
+            elif conf.shape != (n,):
+                raise ValueError(f"confidence must be None, a scalar or shape ({n},); got {conf.shape}")
+            if not np.all((np.asarray(conf) >= 0) & (np.asarray(conf) <= 1)):
+                raise ValueError("confidence must lie in [0, 1]")
+        if n == 0:
+            return means.copy(), covs.copy()
+        r = self._meas_var(means, conf)
+        S = covs[:, :4, :4].copy()
+        i4 = self._diag9[:4]
+        S[:, i4, i4] += r
+        PHt = covs[:, :, :4]
+        Kt = _solve_spd(S, np.swapaxes(PHt, 1, 2))  # (N, 4, 9)
+        new_means = means + np.einsum("ni,nij->nj", zs - means[:, :4], Kt)
+        new_covs = _sym(covs - np.matmul(PHt, Kt))
+        np.maximum(new_means[:, 2:4], MIN_SIZE, out=new_means[:, 2:4])
+        return new_means, new_covs
+
+    def update_position(self, means: Any, covariances: Any, centres: Any, noise_scale: Any = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """Batched pseudo-measurement of the box centre (x, y) only (used by GMCS / STMP).
+
+        R = noise_scale^2 * the host's position R for x and y ((sigma_p h)^2 twice for xyah, (sigma_p w)^2 and
+        (sigma_p h)^2 for xywh; times ``noise_config.measurement_noise_scale``), evaluated at the predicted mean.
+        """
+        means, covs = self._check_states(means, covariances)
+        n = means.shape[0]
+        c = np.asarray(centres, dtype=np.float64)
+        if c.shape != (n, 2):
+            raise ValueError(f"centres must have shape ({n}, 2); got {c.shape}")
+        if not np.isfinite(c).all():
+            raise ValueError("centres contain NaN or inf")
+        ns = np.asarray(noise_scale, dtype=np.float64)
+        if ns.ndim == 0:
+            ns = np.full(n, float(ns))
+        if ns.shape != (n,):
+            raise ValueError(f"noise_scale must be a scalar or shape ({n},); got {ns.shape}")
+        if not (np.isfinite(ns).all() and (ns > 0).all()):
+            raise ValueError("noise_scale must be finite and > 0")
+        if n == 0:
+            return means.copy(), covs.copy()
+        r = self._meas_var(means, 0.0)[:, :2] * (ns * ns)[:, None]
+        s00 = covs[:, 0, 0] + r[:, 0]
+        s11 = covs[:, 1, 1] + r[:, 1]
+        s01 = 0.5 * (covs[:, 0, 1] + covs[:, 1, 0])
+        det = s00 * s11 - s01 * s01
+        inv = np.empty((n, 2, 2))
+        inv[:, 0, 0] = s11 / det
+        inv[:, 1, 1] = s00 / det
+        inv[:, 0, 1] = inv[:, 1, 0] = -s01 / det
+        HP = covs[:, :2, :]  # (N, 2, 9)
+        Kt = np.matmul(inv, HP)  # (N, 2, 9) = K^T
+        new_means = means + np.einsum("ni,nij->nj", c - means[:, :2], Kt)
+        new_covs = _sym(covs - np.matmul(np.swapaxes(HP, 1, 2), Kt))
+        np.maximum(new_means[:, 2:4], MIN_SIZE, out=new_means[:, 2:4])
+        return new_means, new_covs
+
+    def gating_distance(
+        self,
+        mean: Any,
+        covariance: Any,
+        measurements: Any,
+        only_position: bool = False,
+        metric: str = "maha",
+    ) -> np.ndarray:
+        """Squared Mahalanobis (``"maha"``) or squared Euclidean (``"gaussian"``) distance ``(M,)``."""
+        if metric not in ("maha", "gaussian"):
+            raise ValueError(f"invalid distance metric {metric!r}; use 'maha' or 'gaussian'")
+        z, S = self.project(mean, covariance)
+        meas = np.asarray(measurements, dtype=np.float64)
+        if meas.ndim == 1:
+            meas = meas[None]
+        if meas.ndim != 2 or meas.shape[1] != 4:
+            raise ValueError(f"measurements must have shape (M, 4); got {np.shape(measurements)}")
+        if not np.isfinite(meas).all():
+            raise ValueError("measurements contain NaN or inf")
+        if only_position:
+            z, S, meas = z[:2], S[:2, :2], meas[:, :2]
+        d = meas - z
+        if metric == "gaussian":
+            return np.sum(d * d, axis=1)
+        L = robust_cholesky(S)
+        y = scipy.linalg.solve_triangular(L, d.T, lower=True, check_finite=False)
+        return np.sum(y * y, axis=0)
+
+
+def _solve_spd(S: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """S^-1 B for (4,4)/(N,4,4) symmetric positive-definite S (LU solve; S = H P H^T + R with R > 0)."""
+    try:
+        return np.linalg.solve(S, B)
+    except np.linalg.LinAlgError:
+        L = robust_cholesky(S)
+        Lt = np.swapaxes(L, -1, -2)
+        return np.linalg.solve(Lt, np.linalg.solve(L, B))
+
+
+def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rotate") -> tuple[np.ndarray, np.ndarray]:
+    """BoT-SORT global camera-motion compensation for 9-state (xywh layout) means, batched.
+
+    With ``warp = [R | t]`` (2x3): ``M = kron(I_4, R)`` acts on the 8 host states (x,y), (w,h), (vx,vy),
+    (vw,vh) exactly as BoT-SORT's ``multi_gmc`` does; ``t`` is added to the centre. ``sizes="abs"`` uses
+    ``|R|`` for the two size blocks instead (ultralytics 8.4's variant: sizes never change sign).
+
+    The acceleration is a *speed* change along the heading; a pure rotation leaves it unchanged. For a general
+    R the speed along the mapped heading scales by ``c = |R u|`` (u the unit velocity of the mean;
+    ``sqrt(|det R|)`` when the track stands still), so ``acc`` is multiplied by ``c`` (its covariance row by
+    ``c``, neglecting the second-order dependence of c on the velocity). c = 1 for the rotation-only warps of
+    BoT-SORT's GMC, where this reduces to "acceleration unchanged".
+    """
+    means = np.asarray(means, dtype=np.float64)
+    covs = np.asarray(covariances, dtype=np.float64)
+    if means.ndim != 2 or means.shape[1] != 9:
+        raise ValueError(f"means must have shape (N, 9); got {means.shape}")
+    if covs.shape != (means.shape[0], 9, 9):
+        raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
+    W = np.asarray(warp, dtype=np.float64)
+    if W.shape != (2, 3):
+        raise ValueError(f"warp must be a 2x3 affine matrix; got shape {W.shape}")
+    if not (np.isfinite(W).all() and np.isfinite(means).all() and np.isfinite(covs).all()):
+        raise ValueError("warp, means or covariances contain NaN or inf")
+    if sizes not in ("rotate", "abs"):
+        raise ValueError(f"sizes must be 'rotate' or 'abs'; got {sizes!r}")
+    n = means.shape[0]
+    if n == 0:
+        return means.copy(), covs.copy()
+    R, t = W[:, :2], W[:, 2]
+    M = np.kron(np.eye(4), R)
+    if sizes == "abs":
+        M[2:4, 2:4] = M[6:8, 6:8] = np.abs(R)
+    v = means[:, 4:6]
+    s = np.hypot(v[:, 0], v[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = v / np.where(s > 0, s, 1.0)[:, None]
+    c = np.where(s > 0, np.hypot(*(u @ R.T).T), math.sqrt(abs(np.linalg.det(R))))
+    T = np.zeros((n, 9, 9))
+    T[:, :8, :8] = M
+    T[:, 8, 8] = c
+    new_means = np.einsum("nij,nj->ni", T, means)
+    new_means[:, :2] += t
+    new_covs = _sym(np.matmul(np.matmul(T, covs), np.swapaxes(T, 1, 2)))
+    return new_means, new_covs
