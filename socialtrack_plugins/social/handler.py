@@ -1,0 +1,316 @@
+"""LowQualityHandler: GMCS -> STMP fallback -> position-only pseudo-update (paper §3.D-3.E, Algorithm 1).
+
+The only place that orders the two social modules. It works on arrays plus a tiny ``TrackView`` protocol
+(``track_id``, settable ``mean`` (9,) and ``covariance`` (9, 9)) and imports no host.
+
+Per frame, the adapter calls
+
+1. ``step(low, high, frame_id)`` at the seam chosen by ``config.ordering``:
+
+   * ``"before_second"`` (default, Algorithm 1): right after the host's first (high-score) association.
+     ``low`` = every track of the first-association pool left unmatched (Tracked and Lost alike), already
+     predicted for this frame; ``high`` = the tracks matched there, already updated with their detection.
+     The pseudo-updated states then enter the host's second (low-score) association, so GMCS/STMP can help it.
+   * ``"after_second"``: after the host's second association. ``low`` = the tracks still unmatched after it
+     (Tracked ones that also missed the low-score detections, plus the Lost ones); ``high`` = the tracks
+     matched in the first association (as before). A track matched in the second association then receives
+     only its real detection update, never a pseudo-update on top of it.
+
+   For each low track, in this order: **GMCS** (Eq. 7-9) if it has a neighbour among ``high``; else **STMP** if its
+   history holds ``stmp.history_length`` (8) consecutive observed frames, possibly followed by gap-free
+   predicted / pseudo-updated frames ("lost tracks roll the predictor forward"), the window being the last 8
+   recorded centres; else **nothing**. Then one batched ``kf.update_position`` with the compensated /
+   predicted centres as a pseudo-measurement of the box centre, R = ``gmcs_noise_scale**2`` (or
+   ``stmp_noise_scale**2``) times the host's position R (VACKF docs). One GMCS call, at most one STMP call and
+   one ``update_position`` call per frame, whatever the number of tracks.
+
+2. ``record(tracks, frame_id, observed)`` once per frame after the host finished its update, with every live
+   track (Tracked and Lost); ``observed[i]``: track i was updated with a real detection this frame.
+
+Quantities taken from the 9-state mean ``[x, y, a|w, h, vx, vy, va|vw, vh, acc]``: the centre ``mean[0:2]``,
+the centre velocity ``mean[4:6]`` (pixels / frame; the host steps one frame at a time), the size
+``w = a * h`` (xyah) or ``mean[2]`` (xywh) and ``h = mean[3]``.
+
+Choices beyond the paper (each a ``SocialTrackConfig`` field; the default is the paper's reading):
+
+* ``lowq_max_missed`` (frames; 0 = no limit): Algorithm 1 compensates every track unmatched in the first
+  association, Lost ones included, every frame. A positive value restricts GMCS / STMP to tracks whose
+  frames since the last real detection (counting the current one) are at most this many.
+* ``pseudo_update_covariance``: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
+  real update) or ``"keep"`` (the mean moves by the same Kalman gain but the predicted covariance is kept, so a
+  track that has not seen a detection for a while does not become more confident from pseudo-measurements
+  that are partly its own prediction).
+* ``gmcs_velocity``: ``"kalman"`` (the velocity changes only through the filter's gain, as any position update
+  does) or ``"group"`` (after the update the centre velocity is set to Eq. 9's group-motion velocity
+  ``T̄_v + Σ S_i (T^H_v,i - T̄^H_v,i) / Σ S_i``).
+
+Previous-frame states missing from the history (first frame of a track, or the frame after a gap) get the
+substitutes listed in ``gmcs.GMCS``'s docstring.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.social.gmcs import GMCS
+from socialtrack_plugins.social.history import TrackHistory
+
+__all__ = ["LowQualityHandler", "TrackView", "HandlerStepResult", "box_geometry"]
+
+
+@runtime_checkable
+class TrackView(Protocol):
+    """What the handler needs of a track (adapters pass host tracks or thin views)."""
+
+    track_id: int
+    mean: np.ndarray  # (9,), settable
+    covariance: np.ndarray  # (9, 9), settable
+
+
+@dataclass(frozen=True)
+class HandlerStepResult:
+    """What one ``step`` did. Id arrays are int64, in the order of the ``low`` argument."""
+
+    frame_id: int
+    gmcs_ids: np.ndarray
+    stmp_ids: np.ndarray
+    none_ids: np.ndarray
+    gmcs_centres: np.ndarray = field(repr=False)
+    """(len(gmcs_ids), 2) GMCS pseudo-measurements T^c (pixels)."""
+    stmp_centres: np.ndarray = field(repr=False)
+    """(len(stmp_ids), 2) STMP pseudo-measurements (pixels)."""
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {"gmcs": int(self.gmcs_ids.size), "stmp": int(self.stmp_ids.size), "none": int(self.none_ids.size)}
+
+    @property
+    def n_gmcs(self) -> int:
+        return int(self.gmcs_ids.size)
+
+    @property
+    def n_stmp(self) -> int:
+        return int(self.stmp_ids.size)
+
+    @property
+    def n_none(self) -> int:
+        return int(self.none_ids.size)
+
+
+def box_geometry(means: np.ndarray, measurement: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, 9) means -> centres (N, 2), sizes [w, h] (N, 2), centre velocities (N, 2) in pixels(/frame)."""
+    means = np.asarray(means, float)
+    if means.ndim != 2 or means.shape[1] < 8:
+        raise ValueError(f"means must be (N, 9); got {means.shape}")
+    h = means[:, 3]
+    if measurement == "xyah":
+        w = means[:, 2] * h
+    elif measurement == "xywh":
+        w = means[:, 2]
+    else:
+        raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
+    return means[:, 0:2].copy(), np.stack([w, h], axis=1), means[:, 4:6].copy()
+
+
+def _gather(tracks: Sequence[Any], what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = len(tracks)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 9)), np.zeros((0, 9, 9))
+    try:
+        ids = np.fromiter((int(t.track_id) for t in tracks), np.int64, count=n)
+        means = np.stack([np.asarray(t.mean, float) for t in tracks])
+        covs = np.stack([np.asarray(t.covariance, float) for t in tracks])
+    except (AttributeError, ValueError, TypeError) as exc:
+        raise ValueError(
+            f"{what} tracks must have int track_id, mean (9,) and covariance (9, 9) of one shape: {exc}"
+        ) from exc
+    if means.shape != (n, 9) or covs.shape != (n, 9, 9):
+        raise ValueError(f"{what} tracks must have mean (9,) and covariance (9, 9); got {means.shape[1:]} and {covs.shape[1:]}")
+    if np.unique(ids).size != n:
+        raise ValueError(f"{what} track ids must be unique; got {ids.tolist()}")
+    return ids, means, covs
+
+
+class LowQualityHandler:
+    """GMCS / STMP treatment of low-quality tracks (see the module docstring).
+
+    Parameters
+    ----------
+    kf:
+        The tracker's ``VACKF`` (needs ``.measurement`` and ``.update_position``).
+    config:
+        ``SocialTrackConfig``: ``gmcs``, ``stmp`` toggles; ``gmcs_similarity_threshold``, ``gmcs_min_speed``,
+        ``gmcs_min_distance``, ``gmcs_noise_scale``, ``gmcs_velocity``; ``stmp_weights``, ``stmp_noise_scale``;
+        ``lowq_max_missed``, ``pseudo_update_covariance``; ``ordering`` (documentation only here: the adapter
+        calls ``step`` at the right seam).
+    stmp:
+        A predictor with ``.predict(centres (B, L, 2), sizes (B, 2)) -> (B, 2)`` and ``.history_length`` L, or
+        None: ``STMP.pretrained(config.stmp_weights)`` is loaded on first need when ``config.stmp`` is True
+        (never when it is False).
+    history_capacity:
+        Frames kept per track (>= ``history_length`` + 1).
+    """
+
+    def __init__(self, kf: Any, config: SocialTrackConfig | None = None, stmp: Any = None, *, history_capacity: int = 16):
+        config = SocialTrackConfig() if config is None else config
+        if not isinstance(config, SocialTrackConfig):
+            raise ValueError(f"config must be a SocialTrackConfig; got {type(config).__name__}")
+        measurement = getattr(kf, "measurement", None)
+        if measurement not in ("xyah", "xywh"):
+            raise ValueError(f"kf must be a VACKF with measurement 'xyah' or 'xywh'; got {kf!r}")
+        if not callable(getattr(kf, "update_position", None)):
+            raise ValueError("kf must provide update_position(means, covs, centres, noise_scale) (a VACKF)")
+        if stmp is not None:
+            self._check_predictor(stmp)
+        self.kf = kf
+        self.config = config
+        self.measurement = measurement
+        self._stmp = stmp
+        self.history = TrackHistory(capacity=history_capacity)
+        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0}
+
+    # ---- STMP ----------------------------------------------------------------------------------
+    @staticmethod
+    def _check_predictor(pred: Any) -> None:
+        length = getattr(pred, "history_length", None)
+        if not callable(getattr(pred, "predict", None)) or not isinstance(length, (int, np.integer)) or length < 1:
+            raise ValueError(
+                "stmp must have predict(centres (B, L, 2), sizes (B, 2)) -> (B, 2) and an int history_length L; "
+                f"got {pred!r}"
+            )
+
+    @property
+    def stmp(self) -> Any:
+        """The STMP predictor (loaded on first access if config.stmp and none was given)."""
+        if self._stmp is None and self.config.stmp:
+            from socialtrack_plugins.social.stmp import STMP
+
+            pred = STMP.pretrained(self.config.stmp_weights)
+            self._check_predictor(pred)
+            self._stmp = pred
+        return self._stmp
+
+    @property
+    def ordering(self) -> str:
+        return self.config.ordering
+
+    # ---- lifecycle -----------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget all history (call from the host tracker's ``reset()``); ``stats`` are kept."""
+        self.history.reset()
+
+    def record(self, tracks: Sequence[TrackView], frame_id: int, observed) -> None:
+        """Append this frame's centre, size and velocity of every live track to its history.
+
+        ``observed[i]``: track i was updated with a real detection this frame (False: predicted or
+        pseudo-updated). Call once per frame after the host's update.
+        """
+        ids, means, _ = _gather(tracks, "record")
+        observed = np.asarray(observed, dtype=bool).reshape(-1)
+        if observed.shape != (ids.size,):
+            raise ValueError(f"observed must have one flag per track ({ids.size}); got shape {observed.shape}")
+        centres, sizes, vels = box_geometry(means, self.measurement) if ids.size else (np.zeros((0, 2)),) * 3
+        self.history.record(ids, frame_id, centres, sizes, vels, observed)
+        self.stats["frames"] += 1
+
+    # ---- the frame step ------------------------------------------------------------------------
+    def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int) -> HandlerStepResult:
+        """Compensate the low-quality tracks of frame ``frame_id`` (see the module docstring)."""
+        if isinstance(frame_id, (bool, np.bool_)) or not isinstance(frame_id, (int, np.integer)):
+            raise ValueError(f"frame_id must be an int; got {frame_id!r}")
+        frame_id = int(frame_id)
+        cfg = self.config
+        low_ids, low_means, low_covs = _gather(low, "low")
+        high_ids, high_means, _ = _gather(high, "high")
+        if np.intersect1d(low_ids, high_ids).size:
+            raise ValueError(f"a track cannot be both low and high quality: ids {np.intersect1d(low_ids, high_ids).tolist()}")
+        n = low_ids.size
+        self.stats["steps"] += 1
+        empty = np.zeros(0, np.int64)
+        if n == 0:
+            return HandlerStepResult(frame_id, empty, empty, empty, np.zeros((0, 2)), np.zeros((0, 2)))
+
+        pos, size, vel = box_geometry(low_means, self.measurement)
+        eligible = np.ones(n, bool)
+        if cfg.lowq_max_missed > 0:
+            eligible &= self.history.missed(low_ids, frame_id) <= cfg.lowq_max_missed
+
+        # ---- GMCS (Eq. 7-9) ----
+        use_gmcs = np.zeros(n, bool)
+        gmcs_centres = np.zeros((0, 2))
+        group_vel = np.zeros((0, 2))
+        if cfg.gmcs and high_ids.size and eligible.any():
+            idx = np.flatnonzero(eligible)
+            h_pos, _, h_vel = box_geometry(high_means, self.measurement)
+            h_prev = self.history.at(high_ids, frame_id - 1)
+            h_prev_vel = np.where(h_prev.valid[:, None], h_prev.velocities, h_vel)
+            l_prev = self.history.at(low_ids[idx], frame_id - 1)
+            ok = l_prev.valid[:, None]
+            l_prev_pos = np.where(ok, l_prev.centres, pos[idx] - vel[idx])
+            l_prev_vel = np.where(ok, l_prev.velocities, vel[idx])
+            res = GMCS(
+                pos[idx], vel[idx], size[idx, 0], l_prev_pos, l_prev_vel, h_pos, h_vel, h_prev_vel,
+                threshold=cfg.gmcs_similarity_threshold, min_speed=cfg.gmcs_min_speed,
+                min_distance=cfg.gmcs_min_distance,
+            )
+            use_gmcs[idx[res.has_neighbour]] = True
+            gmcs_centres = res.centres[res.has_neighbour]
+            if cfg.gmcs_velocity == "group":
+                w = np.where(res.neighbours, res.similarity, 0.0)[res.has_neighbour]
+                dv = h_vel - h_prev_vel
+                group_vel = l_prev_vel[res.has_neighbour] + (w @ dv) / w.sum(axis=1, keepdims=True)
+
+        # ---- STMP (§3.E) ----
+        use_stmp = np.zeros(n, bool)
+        stmp_centres = np.zeros((0, 2))
+        cand = eligible & ~use_gmcs
+        if cfg.stmp and cand.any():
+            idx = np.flatnonzero(cand)
+            run = self.history.observed_run(low_ids[idx], frame_id)
+            # the shipped predictor (L = 8) is loaded only once some track has a run of 8 observed frames
+            length = int(self._stmp.history_length) if self._stmp is not None else 8
+            ready = run >= length
+            if ready.any():
+                pred = self.stmp
+                length = int(pred.history_length)
+                win = self.history.window(low_ids[idx], frame_id, length)
+                ready = (run >= length) & win.complete
+            if ready.any():
+                sel = idx[ready]
+                out = np.asarray(pred.predict(win.centres[ready], size[sel]), float)
+                if out.shape != (sel.size, 2):
+                    raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
+                finite = np.isfinite(out).all(axis=1)
+                use_stmp[sel[finite]] = True
+                stmp_centres = out[finite]
+
+        # ---- one batched pseudo-update (position only) ----
+        g_idx = np.flatnonzero(use_gmcs)
+        s_idx = np.flatnonzero(use_stmp)
+        upd = np.concatenate([g_idx, s_idx])
+        if upd.size:
+            centres = np.concatenate([gmcs_centres, stmp_centres])
+            scales = np.concatenate(
+                [np.full(g_idx.size, float(cfg.gmcs_noise_scale)), np.full(s_idx.size, float(cfg.stmp_noise_scale))]
+            )
+            new_means, new_covs = self.kf.update_position(low_means[upd], low_covs[upd], centres, scales)
+            new_means = np.asarray(new_means, float)
+            new_covs = np.asarray(new_covs, float)
+            if cfg.gmcs_velocity == "group" and g_idx.size:
+                new_means[: g_idx.size, 4:6] = group_vel
+            if cfg.pseudo_update_covariance == "keep":
+                new_covs = low_covs[upd]
+            for k, i in enumerate(upd.tolist()):  # attribute assignment only; the maths above is batched
+                low[i].mean = new_means[k].copy()
+                low[i].covariance = new_covs[k].copy()
+
+        none_mask = ~(use_gmcs | use_stmp)
+        self.stats["gmcs"] += int(g_idx.size)
+        self.stats["stmp"] += int(s_idx.size)
+        self.stats["none"] += int(none_mask.sum())
+        return HandlerStepResult(
+            frame_id, low_ids[g_idx], low_ids[s_idx], low_ids[none_mask], gmcs_centres, stmp_centres
+        )

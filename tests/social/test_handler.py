@@ -1,0 +1,381 @@
+"""LowQualityHandler: decisions on a scripted scene, the pseudo-update, lazy STMP loading, errors."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import types
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.social.gmcs import GMCS
+from socialtrack_plugins.social.handler import LowQualityHandler, box_geometry
+
+try:
+    from socialtrack_plugins.motion import VACKF
+except ImportError:  # pragma: no cover - VACKF lands in parallel; see the stand-in below
+    VACKF = None
+
+
+class _LinearStandIn:
+    """Temporary stand-in with VACKF's interface (INTERFACES.md) until the real VACKF is committed."""
+
+    def __init__(self, measurement="xyah", adaptive=False, *, config=None):
+        self.measurement = measurement
+        self.ndim, self.dim_x = 4, 9
+        self.sw_pos = 1 / 20 if config is None else config.std_weight_position
+        self.sw_vel = 1 / 160 if config is None else config.std_weight_velocity
+
+    def initiate(self, z):
+        mean = np.r_[z, np.zeros(5)]
+        if self.measurement == "xyah":
+            sc = np.array([z[3], z[3], 1e-2 / (2 * self.sw_pos), z[3]])
+        else:
+            sc = np.array([z[2], z[3], z[2], z[3]])
+        std = np.r_[2 * self.sw_pos * sc, 10 * self.sw_vel * sc, 1.0]
+        if self.measurement == "xyah":
+            std[2], std[6] = 1e-2, 1e-5
+        return mean, np.diag(std**2)
+
+    def update_position(self, means, covs, centres, noise_scale=1.0):
+        means, covs = np.asarray(means, float), np.asarray(covs, float)
+        n = means.shape[0]
+        if self.measurement == "xyah":
+            sx = sy = self.sw_pos * means[:, 3]
+        else:
+            sx, sy = self.sw_pos * means[:, 2], self.sw_pos * means[:, 3]
+        scale = np.broadcast_to(np.asarray(noise_scale, float), (n,))
+        R = np.zeros((n, 2, 2))
+        R[:, 0, 0], R[:, 1, 1] = (scale * sx) ** 2, (scale * sy) ** 2
+        S = covs[:, :2, :2] + R
+        K = np.linalg.solve(S, covs[:, :2, :]).transpose(0, 2, 1)  # P H^T S^-1 (S symmetric)
+        innov = np.asarray(centres, float) - means[:, :2]
+        new_means = means + np.einsum("nij,nj->ni", K, innov)
+        new_covs = covs - K @ S @ K.transpose(0, 2, 1)
+        return new_means, new_covs
+
+
+def make_kf(measurement="xyah", config=None):
+    if VACKF is not None:
+        return VACKF(measurement=measurement, adaptive=False, config=config)
+    return _LinearStandIn(measurement, config=config)
+
+
+@dataclass
+class Track:
+    track_id: int
+    mean: np.ndarray
+    covariance: np.ndarray
+
+
+class FakeSTMP:
+    """Constant-velocity 'predictor' with the STMP interface; records every call."""
+
+    history_length = 8
+
+    def __init__(self):
+        self.calls = []
+
+    def predict(self, centres, sizes):
+        centres, sizes = np.asarray(centres), np.asarray(sizes)
+        assert centres.ndim == 3 and centres.shape[1:] == (8, 2) and sizes.shape == (centres.shape[0], 2)
+        assert np.isfinite(centres).all()
+        self.calls.append((centres.copy(), sizes.copy()))
+        return centres[:, -1] + (centres[:, -1] - centres[:, -2])
+
+
+def _track(kf, tid, x, y, h, vx, vy, aspect=0.5):
+    z = np.array([x, y, aspect, h]) if kf.measurement == "xyah" else np.array([x, y, aspect * h, h])
+    mean, cov = kf.initiate(z)
+    mean[4:6] = vx, vy
+    return Track(tid, mean, cov)
+
+
+def _advance(tracks):
+    """Constant-velocity step of the means (test scaffolding: the scene is scripted, not filtered)."""
+    for t in tracks:
+        t.mean = t.mean.copy()
+        t.mean[0:2] += t.mean[4:6]
+
+
+def _scene(kf, frames=10):
+    """Five tracks recorded for `frames` frames (frames 1..frames):
+
+    1 and 2 walk side by side to the right at 2 px/frame, 30 px apart (boxes 40 wide, 80 tall);
+    3 walks up alone far away; 4 was born at frame frames-2 (3 frames of history); 5 walks left next to 2.
+    """
+    t = {
+        1: _track(kf, 1, 100, 200, 80, 2, 0),
+        2: _track(kf, 2, 130, 200, 80, 2, 0),
+        3: _track(kf, 3, 900, 600, 80, 0, -2),
+        4: _track(kf, 4, 500, 900, 80, 1, 1),
+        5: _track(kf, 5, 140, 240, 80, -2, 0),
+    }
+    return t
+
+
+def _run_history(handler, tracks, frames, born=None, lost_from=None):
+    born = born or {}
+    lost_from = lost_from or {}
+    for f in range(1, frames + 1):
+        live = [tr for tid, tr in tracks.items() if born.get(tid, 1) <= f]
+        obs = [not (tid in lost_from and f >= lost_from[tid]) for tid, tr in tracks.items() if born.get(tid, 1) <= f]
+        handler.record(live, f, obs)
+        if f < frames:
+            _advance(live)
+
+
+def test_scripted_scene_decisions_gmcs_stmp_none():
+    kf = make_kf("xyah")
+    stmp = FakeSTMP()
+    handler = LowQualityHandler(kf, SocialTrackConfig(), stmp=stmp)
+    tr = _scene(kf)
+    _run_history(handler, tr, 10, born={4: 8})
+    _advance(tr.values())  # predict frame 11
+    # frame 11: 2 matched (updated: it speeds up to 3 px/frame), 1, 3, 4, 5 unmatched
+    tr[2].mean[0] += 1.0
+    tr[2].mean[4] = 3.0
+    before = {k: (v.mean.copy(), v.covariance.copy()) for k, v in tr.items()}
+    res = handler.step([tr[1], tr[3], tr[4], tr[5]], [tr[2]], 11)
+
+    # 1: neighbour 2 (D = 31/40, cos = 1 -> S = 1.29 > 0.5) -> GMCS. 5: moves opposite to 2 -> V = 3 -> excluded,
+    # has 10 observed frames -> STMP. 3: no matched track near / alike -> STMP. 4: 3 frames of history -> nothing.
+    np.testing.assert_array_equal(res.gmcs_ids, [1])
+    np.testing.assert_array_equal(res.stmp_ids, [3, 5])
+    np.testing.assert_array_equal(res.none_ids, [4])
+    assert res.counts == {"gmcs": 1, "stmp": 2, "none": 1}
+    assert len(stmp.calls) == 1 and stmp.calls[0][0].shape == (2, 8, 2)  # one batched call
+    # STMP input = the 8 recorded centres of frames 3..10 of tracks 3 and 5; sizes = current [w, h]
+    np.testing.assert_allclose(stmp.calls[0][0][0, :, 1], 600 - 2 * np.arange(2, 10))
+    np.testing.assert_allclose(stmp.calls[0][1], [[40, 80], [40, 80]])
+
+    # GMCS centre of track 1: T^c = prev (118, 200) + (2,0) - prev_vel_2 (2,0) + vel_2 (3,0) = (121, 200)
+    np.testing.assert_allclose(res.gmcs_centres, [[121.0, 200.0]])
+    # track 1 moved towards T^c (its prediction was (120, 200)); untouched tracks are bit-identical
+    assert abs(tr[1].mean[0] - 121.0) < abs(before[1][0][0] - 121.0)
+    assert tr[1].mean[0] > 120.0
+    np.testing.assert_array_equal(tr[4].mean, before[4][0])
+    np.testing.assert_array_equal(tr[4].covariance, before[4][1])
+    np.testing.assert_array_equal(tr[2].mean, before[2][0])
+    assert handler.stats["gmcs"] == 1 and handler.stats["stmp"] == 2 and handler.stats["none"] == 1
+
+
+def test_pseudo_update_is_the_kalman_update_towards_tc_and_keeps_covariance_pd():
+    kf = make_kf("xyah")
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+    tr = _scene(kf)
+    _run_history(handler, tr, 10)
+    _advance(tr.values())
+    tr[2].mean[4] = 3.0
+    m0, P0 = tr[1].mean.copy(), tr[1].covariance.copy()
+    res = handler.step([tr[1]], [tr[2]], 11)
+    tc = res.gmcs_centres[0]
+    # independent reference: textbook KF update with H = [I2 0], R = (2 * h / 20)^2 I (gmcs_noise_scale 2)
+    H = np.zeros((2, 9))
+    H[0, 0] = H[1, 1] = 1.0
+    R = np.eye(2) * (2.0 * m0[3] / 20) ** 2
+    S = H @ P0 @ H.T + R
+    K = P0 @ H.T @ np.linalg.inv(S)
+    np.testing.assert_allclose(tr[1].mean, m0 + K @ (tc - m0[:2]), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(tr[1].covariance, (np.eye(9) - K @ H) @ P0, rtol=1e-9, atol=1e-12)
+    P = tr[1].covariance
+    np.testing.assert_allclose(P, P.T, atol=1e-12)
+    assert np.linalg.eigvalsh(P).min() > 0
+    assert np.trace(P[:2, :2]) < np.trace(P0[:2, :2])  # a position measurement shrinks position variance
+    assert np.linalg.norm(tr[1].mean[:2] - tc) < np.linalg.norm(m0[:2] - tc)
+
+
+def test_keep_covariance_and_group_velocity_options():
+    kf = make_kf("xyah")
+    cfg = SocialTrackConfig(stmp=False, pseudo_update_covariance="keep", gmcs_velocity="group")
+    handler = LowQualityHandler(kf, cfg)
+    tr = _scene(kf)
+    _run_history(handler, tr, 10)
+    _advance(tr.values())
+    tr[2].mean[4] = 3.0
+    P0 = tr[1].covariance.copy()
+    m0 = tr[1].mean.copy()
+    handler.step([tr[1]], [tr[2]], 11)
+    np.testing.assert_array_equal(tr[1].covariance, P0)
+    # group velocity: prev (2, 0) + (3, 0) - (2, 0) = (3, 0)
+    np.testing.assert_allclose(tr[1].mean[4:6], [3.0, 0.0])
+    assert tr[1].mean[0] > m0[0]
+
+
+def test_lost_tracks_roll_stmp_forward_and_max_missed_limits_them():
+    kf = make_kf("xywh")
+    stmp = FakeSTMP()
+    handler = LowQualityHandler(kf, SocialTrackConfig(gmcs=False), stmp=stmp)
+    tr = {3: _track(kf, 3, 900, 600, 80, 0, -2)}
+    _run_history(handler, tr, 10)
+    decisions = []
+    for f in range(11, 16):  # lost from frame 11 on: predicted, STMP-updated, recorded as not observed
+        _advance(tr.values())
+        res = handler.step([tr[3]], [], f)
+        decisions.append(res.n_stmp)
+        handler.record([tr[3]], f, [False])
+    assert decisions == [1, 1, 1, 1, 1]
+    # the last window holds 3 observed and 5 pseudo-updated centres, still gap-free
+    assert stmp.calls[-1][0].shape == (1, 8, 2)
+    # xywh sizes come from mean[2:4]
+    np.testing.assert_allclose(stmp.calls[-1][1], [[40, 80]])
+
+    limited = LowQualityHandler(kf, SocialTrackConfig(gmcs=False, lowq_max_missed=2), stmp=FakeSTMP())
+    tr = {3: _track(kf, 3, 900, 600, 80, 0, -2)}
+    _run_history(limited, tr, 10)
+    got = []
+    for f in range(11, 15):
+        _advance(tr.values())
+        got.append(limited.step([tr[3]], [], f).n_stmp)
+        limited.record([tr[3]], f, [False])
+    assert got == [1, 1, 0, 0]  # missed = 1, 2 -> treated; 3, 4 -> nothing
+
+
+def test_gmcs_off_sends_neighboured_tracks_to_stmp_and_both_off_does_nothing():
+    kf = make_kf()
+    tr = _scene(kf)
+    h = LowQualityHandler(kf, SocialTrackConfig(gmcs=False), stmp=FakeSTMP())
+    _run_history(h, tr, 10)
+    _advance(tr.values())
+    res = h.step([tr[1]], [tr[2]], 11)
+    np.testing.assert_array_equal(res.stmp_ids, [1])
+
+    tr = _scene(kf)
+    h = LowQualityHandler(kf, SocialTrackConfig(gmcs=False, stmp=False))
+    _run_history(h, tr, 10)
+    _advance(tr.values())
+    before = tr[1].mean.copy()
+    res = h.step([tr[1], tr[3]], [tr[2]], 11)
+    np.testing.assert_array_equal(res.none_ids, [1, 3])
+    np.testing.assert_array_equal(tr[1].mean, before)
+
+
+def test_gmcs_matches_the_pure_function_on_a_random_crowd():
+    # the handler's GMCS centres equal GMCS() fed from the recorded previous frame by hand
+    rng = np.random.default_rng(3)
+    kf = make_kf()
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_similarity_threshold=0.3))
+    tracks = [_track(kf, i, *rng.uniform(0, 400, 2), rng.uniform(40, 120), *rng.normal(0, 2, 2)) for i in range(30)]
+    for f in range(1, 4):
+        handler.record(tracks, f, np.ones(30, bool))
+        prev = [t.mean.copy() for t in tracks]
+        for t in tracks:
+            t.mean = t.mean.copy()
+            t.mean[4:6] += rng.normal(0, 0.3, 2)
+            t.mean[0:2] += t.mean[4:6]
+    low, high = tracks[:12], tracks[12:]
+    lp, lsz, lv = box_geometry(np.stack([t.mean for t in low]), "xyah")
+    pp, _, pv = box_geometry(np.stack(prev[:12]), "xyah")
+    hp, _, hv = box_geometry(np.stack([t.mean for t in high]), "xyah")
+    _, _, hpv = box_geometry(np.stack(prev[12:]), "xyah")
+    ref = GMCS(lp, lv, lsz[:, 0], pp, pv, hp, hv, hpv, threshold=0.3, min_speed=0.5, min_distance=0.01)
+    res = handler.step(low, high, 4)
+    np.testing.assert_array_equal(res.gmcs_ids, np.flatnonzero(ref.has_neighbour))
+    np.testing.assert_allclose(res.gmcs_centres, ref.centres[ref.has_neighbour], rtol=1e-12)
+    assert 0 < res.n_gmcs < 12  # the scene exercises both outcomes
+
+
+def test_missing_previous_frame_uses_the_documented_substitutes():
+    # no history at all: T̄_p = T_p - T_v, T̄_v = T_v, T̄^H_v = T^H_v -> T^c = the track's own prediction T_p
+    kf = make_kf()
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+    a, b = _track(kf, 1, 100, 100, 80, 2, 0), _track(kf, 2, 120, 100, 80, 2.5, 0)
+    res = handler.step([a], [b], 1)
+    np.testing.assert_allclose(res.gmcs_centres, [[100.0, 100.0]])
+
+
+def _fake_stmp_module(monkeypatch, loads):
+    mod = types.ModuleType("socialtrack_plugins.social.stmp")
+
+    class STMP:
+        @classmethod
+        def pretrained(cls, name="mot17"):
+            loads.append(name)
+            return FakeSTMP()
+
+    mod.STMP = STMP
+    monkeypatch.setitem(sys.modules, "socialtrack_plugins.social.stmp", mod)
+
+
+def test_stmp_weights_load_lazily_only_when_a_track_needs_them(monkeypatch):
+    loads = []
+    _fake_stmp_module(monkeypatch, loads)
+    kf = make_kf()
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp_weights="uavdt"))
+    tr = {3: _track(kf, 3, 900, 600, 80, 0, -2)}
+    _run_history(handler, tr, 5)  # too short for STMP
+    _advance(tr.values())
+    assert handler.step([tr[3]], [], 6).n_none == 1
+    assert loads == []
+    handler.record([tr[3]], 6, [True])
+    for f in range(7, 9):
+        _advance(tr.values())
+        handler.record([tr[3]], f, [True])
+    _advance(tr.values())
+    assert handler.step([tr[3]], [], 9).n_stmp == 1
+    assert loads == ["uavdt"]
+    _advance(tr.values())
+    handler.record([tr[3]], 9, [False])
+    handler.step([tr[3]], [], 10)
+    assert loads == ["uavdt"]  # loaded once
+
+
+def test_stmp_disabled_never_imports_the_stmp_module():
+    code = (
+        "import sys, numpy as np\n"
+        "from socialtrack_plugins.config import SocialTrackConfig\n"
+        "from socialtrack_plugins.social.handler import LowQualityHandler\n"
+        "class KF:\n"
+        "    measurement = 'xyah'\n"
+        "    def update_position(self, m, P, c, s=1.0): return m, P\n"
+        "h = LowQualityHandler(KF(), SocialTrackConfig(stmp=False))\n"
+        "class T: pass\n"
+        "t = T(); t.track_id = 1; t.mean = np.r_[10., 10., .5, 80., 1., 0., 0., 0., 0.]; t.covariance = np.eye(9)\n"
+        "for f in range(1, 20):\n"
+        "    h.step([t], [], f); h.record([t], f, [f < 12])\n"
+        "assert h.stats['none'] == 19, h.stats\n"
+        "assert 'socialtrack_plugins.social.stmp' not in sys.modules\n"
+        "assert 'torch' not in sys.modules\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+def test_bad_inputs_raise_value_errors():
+    kf = make_kf()
+    h = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+    a = _track(kf, 1, 0, 0, 80, 1, 0)
+    with pytest.raises(ValueError, match="both low and high"):
+        h.step([a], [a], 1)
+    bad = Track(2, np.zeros(8), np.eye(8))
+    with pytest.raises(ValueError, match="mean"):
+        h.step([bad], [], 1)
+    with pytest.raises(ValueError, match="frame_id"):
+        h.step([a], [], 1.0)
+    with pytest.raises(ValueError, match="observed"):
+        h.record([a], 1, [True, False])
+    with pytest.raises(ValueError, match="kf"):
+        LowQualityHandler(object(), SocialTrackConfig())
+    with pytest.raises(ValueError, match="stmp"):
+        LowQualityHandler(kf, SocialTrackConfig(), stmp=object())
+    with pytest.raises(ValueError, match="lowq_max_missed"):
+        SocialTrackConfig(lowq_max_missed=-1)
+    with pytest.raises(ValueError, match="pseudo_update_covariance"):
+        SocialTrackConfig(pseudo_update_covariance="shrink")
+
+
+def test_reset_clears_history_and_empty_low_is_a_no_op():
+    kf = make_kf()
+    h = LowQualityHandler(kf, SocialTrackConfig(), stmp=FakeSTMP())
+    tr = _scene(kf)
+    _run_history(h, tr, 10)
+    assert len(h.history) == 5
+    h.reset()
+    assert len(h.history) == 0
+    res = h.step([], list(tr.values()), 11)
+    assert res.counts == {"gmcs": 0, "stmp": 0, "none": 0}
+    assert h.ordering == "before_second"
