@@ -1,0 +1,434 @@
+"""SocialTrack plug-ins for the official ByteTrack and BoT-SORT code layouts.
+
+Hosts (neither repository is installable; the user has its source on ``sys.path``):
+
+* official ByteTrack, ``yolox.tracker.byte_tracker`` (ifzhang/ByteTrack): ``STrack`` with the class attribute
+  ``shared_kalman`` used by the static ``STrack.multi_predict``; ``BYTETracker(args, frame_rate=30)`` with
+  ``kalman_filter`` (used for initiate / update through ``track.kalman_filter``) and an inline
+  ``update(output_results, img_info, img_size)``; xyah state.
+* official BoT-SORT, ``tracker.bot_sort`` (NirAharon/BoT-SORT): the same plus the static ``STrack.multi_gmc``
+  (camera motion, an 8x8 ``kron(I4, R)``) and ``BoTSORT(args, frame_rate=30)`` with ``update(output_results, img)``;
+  xywh state.
+
+Seams (decided here, because ``update()`` is one inline function with no hook):
+
+1. ``patch_module(module)`` — process-wide but behaviour-neutral for unpatched trackers:
+
+   * ``STrack.multi_predict`` becomes a dispatcher: tracks whose mean has 9 states (made by a patched tracker's
+     VACKF) are predicted in one batch per filter instance with ``track.kalman_filter.multi_predict`` (Eq. 1-3),
+     after the host's zeroing of the size velocity of non-Tracked tracks (index 7 for ByteTrack, 6 and 7 for
+     BoT-SORT); every other track goes to the original ``multi_predict`` (and so to ``STrack.shared_kalman``).
+     ``STrack.shared_kalman`` itself is left alone: replacing it would hand 8-state tracks of unpatched trackers to
+     a 9-state filter.
+   * BoT-SORT: ``STrack.multi_gmc`` becomes a dispatcher the same way; 9-state tracks go to
+     ``socialtrack_plugins.motion.camera_motion`` (``kron(I4, R)`` on the host's 8 states, acceleration scaled by the speed factor),
+     8-state tracks to the original.
+   * the module's global ``matching`` (the only name through which ``update()`` reaches the association
+     functions) becomes a proxy that forwards every attribute to the real ``matching`` module. Outside a patched
+     tracker's ``update()`` the proxy only forwards.
+
+2. ``patch(tracker)`` — per instance: ``tracker.kalman_filter`` becomes the VACKF (so new tracks are 9-state) and
+   ``tracker.update`` (an instance attribute) wraps the class's ``update``. While it runs, the ``matching`` proxy
+   follows the official call order, which is the same in both repositories:
+
+   ``iou_distance(strack_pool, detections)``  (1st association)  ->  ``linear_assignment(...)`` giving
+   ``matches, u_track`` -> the host applies the first-stage updates -> ``iou_distance(r_tracked_stracks,
+   detections_second)`` (2nd association) -> ``linear_assignment`` -> ``iou_distance(unconfirmed, ...)``.
+
+   The GMCS / STMP pseudo-update (paper Algorithm 1) runs at the start of the 2nd ``iou_distance`` call with
+   ``low = [strack_pool[i] for i in u_track]`` (Tracked and Lost) and ``high`` = the first-stage matches, already
+   updated — i.e. after the first association and before the second, so the second association sees the
+   compensated boxes (``config.ordering == "before_second"``). With ``"after_second"`` it runs at the 3rd
+   ``iou_distance`` call (unconfirmed tracks) for the low tracks the second stage did not match either. The
+   wrapper checks that the 2nd call's tracks are a subset of ``low`` and that all three calls happened; if the
+   host's call order differs it raises ``RuntimeError`` instead of patching the wrong place. After the host's
+   update it records every live track for STMP's history.
+
+Known host traits that stay as they are: ``BaseTrack._count`` is a process-global id counter (BoT-SORT clears it
+in every ``BoTSORT.__init__``), the official trackers have no ``reset()`` (the official evaluators build a new
+tracker per sequence — patch each new one), and both repositories use ``np.float``, removed in NumPy >= 1.24
+(``np.float = float`` before importing them).
+"""
+from __future__ import annotations
+
+import contextvars
+import importlib
+import sys
+import types
+import weakref
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from socialtrack_plugins.adapters._common import (
+    SocialTrackState,
+    attach_state,
+    build_handler,
+    build_kf,
+    check_repatch,
+    detach_state,
+    get_state,
+    kf_mode,
+    observed_mask,
+    resolve_config,
+    settings_key,
+)
+
+__all__ = ["patch", "unpatch", "patch_module", "unpatch_module", "UnsupportedHostError", "FLAVOURS"]
+
+_MARK = "_socialtrack_module_patch"
+
+
+class UnsupportedHostError(TypeError, ValueError):
+    """The object is not an official ByteTrack ``BYTETracker`` / BoT-SORT ``BoTSORT`` (or the module lacks the
+    layout this adapter relies on)."""
+
+
+@dataclass(frozen=True)
+class _Flavour:
+    name: str
+    tracker_class: str
+    measurement: str
+    zero_on_lost: tuple
+    has_multi_gmc: bool
+
+
+FLAVOURS = {
+    "bytetrack": _Flavour("bytetrack", "BYTETracker", "xyah", (7,), False),
+    "botsort": _Flavour("botsort", "BoTSORT", "xywh", (6, 7), True),
+}
+
+
+@dataclass(eq=False)
+class _ModulePatch:
+    module: types.ModuleType
+    flavour: _Flavour
+    multi_predict: Callable
+    multi_gmc: Callable | None
+    matching: Any
+    trackers: "weakref.WeakSet" = field(default_factory=weakref.WeakSet)
+
+
+# the update() in progress on this thread / task, if it belongs to a patched tracker (None elsewhere)
+_SESSION: contextvars.ContextVar = contextvars.ContextVar("socialtrack_official_update", default=None)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# module level
+# ---------------------------------------------------------------------------------------------------------------
+def _as_module(module: Any) -> types.ModuleType:
+    if isinstance(module, str):
+        return importlib.import_module(module)
+    if not isinstance(module, types.ModuleType):
+        raise UnsupportedHostError(f"patch_module needs a module or a module name; got {type(module).__name__}")
+    return module
+
+
+def _module_flavour(module: types.ModuleType) -> _Flavour:
+    name = module.__name__
+    if name.startswith(("ultralytics", "boxmot")):
+        raise UnsupportedHostError(
+            f"{name} is not an official ByteTrack / BoT-SORT module; use socialtrack_plugins.adapters."
+            f"{name.split('.')[0]} instead"
+        )
+    if isinstance(getattr(module, "BoTSORT", None), type):
+        flavour = FLAVOURS["botsort"]
+    elif isinstance(getattr(module, "BYTETracker", None), type):
+        flavour = FLAVOURS["bytetrack"]
+    else:
+        raise UnsupportedHostError(
+            f"module {name} defines neither BYTETracker (official ByteTrack, yolox.tracker.byte_tracker) nor "
+            "BoTSORT (official BoT-SORT, tracker.bot_sort)"
+        )
+    needed = ["STrack", "STrack.multi_predict", "matching", "matching.iou_distance", "matching.linear_assignment"]
+    if flavour.has_multi_gmc:
+        needed.append("STrack.multi_gmc")
+    for dotted in needed:
+        obj: Any = module
+        for part in dotted.split("."):
+            obj = getattr(obj, part, None)
+        if obj is None:
+            raise UnsupportedHostError(f"module {name} lacks {dotted}, which the official {flavour.name} layout has")
+    return flavour
+
+
+def _static_function(cls: type, name: str) -> Callable:
+    raw = cls.__dict__.get(name)
+    if isinstance(raw, staticmethod):
+        return raw.__func__
+    return getattr(cls, name)
+
+
+def patch_module(module: Any) -> _ModulePatch:
+    """Install the dispatchers and the ``matching`` proxy in an official tracker module (idempotent).
+
+    ``module``: the module object or its name (``"yolox.tracker.byte_tracker"``, ``"tracker.bot_sort"``).
+    Behaviour-neutral for trackers that are not patched (see the module docstring). Returns the patch record.
+    """
+    module = _as_module(module)
+    existing = module.__dict__.get(_MARK)
+    if isinstance(existing, _ModulePatch):
+        return existing
+    flavour = _module_flavour(module)
+    strack = module.STrack
+    record = _ModulePatch(
+        module=module,
+        flavour=flavour,
+        multi_predict=_static_function(strack, "multi_predict"),
+        multi_gmc=_static_function(strack, "multi_gmc") if flavour.has_multi_gmc else None,
+        matching=module.matching,
+    )
+    strack.multi_predict = staticmethod(_make_predict_dispatch(record))
+    if flavour.has_multi_gmc:
+        strack.multi_gmc = staticmethod(_make_gmc_dispatch(record))
+    module.matching = _MatchingProxy(record)
+    setattr(module, _MARK, record)
+    return record
+
+
+def unpatch_module(module: Any) -> None:
+    """Restore ``STrack.multi_predict`` / ``multi_gmc`` and ``matching``. ``ValueError`` while patched trackers of
+    this module are alive (unpatch them first); a no-op on a module that is not patched."""
+    module = _as_module(module)
+    record = module.__dict__.get(_MARK)
+    if not isinstance(record, _ModulePatch):
+        return
+    alive = [t for t in record.trackers if get_state(t) is not None]
+    if alive:
+        raise ValueError(f"{len(alive)} patched tracker(s) of {module.__name__} still alive; unpatch them first")
+    module.STrack.multi_predict = staticmethod(record.multi_predict)
+    if record.multi_gmc is not None:
+        module.STrack.multi_gmc = staticmethod(record.multi_gmc)
+    module.matching = record.matching
+    delattr(module, _MARK)
+
+
+def _split_nine(stracks) -> tuple[list, list]:
+    nine, other = [], []
+    for t in stracks:
+        (nine if np.shape(t.mean) == (9,) else other).append(t)
+    return nine, other
+
+
+def _make_predict_dispatch(record: _ModulePatch) -> Callable:
+    tracked = getattr(getattr(record.module, "TrackState", None), "Tracked", 1)
+    zero = list(record.flavour.zero_on_lost)
+    original = record.multi_predict
+
+    def multi_predict(stracks):
+        """STrack.multi_predict patched by socialtrack_plugins: 9-state tracks -> their VACKF, others -> host."""
+        if len(stracks) == 0:
+            return
+        nine, other = _split_nine(stracks)
+        if other:
+            original(other)
+        groups: dict[int, list] = {}
+        for t in nine:
+            groups.setdefault(id(t.kalman_filter), []).append(t)
+        for group in groups.values():
+            kf = group[0].kalman_filter
+            means = np.asarray([t.mean for t in group], dtype=np.float64)
+            covs = np.asarray([t.covariance for t in group], dtype=np.float64)
+            lost = np.fromiter((t.state != tracked for t in group), dtype=bool, count=len(group))
+            means[np.ix_(lost, zero)] = 0.0  # host: size velocity of non-Tracked tracks zeroed before predict
+            means, covs = kf.multi_predict(means, covs)
+            for t, m, c in zip(group, means, covs):
+                t.mean, t.covariance = m, c
+
+    return multi_predict
+
+
+def _make_gmc_dispatch(record: _ModulePatch) -> Callable:
+    original = record.multi_gmc
+
+    def multi_gmc(stracks, H=np.eye(2, 3)):
+        """STrack.multi_gmc patched by socialtrack_plugins: 9-state tracks -> 9-state camera motion."""
+        if len(stracks) == 0:
+            return
+        nine, other = _split_nine(stracks)
+        if other:
+            original(other, H)
+        if nine:
+            from socialtrack_plugins.motion import camera_motion
+
+            means = np.asarray([t.mean for t in nine], dtype=np.float64)
+            covs = np.asarray([t.covariance for t in nine], dtype=np.float64)
+            means, covs = camera_motion(means, covs, np.asarray(H, dtype=np.float64))
+            for t, m, c in zip(nine, means, covs):
+                t.mean, t.covariance = m, c
+
+    return multi_gmc
+
+
+class _MatchingProxy:
+    """Stands in for the tracker module's ``matching``; forwards everything, observes two functions."""
+
+    def __init__(self, record: _ModulePatch) -> None:
+        self._record = record
+        self._real = record.matching
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._real, name)
+
+    def __repr__(self) -> str:
+        return f"<socialtrack_plugins proxy for {self._real!r}>"
+
+    def iou_distance(self, atracks, btracks):
+        session = _SESSION.get()
+        if session is not None and session.record is self._record:
+            session.before_iou(atracks)
+        return self._real.iou_distance(atracks, btracks)
+
+    def linear_assignment(self, cost_matrix, thresh):
+        result = self._real.linear_assignment(cost_matrix, thresh)
+        session = _SESSION.get()
+        if session is not None and session.record is self._record:
+            session.after_assignment(result)
+        return result
+
+
+class _UpdateSession:
+    """Follows one official ``update()`` through its matching calls (see the module docstring)."""
+
+    def __init__(self, tracker: Any, state: SocialTrackState, record: _ModulePatch) -> None:
+        self.tracker = tracker
+        self.state = state
+        self.record = record
+        self.stage = 0
+        self.pool: list = []
+        self.low: list = []
+        self.high: list = []
+
+    def before_iou(self, atracks) -> None:
+        if self.stage == 0:  # first association: iou_distance(strack_pool, detections)
+            self.pool = list(atracks)
+            self.stage = 1
+        elif self.stage == 2:  # second association: iou_distance(r_tracked_stracks, detections_second)
+            low_ids = {id(t) for t in self.low}
+            if not all(id(t) in low_ids for t in atracks):
+                raise RuntimeError(
+                    "official update(): the second iou_distance call got tracks that were matched in the first "
+                    "association; this module's update() does not follow the ByteTrack / BoT-SORT call order "
+                    "the socialtrack adapter relies on"
+                )
+            if self.state.config.ordering == "before_second":
+                self.state.step(self.low, self.high, self.tracker.frame_id)
+            self.stage = 3
+        elif self.stage == 4:  # unconfirmed tracks: iou_distance(unconfirmed, detections)
+            if self.state.config.ordering == "after_second":
+                frame = self.tracker.frame_id
+                still = [t for t in self.low if t.frame_id != frame]  # frame_id stamped by update / re_activate
+                self.state.step(still, self.high, frame)
+            self.stage = 5
+
+    def after_assignment(self, result) -> None:
+        if self.stage == 1:
+            matches, u_track = np.asarray(result[0]).reshape(-1, 2), np.asarray(result[1], dtype=np.int64)
+            self.low = [self.pool[i] for i in u_track.tolist()]
+            self.high = [self.pool[i] for i in matches[:, 0].astype(np.int64).tolist()]
+            self.stage = 2
+        elif self.stage == 3:
+            self.stage = 4
+
+    def finish(self) -> None:
+        if self.stage < 5:
+            raise RuntimeError(
+                f"official update() made an unexpected sequence of matching calls (reached stage {self.stage} of "
+                "5); the socialtrack seam after the first association was not found"
+            )
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# tracker level
+# ---------------------------------------------------------------------------------------------------------------
+def _host_module(tracker: Any) -> tuple[types.ModuleType, _Flavour]:
+    for cls in type(tracker).__mro__:
+        if cls.__name__ not in ("BYTETracker", "BoTSORT"):
+            continue
+        module = sys.modules.get(cls.__module__)
+        if module is not None and getattr(module, cls.__name__, None) is cls:
+            flavour = _module_flavour(module)
+            if flavour.tracker_class == cls.__name__:
+                return module, flavour
+    cls = type(tracker)
+    raise UnsupportedHostError(
+        f"official adapter: {cls.__module__}.{cls.__qualname__} is not an official ByteTrack BYTETracker "
+        "(yolox.tracker.byte_tracker) or BoT-SORT BoTSORT (tracker.bot_sort)"
+    )
+
+
+def _patched_update(self, *args, **kwargs):
+    state = get_state(self)
+    record: _ModulePatch = state.saved["module_patch"]
+    session = _UpdateSession(self, state, record)
+    token = _SESSION.set(session)
+    try:
+        out = state.saved["host_update"](self, *args, **kwargs)
+    finally:
+        _SESSION.reset(token)
+    session.finish()
+    live = list(self.tracked_stracks) + list(self.lost_stracks)
+    state.record(live, self.frame_id, observed_mask(live, self.frame_id))
+    return out
+
+
+def patch(
+    tracker: Any,
+    vackf: bool | None = None,
+    gmcs: bool | None = None,
+    stmp: bool | None = None,
+    config: Any = None,
+    *,
+    adaptive: bool | None = None,
+    stmp_model: Any = None,
+) -> Any:
+    """Patch one official ``BYTETracker`` / ``BoTSORT`` in place and return it (``patch_module`` runs first).
+
+    Keywords as for every adapter: ``config`` (``SocialTrackConfig`` / dict / YAML path / ``None``), ``vackf`` /
+    ``gmcs`` / ``stmp`` (``None`` keeps the config's toggle), ``adaptive`` (``False``: VACKF in linear mode, the
+    host KF in the 9-state layout), ``stmp_model`` (an STMP predictor instead of ``STMP.pretrained(config.
+    stmp_weights)``). The tracker must be fresh (no ``update`` yet). Patching twice with the same
+    settings is a no-op; different settings raise ``ValueError``.
+    """
+    module, flavour = _host_module(tracker)
+    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    mode = kf_mode(cfg, adaptive)
+    if check_repatch(tracker, settings_key(cfg, mode)):
+        return tracker
+    if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks:
+        raise ValueError(
+            f"{type(tracker).__name__} has already run {tracker.frame_id} frame(s); patch a freshly built tracker "
+            "(existing tracks hold the host's 8-state means)"
+        )
+    record = patch_module(module)
+    kf = None if mode == "host" else build_kf(flavour.measurement, cfg, mode)
+    state = SocialTrackState(
+        config=cfg, mode=mode, host=f"official.{flavour.tracker_class}", kf=kf,
+        handler=build_handler(kf, cfg, stmp=stmp_model),
+    )
+    state.saved.update(
+        module_patch=record, host_update=type(tracker).update, kalman_filter=tracker.kalman_filter
+    )
+    attach_state(tracker, state)
+    if kf is not None:
+        tracker.kalman_filter = kf
+    tracker.update = types.MethodType(_patched_update, tracker)
+    record.trackers.add(tracker)
+    return tracker
+
+
+def unpatch(tracker: Any) -> Any:
+    """Undo ``patch``: the host's ``update`` and Kalman filter come back. If the tracker has run, its pools are
+    emptied and ``frame_id`` set to 0 (the official trackers have no ``reset()``; their 9-state tracks cannot be
+    continued by the host filter), i.e. it behaves like a freshly built tracker (ids continue from the host's global
+    counter, as for any new official tracker). ``ValueError`` if not patched. The module stays patched
+    (behaviour-neutral); ``unpatch_module`` removes that too."""
+    state = detach_state(tracker)
+    tracker.__dict__.pop("update", None)
+    tracker.kalman_filter = state.saved["kalman_filter"]
+    state.saved["module_patch"].trackers.discard(tracker)
+    if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks or tracker.removed_stracks:
+        tracker.tracked_stracks, tracker.lost_stracks, tracker.removed_stracks = [], [], []
+        tracker.frame_id = 0
+    return tracker

@@ -1,0 +1,396 @@
+"""SocialTrack plug-ins for the ultralytics trackers (``ultralytics.trackers``, studied at 8.4.190).
+
+Two subclasses, each overriding only the host's own seams (no host method body is copied — ultralytics is
+AGPL-3.0; this module calls ``super()`` for everything the host already does):
+
+=================================  ===========================================================================
+host seam (``byte_tracker.py``)    what the subclass does
+=================================  ===========================================================================
+``get_kalmanfilter()`` (:516)      returns the tracker's VACKF (paper §3.C, Eq. 1-6) — called by ``__init__``
+                                   and ``reset()``, so the filter survives ``reset()``.
+``multi_predict(tracks)`` (:534)   batched ``VACKF.multi_predict`` on this tracker's pool. The host routes this
+                                   through the class attribute ``STrack.shared_kalman`` / ``BOTrack.
+                                   shared_kalman``, which every tracker in the process shares; it is never
+                                   touched here, so unpatched trackers keep working beside patched ones.
+``_pre_first_associate`` (:375)    BOTSORT only: the host's camera-motion step (``utils/stracks.py:145``
+                                   ``multi_gmc``) hard-codes an 8x8 transform; for 9-state means this applies
+                                   ``socialtrack_plugins.motion.camera_motion(..., sizes="abs")``, the same
+                                   map on the 8 host states (|R| for the extents, as the host) plus the
+                                   acceleration's speed scaling.
+``_post_first_association`` (:401) the paper's seam (Algorithm 1): tracks left unmatched by the first,
+                                   high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
+                                   before the second association (``config.ordering == "before_second"``).
+``_second_association`` (:438)     with ``ordering == "after_second"`` the pseudo-update runs here instead, for
+                                   the tracks the second association did not match either.
+``update`` / ``reset``             ``update`` refuses OBB input and, after the host's update, records every live
+                                   track's state for STMP's history; ``reset`` clears that history.
+=================================  ===========================================================================
+
+State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for
+``BOTSORT``), acceleration at index 8, so every host index (``mean[:4]``, ``mean[6]``, ``mean[7]``,
+``cov[:4, :4]``) keeps its meaning and no ``STrack`` override is needed.
+
+Use::
+
+    from socialtrack_plugins.adapters.ultralytics import tracker_yaml
+    model.track(source, tracker=tracker_yaml("bytetrack"))      # or "botsort"
+
+or patch a tracker you built yourself: ``patch(BYTETracker(args))``. The shipped YAMLs carry the host keys plus a
+``socialtrack:`` section with every ``SocialTrackConfig`` field.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from socialtrack_plugins.motion import camera_motion
+from socialtrack_plugins.adapters._common import (
+    SocialTrackState,
+    attach_state,
+    build_handler,
+    build_kf,
+    check_repatch,
+    detach_state,
+    get_state,
+    kf_mode,
+    observed_mask,
+    resolve_config,
+    settings_key,
+)
+
+from ultralytics.trackers.basetrack import TrackState
+from ultralytics.trackers.bot_sort import BOTSORT
+from ultralytics.trackers.byte_tracker import BYTETracker
+
+__all__ = [
+    "SocialBYTETracker",
+    "SocialBOTSORT",
+    "patch",
+    "unpatch",
+    "register",
+    "unregister",
+    "tracker_yaml",
+    "TRACKER_TYPES",
+    "UnsupportedHostError",
+]
+
+LOGGER = logging.getLogger(__name__)
+_CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+TRACKER_TYPES = {"socialbytetrack": "socialbytetrack.yaml", "socialbotsort": "socialbotsort.yaml"}
+_YAML_ALIASES = {
+    "bytetrack": "socialbytetrack",
+    "socialbytetrack": "socialbytetrack",
+    "botsort": "socialbotsort",
+    "socialbotsort": "socialbotsort",
+}
+
+
+class UnsupportedHostError(TypeError, ValueError):
+    """The object is not an ultralytics ``BYTETracker`` / ``BOTSORT`` (or a user subclass of them)."""
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the mixin holding every override
+# ---------------------------------------------------------------------------------------------------------------
+class _SocialMixin:
+    """Overrides shared by ``SocialBYTETracker`` and ``SocialBOTSORT`` (see the module table)."""
+
+    _st_measurement = "xyah"  # state layout of the host filter
+    _st_zero_on_lost = (7,)  # velocity entries the host zeroes for non-Tracked tracks before predicting
+    _st_host_class: type = BYTETracker
+
+    def __init__(
+        self,
+        args: Any,
+        *,
+        config: Any = None,
+        vackf: bool | None = None,
+        gmcs: bool | None = None,
+        stmp: bool | None = None,
+        adaptive: bool | None = None,
+        stmp_model: Any = None,
+    ) -> None:
+        """``args`` as for the host (a namespace of the tracker YAML). ``config`` defaults to ``args.socialtrack``
+        (the ``socialtrack:`` section of a shipped YAML), else ``SocialTrackConfig()``; the keywords override it.
+        ``stmp_model``: an STMP predictor to use instead of ``STMP.pretrained(config.stmp_weights)``."""
+        if config is None:
+            config = getattr(args, "socialtrack", None)
+        cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+        state = _new_state(cfg, kf_mode(cfg, adaptive), self._st_measurement, self._st_host_class, stmp_model)
+        state.saved["class"] = self._st_host_class
+        attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
+        super().__init__(args)
+
+    # -- host seams ------------------------------------------------------------------------------------------
+    def get_kalmanfilter(self):
+        state = get_state(self)
+        if state is None or state.kf is None:
+            return super().get_kalmanfilter()
+        return state.kf
+
+    def multi_predict(self, tracks: list) -> None:
+        """Batched VACKF predict over this tracker's pool (Eq. 1-3); host behaviour when the host filter is kept."""
+        state = get_state(self)
+        if state is None or state.kf is None:
+            return super().multi_predict(tracks)
+        if not tracks:
+            return None
+        means = np.asarray([t.mean for t in tracks], dtype=np.float64)
+        covs = np.asarray([t.covariance for t in tracks], dtype=np.float64)
+        _check_state_shape(means, covs, type(self).__name__)
+        lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), dtype=bool, count=len(tracks))
+        # host convention (byte_tracker.py:95-97, bot_sort.py:114-117): size velocities of tracks that are not
+        # Tracked are zeroed before predicting, so a lost box keeps its size
+        means[np.ix_(lost, list(self._st_zero_on_lost))] = 0.0
+        means, covs = state.kf.multi_predict(means, covs)
+        for t, m, c in zip(tracks, means, covs):
+            t.mean, t.covariance = m, c
+        return None
+
+    def _post_first_association(self, strack_pool, detections, u_track, u_detection, activated, refind):
+        u_track, u_detection = super()._post_first_association(
+            strack_pool, detections, u_track, u_detection, activated, refind
+        )
+        state = get_state(self)
+        if state is not None and state.handler is not None:
+            low = [strack_pool[i] for i in u_track]
+            high = list(activated) + list(refind)  # only first-stage matches so far, already KF-updated
+            state.saved["first_stage"] = (low, high)
+            if state.config.ordering == "before_second":
+                state.step(low, high, self.frame_id)
+        return u_track, u_detection
+
+    def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost):
+        super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
+        state = get_state(self)
+        if state is not None and state.handler is not None and state.config.ordering == "after_second":
+            low, high = state.saved.pop("first_stage", ([], []))
+            still = [t for t in low if t.frame_id != self.frame_id]  # frame_id is stamped by update/re_activate
+            state.step(still, high, self.frame_id)
+
+    def update(self, results, img=None, feats=None, **kwargs):
+        if hasattr(results, "xywhr"):
+            raise ValueError(
+                f"{type(self).__name__}: oriented boxes (OBB results with 'xywhr') are not supported by the "
+                "SocialTrack plug-ins (VACKF, GMCS and STMP model axis-aligned boxes); use the host tracker"
+            )
+        out = super().update(results, img, feats, **kwargs)
+        state = get_state(self)
+        if state is not None:
+            state.saved.pop("first_stage", None)
+            live = list(self.tracked_stracks) + list(self.lost_stracks)
+            state.record(live, self.frame_id, observed_mask(live, self.frame_id))
+        return out
+
+    def reset(self) -> None:
+        super().reset()  # host reset calls get_kalmanfilter() -> the same (stateless) VACKF
+        state = get_state(self)
+        if state is not None:
+            state.reset()
+
+
+class _SocialBotMixin(_SocialMixin):
+    _st_measurement = "xywh"
+    _st_zero_on_lost = (6, 7)
+    _st_host_class = BOTSORT
+
+    def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
+        state = get_state(self)
+        if state is None or state.kf is None:
+            return super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        gmc = getattr(self, "gmc", None)
+        if gmc is None or gmc.method is None or img is None:  # same conditions as the host (:379)
+            return None
+        try:
+            warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
+        except Exception as exc:  # the host falls back to the identity as well (:380-384)
+            LOGGER.warning("GMC failed, using the identity warp: %s", exc)
+            warp = np.eye(2, 3)
+        for tracks in (strack_pool, unconfirmed):
+            if not tracks:
+                continue
+            means = np.asarray([t.mean for t in tracks], dtype=np.float64)
+            covs = np.asarray([t.covariance for t in tracks], dtype=np.float64)
+            _check_state_shape(means, covs, type(self).__name__)
+            # ultralytics' multi_gmc maps extents with |R| (utils/stracks.py:170): sizes="abs"
+            means, covs = camera_motion(means, covs, warp, sizes="abs")
+            for t, m, c in zip(tracks, means, covs):
+                t.mean, t.covariance = m, c
+        return None
+
+
+class SocialBYTETracker(_SocialMixin, BYTETracker):
+    """ultralytics ``BYTETracker`` with VACKF + GMCS + STMP (xyah state, acceleration at index 8).
+
+    ``SocialBYTETracker(args, *, config=None, vackf=None, gmcs=None, stmp=None, adaptive=None)``; ``args`` is the
+    host's YAML namespace. ``tracker.socialtrack`` holds ``.config``, ``.handler``, ``.stats``.
+    """
+
+
+class SocialBOTSORT(_SocialBotMixin, BOTSORT):
+    """ultralytics ``BOTSORT`` with VACKF + GMCS + STMP (xywh state, acceleration at index 8) and 9-state camera
+    motion. Same constructor as ``SocialBYTETracker``."""
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# patch / unpatch on existing instances
+# ---------------------------------------------------------------------------------------------------------------
+def _check_state_shape(means: np.ndarray, covs: np.ndarray, who: str) -> None:
+    if means.ndim != 2 or means.shape[1] != 9 or covs.shape[1:] != (9, 9):
+        raise ValueError(
+            f"{who}: expected 9-state tracks (VACKF), got means {means.shape}; tracks created before patch() "
+            "cannot be continued - patch a fresh tracker or call reset()"
+        )
+
+
+def _new_state(cfg, mode: str, measurement: str, host_class: type, stmp_model: Any = None) -> SocialTrackState:
+    kf = None if mode == "host" else build_kf(measurement, cfg, mode)
+    return SocialTrackState(
+        config=cfg,
+        mode=mode,
+        host=f"ultralytics.{host_class.__name__}",
+        kf=kf,
+        handler=build_handler(kf, cfg, stmp=stmp_model),
+    )
+
+
+def _host_base(tracker: Any) -> type:
+    """``BYTETracker`` or ``BOTSORT`` for a supported tracker, else ``UnsupportedHostError``."""
+    cls = type(tracker)
+    if not isinstance(tracker, BYTETracker):
+        raise UnsupportedHostError(
+            f"ultralytics adapter: {cls.__module__}.{cls.__qualname__} is not an ultralytics BYTETracker or BOTSORT"
+        )
+    allowed = {BYTETracker, BOTSORT, SocialBYTETracker, SocialBOTSORT}
+    foreign = [
+        c for c in cls.__mro__
+        if c.__module__.startswith("ultralytics.") and c not in allowed and c is not object
+    ]
+    if foreign:
+        # FASTTracker, OCSORT, DeepOCSORT subclass BYTETracker with their own flows; their seams differ
+        raise UnsupportedHostError(
+            f"ultralytics adapter: {cls.__qualname__} (via {foreign[0].__qualname__}) is not supported; "
+            "supported hosts are BYTETracker and BOTSORT"
+        )
+    return BOTSORT if isinstance(tracker, BOTSORT) else BYTETracker
+
+
+@functools.lru_cache(maxsize=None)
+def _social_class_for(cls: type) -> type:
+    if issubclass(cls, _SocialMixin):
+        return cls
+    if cls is BYTETracker:
+        return SocialBYTETracker
+    if cls is BOTSORT:
+        return SocialBOTSORT
+    mixin = _SocialBotMixin if issubclass(cls, BOTSORT) else _SocialMixin
+    return type(f"Social{cls.__name__}", (mixin, cls), {"__module__": __name__, "__doc__": cls.__doc__})
+
+
+def patch(
+    tracker: Any,
+    vackf: bool | None = None,
+    gmcs: bool | None = None,
+    stmp: bool | None = None,
+    config: Any = None,
+    *,
+    adaptive: bool | None = None,
+    stmp_model: Any = None,
+) -> Any:
+    """Patch one ultralytics ``BYTETracker`` / ``BOTSORT`` instance in place and return it.
+
+    ``config``: ``SocialTrackConfig``, dict, YAML path or ``None`` (then ``tracker.args.socialtrack`` if the tracker
+    YAML has that section, else defaults). ``vackf`` / ``gmcs`` / ``stmp``: ``None`` keeps the config's toggle,
+    ``True`` / ``False`` overrides it. ``adaptive``: ``False`` forces VACKF's linear mode (the host KF in 9-state
+    layout; for equivalence checks), ``True`` forces VACKF even when ``vackf`` is off. ``stmp_model``: an STMP
+    predictor (``predict(centres, sizes)``, ``history_length``) instead of ``STMP.pretrained(config.stmp_weights)``.
+
+    The tracker must be fresh (before its first ``update`` or right after ``reset()``): tracks created by the host
+    filter carry 8-state means. Only this instance changes (its class becomes the matching ``Social*`` subclass);
+    ``STrack.shared_kalman`` and every other tracker are untouched. Patching twice with the same settings is a
+    no-op; with different settings it raises ``ValueError`` (``unpatch`` first). OBB input is refused at
+    ``update``.
+    """
+    base = _host_base(tracker)
+    if config is None and get_state(tracker) is None:
+        config = getattr(getattr(tracker, "args", None), "socialtrack", None)
+    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    mode = kf_mode(cfg, adaptive)
+    if check_repatch(tracker, settings_key(cfg, mode)):
+        return tracker
+    if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks:
+        raise ValueError(
+            f"{type(tracker).__name__} has already run {tracker.frame_id} frame(s); patch a fresh tracker or call "
+            "tracker.reset() first (existing tracks hold the host's 8-state means)"
+        )
+    measurement = "xywh" if base is BOTSORT else "xyah"
+    state = _new_state(cfg, mode, measurement, base, stmp_model)
+    state.saved["class"] = type(tracker)
+    attach_state(tracker, state)
+    tracker.__class__ = _social_class_for(type(tracker))
+    tracker.kalman_filter = tracker.get_kalmanfilter()
+    return tracker
+
+
+def unpatch(tracker: Any) -> Any:
+    """Undo ``patch`` (or turn a ``Social*`` tracker into its host class) and ``reset()`` the tracker.
+
+    The reset is needed because live tracks hold 9-state means that the host's filter cannot continue; the tracker
+    then behaves exactly like a freshly built host tracker. ``ValueError`` if the tracker is not patched.
+    """
+    state = detach_state(tracker)
+    tracker.__class__ = state.saved["class"]
+    tracker.reset()  # host reset: fresh host Kalman filter, empty pools, ids from 1
+    return tracker
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# TRACKER_MAP registration and shipped YAMLs
+# ---------------------------------------------------------------------------------------------------------------
+def _tracker_map() -> dict:
+    from ultralytics.trackers.track import TRACKER_MAP
+
+    return TRACKER_MAP
+
+
+def register() -> None:
+    """Add ``"socialbytetrack"`` and ``"socialbotsort"`` to ultralytics' ``TRACKER_MAP`` (idempotent).
+
+    ``model.track(..., tracker=yaml)`` looks ``tracker_type`` up in that dict at call time
+    (``ultralytics/trackers/track.py:59,90``), so a YAML with ``tracker_type: socialbytetrack`` then builds a
+    ``SocialBYTETracker``. The stock ``"bytetrack"`` / ``"botsort"`` entries are not touched. Note that the host
+    wires its ``model: auto`` ReID feature hook only for the names ``botsort`` / ``tracktrack`` / ``deepocsort``
+    (``track.py:69``), so ``with_reid: True`` with ``model: auto`` is not wired for ``socialbotsort``.
+    """
+    tmap = _tracker_map()
+    for name, cls in (("socialbytetrack", SocialBYTETracker), ("socialbotsort", SocialBOTSORT)):
+        current = tmap.get(name)
+        if current is not None and current is not cls:
+            raise ValueError(f"TRACKER_MAP[{name!r}] is already taken by {current!r}; call unregister() first")
+        tmap[name] = cls
+
+
+def unregister() -> None:
+    """Remove the two entries ``register()`` added (entries owned by someone else are left alone)."""
+    tmap = _tracker_map()
+    for name, cls in (("socialbytetrack", SocialBYTETracker), ("socialbotsort", SocialBOTSORT)):
+        if tmap.get(name) is cls:
+            del tmap[name]
+
+
+def tracker_yaml(name: str = "bytetrack") -> str:
+    """Path of a shipped tracker YAML: ``"bytetrack"`` / ``"socialbytetrack"`` -> ``socialbytetrack.yaml``,
+    ``"botsort"`` / ``"socialbotsort"`` -> ``socialbotsort.yaml``. Calls ``register()`` (the YAMLs name the
+    registered tracker types), so ``model.track(source, tracker=tracker_yaml("bytetrack"))`` works directly."""
+    key = _YAML_ALIASES.get(str(name).lower().removesuffix(".yaml"))
+    if key is None:
+        raise ValueError(f"unknown tracker {name!r}; choose one of {sorted(_YAML_ALIASES)}")
+    path = _CONFIG_DIR / TRACKER_TYPES[key]
+    if not path.is_file():
+        raise FileNotFoundError(f"shipped tracker YAML missing: {path} (broken installation?)")
+    register()
+    return str(path)

@@ -1,0 +1,42 @@
+"""Stand-in for BoT-SORT's tracker/basetrack.py: global id counter with clear_count(); LongLost state."""
+import numpy as np
+
+
+class TrackState:
+    New = 0
+    Tracked = 1
+    Lost = 2
+    LongLost = 3
+    Removed = 4
+
+
+class BaseTrack:
+    _count = 0
+
+    track_id = 0
+    is_activated = False
+    state = TrackState.New
+    score = 0
+    start_frame = 0
+    frame_id = 0
+    time_since_update = 0
+    location = (np.inf, np.inf)
+
+    @property
+    def end_frame(self):
+        return self.frame_id
+
+    @staticmethod
+    def next_id():
+        BaseTrack._count += 1
+        return BaseTrack._count
+
+    @staticmethod
+    def clear_count():
+        BaseTrack._count = 0
+
+    def mark_lost(self):
+        self.state = TrackState.Lost
+
+    def mark_removed(self):
+        self.state = TrackState.Removed
