@@ -13,54 +13,11 @@ from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.gmcs import GMCS
 from socialtrack_plugins.social.handler import LowQualityHandler, box_geometry
 
-try:
-    from socialtrack_plugins.motion import VACKF
-except ImportError:  # pragma: no cover - VACKF lands in parallel; see the stand-in below
-    VACKF = None
+from socialtrack_plugins.motion import VACKF
 
 
-class _LinearStandIn:
-    """Temporary stand-in with VACKF's interface (INTERFACES.md) until the real VACKF is committed."""
-
-    def __init__(self, measurement="xyah", adaptive=False, *, config=None):
-        self.measurement = measurement
-        self.ndim, self.dim_x = 4, 9
-        self.sw_pos = 1 / 20 if config is None else config.std_weight_position
-        self.sw_vel = 1 / 160 if config is None else config.std_weight_velocity
-
-    def initiate(self, z):
-        mean = np.r_[z, np.zeros(5)]
-        if self.measurement == "xyah":
-            sc = np.array([z[3], z[3], 1e-2 / (2 * self.sw_pos), z[3]])
-        else:
-            sc = np.array([z[2], z[3], z[2], z[3]])
-        std = np.r_[2 * self.sw_pos * sc, 10 * self.sw_vel * sc, 1.0]
-        if self.measurement == "xyah":
-            std[2], std[6] = 1e-2, 1e-5
-        return mean, np.diag(std**2)
-
-    def update_position(self, means, covs, centres, noise_scale=1.0):
-        means, covs = np.asarray(means, float), np.asarray(covs, float)
-        n = means.shape[0]
-        if self.measurement == "xyah":
-            sx = sy = self.sw_pos * means[:, 3]
-        else:
-            sx, sy = self.sw_pos * means[:, 2], self.sw_pos * means[:, 3]
-        scale = np.broadcast_to(np.asarray(noise_scale, float), (n,))
-        R = np.zeros((n, 2, 2))
-        R[:, 0, 0], R[:, 1, 1] = (scale * sx) ** 2, (scale * sy) ** 2
-        S = covs[:, :2, :2] + R
-        K = np.linalg.solve(S, covs[:, :2, :]).transpose(0, 2, 1)  # P H^T S^-1 (S symmetric)
-        innov = np.asarray(centres, float) - means[:, :2]
-        new_means = means + np.einsum("nij,nj->ni", K, innov)
-        new_covs = covs - K @ S @ K.transpose(0, 2, 1)
-        return new_means, new_covs
-
-
-def make_kf(measurement="xyah", config=None):
-    if VACKF is not None:
-        return VACKF(measurement=measurement, adaptive=False, config=config)
-    return _LinearStandIn(measurement, config=config)
+def make_kf(measurement="xyah", config=None, adaptive=False):
+    return VACKF(measurement=measurement, adaptive=adaptive, config=config)
 
 
 @dataclass
