@@ -240,7 +240,7 @@ class SocialTrackState:
 
     def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id"):
         """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched)."""
-        if self.handler is None or not len(low):
+        if self.handler is None:
             return None
         return self.handler.step(make_views(low, id_attr), make_views(high, id_attr), int(frame_id))
 

@@ -1,0 +1,502 @@
+"""boxmot 25.0.0 adapter: equivalence with the host, seams, isolation, registration, errors.
+
+Reference for "identical" is always the *unpatched* boxmot tracker run on the same real detections (MOT17 val half,
+YOLOX-X ablation detections from ../shared/data) — an independent implementation of the same maths.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+boxmot = pytest.importorskip("boxmot")
+
+from boxmot import BotSort, ByteTrack  # noqa: E402
+
+from socialtrack_plugins.adapters import boxmot as ad  # noqa: E402
+from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
+from socialtrack_plugins.data import (  # noqa: E402
+    MOT17_VAL_SEQUENCES,
+    iter_frames,
+    read_detections,
+    read_gmc,
+    read_seqinfo,
+    split_half,
+    to_tracker_input,
+    val_half_offset,
+)
+from socialtrack_plugins.motion import VACKF  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED = REPO.parent / "shared" / "data" / "MOT17"
+needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data not present")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# data and driving helpers
+# ---------------------------------------------------------------------------------------------------------------
+@lru_cache(maxsize=None)
+def _frames(seq: str, n: int) -> tuple:
+    """First ``n`` val-half frames of ``seq`` as boxmot input arrays (N, 6) float32."""
+    length = read_seqinfo(SHARED / "train" / seq).length
+    dets = split_half(read_detections(SHARED / "detections" / "yolox_x_ablation" / f"{seq[:8]}.txt"), length, "val_half")
+    return tuple(to_tracker_input(rows).astype(np.float32) for _, rows in iter_frames(dets, n))
+
+
+def _gmc(seq: str) -> Path:
+    return SHARED / "gmc" / "MOT17_ablation" / f"GMC-{seq[:8]}.txt"
+
+
+def _run(tracker, frames) -> list[np.ndarray]:
+    return [tracker.update(f) for f in frames]
+
+
+def _sorted(out: np.ndarray) -> np.ndarray:
+    return out[np.argsort(out[:, 4], kind="stable")] if len(out) else out
+
+
+def _assert_same(a: list[np.ndarray], b: list[np.ndarray], atol: float = 0.0) -> None:
+    assert len(a) == len(b)
+    for k, (x, y) in enumerate(zip(a, b)):
+        x, y = _sorted(x), _sorted(y)
+        assert x.shape == y.shape, f"frame {k + 1}: {x.shape} vs {y.shape}"
+        np.testing.assert_array_equal(x[:, 4], y[:, 4], err_msg=f"frame {k + 1}: ids differ")
+        np.testing.assert_allclose(x, y, rtol=0, atol=atol, err_msg=f"frame {k + 1}")
+
+
+def _assert_valid(outs: list[np.ndarray]) -> int:
+    rows = 0
+    for k, o in enumerate(outs):
+        assert o.ndim == 2 and o.shape[1] == 8, f"frame {k + 1}: shape {o.shape}"
+        assert np.isfinite(o).all(), f"frame {k + 1}: non-finite output"
+        assert (o[:, 2] > o[:, 0]).all() and (o[:, 3] > o[:, 1]).all(), f"frame {k + 1}: w or h <= 0"
+        assert len(np.unique(o[:, 4])) == len(o), f"frame {k + 1}: duplicate ids"
+        rows += len(o)
+    return rows
+
+
+class CVPredictor:
+    """Test double for STMP (no trained weights needed): constant-velocity extrapolation of the last centres."""
+
+    history_length = 8
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def predict(self, centres, sizes):
+        self.calls += 1
+        c = np.asarray(centres, float)
+        return c[:, -1] + (c[:, -1] - c[:, -2])
+
+
+def _host(name: str, seq: str = "MOT17-09-FRCNN", **kw):
+    """Unpatched host with the official settings (BotSort with the file CMC of ``seq``)."""
+    kwargs = ad.official_host_kwargs(name, seq)
+    if name == "bytetrack":
+        t = ByteTrack(**kwargs)
+        t.det_thresh = t.track_thresh + 0.1
+        return t
+    t = BotSort(use_cmc=False, **kwargs, **kw)
+    ad.install_file_cmc(t, _gmc(seq))
+    return t
+
+
+def _make(name: str, seq: str = "MOT17-09-FRCNN", **kw):
+    gmc = {"gmc_file": _gmc(seq)} if name == "botsort" else {}
+    return ad.make_tracker(name, sequence=seq, **gmc, **kw)
+
+
+HOSTS = ["bytetrack", "botsort"]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# equivalence with the host
+# ---------------------------------------------------------------------------------------------------------------
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_all_modules_off_equals_unpatched(host):
+    frames = _frames("MOT17-09-FRCNN", 100)
+    ref = _run(_host(host), frames)
+    t = _make(host, vackf=False, gmcs=False, stmp=False)
+    assert t.socialtrack.mode == "host" and t.socialtrack.handler is None
+    assert type(t.kalman_filter).__module__.startswith("boxmot.")
+    out = _run(t, frames)
+    _assert_same(ref, out)
+    assert sum(len(o) for o in ref) > 500  # the slice really tracks people
+
+
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_linear_vackf_equals_unpatched(host):
+    """VACKF with adaptive=False (9 states, cubature rule, boxmot CMC on 9 states) reproduces the host."""
+    frames = _frames("MOT17-09-FRCNN", 100)
+    ref = _run(_host(host), frames)
+    t = _make(host, vackf=False, gmcs=False, stmp=False, adaptive=False)
+    assert isinstance(t.kalman_filter, VACKF) and t.kalman_filter.adaptive is False
+    assert t.kalman_filter.measurement == ("xyah" if host == "bytetrack" else "xywh")
+    out = _run(t, frames)
+    assert all(tr.mean.shape == (9,) for tr in t.active_tracks + t.lost_stracks)
+    _assert_same(ref, out, atol=1e-3)  # outputs are float32 pixels
+
+
+@needs_shared
+def test_file_cmc_changes_botsort_and_is_indexed_per_update():
+    frames = _frames("MOT17-13-FRCNN", 60)  # MOT17-13: moving camera
+    with_cmc = _host("botsort", "MOT17-13-FRCNN")
+    no_cmc = BotSort(use_cmc=False, **ad.official_host_kwargs("botsort", "MOT17-13-FRCNN"))
+    a, b = _run(with_cmc, frames), _run(no_cmc, frames)
+    assert with_cmc.cmc.index == 60
+    assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1.0 for x, y in zip(a, b))
+    with_cmc.reset()
+    assert with_cmc.cmc.index == 0
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# camera motion on 9-state means
+# ---------------------------------------------------------------------------------------------------------------
+@needs_shared
+def test_aabb_camera_motion_matches_boxmot_transform():
+    from boxmot.trackers.common.geometry import xywh2xyxy, xyxy2xywh
+    from boxmot.trackers.common.geometry.obb import transform_aabb_kalman_state
+
+    rng = np.random.default_rng(1)
+    n = 12
+    means = np.c_[rng.uniform(100, 1800, (n, 2)), rng.uniform(20, 300, (n, 2)), rng.normal(0, 3, (n, 4))]
+    a = rng.normal(size=(n, 8, 8))
+    covs = a @ a.transpose(0, 2, 1) + np.eye(8)
+    warps = [
+        read_gmc(_gmc("MOT17-13-FRCNN"))[50],
+        np.array([[0.97, 0.06, 12.0], [-0.05, 1.03, -8.0]]),
+        np.array([[1.0, 0.01, 3.0], [0.002, 0.99, 2.0], [1e-5, -2e-5, 1.0]]),  # homography
+    ]
+    for warp in warps:
+        m, P = ad.aabb_camera_motion(means, covs, warp)
+        for i in range(n):
+            rm, rP = transform_aabb_kalman_state(
+                means[i], covs[i], warp,
+                measurement_to_box=lambda v: xywh2xyxy(v[:4]),
+                box_to_measurement=lambda b: xyxy2xywh(b[:4]),
+                velocity_measurement_indices=(0, 1, 2, 3),
+            )
+            np.testing.assert_allclose(m[i], rm, rtol=1e-8, atol=1e-7)
+            np.testing.assert_allclose(P[i], rP, rtol=1e-7, atol=1e-7 * np.abs(rP).max())
+    # 9 states: host block as for 8 states, acceleration mean/variance unchanged, cross terms via J
+    m9 = np.c_[means, rng.normal(size=n)]
+    P9 = np.zeros((n, 9, 9))
+    P9[:, :8, :8] = covs
+    P9[:, 8, 8] = 2.0
+    P9[:, 8, :8] = P9[:, :8, 8] = 0.1
+    o9, Q9 = ad.aabb_camera_motion(m9, P9, warps[1])
+    o8, Q8 = ad.aabb_camera_motion(means, covs, warps[1])
+    np.testing.assert_allclose(o9[:, :8], o8, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Q9[:, :8, :8], Q8, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(o9[:, 8], m9[:, 8])
+    np.testing.assert_array_equal(Q9[:, 8, 8], P9[:, 8, 8])
+    # identity warp: unchanged
+    o, Q = ad.aabb_camera_motion(m9, P9, np.eye(2, 3))
+    np.testing.assert_array_equal(o, m9)
+    np.testing.assert_array_equal(Q, P9)
+    with pytest.raises(ValueError, match="2x3 affine or 3x3"):
+        ad.aabb_camera_motion(m9, P9, np.eye(2))
+    with pytest.raises(ValueError, match=r"\(N, 8\|9\)"):
+        ad.aabb_camera_motion(m9[:, :7], P9[:, :7, :7], np.eye(2, 3))
+
+
+@needs_shared
+def test_file_cmc_indexing_follows_official_applyfile():
+    path = _gmc("MOT17-04-FRCNN")
+    warps = read_gmc(path)
+    cmc = ad.FileCMC(path)
+    assert len(cmc) == 524 == read_seqinfo(SHARED / "val_half" / "MOT17-04-FRCNN").length
+    np.testing.assert_array_equal(cmc.apply(None), np.eye(2, 3))  # first update -> line 0 (identity)
+    np.testing.assert_array_equal(cmc.apply(None), warps[1])
+    # line k of the ablation file = 0-based val frame k = line k + N//2 + 1 of the full-sequence file
+    full = read_gmc(SHARED / "gmc" / "MOTChallenge" / "GMC-MOT17-04.txt")
+    off = val_half_offset(1050)
+    np.testing.assert_allclose(cmc.apply(None), full[2 + off], atol=1e-6)
+    cmc.seek(523)
+    cmc.apply(None)
+    with pytest.raises(ValueError, match="524 lines"):
+        cmc.apply(None)
+    cmc.reset()
+    assert cmc.index == 0
+    with pytest.raises(ValueError, match=r"\(F, 2, 3\)"):
+        ad.FileCMC(np.zeros((3, 3, 3)))
+    with pytest.raises(FileNotFoundError):
+        ad.FileCMC(SHARED / "gmc" / "nope.txt")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# modules on: valid outputs on every val-half sequence, seams fed correctly
+# ---------------------------------------------------------------------------------------------------------------
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_modules_on_valid_on_all_val_sequences(host):
+    total = {"gmcs": 0, "stmp": 0}
+    for k, seq in enumerate(MOT17_VAL_SEQUENCES):
+        ordering = ("before_second", "after_second")[k % 2]
+        pred = CVPredictor()
+        t = _make(host, seq, config={"ordering": ordering}, stmp_model=pred)
+        assert isinstance(t.kalman_filter, VACKF) and t.kalman_filter.adaptive
+        rows = _assert_valid(_run(t, _frames(seq, 40)))
+        assert rows > 0, seq
+        stats = t.socialtrack.stats
+        assert stats["frames"] == 40
+        total["gmcs"] += stats["gmcs"]
+        total["stmp"] += stats["stmp"]
+        assert stats["stmp"] == 0 or pred.calls > 0
+    assert total["gmcs"] > 0 and total["stmp"] > 0, total
+
+
+class _Spy:
+    """Wraps a handler, checking what the adapter passes at the seam and to record()."""
+
+    def __init__(self, handler, tracker):
+        self.h, self.t = handler, tracker
+        self.steps = self.records = 0
+
+    def __getattr__(self, name):
+        return getattr(self.h, name)
+
+    def step(self, low, high, frame_id):
+        t = self.t
+        assert frame_id == t.frame_count
+        low_t = [v.track for v in low]
+        high_t = [v.track for v in high]
+        assert all(tr.frame_id == frame_id for tr in high_t)  # matched: already updated this frame
+        assert all(tr.frame_id < frame_id for tr in low_t)  # unmatched: not updated this frame
+        assert not ({id(x) for x in low_t} & {id(x) for x in high_t})
+        assert len({v.track_id for v in low + high}) == len(low) + len(high)
+        if t.socialtrack.config.ordering == "before_second":
+            pool = [tr for tr in t.active_tracks if tr.is_activated] + list(t.lost_stracks)
+            assert {id(x) for x in low_t + high_t} == {id(x) for x in pool}
+        self.steps += 1
+        return self.h.step(low, high, frame_id)
+
+    def record(self, tracks, frame_id, observed):
+        t = self.t
+        trs = [v.track for v in tracks]
+        assert frame_id == t.frame_count
+        assert {id(x) for x in trs} == {id(x) for x in t.active_tracks + t.lost_stracks}
+        # independent invariant: after a boxmot update every track left in active_tracks was matched or
+        # created this frame, and every lost track was not
+        obs = dict(zip(map(id, trs), np.asarray(observed)))
+        assert all(obs[id(x)] for x in t.active_tracks)
+        assert not any(obs[id(x)] for x in t.lost_stracks)
+        self.records += 1
+        return self.h.record(tracks, frame_id, observed)
+
+
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+@pytest.mark.parametrize("ordering", ["before_second", "after_second"])
+def test_seam_inputs_and_record(host, ordering):
+    t = _make(host, "MOT17-04-FRCNN", config={"ordering": ordering}, stmp_model=CVPredictor())
+    spy = _Spy(t.socialtrack.handler, t)
+    t.socialtrack.handler = spy
+    _run(t, _frames("MOT17-04-FRCNN", 25))
+    assert spy.steps == 25 and spy.records == 25
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# isolation, unpatch, reset
+# ---------------------------------------------------------------------------------------------------------------
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_two_patched_and_one_unpatched_do_not_interfere(host):
+    frames = _frames("MOT17-02-FRCNN", 40)
+
+    def fresh():
+        return (
+            _make(host, "MOT17-02-FRCNN", stmp_model=CVPredictor()),
+            _make(host, "MOT17-02-FRCNN", config={"ordering": "after_second", "gmcs_noise_scale": 1.0},
+                  stmp=False),
+            _host(host, "MOT17-02-FRCNN"),
+        )
+
+    alone = [_run(t, frames) for t in fresh()]
+    trio = fresh()
+    together = [[], [], []]
+    for f in frames:  # interleaved, frame by frame
+        for i, t in enumerate(trio):
+            together[i].append(t.update(f))
+    for a, b in zip(alone, together):
+        _assert_same(a, b)
+    # and the patched trackers really differ from the host
+    assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1e-3
+               for x, y in zip(alone[0], alone[2]))
+    assert not ad.is_patched(trio[2]) and "reset" not in trio[2].__dict__
+
+
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_unpatch_restores_host_behaviour(host):
+    frames = _frames("MOT17-10-FRCNN", 40)
+    ref = _run(_host(host, "MOT17-10-FRCNN"), frames)
+    t = _host(host, "MOT17-10-FRCNN")
+    host_kf = t.kalman_filter
+    ad.patch(t, stmp_model=CVPredictor())
+    _run(t, frames[:10])
+    ad.unpatch(t)
+    # the host's reset() (run by unpatch because frames were seen) rebuilds its own linear filter
+    assert type(t.kalman_filter) is type(host_kf) and not hasattr(t, "socialtrack")
+    assert not {"reset", "_track_detections", "_second_association", "_socialtrack_seam",
+                "_apply_aabb_camera_motion_compensation"} & set(t.__dict__)
+    assert t.frame_count == 0  # unpatch resets a tracker that ran frames
+    _assert_same(ref, _run(t, frames))
+    with pytest.raises(ValueError, match="not patched"):
+        ad.unpatch(t)
+
+
+@needs_shared
+@pytest.mark.parametrize("host", HOSTS)
+def test_reset_keeps_patch(host):
+    frames = _frames("MOT17-11-FRCNN", 30)
+    t = _make(host, "MOT17-11-FRCNN", stmp_model=CVPredictor())
+    kf = t.kalman_filter
+    first = _run(t, frames)
+    t.reset()
+    assert t.kalman_filter is kf and t.socialtrack.kf is kf and t.frame_count == 0
+    if host == "botsort":
+        assert t.cmc.index == 0
+    second = _run(t, frames)
+    _assert_same(first, second)  # same sequence after reset -> same output (history was cleared)
+    fresh = _run(_make(host, "MOT17-11-FRCNN", stmp_model=CVPredictor()), frames)
+    _assert_same(first, fresh)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# subclasses, registration, workers
+# ---------------------------------------------------------------------------------------------------------------
+def test_subclasses_and_register_unregister(tmp_path):
+    from boxmot import create_tracker
+    from boxmot.trackers.specs import TrackerSpec
+
+    t = ad.SocialByteTrack(track_thresh=0.6, socialtrack={"gmcs": False}, stmp=False)
+    assert isinstance(t, ByteTrack) and isinstance(t.kalman_filter, VACKF) and t.socialtrack.handler is None
+    b = ad.SocialBotSort(use_embeddings=False, use_cmc=False, vackf=False, gmcs=False, stmp=False)
+    assert b.socialtrack.mode == "host"
+    cfg = tmp_path / "st.yaml"
+    SocialTrackConfig(stmp=False, ordering="after_second").to_yaml(cfg)
+    try:
+        ad.register(cfg)
+        bt = create_tracker(TrackerSpec("bytetrack"))
+        bs = create_tracker(TrackerSpec("botsort", options=(("use_embeddings", False),)))
+        assert isinstance(bt, ad.SocialByteTrack) and isinstance(bs, ad.SocialBotSort)
+        assert bt.socialtrack.config.ordering == "after_second" and not bt.socialtrack.config.stmp
+        assert bt.track_thresh == 0.6  # boxmot's YAML defaults still apply
+        assert isinstance(bs.kalman_filter, VACKF) and bs.kalman_filter.measurement == "xywh"
+    finally:
+        ad.unregister()
+    plain = create_tracker(TrackerSpec("bytetrack"))
+    assert type(plain) is ByteTrack and not ad.is_patched(plain)
+    assert not hasattr(boxmot.trackers.box.bytetrack.tracker.run_association_stage, "__socialtrack_wrapped__")
+
+
+def test_spawned_worker_uses_registered_class_via_env_hook(tmp_path):
+    """The env-gated sitecustomize hook reaches a spawned worker (as boxmot eval's workers are spawned)."""
+    (tmp_path / "sitecustomize.py").write_text(
+        "import socialtrack_plugins.adapters.boxmot as m\nm.register_from_env()\n"
+    )
+    SocialTrackConfig(gmcs=False).to_yaml(tmp_path / "cfg.yaml")
+    script = textwrap.dedent(
+        """
+        import multiprocessing as mp
+
+        def worker(q):
+            from boxmot import create_tracker
+            from boxmot.trackers.specs import TrackerSpec
+            t = create_tracker(TrackerSpec("bytetrack"))
+            q.put((type(t).__name__, getattr(getattr(t, "socialtrack", None), "config", None) is not None
+                   and t.socialtrack.config.gmcs))
+
+        if __name__ == "__main__":
+            ctx = mp.get_context("spawn")
+            q = ctx.Queue()
+            p = ctx.Process(target=worker, args=(q,))
+            p.start()
+            print(q.get(timeout=60))
+            p.join()
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    env.update(SOCIALTRACK_BOXMOT="1", SOCIALTRACK_CONFIG=str(tmp_path / "cfg.yaml"))
+    (tmp_path / "main.py").write_text(script)  # spawn re-imports __main__, so it must be a file
+    out = subprocess.run([sys.executable, str(tmp_path / "main.py")], env=env, capture_output=True, text=True,
+                         timeout=180)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "('SocialByteTrack', False)"
+    assert ad.register_from_env({}) is False  # without the variable the hook does nothing
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# errors and config
+# ---------------------------------------------------------------------------------------------------------------
+def test_errors():
+    from boxmot.trackers.box.bytetrack.native import NativeByteTrackTracker
+
+    with pytest.raises(TypeError, match="supports boxmot ByteTrack and BotSort"):
+        ad.patch(object())
+    from boxmot import OcSort
+
+    with pytest.raises(TypeError):
+        ad.patch(OcSort())
+    native = object.__new__(NativeByteTrackTracker)  # no C++ build needed to test the guard
+    with pytest.raises(ValueError, match="C\\+\\+ backend"):
+        ad.patch(native)
+    with pytest.raises(ValueError, match="OBB"):
+        ad.patch(ByteTrack(is_obb=True))
+    with pytest.raises(ValueError, match="per_class"):
+        ad.patch(ByteTrack(per_class=True))
+    per_class = ad.patch(ByteTrack(per_class=True), gmcs=False, stmp=False)  # VACKF alone is fine per class
+    assert isinstance(per_class.kalman_filter, VACKF)
+    with pytest.raises(ValueError, match="variable_dt"):
+        ad.patch(ByteTrack(variable_dt=True))
+    t = ad.patch(ByteTrack(), stmp=False)
+    state = t.socialtrack
+    assert ad.patch(t, stmp=False) is t and t.socialtrack is state  # same settings: no-op
+    assert ad.patch(t, config={"stmp": False}) is t
+    with pytest.raises(ValueError, match="different settings.*gmcs_noise_scale"):
+        ad.patch(t, stmp=False, config={"gmcs_noise_scale": 3.0})
+    with pytest.raises(ValueError, match="different settings"):
+        ad.patch(t)  # stmp now True
+    used = ByteTrack()
+    used.update(np.array([[10, 10, 50, 90, 0.9, 0]], np.float32))
+    with pytest.raises(ValueError, match="before its first update"):
+        ad.patch(used)
+    with pytest.raises(ValueError, match="unknown SocialTrackConfig key"):
+        ad.patch(ByteTrack(), config={"gmcs_thresh": 1})
+    with pytest.raises(TypeError, match="config must be"):
+        ad.patch(ByteTrack(), config=3)
+    with pytest.raises(ValueError, match="host must be"):
+        ad.make_tracker("sort")
+    with pytest.raises(ValueError, match="BotSort only"):
+        ad.make_tracker("bytetrack", gmc_file="x.txt")
+
+
+def test_yaml_config_and_toggles(tmp_path):
+    path = tmp_path / "cfg.yaml"
+    path.write_text("socialtrack:\n  gmcs: false\n  stmp: false\n  accel_threshold: 0.2\n")
+    t = ad.patch(ByteTrack(), config=path)
+    assert t.socialtrack.config.accel_threshold == 0.2
+    assert t.socialtrack.handler is None and t.socialtrack.mode == "adaptive"
+    assert t.kalman_filter.accel_threshold == 0.2
+    t2 = ad.patch(BotSort(use_embeddings=False, use_cmc=False), config=str(path), gmcs=True)  # keyword wins
+    assert t2.socialtrack.config.gmcs and t2.socialtrack.handler is not None
+    t3 = ad.patch(ByteTrack(), config=path, vackf=False, gmcs=True)
+    assert t3.socialtrack.mode == "linear" and not t3.kalman_filter.adaptive
+
+
+def test_official_host_kwargs():
+    assert ad.official_host_kwargs("bytetrack", "MOT17-05-FRCNN")["track_buffer"] == 14
+    assert ad.official_host_kwargs("bytetrack", "MOT17-13-FRCNN")["track_buffer"] == 25
+    k = ad.official_host_kwargs("botsort", "MOT17-09-FRCNN")
+    assert k["track_high_thresh"] == 0.6 and k["new_track_thresh"] == 0.7 and not k["use_embeddings"]
+    t = ad.make_tracker("bytetrack", sequence="MOT17-02-FRCNN", vackf=False, gmcs=False, stmp=False)
+    assert t.det_thresh == pytest.approx(0.7) and t.match_thresh == 0.9
