@@ -30,7 +30,11 @@ socialtrack:
   std_weight_acceleration: 0.00625 # acceleration process noise weight
   gmcs_similarity_threshold: 0.5 # neighbour if S = 1/(D_sim*V_sim) exceeds this (Eq. 7-9)
   gmcs_min_speed: 0.5 # px/frame below which a track counts as standing
+  gmcs_min_distance: 0.01 # floor of D_sim (Eq. 7), in low-track widths (numerical guard)
+  gmcs_velocity: kalman # GMCS velocity change: "kalman" (filter gain only) | "group" (Eq. 9 group velocity)
   gmcs_noise_scale: 2.0 # pseudo-update R std multiplier (GMCS)
   stmp_weights: mot17 # shipped STMP weights ("mot17" | "uavdt") or a .pt path
   stmp_noise_scale: 3.0 # pseudo-update R std multiplier (STMP)
+  lowq_max_missed: 0 # frames since the last detection a low track is still compensated (0 = no limit, Alg. 1)
+  pseudo_update_covariance: kalman # "kalman" (posterior, Alg. 1) | "keep" (predicted covariance kept)
   ordering: before_second # pseudo-updates before ("before_second") or after ("after_second") the 2nd association
