@@ -43,11 +43,15 @@ class SocialTrackConfig:
     """Host Kalman noise weight for positions (fraction of box height / width). Host default."""
     std_weight_velocity: float = 1.0 / 160
     """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default."""
-    std_weight_acceleration: float = 1.0 / 160
-    """Process-noise std of the acceleration state, as a fraction of box height (xyah) or of the box's
-    size (xywh), per frame^2. Chosen equal to the host's velocity weight: one frame of acceleration noise
-    then moves the velocity by as much as the host's own velocity noise, so VACKF is never more confident
-    than the host filter. Not tuned on MOT17 val."""
+    std_weight_acceleration: float = 1.0 / 640
+    """Process-noise std of VACKF's acceleration state per frame step, as a fraction of the box scale along
+    the heading (h for xyah; sqrt((w u_x)^2 + (h u_y)^2) for xywh), in pixels / frame^2. Chosen on synthetic
+    targets only (never on MOT17 val): the host's velocity weight 1/160 made the one-step prediction error on
+    constant-velocity targets 13-19 % worse than the host filter (the acceleration state is extra process
+    noise there); 1/640 keeps that penalty <= 5 % for h = 25..200 px while still cutting the error on
+    accelerating / decelerating and turning targets by 5-19 % (sweep over 1/160 .. 1/800, see the VACKF
+    docstring and tests/motion/test_vackf_tracking.py). Below ~h = 20 px the acceleration noise stays inside
+    Eq. 3's dead zone and VACKF behaves as the constant-velocity filter."""
 
     # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
     gmcs_similarity_threshold: float = 0.5

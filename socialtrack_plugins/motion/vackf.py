@@ -29,7 +29,8 @@ cubature point:
 
     \tilde a &= \begin{cases} 0 & |a_k| \le \tau \\ a_k & |a_k| > \tau \end{cases}
     \qquad a(t) = \tilde a\, e^{-\lambda t},\ 0 \le t \le dt  \quad\text{(Eq. 3 in continuous form)}\\
-    u &= v / \lVert v \rVert,\ v = (v_x, v_y)\quad (u = 0 \text{ when } v = 0)\\
+    u &= \bar v / \lVert \bar v \rVert,\ \bar v = (\bar v_x, \bar v_y) \text{ of the prior mean}
+         \quad (u = 0 \text{ when } \bar v = 0;\ \text{see "Heading" below})\\
     \phi_1 &= \int_0^{dt} e^{-\lambda t} dt = (1 - e^{-\lambda dt}) / \lambda, \qquad
     \phi_2 = \int_0^{dt}\!\!\int_0^{t} e^{-\lambda s} ds\,dt = (dt - \phi_1) / \lambda \\
     (x, y)' &= (x, y) + v\,dt + \tilde a\,\phi_2\,u, \qquad v' = v + \tilde a\,\phi_1\,u \\
@@ -40,8 +41,20 @@ cubature point:
 
 (``phi_1 -> dt``, ``phi_2 -> dt^2 / 2`` for ``lam = 0``.) The heading is kept as long as a deceleration
 does not exceed the current speed within one step; beyond that the point moves back along the same line.
-``f`` is nonlinear through ``u`` (the heading of the velocity) and through the dead zone of Eq. 3, so the
-time update is the cubature rule of Eq. 4 (:mod:`socialtrack_plugins.motion.cubature`, 2n = 18 points).
+``f`` is nonlinear through the dead zone and decay of Eq. 3 (and, with ``heading="point"``, through
+``u = v / |v|`` of every point), so the time update is the cubature rule of Eq. 4
+(:mod:`socialtrack_plugins.motion.cubature`, 2n = 18 points).
+
+Heading. ``heading="mean"`` (default) takes ``u`` from the prior mean velocity and holds it fixed for the
+step; ``heading="point"`` evaluates ``u = v_i / |v_i|`` at every cubature point. The point-wise form is
+biased whenever the velocity spread is comparable to the speed: the CKF points sit at ``+-3 sigma`` (n = 9),
+so some points have a *reversed* velocity, and with the positive velocity-acceleration correlation that the
+updates build up, a negative acceleration at a reversed point pushes *forward*. Measured: on a straight
+5 px/frame constant-velocity target (h = 100, exact measurements, tau = lam = 0) the point-wise filter
+settles at acc = -0.27 px/frame^2, and its one-step prediction error at h = 100 is up to 30 % worse than
+the constant-velocity filter's, against 4 % for ``heading="mean"`` (synthetic sweeps, see
+tests/motion/test_vackf_tracking.py). The mean heading drops the term ``(acc / |v|) d u`` of the Jacobian,
+as an EKF evaluated at the mean would.
 The box measurement ``h(x) = H x = x[:4]`` is linear, and for it Eq. 5-6 with points drawn from the
 predicted mean and covariance are *exactly* the linear Kalman update, which is what :meth:`VACKF.update`
 computes (``cubature_measurement_update`` is the general version; the tests check they agree).
@@ -64,7 +77,7 @@ convention), boxmot's ``KalmanNoiseConfig`` multipliers, and, with ``dt``, boxmo
 integration ``Q(dt) = dt L + dt^2/2 (A L + L A^T) + dt^3/3 A L A^T``, ``F = I + dt A``. The size entries
 (a, h) / (w, h) of the mean are clamped at >= 1e-4 after every step, as boxmot does.
 
-The acceleration adds (``sigma_a = config.std_weight_acceleration``, default 1/160, provenance in
+The acceleration adds (``sigma_a = config.std_weight_acceleration``, default 1/640, provenance in
 :class:`SocialTrackConfig`):
 
 * process noise ``Q_aa = (sigma_a * r)^2`` per frame step (``* dt`` with an explicit ``dt``: a random walk
@@ -175,9 +188,14 @@ class VACKF:
         noise_config: Any = None,
         std_weight_position: float | None = None,
         std_weight_velocity: float | None = None,
+        heading: str | None = None,
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
+        heading = self.HEADING if heading is None else heading
+        if heading not in ("mean", "point"):
+            raise ValueError(f"heading must be 'mean' or 'point'; got {heading!r}")
+        self.heading = heading
         if config is None:
             config = SocialTrackConfig()
         if not isinstance(config, SocialTrackConfig):
@@ -364,7 +382,17 @@ class VACKF:
         phi2 = (dt - phi1) / lam
         return phi1, phi2, e
 
-    def transition(self, points: np.ndarray, dt: float | None = None) -> np.ndarray:
+    #: default heading mode, see the module docstring ("mean" or "point")
+    HEADING = "mean"
+
+    @staticmethod
+    def _unit(vx: np.ndarray, vy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = np.hypot(vx, vy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            inv = np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+        return vx * inv, vy * inv
+
+    def transition(self, points: np.ndarray, dt: float | None = None, heading: np.ndarray | None = None) -> np.ndarray:
         """The motion model f of the module docstring applied to points ``(..., 9)`` (vectorised)."""
         dt = 1.0 if dt is None else dt
         X = np.asarray(points, dtype=np.float64)
@@ -375,11 +403,11 @@ class VACKF:
         phi1, phi2, decay = self._phi(dt)
         acc = X[..., 8]
         at = np.where(np.abs(acc) > self.accel_threshold, acc, 0.0)
-        vx, vy = X[..., 4], X[..., 5]
-        s = np.hypot(vx, vy)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            g = np.where(s > 0, at / np.where(s > 0, s, 1.0), 0.0)  # acc / speed
-        gx, gy = g * vx, g * vy  # acc * u
+        if heading is None:
+            ux, uy = self._unit(X[..., 4], X[..., 5])
+        else:
+            ux, uy = heading[..., 0], heading[..., 1]
+        gx, gy = at * ux, at * uy  # acc * u
         Y[..., 0] += phi2 * gx
         Y[..., 1] += phi2 * gy
         Y[..., 4] += phi1 * gx
@@ -399,7 +427,11 @@ class VACKF:
         L = robust_cholesky(covs)
         offs = _SQRT9 * np.swapaxes(L, 1, 2)  # (N, 9, 9): row i = 3 * column i of L
         pts = np.concatenate((means[:, None, :] + offs, means[:, None, :] - offs), axis=1)
-        prop = self.transition(pts, dt)
+        heading = None
+        if self.heading == "mean" and self.adaptive:
+            ux, uy = self._unit(means[:, 4], means[:, 5])
+            heading = np.stack((ux, uy), axis=-1)[:, None, :]
+        prop = self.transition(pts, dt, heading)
         m, P = cubature_transform(prop, Q)
         np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
         return m, P
