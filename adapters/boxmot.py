@@ -30,10 +30,11 @@ What ``patch`` changes, per instance (instance attributes only; the classes and 
 * **Camera motion (BotSort)**: ``_apply_aabb_camera_motion_compensation`` is overridden so that 9-state means work
   (the host's ``STrack.multi_gmc`` raises for 9 states, ``common/geometry/obb.py:246-249``). The transform is
   boxmot's own AABB semantics (box corners warped, enclosing box taken; position and velocity blocks mapped by
-  its Jacobian, ``common/geometry/obb.py:193-263``), computed batched with an analytic Jacobian, the acceleration
-  state left unchanged. Note: this is *not* the official BoT-SORT ``kron(I4, R)`` transform (which treats (w, h) as
+  its Jacobian, ``common/geometry/obb.py:193-263``), computed batched with an analytic Jacobian; the acceleration
+  is scaled by the warp's speed factor along the heading (1 for rotation + translation). Note: this is *not* the official BoT-SORT ``kron(I4, R)`` transform (which treats (w, h) as
   a vector); boxmot's host differs from the official code here and we follow the host so that a patched tracker
-  with ``adaptive=False`` reproduces the unpatched one.
+  with ``adaptive=False`` reproduces the unpatched one. ``patch(..., cmc="official")`` selects the official formula
+  instead (``socialtrack_plugins.motion.camera_motion``), for comparisons against a baseline that runs it.
 
 ``FileCMC`` / ``install_file_cmc`` feed BoT-SORT's precomputed GMC files (``data/MOT17/gmc``) to patched and
 unpatched BotSort alike; ``make_tracker`` builds the official-protocol trackers for the evaluation.
@@ -169,9 +170,12 @@ def aabb_camera_motion(means: np.ndarray, covs: np.ndarray, warp: np.ndarray) ->
     """boxmot-BotSort camera-motion compensation for (N, 8) or (N, 9) xywh means, batched.
 
     Positions (cx, cy, w, h) go through the warped-corner enclosing box; the velocity block (4:8) is mapped by the
-    same Jacobian J; a 9th state (VACKF acceleration, scalar along the velocity) is left unchanged. Covariance:
-    T P T^T with T = blockdiag(J, J[, 1]), symmetrised. An exact identity warp returns copies unchanged. This is the
-    host's own semantics (boxmot ``transform_aabb_kalman_state``), reproduced independently.
+    same Jacobian J. A 9th state (VACKF acceleration: a speed change along the heading u) is multiplied by
+    c = |J_xy u| (``sqrt|det J_xy|`` for a standing track), the factor by which the warp scales speeds along the
+    mapped heading, as ``socialtrack_plugins.motion.camera_motion`` does (c = 1 for a pure rotation + translation).
+    Covariance: T P T^T with T = blockdiag(J, J[, c]), symmetrised. An exact identity warp returns copies
+    unchanged. For 8 states this is the host's own semantics (boxmot ``transform_aabb_kalman_state``), reproduced
+    independently with an analytic Jacobian.
     """
     means = np.asarray(means, dtype=np.float64)
     covs = np.asarray(covs, dtype=np.float64)
@@ -187,20 +191,44 @@ def aabb_camera_motion(means: np.ndarray, covs: np.ndarray, warp: np.ndarray) ->
     T[:, :4, :4] = jac
     T[:, 4:8, 4:8] = jac
     if d == 9:
-        T[:, 8, 8] = 1.0
+        jxy = jac[:, :2, :2]
+        v = means[:, 4:6]
+        speed = np.hypot(v[:, 0], v[:, 1])
+        u = v / np.where(speed > 0, speed, 1.0)[:, None]
+        ju = np.einsum("nij,nj->ni", jxy, u)
+        c = np.where(speed > 0, np.hypot(ju[:, 0], ju[:, 1]), np.sqrt(np.abs(np.linalg.det(jxy))))
+        T[:, 8, 8] = c
     out_m = means.copy()
     out_m[:, :4] = mapped
     out_m[:, 4:8] = np.einsum("nij,nj->ni", jac, means[:, 4:8])
+    if d == 9:
+        out_m[:, 8] = T[:, 8, 8] * means[:, 8]
     out_c = T @ covs @ np.swapaxes(T, 1, 2)
     out_c = 0.5 * (out_c + np.swapaxes(out_c, 1, 2))
     return out_m, out_c
 
 
-def _apply_warp_to_tracks(tracks: list, warp: np.ndarray) -> None:
+CMC_FORMULAS = ("host", "official")
+
+
+def _apply_warp_to_tracks(tracks: list, warp: np.ndarray, formula: str = "host") -> None:
     live = [t for t in tracks if t.mean is not None and t.covariance is not None]
     if not live:
         return
-    means, covs = aabb_camera_motion(np.stack([t.mean for t in live]), np.stack([t.covariance for t in live]), warp)
+    means, covs = np.stack([t.mean for t in live]), np.stack([t.covariance for t in live])
+    if formula == "official":
+        from socialtrack_plugins.motion import camera_motion
+
+        warp = np.asarray(warp, dtype=np.float64)
+        if warp.shape == (3, 3):
+            if not np.allclose(warp[2], [0.0, 0.0, 1.0]):
+                raise ValueError("cmc='official' (BoT-SORT's affine formula) cannot apply a projective homography")
+            warp = warp[:2]
+        if np.array_equal(warp, np.eye(2, 3)):
+            return
+        means, covs = camera_motion(means, covs, warp)
+    else:
+        means, covs = aabb_camera_motion(means, covs, warp)
     for t, m, c in zip(live, means, covs):
         t.mean, t.covariance = m, c
 
@@ -387,6 +415,7 @@ def patch(
     *,
     adaptive: bool | None = None,
     stmp_model: Any = None,
+    cmc: str = "host",
 ) -> Any:
     """Patch a boxmot ``ByteTrack`` / ``BotSort`` instance in place and return it.
 
@@ -394,12 +423,23 @@ def patch(
     ``config``: SocialTrackConfig, dict, YAML path or None. ``adaptive``: force VACKF with (True) or without
     (False) its acceleration law — ``adaptive=False`` with all modules off is the linear-equivalence check.
     ``stmp_model``: an ``STMP`` instance for the handler (default: ``STMP.pretrained(config.stmp_weights)`` on
-    first need). All modules off and ``adaptive=None`` attaches ``tracker.socialtrack`` and changes nothing else.
+    first need). ``cmc`` (BotSort): the camera-motion formula for the 9-state means — "host" (boxmot's
+    warped-corner box, :func:`aabb_camera_motion`; a linear-VACKF tracker then reproduces unpatched boxmot) or
+    "official" (BoT-SORT's ``kron(I4, R)``, ``socialtrack_plugins.motion.camera_motion``; use it when the baseline
+    runs the official formula). All modules off and ``adaptive=None`` attaches ``tracker.socialtrack`` and changes
+    nothing else (the host's own CMC then runs, whatever ``cmc`` says).
     """
     host = _host_name(tracker)
+    if cmc not in CMC_FORMULAS:
+        raise ValueError(f"cmc must be one of {CMC_FORMULAS}; got {cmc!r}")
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
+        if tracker.socialtrack.saved.get("cmc", "host") != cmc:
+            raise ValueError(
+                f"{type(tracker).__name__} is already patched with cmc={tracker.socialtrack.saved.get('cmc')!r}; "
+                "call unpatch(tracker) first"
+            )
         return tracker
     if getattr(tracker, "is_obb", False):
         raise ValueError("socialtrack_plugins does not support OBB trackers (is_obb=True): VACKF is an AABB model")
@@ -420,6 +460,7 @@ def patch(
         )
 
     state = SocialTrackState(config=cfg, mode=mode, host=host)
+    state.saved["cmc"] = cmc
     if mode != "host":
         state.kf = build_kf(
             "xywh" if host == "boxmot.BotSort" else "xyah",
@@ -494,7 +535,7 @@ def _install_methods(tracker: Any, state: SocialTrackState, host: str) -> None:
 
         def _apply_aabb_camera_motion_compensation(self, dets, img, strack_pool, unconfirmed):
             warp = self.cmc.apply(img, self.cmc_detection_boxes(dets))
-            _apply_warp_to_tracks(list(strack_pool) + list(unconfirmed), warp)
+            _apply_warp_to_tracks(list(strack_pool) + list(unconfirmed), warp, state.saved["cmc"])
 
         tracker._apply_aabb_camera_motion_compensation = types.MethodType(
             _apply_aabb_camera_motion_compensation, tracker
@@ -657,6 +698,7 @@ def make_tracker(
     protocol: str = "official",
     adaptive: bool | None = None,
     stmp_model: Any = None,
+    cmc: str = "host",
     **host_kwargs: Any,
 ) -> Any:
     """Build a boxmot ``ByteTrack`` / ``BotSort`` for the evaluation, patched with the chosen modules.
@@ -664,7 +706,7 @@ def make_tracker(
     ``protocol="official"``: ``official_host_kwargs(host, sequence)`` as defaults (``host_kwargs`` win), plus
     ByteTrack's official ``det_thresh = track_thresh + 0.1``. ``protocol="boxmot"``: the class defaults.
     ``gmc_file`` (BotSort only): a BoT-SORT GMC file (or (F, 2, 3) array) installed as ``FileCMC``; without it,
-    BotSort runs with ``use_cmc=False``. The tracker is always patched (``tracker.socialtrack`` exists; with all
+    BotSort runs with ``use_cmc=False``. ``cmc``: see :func:`patch`. The tracker is always patched (``tracker.socialtrack`` exists; with all
     modules off and ``adaptive=None`` nothing else changes).
     """
     if protocol not in ("official", "boxmot"):
@@ -685,4 +727,5 @@ def make_tracker(
             install_file_cmc(tracker, gmc_file)
     else:
         raise ValueError(f"host must be 'bytetrack' or 'botsort'; got {host!r}")
-    return patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config, adaptive=adaptive, stmp_model=stmp_model)
+    return patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config, adaptive=adaptive, stmp_model=stmp_model,
+                 cmc=cmc)

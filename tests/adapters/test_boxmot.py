@@ -186,7 +186,7 @@ def test_aabb_camera_motion_matches_boxmot_transform():
             )
             np.testing.assert_allclose(m[i], rm, rtol=1e-8, atol=1e-7)
             np.testing.assert_allclose(P[i], rP, rtol=1e-7, atol=1e-7 * np.abs(rP).max())
-    # 9 states: host block as for 8 states, acceleration mean/variance unchanged, cross terms via J
+    # 9 states: host block as for 8 states; acceleration scaled by the speed factor |A u| of the affine part
     m9 = np.c_[means, rng.normal(size=n)]
     P9 = np.zeros((n, 9, 9))
     P9[:, :8, :8] = covs
@@ -196,8 +196,16 @@ def test_aabb_camera_motion_matches_boxmot_transform():
     o8, Q8 = ad.aabb_camera_motion(means, covs, warps[1])
     np.testing.assert_allclose(o9[:, :8], o8, rtol=0, atol=1e-12)
     np.testing.assert_allclose(Q9[:, :8, :8], Q8, rtol=0, atol=1e-9)
-    np.testing.assert_array_equal(o9[:, 8], m9[:, 8])
-    np.testing.assert_array_equal(Q9[:, 8, 8], P9[:, 8, 8])
+    A = warps[1][:, :2]
+    u = means[:, 4:6] / np.linalg.norm(means[:, 4:6], axis=1, keepdims=True)
+    c = np.linalg.norm(u @ A.T, axis=1)
+    assert np.abs(c - 1).max() > 1e-3  # the check below can fail
+    np.testing.assert_allclose(o9[:, 8], c * m9[:, 8], rtol=1e-12)
+    np.testing.assert_allclose(Q9[:, 8, 8], c**2 * P9[:, 8, 8], rtol=1e-12)
+    # a rotation + translation leaves the acceleration unchanged
+    th = 0.01
+    rot = np.array([[np.cos(th), -np.sin(th), 4.0], [np.sin(th), np.cos(th), -2.0]])
+    np.testing.assert_allclose(ad.aabb_camera_motion(m9, P9, rot)[0][:, 8], m9[:, 8], rtol=1e-12)
     # identity warp: unchanged
     o, Q = ad.aabb_camera_motion(m9, P9, np.eye(2, 3))
     np.testing.assert_array_equal(o, m9)
@@ -206,6 +214,35 @@ def test_aabb_camera_motion_matches_boxmot_transform():
         ad.aabb_camera_motion(m9, P9, np.eye(2))
     with pytest.raises(ValueError, match=r"\(N, 8\|9\)"):
         ad.aabb_camera_motion(m9[:, :7], P9[:, :7, :7], np.eye(2, 3))
+
+
+def _official_multi_gmc(tracks, warp):
+    """BoT-SORT's multi_gmc (tracker/bot_sort.py:67-83) for 8-state tracks, written out as the reference."""
+    R, t = warp[:, :2], warp[:, 2]
+    M = np.kron(np.eye(4), R)
+    for tr in tracks:
+        m = M @ tr.mean
+        m[:2] += t
+        tr.mean, tr.covariance = m, M @ tr.covariance @ M.T
+
+
+@needs_shared
+def test_cmc_official_formula_matches_botsort_reference():
+    import types
+
+    seq = "MOT17-13-FRCNN"
+    frames = _frames(seq, 60)
+    ref_t = _host("botsort", seq)
+    ref_t._apply_aabb_camera_motion_compensation = types.MethodType(
+        lambda self, dets, img, pool, unc: _official_multi_gmc(list(pool) + list(unc), self.cmc.apply(img)), ref_t
+    )
+    ref = _run(ref_t, frames)
+    out = _run(_make("botsort", seq, vackf=False, gmcs=False, stmp=False, adaptive=False, cmc="official"), frames)
+    _assert_same(ref, out, atol=1e-3)
+    host_cmc = _run(_host("botsort", seq), frames)  # boxmot's own formula gives different boxes
+    assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1e-3 for x, y in zip(ref, host_cmc))
+    with pytest.raises(ValueError, match="cmc must be"):
+        ad.patch(BotSort(use_embeddings=False, use_cmc=False), cmc="kron")
 
 
 @needs_shared
@@ -466,6 +503,10 @@ def test_errors():
         ad.patch(t, stmp=False, config={"gmcs_noise_scale": 3.0})
     with pytest.raises(ValueError, match="different settings"):
         ad.patch(t)  # stmp now True
+    b = ad.patch(BotSort(use_embeddings=False, use_cmc=False), stmp=False, cmc="official")
+    assert ad.patch(b, stmp=False, cmc="official") is b
+    with pytest.raises(ValueError, match="cmc="):
+        ad.patch(b, stmp=False)
     used = ByteTrack()
     used.update(np.array([[10, 10, 50, 90, 0.9, 0]], np.float32))
     with pytest.raises(ValueError, match="before its first update"):
