@@ -17,24 +17,25 @@ appearance_thresh: 0.8 # (float) min appearance similarity for ReID
 with_reid: False # (bool) ReID; note model: auto feature hook is wired by ultralytics only for its own names
 model: auto # (str) ReID model
 
-# SocialTrack plug-ins (socialtrack_plugins.config.SocialTrackConfig; every key, defaults as shipped).
-# Units and provenance of each value: see the SocialTrackConfig field docstrings.
+
+# SocialTrack plug-ins: any socialtrack_plugins.config.SocialTrackConfig field may be set in this section; a field
+# left out (or commented out) takes its SocialTrackConfig default, where its unit and provenance are documented.
 socialtrack:
   vackf: true # VACKF replaces the linear Kalman filter (paper §3.C)
   gmcs: true # group motion compensation for tracks unmatched after the first association (§3.D)
   stmp: true # cascade-LSTM fallback where GMCS finds no neighbour (§3.E)
-  accel_threshold: 0.1 # |a| at or below -> 0 (Eq. 3), px/frame^2
-  accel_decay_rate: 0.1 # lambda of a*exp(-lambda dt) (Eq. 3), 1/frame
-  std_weight_position: 0.05 # host position noise weight (1/20)
-  std_weight_velocity: 0.00625 # host velocity noise weight (1/160)
-  std_weight_acceleration: 0.00625 # acceleration process noise weight
-  gmcs_similarity_threshold: 0.5 # neighbour if S = 1/(D_sim*V_sim) exceeds this (Eq. 7-9)
-  gmcs_min_speed: 0.5 # px/frame below which a track counts as standing
-  gmcs_min_distance: 0.01 # floor of D_sim (Eq. 7), in low-track widths (numerical guard)
-  gmcs_velocity: kalman # GMCS velocity change: "kalman" (filter gain only) | "group" (Eq. 9 group velocity)
-  gmcs_noise_scale: 2.0 # pseudo-update R std multiplier (GMCS)
-  stmp_weights: mot17 # shipped STMP weights ("mot17" | "uavdt") or a .pt path
-  stmp_noise_scale: 3.0 # pseudo-update R std multiplier (STMP)
-  lowq_max_missed: 0 # frames since the last detection a low track is still compensated (0 = no limit, Alg. 1)
-  pseudo_update_covariance: kalman # "kalman" (posterior, Alg. 1) | "keep" (predicted covariance kept)
-  ordering: before_second # pseudo-updates before ("before_second") or after ("after_second") the 2nd association
+  ordering: before_second # pseudo-updates before ("before_second", Algorithm 1) or after ("after_second") the 2nd association
+  # accel_threshold:           |a| at or below -> 0 (Eq. 3), px/frame^2
+  # accel_decay_rate:          lambda of a*exp(-lambda dt) (Eq. 3), 1/frame
+  # std_weight_position:       host position noise weight (1/20)
+  # std_weight_velocity:       host velocity noise weight (1/160)
+  # std_weight_acceleration:   acceleration process-noise weight
+  # gmcs_similarity_threshold: neighbour if S = 1/(D_sim*V_sim) exceeds this (Eq. 7-9)
+  # gmcs_min_speed:            px/frame below which a track counts as standing
+  # gmcs_min_distance:         floor of D_sim (Eq. 7), in low-track widths
+  # gmcs_velocity:             "kalman" | "group"
+  # gmcs_noise_scale:          GMCS pseudo-update R std multiplier
+  # stmp_weights:              shipped STMP weights ("mot17" | "uavdt") or a .pt path
+  # stmp_noise_scale:          STMP pseudo-update R std multiplier
+  # lowq_max_missed:           frames since the last detection a low track is still compensated (0 = no limit)
+  # pseudo_update_covariance:  "kalman" | "keep"

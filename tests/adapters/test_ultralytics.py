@@ -324,16 +324,25 @@ def test_errors_obb_repatch_started_unpatched():
 # ---------------------------------------------------------------------------------------------------------------
 # configuration
 # ---------------------------------------------------------------------------------------------------------------
-def test_shipped_yamls_carry_every_config_default_and_host_keys():
+def test_shipped_yamls_host_keys_and_socialtrack_section():
+    """Host keys equal ultralytics' stock YAML; the socialtrack: section sets the toggles, its values are the config
+    defaults (no number is duplicated there), and every field it names in comments is a real config field."""
+    import re
+
+    from ultralytics.utils import ROOT
+
+    fields = set(SocialTrackConfig().to_dict())
     for name, host in (("bytetrack", "bytetrack.yaml"), ("botsort", "botsort.yaml")):
-        with open(ad.tracker_yaml(name), encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+        path = ad.tracker_yaml(name)
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+        data = yaml.safe_load(text)
         assert data["tracker_type"] == f"social{name}"
         assert SocialTrackConfig.from_dict(data["socialtrack"]) == SocialTrackConfig()
-        missing = set(SocialTrackConfig().to_dict()) - set(data["socialtrack"])
-        assert not missing, f"add the new SocialTrackConfig field(s) {sorted(missing)} to adapters/configs/*.yaml"
-        from ultralytics.utils import ROOT
-
+        assert SocialTrackConfig.from_yaml(path) == SocialTrackConfig()
+        named = set(data["socialtrack"]) | set(re.findall(r"^  # (\w+):", text, flags=re.M))
+        assert named <= fields, named - fields
+        assert {"vackf", "gmcs", "stmp", "accel_threshold", "gmcs_similarity_threshold"} <= named
         with open(ROOT / "cfg" / "trackers" / host, encoding="utf-8") as fh:
             stock = yaml.safe_load(fh)
         assert {k: v for k, v in data.items() if k not in ("tracker_type", "socialtrack")} == {
