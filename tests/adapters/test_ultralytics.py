@@ -450,3 +450,25 @@ def test_model_track_with_shipped_yaml_offline(no_network, name, cls):
     assert ids and ids[-1] == [1, 2]  # the two synthetic objects keep their ids
     assert all(t.mean.shape == (9,) for t in tracker.tracked_stracks)
     assert no_network == []
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# host contract still holds with every module on (scenarios of the host's own offline tracker tests, rewritten)
+# ---------------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("cls", [ad.SocialBYTETracker, ad.SocialBOTSORT])
+def test_host_contract_second_association_ids_idx_and_degenerate_boxes(cls):
+    with open(ad.tracker_yaml("bytetrack" if cls is ad.SocialBYTETracker else "botsort"), encoding="utf-8") as fh:
+        data = yaml.safe_load(fh)
+    data["gmc_method"] = "none"
+    tracker = cls(IterableSimpleNamespace(**data), stmp_model=_ConstantVelocity())
+    boxes = [[20, 20, 60, 90], [200, 210, 250, 300], [400, 380, 470, 520]]
+    rows1 = [[*b, 0.9, 0] for b in boxes] + [[500, 100, 540, 100, 0.9, 0]]  # + a zero-height box
+    rows2 = [[*b, c, 0] for b, c in zip(boxes, (0.9, 0.9, 0.2))] + [[300, 300, 290, 340, 0.2, 0]]  # + negative w
+    out1 = tracker.update(Boxes(np.array(rows1, dtype=np.float32), (640, 640)))
+    out2 = tracker.update(Boxes(np.array(rows2, dtype=np.float32), (640, 640)))
+    assert len(out1) == 3 and len(out2) == 3  # degenerate boxes never become tracks
+    ids1 = {int(r[7]): int(r[4]) for r in out1}
+    low = out2[np.isclose(out2[:, 5], 0.2)]
+    assert len(low) == 1 and int(low[0, 7]) == 2  # idx in the full detection set, recovered by the 2nd association
+    assert int(low[0, 4]) == ids1[2]  # and it keeps its id
+    assert sorted(int(i) for i in out2[:, 4]) == sorted(ids1.values())
