@@ -480,7 +480,9 @@ def patch(
 
 
 def _install_methods(tracker: Any, state: SocialTrackState, host: str) -> None:
-    host_reset = tracker.reset  # bound class method (no instance override exists yet)
+    # instance-level overrides someone installed before us are chained to and restored by unpatch
+    state.saved["instance_attrs"] = {n: tracker.__dict__[n] for n in _METHOD_NAMES if n in tracker.__dict__}
+    host_reset = tracker.reset
     host_track = tracker._track_detections
 
     def reset(self) -> None:
@@ -551,6 +553,7 @@ def unpatch(tracker: Any) -> Any:
     state = detach_state(tracker)
     for name in _METHOD_NAMES:
         tracker.__dict__.pop(name, None)
+    tracker.__dict__.update(state.saved.get("instance_attrs", {}))
     tracker.__dict__.pop(_SEAM_ATTR, None)
     if "kalman_filter" in state.saved:
         tracker.kalman_filter = state.saved["kalman_filter"]

@@ -243,6 +243,13 @@ def test_cmc_official_formula_matches_botsort_reference():
     assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1e-3 for x, y in zip(ref, host_cmc))
     with pytest.raises(ValueError, match="cmc must be"):
         ad.patch(BotSort(use_embeddings=False, use_cmc=False), cmc="kron")
+    # an instance override installed before patch() is restored by unpatch()
+    own = ref_t.__dict__["_apply_aabb_camera_motion_compensation"]
+    ref_t.reset()
+    ad.patch(ref_t, stmp=False)
+    assert ref_t.__dict__["_apply_aabb_camera_motion_compensation"] is not own
+    ad.unpatch(ref_t)
+    assert ref_t.__dict__["_apply_aabb_camera_motion_compensation"] is own
 
 
 @needs_shared
