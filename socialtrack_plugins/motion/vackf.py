@@ -102,6 +102,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+from scipy.linalg.lapack import dposv as _dposv
 
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cubature import cubature_transform, robust_cholesky
@@ -178,6 +179,10 @@ class VACKF:
     ndim = 4
     dim_z = 4
     dim_x = 9
+    #: default heading mode, see the module docstring ("mean" or "point")
+    HEADING = "mean"
+    #: use the closed-form evaluation of the cubature rule where it exists (tests switch it off to compare)
+    _closed_form = True
 
     def __init__(
         self,
@@ -382,14 +387,10 @@ class VACKF:
         phi2 = (dt - phi1) / lam
         return phi1, phi2, e
 
-    #: default heading mode, see the module docstring ("mean" or "point")
-    HEADING = "mean"
 
     @staticmethod
     def _unit(vx: np.ndarray, vy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s = np.hypot(vx, vy)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            inv = np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+        inv = 1.0 / np.maximum(np.hypot(vx, vy), 1e-300)  # v = 0 -> u = 0
         return vx * inv, vy * inv
 
     def transition(self, points: np.ndarray, dt: float | None = None, heading: np.ndarray | None = None) -> np.ndarray:
@@ -421,18 +422,115 @@ class VACKF:
             raise ValueError("a filter configured in seconds (noise_config.time_unit='seconds') requires dt")
         return dt
 
-    def _predict_batch(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. 4 for a batch: cubature points -> f -> mean / covariance + Q."""
-        Q = self._process_noise(means, dt)
-        L = robust_cholesky(covs)
-        offs = _SQRT9 * np.swapaxes(L, 1, 2)  # (N, 9, 9): row i = 3 * column i of L
+    def _add_process_noise(self, P: np.ndarray, means: np.ndarray, dt: float | None) -> None:
+        """P += Q (module docstring, 'Noise'), in place, without building the (N, 9, 9) Q."""
+        q = self._base_process_var(means)
+        d = self._diag9
+        if dt is None:
+            P[:, d, d] += q * self._q_disc
+            return
+        L = q * self._q_cont
+        Lp, Lv = L[:, :4], L[:, 4:8]
+        i4 = d[:4]
+        P[:, i4, i4] += dt * Lp + (dt**3 / 3.0) * Lv
+        P[:, i4 + 4, i4 + 4] += dt * Lv
+        P[:, i4, i4 + 4] += (dt**2 / 2.0) * Lv
+        P[:, i4 + 4, i4] += (dt**2 / 2.0) * Lv
+        P[:, 8, 8] += dt * L[:, 8]
+
+    def _heading(self, means: np.ndarray) -> np.ndarray:
+        ux, uy = self._unit(means[:, 4], means[:, 5])
+        return np.stack((ux, uy), axis=-1)
+
+    def square_root(self, covs: np.ndarray) -> np.ndarray:
+        """The matrix square root S (S S^T = P) that places the cubature points, batched (N, 9, 9).
+
+        The lower Cholesky factor of P with the acceleration ordered *first*, permuted back: column 0 is
+        ``P[:, 8] / sqrt(P[8, 8])`` and every other column has a zero acceleration entry, so only the two
+        points ``x +- 3 S[:, 0]`` see a different acceleration. Any square root gives a valid third-degree
+        spherical-radial rule (Arasaratnam & Haykin 2009); this one makes the rule closed-form for f (see
+        :meth:`_predict_batch`).
+        """
+        perm = np.r_[8, 0:8]
+        Lp = robust_cholesky(covs[:, perm][:, :, perm])
+        Sq = np.empty_like(Lp)
+        Sq[:, perm, :] = Lp
+        return Sq
+
+    def _predict_points(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 4 evaluated literally: the 18 points ``x +- 3 S e_i`` through f, then mean / covariance + Q."""
+        Sq = self.square_root(covs)
+        offs = _SQRT9 * np.swapaxes(Sq, 1, 2)  # row i = 3 * column i of S
         pts = np.concatenate((means[:, None, :] + offs, means[:, None, :] - offs), axis=1)
-        heading = None
-        if self.heading == "mean" and self.adaptive:
-            ux, uy = self._unit(means[:, 4], means[:, 5])
-            heading = np.stack((ux, uy), axis=-1)[:, None, :]
+        heading = self._heading(means)[:, None, :] if (self.heading == "mean" and self.adaptive) else None
         prop = self.transition(pts, dt, heading)
-        m, P = cubature_transform(prop, Q)
+        m, P = cubature_transform(prop)
+        self._add_process_noise(P, means, dt)
+        return m, P
+
+    def _predict_closed(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 4 for ``heading="mean"`` (or ``adaptive=False``) in closed form: the same 18 points, O(n^2).
+
+        With the heading fixed, ``f(x) = A x + b g(acc)``: A the constant-velocity matrix (acceleration column
+        and row zero), ``b = [phi2 u, 0, 0, phi1 u, 0, 0, e^(-lam dt)]`` and g Eq. 3's dead zone. With the
+        square root of :meth:`square_root`, 16 points carry the mean acceleration and 2 carry
+        ``acc +- 3 sigma_a``, so with ``g_+, g_-, g_0`` the dead zone at those values,
+        ``m_g = (g_+ + g_- + 16 g_0) / 18``, ``V_g = ((g_+ - m_g)^2 + (g_- - m_g)^2 + 16 (g_0 - m_g)^2) / 18``,
+        ``C = cov(x, g) = P[:, 8] (g_+ - g_-) / (6 sigma_a)``:
+        mean ``A x + b m_g``, covariance ``A P A^T + A C b^T + b C^T A^T + V_g b b^T + Q``
+        (identical to :meth:`_predict_points` up to rounding; the tests check it).
+        """
+        dt1 = 1.0 if dt is None else dt
+        n = means.shape[0]
+        # A P A^T for the constant-velocity part, by blocks (cheaper than two batched 9x9 products)
+        P = covs.copy()
+        P[:, :4, :] += dt1 * covs[:, 4:8, :]
+        P[:, :, :4] += dt1 * P[:, :, 4:8]
+        m = means.copy()
+        m[:, :4] += dt1 * means[:, 4:8]
+        if not self.adaptive:
+            self._add_process_noise(P, means, dt)
+            np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
+            return m, P
+        # acceleration: A has a zero acceleration row / column
+        APa = P[:, :8, 8].copy()  # (A P)[:, :8, 8] = A C direction (before scaling)
+        phi1, phi2, decay = self._phi(dt1)
+        u = self._heading(means)
+        a = means[:, 8]
+        paa = np.maximum(covs[:, 8, 8], 0.0)
+        sa = np.sqrt(paa)
+        tau = self.accel_threshold
+        ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
+        gp = np.where(np.abs(ap) > tau, ap, 0.0)
+        gm = np.where(np.abs(am) > tau, am, 0.0)
+        g0 = np.where(np.abs(a) > tau, a, 0.0)
+        mg = (gp + gm + 16.0 * g0) / 18.0
+        vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) / 18.0
+        k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
+        # b (N, 9)
+        b = np.zeros((n, 9))
+        b[:, 0:2] = phi2 * u
+        b[:, 4:6] = phi1 * u
+        b[:, 8] = decay
+        # A C b^T + b C^T A^T + V_g b b^T = w b^T + b w^T with w = A C + V_g b / 2
+        w = 0.5 * vg[:, None] * b
+        w[:, :8] += APa * k[:, None]
+        P[:, 8, :] = 0.0
+        P[:, :, 8] = 0.0
+        wb = w[:, :, None] * b[:, None, :]
+        P += wb
+        P += np.swapaxes(wb, 1, 2)
+        m[:, 8] = 0.0
+        m += b * mg[:, None]
+        self._add_process_noise(P, means, dt)
+        np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
+        return m, P
+
+    def _predict_batch(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Eq. 3-4 for a batch (closed form where the model allows it, else the literal point set)."""
+        if self._closed_form and (self.heading == "mean" or not self.adaptive):
+            return self._predict_closed(means, covs, dt)
+        m, P = self._predict_points(means, covs, dt)
         np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
         return m, P
 
@@ -481,19 +579,53 @@ class VACKF:
         return mean[:4].copy(), S
 
     def update(self, mean: Any, covariance: Any, measurement: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """One-track measurement update (Eq. 5-6; exact for the linear box measurement)."""
-        mean, covariance = self._check_state(mean, covariance)
-        z = self._check_z(measurement)
-        c = self._check_confidence(confidence)
-        r = self._meas_var(mean[None], c)[0]
-        S = covariance[:4, :4].copy()
-        S[range(4), range(4)] += r
-        PHt = covariance[:, :4]
-        Kt = _solve_spd(S, PHt.T)  # (4, 9) = K^T
+        """One-track measurement update (Eq. 5-6; exact for the linear box measurement ``z = x[:4]``).
+
+        This is the hosts' per-track hot path, so it is written with scalar noise terms and one LAPACK
+        ``dposv`` call (S = H P H^T + R is symmetric positive definite); it computes the same
+        ``K = P H^T S^-1``, ``x + K (z - H x)``, ``P - K S K^T`` as :meth:`multi_update`.
+        """
+        mean = np.asarray(mean, dtype=np.float64)
+        cov = np.asarray(covariance, dtype=np.float64)
+        z = np.asarray(measurement, dtype=np.float64)
+        if mean.shape != (9,) or cov.shape != (9, 9) or z.shape != (4,) or not math.isfinite(
+            mean.sum() + cov.sum() + z.sum()
+        ) or not (mean[2] > 0 and mean[3] > 0 and z[2] > 0 and z[3] > 0):
+            # slow path: name the problem (or, for values so large that the sum overflowed, proceed)
+            mean, cov = self._check_state(mean, cov)
+            z = self._check_z(z)
+        if confidence is None or confidence == 0.0:
+            f = self._r_scale
+        else:
+            c = self._check_confidence(confidence)
+            f = (1.0 - c) ** 2 * self._r_scale
+        sp = self._std_weight_position
+        h = float(mean[3])
+        S = cov[:4, :4].copy()
+        if self._xyah:
+            rp = (sp * h) ** 2 * f
+            S[0, 0] += rp
+            S[1, 1] += rp
+            S[2, 2] += _XYAH_MEAS_CONST**2 * f
+            S[3, 3] += rp
+        else:
+            w = float(mean[2])
+            rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
+            S[0, 0] += rw
+            S[1, 1] += rh
+            S[2, 2] += rw
+            S[3, 3] += rh
+        _, Kt, info = _dposv(S, cov[:4, :], lower=1)  # Kt = S^-1 H P = K^T, (4, 9)
+        if info != 0:
+            Kt = _solve_spd(S, cov[:4, :])
         new_mean = mean + (z - mean[:4]) @ Kt
-        new_cov = covariance - PHt @ Kt
-        new_cov = 0.5 * (new_cov + new_cov.T)
-        np.maximum(new_mean[2:4], MIN_SIZE, out=new_mean[2:4])
+        new_cov = cov - cov[:, :4] @ Kt
+        new_cov += new_cov.T
+        new_cov *= 0.5
+        if new_mean[2] < MIN_SIZE:
+            new_mean[2] = MIN_SIZE
+        if new_mean[3] < MIN_SIZE:
+            new_mean[3] = MIN_SIZE
         return new_mean, new_cov
 
     def multi_update(self, means: Any, covariances: Any, measurements: Any, confidence: Any = None) -> tuple[np.ndarray, np.ndarray]:
