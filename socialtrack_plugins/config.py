@@ -65,6 +65,13 @@ class SocialTrackConfig:
     """Floor of D_sim (Eq. 7), in units of the low track's width: keeps S = 1 / (D_sim * V_sim) finite when
     two centres coincide (then that neighbour dominates the weighted mean of Eq. 9). A numerical guard, not a
     tuned value: 1/100 of a box width is below any meaningful localisation accuracy."""
+    gmcs_anchor: str = "prediction"
+    """Where Eq. 9's own-motion term T̄_p + T̄_v comes from: "history" (the low track's centre and velocity
+    recorded in the previous frame, the literal reading) or "prediction" (T̄_p + T̄_v := the track's own
+    predicted centre T_p this frame, T̄_v := T_v). For the host's linear filter without camera motion the two are
+    identical (one predict step is exactly T̄_p + T̄_v). Default "prediction": it stays right when a host warps
+    its tracks for camera motion (BoT-SORT) and respects VACKF's motion model; on the MOT17 train-half occlusion
+    replay (benchmarks/results/gmcs_occlusion.md) the two gave the same figures to 3 decimals."""
     gmcs_velocity: str = "kalman"
     """How a GMCS pseudo-update changes the centre velocity: "kalman" (only through the filter's gain, like
     any position measurement; Algorithm 1's VACKF_update) or "group" (set to the group-motion velocity of
@@ -94,6 +101,8 @@ class SocialTrackConfig:
     def __post_init__(self) -> None:
         if self.ordering not in _ORDERINGS:
             raise ValueError(f"ordering must be one of {_ORDERINGS}; got {self.ordering!r}")
+        if self.gmcs_anchor not in ("history", "prediction"):
+            raise ValueError(f"gmcs_anchor must be 'history' or 'prediction'; got {self.gmcs_anchor!r}")
         if self.gmcs_velocity not in ("kalman", "group"):
             raise ValueError(f"gmcs_velocity must be 'kalman' or 'group'; got {self.gmcs_velocity!r}")
         if self.pseudo_update_covariance not in ("kalman", "keep"):

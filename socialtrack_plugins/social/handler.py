@@ -31,18 +31,32 @@ Quantities taken from the 9-state mean ``[x, y, a|w, h, vx, vy, va|vw, vh, acc]`
 the centre velocity ``mean[4:6]`` (pixels / frame; the host steps one frame at a time), the size
 ``w = a * h`` (xyah) or ``mean[2]`` (xywh) and ``h = mean[3]``.
 
-Choices beyond the paper (each a ``SocialTrackConfig`` field; the default is the paper's reading):
+Choices beyond the paper (each a ``SocialTrackConfig`` field; defaults in brackets, all the paper's reading
+except ``gmcs_anchor``, whose default coincides with it for the host's linear filter):
 
-* ``lowq_max_missed`` (frames; 0 = no limit): Algorithm 1 compensates every track unmatched in the first
+* ``lowq_max_missed`` [0] (frames; 0 = no limit): Algorithm 1 compensates every track unmatched in the first
   association, Lost ones included, every frame. A positive value restricts GMCS / STMP to tracks whose
   frames since the last real detection (counting the current one) are at most this many.
-* ``pseudo_update_covariance``: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
+* ``pseudo_update_covariance`` ["kalman"]: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
   real update) or ``"keep"`` (the mean moves by the same Kalman gain but the predicted covariance is kept, so a
   track that has not seen a detection for a while does not become more confident from pseudo-measurements
   that are partly its own prediction).
-* ``gmcs_velocity``: ``"kalman"`` (the velocity changes only through the filter's gain, as any position update
+* ``gmcs_anchor`` ["prediction"]: ``"history"`` (Eq. 9's ``T̄_p``, ``T̄_v`` = the low track's recorded previous-frame centre and
+  velocity) or ``"prediction"`` (``T̄_p + T̄_v`` := its predicted centre ``T_p`` and ``T̄_v`` := ``T_v``; identical
+  to "history" for the host's linear filter without camera motion, and immune to camera-motion compensation
+  and to VACKF's acceleration term).
+* ``gmcs_velocity`` ["kalman"]: ``"kalman"`` (the velocity changes only through the filter's gain, as any position update
   does) or ``"group"`` (after the update the centre velocity is set to Eq. 9's group-motion velocity
   ``T̄_v + Σ S_i (T^H_v,i - T̄^H_v,i) / Σ S_i``).
+
+On the MOT17 train-half occlusion replay (``benchmarks/gmcs_occlusion.py``, oracle association) none of these
+choices changed how often a track is re-found after an occlusion by more than about a point, except
+``gmcs_velocity="group"``, which hurt static-camera sequences and helped moving-camera ones; see
+``benchmarks/results/gmcs_occlusion.md``.
+
+Camera motion: hosts that warp their tracks each frame (BoT-SORT's global motion compensation) must also call
+``apply_camera_motion(warp)`` before ``step``, so the history (GMCS's previous-frame states, STMP's windows) is in
+the current frame's coordinates.
 
 Previous-frame states missing from the history (first frame of a track, or the frame after a gap) get the
 substitutes listed in ``gmcs.GMCS``'s docstring.
@@ -198,6 +212,14 @@ class LowQualityHandler:
         return self.config.ordering
 
     # ---- lifecycle -----------------------------------------------------------------------------
+    def apply_camera_motion(self, warp) -> None:
+        """Map the stored history into this frame's coordinates with the host's camera-motion warp.
+
+        Hosts with global camera-motion compensation (BoT-SORT) call this once per frame with the (2, 3) affine
+        they apply to the track states, before ``step``; see ``TrackHistory.apply_camera_motion``.
+        """
+        self.history.apply_camera_motion(warp)
+
     def reset(self) -> None:
         """Forget all history (call from the host tracker's ``reset()``); ``stats`` are kept."""
         self.history.reset()
@@ -248,7 +270,7 @@ class LowQualityHandler:
             h_prev = self.history.at(high_ids, frame_id - 1)
             h_prev_vel = np.where(h_prev.valid[:, None], h_prev.velocities, h_vel)
             l_prev = self.history.at(low_ids[idx], frame_id - 1)
-            ok = l_prev.valid[:, None]
+            ok = l_prev.valid[:, None] & (cfg.gmcs_anchor == "history")
             l_prev_pos = np.where(ok, l_prev.centres, pos[idx] - vel[idx])
             l_prev_vel = np.where(ok, l_prev.velocities, vel[idx])
             res = GMCS(

@@ -236,6 +236,23 @@ class TrackHistory:
             self._used[stale] = False
             self._lookup_cache = None
 
+    def apply_camera_motion(self, warp) -> None:
+        """Map every stored entry into the current frame's image coordinates (global camera motion).
+
+        ``warp`` is the (2, 3) affine ``[A | t]`` a BoT-SORT-style host applies to its track states this frame
+        (previous frame -> current frame): centres ``c -> A c + t``, velocities ``v -> A v`` (as the host maps
+        velocities). Sizes are left as recorded (they only describe past boxes). Without this, a history recorded
+        under a moving camera is in stale coordinates, and GMCS's previous-frame positions and STMP's input
+        windows would pull tracks back against the camera-motion compensation.
+        """
+        w = np.asarray(warp, dtype=float)
+        if w.shape != (2, 3) or not np.all(np.isfinite(w)):
+            raise ValueError(f"warp must be a finite (2, 3) affine matrix [A | t]; got shape {w.shape}")
+        A, t = w[:, :2], w[:, 2]
+        used = self._used
+        self._centres[used] = self._centres[used] @ A.T + t
+        self._vels[used] = self._vels[used] @ A.T
+
     def drop(self, ids) -> None:
         """Forget these track ids now (unknown ids are ignored)."""
         slots = self._lookup(_as_ids(ids))

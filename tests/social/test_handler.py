@@ -209,11 +209,13 @@ def test_gmcs_off_sends_neighboured_tracks_to_stmp_and_both_off_does_nothing():
     np.testing.assert_array_equal(tr[1].mean, before)
 
 
-def test_gmcs_matches_the_pure_function_on_a_random_crowd():
-    # the handler's GMCS centres equal GMCS() fed from the recorded previous frame by hand
+@pytest.mark.parametrize("anchor", ["history", "prediction"])
+def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
+    # the handler's GMCS centres equal GMCS() fed by hand: from the recorded previous frame ("history") or from
+    # the current prediction ("prediction": prev_pos := T_p - T_v, prev_vel := T_v)
     rng = np.random.default_rng(3)
     kf = make_kf()
-    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_similarity_threshold=0.3))
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_similarity_threshold=0.3, gmcs_anchor=anchor))
     tracks = [_track(kf, i, *rng.uniform(0, 400, 2), rng.uniform(40, 120), *rng.normal(0, 2, 2)) for i in range(30)]
     for f in range(1, 4):
         handler.record(tracks, f, np.ones(30, bool))
@@ -227,11 +229,72 @@ def test_gmcs_matches_the_pure_function_on_a_random_crowd():
     pp, _, pv = box_geometry(np.stack(prev[:12]), "xyah")
     hp, _, hv = box_geometry(np.stack([t.mean for t in high]), "xyah")
     _, _, hpv = box_geometry(np.stack(prev[12:]), "xyah")
+    if anchor == "prediction":
+        pp, pv = lp - lv, lv
     ref = GMCS(lp, lv, lsz[:, 0], pp, pv, hp, hv, hpv, threshold=0.3, min_speed=0.5, min_distance=0.01)
     res = handler.step(low, high, 4)
     np.testing.assert_array_equal(res.gmcs_ids, np.flatnonzero(ref.has_neighbour))
     np.testing.assert_allclose(res.gmcs_centres, ref.centres[ref.has_neighbour], rtol=1e-12)
     assert 0 < res.n_gmcs < 12  # the scene exercises both outcomes
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_anchors_coincide_for_the_linear_filter(measurement):
+    # with VACKF(adaptive=False) one predict step is exactly T̄_p + T̄_v, so both anchors give the same T^c
+    out = {}
+    for anchor in ("history", "prediction"):
+        kf = make_kf(measurement)
+        h = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_anchor=anchor, gmcs_similarity_threshold=0.2))
+        r = np.random.default_rng(5)
+        tracks = [_track(kf, i, *r.uniform(0, 300, 2), r.uniform(60, 120), *r.normal(0, 2, 2)) for i in range(16)]
+        for f in range(1, 6):
+            if f > 1:
+                M, P = kf.multi_predict(np.stack([t.mean for t in tracks]), np.stack([t.covariance for t in tracks]))
+                for t, m, p in zip(tracks, M, P):
+                    t.mean, t.covariance = m, p
+            obs = np.ones(16, bool)
+            if f == 5:
+                obs[:6] = False
+            hi = [t for t, o in zip(tracks, obs) if o]
+            zs = np.stack([t.mean[:4] for t in hi]) + r.normal(0, 1.0, (len(hi), 4)) * [1, 1, 0, 1]
+            M, P = kf.multi_update(np.stack([t.mean for t in hi]), np.stack([t.covariance for t in hi]), zs)
+            for t, m, p in zip(hi, M, P):
+                t.mean, t.covariance = m, p
+            if f == 5:
+                out[anchor] = h.step([t for t, o in zip(tracks, obs) if not o], hi, f)
+            h.record(tracks, f, obs)
+    a, b = out["history"], out["prediction"]
+    np.testing.assert_array_equal(a.gmcs_ids, b.gmcs_ids)
+    assert a.n_gmcs > 0
+    np.testing.assert_allclose(a.gmcs_centres, b.gmcs_centres, rtol=0, atol=1e-9)
+
+
+def test_camera_motion_keeps_the_history_in_current_coordinates():
+    # a host warps its tracks (camera pan of +15 px in x, small rotation); with apply_camera_motion the "history"
+    # anchor and the STMP window follow the warp, so T^c is the warped one and no pseudo-update pulls back
+    kf = make_kf()
+    stmp = FakeSTMP()
+    h = LowQualityHandler(kf, SocialTrackConfig(gmcs_anchor="history"), stmp=stmp)
+    tr = _scene(kf)
+    _run_history(h, tr, 10)
+    _advance(tr.values())  # predict frame 11 (unwarped)
+    th = 0.01
+    warp = np.array([[np.cos(th), -np.sin(th), 15.0], [np.sin(th), np.cos(th), -3.0]])
+    A, t = warp[:, :2], warp[:, 2]
+    for tk in tr.values():  # what a BoT-SORT host does to its predicted states (centre and velocity)
+        tk.mean = tk.mean.copy()
+        tk.mean[0:2] = A @ tk.mean[0:2] + t
+        tk.mean[4:6] = A @ tk.mean[4:6]
+    h.apply_camera_motion(warp)
+    res = h.step([tr[1], tr[3]], [tr[2]], 11)
+    # history anchor after warping: prev (118, 200) -> A (118, 200) + t; prev_vel (2, 0) -> A (2, 0); the
+    # neighbour's velocity is unchanged apart from the warp, so T^c = A (118, 200) + t + A (2, 0) = warped (120, 200)
+    np.testing.assert_allclose(res.gmcs_centres[0], A @ [120.0, 200.0] + t, atol=1e-9)
+    np.testing.assert_allclose(res.gmcs_centres[0], tr[1].mean[:2], atol=0.5)  # ~ its own warped prediction
+    # STMP window of track 3 is warped too: last centre = A (900, 582) + t
+    np.testing.assert_allclose(stmp.calls[0][0][0, -1], A @ [900.0, 582.0] + t, atol=1e-9)
+    with pytest.raises(ValueError, match="warp"):
+        h.apply_camera_motion(np.eye(2))
 
 
 def test_missing_previous_frame_uses_the_documented_substitutes():

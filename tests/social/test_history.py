@@ -163,3 +163,20 @@ def test_recording_a_frame_twice_or_backwards_raises():
         _rec(h, [1], 5, True)
     with pytest.raises(ValueError, match="not after"):
         _rec(h, [1], 4, True)
+
+
+def test_camera_motion_warps_centres_and_velocities_not_sizes():
+    h = TrackHistory()
+    _rec(h, [1, 2], 1, True)
+    _rec(h, [1, 2], 2, False)
+    before = h.at([1, 2], 1), h.at([1, 2], 2)
+    warp = np.array([[1.01, -0.02, 4.0], [0.02, 1.01, -7.0]])
+    h.apply_camera_motion(warp)
+    for old, f in zip(before, (1, 2)):
+        new = h.at([1, 2], f)
+        np.testing.assert_allclose(new.centres, old.centres @ warp[:, :2].T + warp[:, 2])
+        np.testing.assert_allclose(new.velocities, old.velocities @ warp[:, :2].T)
+        np.testing.assert_array_equal(new.sizes, old.sizes)
+        np.testing.assert_array_equal(new.observed, old.observed)
+    with pytest.raises(ValueError, match="warp"):
+        h.apply_camera_motion(np.full((2, 3), np.nan))
