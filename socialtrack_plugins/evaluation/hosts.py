@@ -75,14 +75,14 @@ class Emulation:
 
     ``new_tracks``: "official" starts tracks at ``new_track_thresh`` (boxmot ByteTrack: ``det_thresh`` set to 0.7);
     "host" keeps boxmot ByteTrack's ``det_thresh = track_thresh``. Other hosts already take ``new_track_thresh``.
-    ``cmc``: "official" applies BoT-SORT's linear camera-motion formula (:func:`official_camera_motion`) in the
-    unpatched boxmot BotSort (patched trackers use their adapter's 9-state camera motion, the same formula);
-    "host" keeps boxmot's own corner-mapping CMC.
+    ``cmc``: "host" (default) keeps boxmot BotSort's own corner-mapping CMC, which the boxmot adapter reproduces
+    (batched) for patched 9-state tracks, so baseline and patched rows share one camera-motion model; "official"
+    gives the unpatched boxmot BotSort BoT-SORT's linear ``kron(I4, R)`` formula (:func:`official_camera_motion`).
     ``iou``: "host" keeps the host's IoU; "official" gives boxmot trackers the +1-pixel IoU of the official code.
     """
 
     new_tracks: str = "official"
-    cmc: str = "official"
+    cmc: str = "host"
     iou: str = "host"
 
     def __post_init__(self):
@@ -268,12 +268,48 @@ class TrackerRunner:
                 else:
                     tracker.gmc = self.cmc
         self.tracker = tracker
+        self._frame = 0
+        self._trace: dict[str, list] = {"gmcs": [], "stmp": []}
+        handler = getattr(getattr(tracker, "socialtrack", None), "handler", None)
+        if handler is not None:
+            self._wrap_handler(handler)
         self.elapsed = 0.0
         self.calls = 0
         self._dummy_img = np.zeros((1, 1, 3), dtype=np.uint8)
 
+    def _wrap_handler(self, handler) -> None:
+        """Record which track ids GMCS / STMP pseudo-updated at which frame (for the identity-switch analysis);
+        an instance attribute on this tracker's own handler, outside the timed region's hot loop (a list append)."""
+        inner = handler.step
+        trace = self._trace
+
+        def step(low, high, frame_id):
+            res = inner(low, high, frame_id)
+            if res is not None:
+                if len(res.gmcs_ids):
+                    trace["gmcs"].append((self._frame, np.asarray(res.gmcs_ids, dtype=np.int64)))
+                if len(res.stmp_ids):
+                    trace["stmp"].append((self._frame, np.asarray(res.stmp_ids, dtype=np.int64)))
+            return res
+
+        handler.step = step
+
+    def trace(self) -> dict[str, tuple[np.ndarray, np.ndarray]] | None:
+        """``{"gmcs": (frames, ids), "stmp": (frames, ids)}`` of the pseudo-updates, or None if unpatched."""
+        if getattr(getattr(self.tracker, "socialtrack", None), "handler", None) is None:
+            return None
+        out = {}
+        for k, items in self._trace.items():
+            if items:
+                out[k] = (np.concatenate([np.full(len(ids), f) for f, ids in items]),
+                          np.concatenate([ids for _, ids in items]))
+            else:
+                out[k] = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        return out
+
     def step(self, frame: int, dets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One frame. ``dets``: (N, 6) ``[x1, y1, x2, y2, score, cls]``. Returns ``(tlwh (K,4), ids (K,), scores)``."""
+        self._frame = frame
         if self.cmc is not None:
             self.cmc.seek(frame - 1)
         if self.host == "boxmot":

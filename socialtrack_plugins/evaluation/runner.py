@@ -54,6 +54,8 @@ class JobResult:
     tracks: np.ndarray | None = None
     result_file: str = ""
     wall_seconds: float = 0.0
+    trace: dict | None = None
+    """``{"gmcs" | "stmp": (frames, track ids)}`` of a patched tracker's pseudo-updates."""
 
 
 def _drop_ignored(tlwh: np.ndarray, frame: int, regions: np.ndarray | None) -> np.ndarray:
@@ -77,9 +79,12 @@ def _drop_ignored(tlwh: np.ndarray, frame: int, regions: np.ndarray | None) -> n
 
 def track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
     """Run the tracker of ``job`` over its sequence; returns (rows ``frame,id,x,y,w,h,score``, runner, frames)."""
+    import logging
+
     import torch
 
     torch.set_num_threads(1)
+    logging.getLogger("boxmot").setLevel(logging.WARNING)  # one INFO line per tracker construction otherwise
     seq = job.seq
     runner = TrackerRunner(job.host, job.protocol, seq, job.row, config=job.config, emulation=job.emulation)
     chunks = []
@@ -117,6 +122,7 @@ def run_job(job: Job) -> JobResult:
         tracks=rows if job.keep_tracks else None,
         result_file=str(res_file),
         wall_seconds=time.perf_counter() - t0,
+        trace=runner.trace(),
     )
 
 

@@ -1,0 +1,305 @@
+"""The MOT17 ablation (paper Tables 3 and 4) and its UAVDT variant (our Table 2): rows, runs, tables, plot.
+
+Rows, for each host tracker (ByteTrack, BoT-SORT): the unpatched host, +VACKF, +VACKF+GMCS, +VACKF+GMCS+STMP (the
+paper's four), then each module alone (+GMCS, +STMP; +VACKF alone is the paper's second row). GMCS or STMP without
+VACKF runs on VACKF's linear mode (numerically the host's Kalman filter in the 9-state layout; the pseudo-updates
+need its ``update_position``), as the adapters decide (``adapters/_common.py`` ``kf_mode``).
+
+Metrics come from TrackEval (HOTA, CLEAR, Identity) on per-sequence result files, combined as TrackEval combines
+sequences. Nothing here was tuned on the val half: every SocialTrack hyperparameter is the ``SocialTrackConfig``
+default (its docstrings say how each was chosen), unless ``--config`` passes another file, which the outputs record.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .hosts import Emulation, RowSpec
+from .protocols import Protocol
+from .runner import RowResult
+
+ROWS: tuple[RowSpec, ...] = (
+    RowSpec("baseline", "{host}", patched=False),
+    RowSpec("vackf", "{host}+VACKF", vackf=True, patched=True),
+    RowSpec("vackf_gmcs", "{host}+VACKF+GMCS", vackf=True, gmcs=True, patched=True),
+    RowSpec("full", "{host}+VACKF+GMCS+STMP", vackf=True, gmcs=True, stmp=True, patched=True),
+    RowSpec("gmcs", "{host}+GMCS", gmcs=True, patched=True),
+    RowSpec("stmp", "{host}+STMP", stmp=True, patched=True),
+)
+ROW_KEYS = tuple(r.key for r in ROWS)
+TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}
+
+TABLE_COLUMNS = ("HOTA", "MOTA", "IDF1", "IDR", "IDP", "IDSW")  # the paper's Tables 3/4
+EXTRA_COLUMNS = ("MT", "ML", "FP", "FN")
+UAVDT_COLUMNS = ("MOTA", "MOTP", "IDF1", "IDSW", "MT", "ML")  # the paper's Table 2
+
+# paper/socialtrack.tex Tables 3 and 4 (YOLOX-X ablation detections, MOT17 half-val); anchors.md
+PAPER_MOT17: dict[str, dict[str, dict[str, float]]] = {
+    "bytetrack": {
+        "baseline": dict(HOTA=68.0, MOTA=76.6, IDF1=79.3, IDR=75.1, IDP=84.1, IDSW=159),
+        "vackf": dict(HOTA=68.1, MOTA=76.7, IDF1=79.7, IDR=75.4, IDP=84.4, IDSW=160),
+        "vackf_gmcs": dict(HOTA=68.4, MOTA=76.7, IDF1=80.2, IDR=75.9, IDP=85.0, IDSW=156),
+        "full": dict(HOTA=68.3, MOTA=76.7, IDF1=80.4, IDR=76.1, IDP=85.3, IDSW=139),
+    },
+    "botsort": {
+        "baseline": dict(HOTA=69.1, MOTA=78.3, IDF1=81.4, IDR=76.9, IDP=86.5, IDSW=140),
+        "vackf": dict(HOTA=69.1, MOTA=78.4, IDF1=81.4, IDR=76.9, IDP=86.5, IDSW=140),
+        "vackf_gmcs": dict(HOTA=69.3, MOTA=78.4, IDF1=81.7, IDR=76.9, IDP=87.0, IDSW=123),
+        "full": dict(HOTA=69.4, MOTA=78.4, IDF1=82.2, IDR=77.4, IDP=87.6, IDSW=122),
+    },
+}
+# paper Table 2 (UAVDT, the authors' own SOFEPNet detector; not comparable with simulated detections)
+PAPER_UAVDT = {
+    "baseline": dict(MOTA=62.5, MOTP=76.0, IDF1=74.1, IDSW=319, MT=645, ML=174),  # "+SOFEPNet" row
+    "vackf": dict(MOTA=63.2, MOTP=76.1, IDF1=74.7, IDSW=304, MT=663, ML=170),
+    "vackf_gmcs": dict(MOTA=64.2, MOTP=76.2, IDF1=75.4, IDSW=286, MT=689, ML=169),
+    "full": dict(MOTA=64.6, MOTP=76.3, IDF1=76.1, IDSW=276, MT=702, ML=170),
+}
+
+
+def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
+    if not keys:
+        return list(ROWS)
+    unknown = [k for k in keys if k not in ROW_KEYS]
+    if unknown:
+        raise ValueError(f"unknown row(s) {unknown}; known: {list(ROW_KEYS)}")
+    return [r for r in ROWS if r.key in keys]
+
+
+def row_config(row: RowSpec, base: Any = None):
+    """The ``SocialTrackConfig`` of a row: ``base`` (config / dict / YAML path / None) with the row's toggles."""
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    if base is None:
+        cfg = SocialTrackConfig()
+    elif isinstance(base, SocialTrackConfig):
+        cfg = base
+    elif isinstance(base, dict):
+        cfg = SocialTrackConfig.from_dict(base)
+    else:
+        cfg = SocialTrackConfig.from_yaml(base)
+    return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# provenance
+# ------------------------------------------------------------------------------------------------------------------
+def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    root = Path(__file__).resolve().parents[2]
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    import os
+
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {}
+    for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval"):
+        try:
+            versions[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - a missing optional host is fine here
+            versions[mod] = None
+    return {
+        "command": "socialtrack " + " ".join(argv) if argv is not None else None,
+        "commit": git("rev-parse", "--short", "HEAD"),
+        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
+        "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs ({cpu})",
+        "python": platform.python_version(),
+        "versions": versions,
+    }
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# tables
+# ------------------------------------------------------------------------------------------------------------------
+def _fmt(key: str, v: float | None) -> str:
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return "–"
+    if key in ("IDSW", "MT", "ML", "FP", "FN", "Frag"):
+        return f"{int(round(v))}"
+    return f"{v:.2f}"
+
+
+def _fmt_paper(key: str, v: float | None) -> str:
+    if v is None:
+        return ""
+    return f"{int(v)}" if key in ("IDSW", "MT", "ML") else f"{v:.1f}"
+
+
+@dataclass
+class TrackerTable:
+    tracker: str  # "bytetrack" | "botsort"
+    rows: list[RowResult]
+
+
+def markdown_table(table: TrackerTable, *, host: str, paper: dict | None, columns: Sequence[str] = TABLE_COLUMNS,
+                   extra: Sequence[str] = EXTRA_COLUMNS, fired: bool = True) -> str:
+    """Our numbers with the paper's in parentheses (where the paper has the row), plus extra columns and FPS."""
+    label = TRACKER_LABELS.get(table.tracker, table.tracker)
+    head = ["Method", *columns, *extra, "tracker FPS"]
+    if fired:
+        head += ["GMCS / STMP fired"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    base = next((r for r in table.rows if r.row.key == "baseline"), None)
+    for r in table.rows:
+        name = r.row.label.format(host=label)
+        p = (paper or {}).get(r.row.key)
+        cells = [name]
+        for c in columns:
+            v = r.summary.get(c)
+            s = _fmt(c, v)
+            if p is not None and c in p:
+                s += f" ({_fmt_paper(c, p[c])})"
+            cells.append(s)
+        cells += [_fmt(c, r.summary.get(c)) for c in extra]
+        cells.append(f"{r.fps:.0f}")
+        if fired:
+            st = r.stats or {}
+            cells.append(f"{st.get('gmcs', 0)} / {st.get('stmp', 0)}" if r.row.patched else "–")
+        lines.append("| " + " | ".join(cells) + " |")
+    if base is not None:
+        full = next((r for r in table.rows if r.row.key == "full"), None)
+        if full is not None:
+            d_idf1 = full.summary["IDF1"] - base.summary["IDF1"]
+            d_hota = full.summary["HOTA"] - base.summary["HOTA"]
+            d_idsw = full.summary["IDSW"] - base.summary["IDSW"]
+            lines.append("")
+            lines.append(f"Full SocialTrack vs {label} ({host}): IDF1 {d_idf1:+.2f}, HOTA {d_hota:+.2f}, IDSW {d_idsw:+d}"
+                         + (f"; paper: IDF1 {paper['full']['IDF1'] - paper['baseline']['IDF1']:+.1f}, "
+                            f"HOTA {paper['full']['HOTA'] - paper['baseline']['HOTA']:+.1f}, "
+                            f"IDSW {int(paper['full']['IDSW'] - paper['baseline']['IDSW']):+d}" if paper else ""))
+    return "\n".join(lines)
+
+
+def per_sequence_table(table: TrackerTable, keys: Sequence[str] = ("IDF1", "HOTA", "IDSW")) -> str:
+    """IDF1 / HOTA / IDSW per sequence and row; the GMCS/STMP counts per sequence for patched rows."""
+    seqs = sorted({s for r in table.rows for s in r.per_seq})
+    label = TRACKER_LABELS.get(table.tracker, table.tracker)
+    head = ["row"] + [s.replace("-FRCNN", "") for s in seqs]
+    lines = []
+    for key in keys:
+        lines.append(f"**{key}**")
+        lines.append("")
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for r in table.rows:
+            cells = [r.row.label.format(host=label)] + [_fmt(key, r.per_seq.get(s, {}).get(key)) for s in seqs]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    patched = [r for r in table.rows if r.row.patched and r.per_seq_stats]
+    if patched:
+        lines.append("**GMCS / STMP / none pseudo-update decisions per sequence** (track-frames)")
+        lines.append("")
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for r in patched:
+            cells = [r.row.label.format(host=label)]
+            for s in seqs:
+                st = r.per_seq_stats.get(s, {})
+                cells.append(f"{st.get('gmcs', 0)}/{st.get('stmp', 0)}/{st.get('none', 0)}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def results_json(tables: Sequence[TrackerTable], *, host: str, protocols: dict[str, Protocol], emulation: Emulation,
+                 config: Any, meta: dict, extra: dict | None = None) -> dict:
+    out = {
+        "meta": meta,
+        "host": host,
+        "emulation": emulation.to_dict(),
+        "protocols": {k: p.to_dict() for k, p in protocols.items()},
+        "config": config,
+        "trackers": {},
+    }
+    for t in tables:
+        out["trackers"][t.tracker] = [
+            {
+                "row": r.row.to_dict(),
+                "label": r.row.label.format(host=TRACKER_LABELS.get(t.tracker, t.tracker)),
+                "summary": r.summary,
+                "per_sequence": r.per_seq,
+                "tracker_fps": r.fps,
+                "frames": r.frames,
+                "tracker_seconds": r.seconds,
+                "socialtrack_stats": r.stats,
+                "socialtrack_stats_per_sequence": r.per_seq_stats,
+            }
+            for r in t.rows
+        ]
+    if extra:
+        out.update(extra)
+    return out
+
+
+def plot_deltas(tables: Sequence[TrackerTable], path: str | Path, *, paper: dict | None = None,
+                title: str = "Per-row change vs the unpatched host") -> None:
+    """PNG: for each host tracker, bars of (row - baseline) for IDF1, HOTA, MOTA (left axis) and IDSW (right panel);
+    the paper's deltas as black markers where the paper has the row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(tables)
+    fig, axes = plt.subplots(n, 2, figsize=(12, 3.6 * n), squeeze=False, gridspec_kw={"width_ratios": [3, 1.3]})
+    metrics = ("IDF1", "HOTA", "MOTA")
+    colors = ("tab:blue", "tab:orange", "tab:green")
+    for i, t in enumerate(tables):
+        base = next((r for r in t.rows if r.row.key == "baseline"), None)
+        if base is None:
+            continue
+        rows = [r for r in t.rows if r.row.key != "baseline"]
+        label = TRACKER_LABELS.get(t.tracker, t.tracker)
+        names = [r.row.label.format(host="").lstrip("+") or r.row.key for r in rows]
+        x = np.arange(len(rows))
+        ax = axes[i, 0]
+        width = 0.26
+        for j, (m, c) in enumerate(zip(metrics, colors)):
+            d = [r.summary[m] - base.summary[m] for r in rows]
+            ax.bar(x + (j - 1) * width, d, width, label=f"Δ{m}", color=c)
+            if paper and t.tracker in paper:
+                p = paper[t.tracker]
+                for k, r in enumerate(rows):
+                    if r.row.key in p and "baseline" in p:
+                        ax.plot(x[k] + (j - 1) * width, p[r.row.key][m] - p["baseline"][m], "k_", ms=12, mew=2)
+        ax.axhline(0, color="grey", lw=0.8)
+        ax.set_xticks(x, names, rotation=15, fontsize=8)
+        ax.set_ylabel("points")
+        ax.set_title(f"{label}: Δ vs baseline (IDF1 {base.summary['IDF1']:.2f}, HOTA {base.summary['HOTA']:.2f})"
+                     + ("; black: paper" if paper else ""), fontsize=9)
+        ax.legend(fontsize=8, ncol=3)
+        ax2 = axes[i, 1]
+        d = [r.summary["IDSW"] - base.summary["IDSW"] for r in rows]
+        ax2.bar(x, d, 0.6, color=["tab:red" if v > 0 else "tab:purple" for v in d])
+        if paper and t.tracker in paper:
+            p = paper[t.tracker]
+            for k, r in enumerate(rows):
+                if r.row.key in p:
+                    ax2.plot(x[k], p[r.row.key]["IDSW"] - p["baseline"]["IDSW"], "k_", ms=12, mew=2)
+        ax2.axhline(0, color="grey", lw=0.8)
+        ax2.set_xticks(x, names, rotation=30, fontsize=7)
+        ax2.set_title(f"ΔIDSW (baseline {int(base.summary['IDSW'])})", fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,169 @@
+"""``socialtrack ablation`` and ``socialtrack speed`` (registered by ``socialtrack_plugins/cli.py``).
+
+    socialtrack ablation                      # MOT17 Tables 3/4 on boxmot, 2 workers -> benchmarks/results/mot17_ablation.*
+    socialtrack ablation --host ultralytics   # the same rows on ultralytics' BYTETracker / BOTSORT
+    socialtrack ablation --dataset uavdt      # simulated-detection UAVDT variant -> benchmarks/results/uavdt_ablation.md
+    socialtrack speed                         # tracker-only FPS per row vs the unpatched host -> benchmarks/results/speed.md
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+RESULTS = REPO_ROOT / "benchmarks" / "results"
+
+
+def _csv(s: str | None) -> list[str] | None:
+    return [x.strip() for x in s.split(",") if x.strip()] if s else None
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", choices=("boxmot", "ultralytics"), default="boxmot",
+                   help="host implementation of ByteTrack / BoT-SORT (default: boxmot 25)")
+    p.add_argument("--trackers", default=None,
+                   help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
+    p.add_argument("--rows", default=None,
+                   help="comma list of rows (baseline,vackf,vackf_gmcs,full,gmcs,stmp); default: all")
+    p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")
+    p.add_argument("--sequences", default=None, help="comma list of sequence names (default: all 7)")
+    p.add_argument("--frames", type=int, default=None, help="only the first N frames of each sequence (quick runs)")
+    p.add_argument("--config", default=None, help="SocialTrackConfig YAML for the patched rows (default: defaults)")
+    p.add_argument("--new-tracks", choices=("official", "host"), default="official",
+                   help="boxmot ByteTrack: start tracks at track_thresh+0.1 as the official code (default) or at "
+                        "boxmot's track_thresh")
+    p.add_argument("--cmc", choices=("host", "official"), default="host",
+                   help="unpatched boxmot BotSort camera motion: boxmot's own (default; the boxmot adapter uses the "
+                        "same for patched rows) or BoT-SORT's kron(I4,R) formula")
+    p.add_argument("--iou", choices=("host", "official"), default="host",
+                   help="boxmot only: host IoU (default) or the official +1-pixel IoU (reproduces the official "
+                        "ByteTrack numbers exactly)")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def register(subparsers) -> None:
+    a = subparsers.add_parser("ablation", help="MOT17 ablation (paper Tables 3/4) or the UAVDT variant",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_common(a)
+    a.add_argument("--dataset", choices=("mot17", "uavdt"), default="mot17")
+    a.add_argument("--workers", type=int, default=2, help="worker processes over (row, sequence) jobs (default 2)")
+    a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default benchmarks/results)")
+    a.add_argument("--name", default=None, help="file stem (default mot17_ablation / uavdt_ablation; with "
+                                                "--host ultralytics: mot17_ablation_ultralytics)")
+    a.add_argument("--work-dir", default=None, help="where result .txt files go (default: a temporary folder)")
+    a.add_argument("--no-idsw-analysis", action="store_true",
+                   help="skip the identity-switch comparison of the full row against the baseline")
+    a.add_argument("--uavdt-root", default=None, help="UAVDT folder (default ../shared/data/UAVDT)")
+    a.add_argument("--uavdt-frames", type=int, default=None,
+                   help="UAVDT: frames per test sequence (default: the simulator's documented default)")
+    a.add_argument("--uavdt-seed", type=int, default=0)
+    a.set_defaults(func=cmd_ablation)
+
+    s = subparsers.add_parser("speed", help="tracker-only FPS of each row vs the unpatched host")
+    _add_common(s)
+    s.add_argument("--repeats", type=int, default=1, help="passes over the sequences (best pass is reported)")
+    s.add_argument("--profile", default=None, help="row key to profile with cProfile (prints the top functions)")
+    s.add_argument("--out", default=None, help="markdown file (default benchmarks/results/speed.md)")
+    s.set_defaults(func=cmd_speed)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+def _load(args, workdir: Path):
+    from .datasets import load_mot17, slice_sequence
+
+    seqs = load_mot17(args.data, _csv(args.sequences))
+    if args.frames:
+        seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
+    return seqs
+
+
+def cmd_ablation(args) -> int:
+    import torch
+
+    from . import ablation as A
+    from .hosts import Emulation
+    from .protocols import PROTOCOLS, uavdt_protocol
+    from .runner import aggregate, make_jobs, run_jobs
+
+    torch.set_num_threads(1)
+    t_start = time.perf_counter()
+    argv = sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None
+    trackers = _csv(args.trackers) or (["bytetrack"] if args.dataset == "uavdt" else ["bytetrack", "botsort"])
+    for t in trackers:
+        if t not in PROTOCOLS:
+            raise ValueError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
+    rows = A.select_rows(_csv(args.rows))
+    emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou)
+    workdir = Path(args.work_dir) if args.work_dir else Path(tempfile.mkdtemp(prefix="socialtrack-ablation-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    out_dir = Path(args.out) if args.out else RESULTS
+    uavdt = args.dataset == "uavdt"
+    extra_meta: dict = {}
+    if uavdt:
+        from .uavdt import SimulatorParams, load_uavdt_simulated
+
+        params = SimulatorParams(seed=args.uavdt_seed)
+        if args.uavdt_frames:
+            params = params.replace(max_frames=args.uavdt_frames)
+        seqs = load_uavdt_simulated(args.uavdt_root, workdir / "uavdt_gt", params=params,
+                                    sequences=_csv(args.sequences))
+        protocols = {t: uavdt_protocol(PROTOCOLS[t]) for t in trackers}
+        base_cfg = {"stmp_weights": "uavdt"}
+        if args.config:
+            from socialtrack_plugins.config import SocialTrackConfig
+
+            base_cfg = SocialTrackConfig.from_yaml(args.config).replace(stmp_weights="uavdt")
+        extra_meta["simulator"] = params.to_dict()
+        stem = args.name or "uavdt_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
+    else:
+        seqs = _load(args, workdir)
+        protocols = {t: PROTOCOLS[t] for t in trackers}
+        base_cfg = args.config
+        stem = args.name or "mot17_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
+
+    jobs = []
+    for t in trackers:
+        jobs += make_jobs(args.host, protocols[t], rows, seqs, workdir, emulation=emulation,
+                          config_for=lambda r: A.row_config(r, base_cfg) if r.patched else None,
+                          keep_tracks=False)
+    print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences), "
+          f"{args.workers} worker(s); result files under {workdir}", flush=True)
+    results = run_jobs(jobs, workers=args.workers, progress=not args.no_progress)
+    tables = []
+    for t in trackers:
+        rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
+        tables.append(A.TrackerTable(t, aggregate(rs, rows)))
+    idsw = None
+    if not args.no_idsw_analysis and not uavdt:
+        from .idsw import compare_rows
+
+        idsw = {}
+        for t in trackers:
+            names = {r.key: f"{args.host}-{t}-{r.key}" for r in rows}
+            if "baseline" in names and "full" in names:
+                idsw[t] = compare_rows(seqs, workdir, names["baseline"], names["full"],
+                                       results=[r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")])
+    runtime = time.perf_counter() - t_start
+    meta = A.provenance(argv)
+    meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
+                 "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs}, **extra_meta})
+    cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
+    from .report import write_ablation_report
+
+    from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
+
+    complete = (not uavdt and not args.frames and sorted(s.name for s in seqs) == sorted(MOT17_VAL_SEQUENCES))
+    write_ablation_report(out_dir, stem, tables, host=args.host, protocols=protocols, emulation=emulation,
+                          config=cfg_record, meta=meta, idsw=idsw, uavdt=uavdt, complete=complete)
+    print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
+    return 0
+
+
+def cmd_speed(args) -> int:
+    from .speed import run_speed
+
+    return run_speed(args)

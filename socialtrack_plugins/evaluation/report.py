@@ -1,0 +1,210 @@
+"""Write the ablation outputs: ``<stem>.md`` (tables in the paper's layout, paper figures beside ours, per-sequence
+breakdown, GMCS/STMP counts, identity-switch comparison), ``<stem>.json`` (everything) and ``<stem>.png`` (deltas)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Sequence
+
+from . import ablation as A
+from .hosts import Emulation
+from .protocols import Protocol
+
+HOST_NOTES = {
+    "boxmot": [
+        "boxmot 25 ByteTrack starts tracks at `det_thresh = track_thresh` (0.6); the official code at +0.1. "
+        "`--new-tracks official` (default) sets the instance's `det_thresh` to 0.7 after construction (read only when "
+        "new tracks start, kept by `reset()`).",
+        "boxmot computes IoU without the official \"+1 pixel\" convention (cython_bbox). `--iou official` gives boxmot "
+        "trackers a +1-pixel IoU; with it and `--new-tracks official` the unpatched boxmot ByteTrack reproduces the "
+        "official ByteTrack code's TrackEval figures exactly (67.80 / 77.79 / 79.89 / 74.91 / 85.59 / 170, the "
+        "anchors' row). Default off (the host's own geometry).",
+        "boxmot BotSort fuses the score into the first association only with `fuse_first_associate=True` (passed); "
+        "no ReID (`use_embeddings=False`); its camera-motion step maps box corners (boxmot's own semantics, which the "
+        "boxmot adapter keeps for 9-state tracks) instead of BoT-SORT's `kron(I4, R)`; `--cmc official` switches the "
+        "unpatched host to the latter. The warps come from BoT-SORT's precomputed MOT17_ablation files (FileCMC).",
+        "Official BoT-SORT also outputs tracks that are not yet activated (their first frame); boxmot does not.",
+    ],
+    "ultralytics": [
+        "ultralytics takes first-stage detections with `score >= track_high_thresh` (official: `>`); scores are "
+        "stored at 0.01 precision, so detections scored exactly 0.60 differ.",
+        "ultralytics' BOTSORT camera motion uses `|R|` for the box extents; the warps come from BoT-SORT's files "
+        "(FileCMC, with a 1x1 dummy image because BOTSORT only runs GMC when an image is passed).",
+        "No +1-pixel IoU; outputs activated tracks only.",
+    ],
+}
+
+
+def _protocol_lines(protocols: dict[str, Protocol]) -> list[str]:
+    out = []
+    for name, p in protocols.items():
+        bo = ", ".join(f"{k}: {v}" for k, v in p.buffer_overrides.items())
+        out.append(
+            f"- **{A.TRACKER_LABELS.get(name, name)}**: high {p.track_high_thresh}, low {p.track_low_thresh}, new "
+            f"{p.new_track_thresh}, match {p.match_thresh}, buffer {p.track_buffer}" + (f" ({bo})" if bo else "")
+            + f", output kept if w*h > {p.min_box_area:g}"
+            + (f" and not w/h > {p.max_aspect_ratio}" if p.max_aspect_ratio else "")
+            + (", frames without detections skipped" if p.skip_empty_frames else "")
+            + (", camera motion from the precomputed BoT-SORT GMC files" if p.camera_motion else "")
+            + ", no ReID."
+        )
+    return out
+
+
+def _fired_lines(tables: Sequence[A.TrackerTable]) -> list[str]:
+    lines = ["| host | row | track-frames: GMCS | STMP | none | frames | GMCS per frame | STMP per frame |",
+             "|---|---|---|---|---|---|---|---|"]
+    for t in tables:
+        label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
+        for r in t.rows:
+            if not r.row.patched:
+                continue
+            st = r.stats or {}
+            fr = st.get("frames", 0) or r.frames
+            g, s, n = st.get("gmcs", 0), st.get("stmp", 0), st.get("none", 0)
+            lines.append(f"| {label} | {r.row.label.format(host=label)} | {g} | {s} | {n} | {fr} | "
+                         f"{g / fr if fr else 0:.2f} | {s / fr if fr else 0:.2f} |")
+    return lines
+
+
+def _findings(tables: Sequence[A.TrackerTable]) -> list[str]:
+    """Data-driven statements: which rows beat their baseline on IDF1 / HOTA / IDSW, and on which sequences."""
+    out = []
+    for t in tables:
+        label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
+        base = next((r for r in t.rows if r.row.key == "baseline"), None)
+        if base is None:
+            continue
+        for r in t.rows:
+            if r is base:
+                continue
+            d = {k: r.summary[k] - base.summary[k] for k in ("IDF1", "HOTA", "MOTA", "IDSW")}
+            verdict = "helps" if d["IDF1"] > 0.05 and d["IDSW"] <= 0 else (
+                "hurts" if d["IDF1"] < -0.05 or d["IDSW"] > 0 else "no measurable effect")
+            worse = [s.replace("-FRCNN", "") for s in r.per_seq
+                     if s in base.per_seq and r.per_seq[s]["IDF1"] < base.per_seq[s]["IDF1"] - 0.05]
+            better = [s.replace("-FRCNN", "") for s in r.per_seq
+                      if s in base.per_seq and r.per_seq[s]["IDF1"] > base.per_seq[s]["IDF1"] + 0.05]
+            out.append(
+                f"- {r.row.label.format(host=label)}: IDF1 {d['IDF1']:+.2f}, HOTA {d['HOTA']:+.2f}, MOTA "
+                f"{d['MOTA']:+.2f}, IDSW {int(d['IDSW']):+d} -> **{verdict}**; IDF1 up on "
+                f"{', '.join(better) or 'none'}; down on {', '.join(worse) or 'none'}."
+            )
+    return out
+
+
+def _idsw_lines(idsw: dict | None) -> list[str]:
+    if not idsw:
+        return []
+    lines = ["## Identity switches: full SocialTrack against the baseline", "",
+             "Switch events as TrackEval's CLEAR counts them (a GT id matched to a different tracker id than at its "
+             "last match), extracted from the same preprocessed data. *Fixed*: the baseline switches there (same "
+             "sequence, GT id, frame within ±2) and the full row does not; *caused*: the reverse. For each caused / "
+             "fixed switch we look at the tracker track the GT was matched to before the switch, and report whether "
+             "the full row's handler pseudo-updated it (GMCS or STMP) in the 30 frames before the switch.", ""]
+    lines.append("| host | IDSW baseline | IDSW full | common | fixed | caused | caused after GMCS | caused after STMP | "
+                 "caused, no pseudo-update | fixed after GMCS | fixed after STMP |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for t, d in idsw.items():
+        c = d["counts"]
+        lines.append(
+            f"| {A.TRACKER_LABELS.get(t, t)} | {c['baseline']} | {c['full']} | {c['common']} | {c['fixed']} | "
+            f"{c['caused']} | {c['caused_gmcs']} | {c['caused_stmp']} | {c['caused_none']} | {c['fixed_gmcs']} | "
+            f"{c['fixed_stmp']} |"
+        )
+    lines.append("")
+    for t, d in idsw.items():
+        per = d.get("per_sequence", {})
+        if per:
+            lines.append(f"{A.TRACKER_LABELS.get(t, t)} per sequence (fixed / caused): " + ", ".join(
+                f"{s.replace('-FRCNN', '')} {v['fixed']}/{v['caused']}" for s, v in per.items()))
+            lines.append("")
+    return lines
+
+
+def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTable], *, host: str,
+                          protocols: dict[str, Protocol], emulation: Emulation, config: dict, meta: dict,
+                          idsw: dict | None = None, uavdt: bool = False, complete: bool = True) -> None:
+    """``complete``: the run covered the whole MOT17 half-val (all 7 sequences, every frame); the paper's figures are
+    printed beside ours only then."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paper = A.PAPER_MOT17 if (complete and not uavdt) else None
+    data = A.results_json(tables, host=host, protocols=protocols, emulation=emulation, config=config, meta=meta,
+                          extra={"idsw_analysis": idsw} if idsw else None)
+    (out_dir / f"{stem}.json").write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    A.plot_deltas(tables, out_dir / f"{stem}.png", paper=paper,
+                  title=("UAVDT test (SIMULATED detections)" if uavdt else "MOT17 half-val") + f", host {host}: "
+                        "per-row change vs the unpatched host")
+    L: list[str] = []
+    if uavdt:
+        L += ["# UAVDT ablation — SIMULATED DETECTIONS (our variant of the paper's Table 2)", "",
+              "**These detections are simulated** from the real UAVDT ground truth by the seeded simulator in "
+              "`socialtrack_plugins/evaluation/uavdt.py` (parameters below): no public UAVDT detections exist here. "
+              "The paper's Table 2 used the authors' own SOFEPNet detector; its figures are printed for orientation "
+              "only and are *not* comparable.", ""]
+    else:
+        L += ["# MOT17 ablation (paper Tables 3 and 4)", "",
+              "YOLOX-X ablation detections (ByteTrack's `bytetrack_ablation` model), MOT17 half-val (second half of the "
+              "7 train sequences), TrackEval 1.3.0 (HOTA, CLEAR, Identity). Ours first, the paper's figure in "
+              "parentheses. TrackEval's MOTA runs about 1 point above the paper's (ByteTrack's py-motmetrics script), "
+              "so compare IDF1 / HOTA / IDSW.", ""]
+    if not uavdt and not complete:
+        L += ["**Partial run** (a subset of sequences or frames): not comparable with the paper, whose figures are "
+              "therefore not shown.", ""]
+    m = meta
+    L += [f"- command: `{m.get('command') or 'socialtrack ablation'}`",
+          f"- commit {m.get('commit')}{' (dirty tree)' if m.get('dirty') else ''}, {m.get('date_utc')} UTC, "
+          f"{m.get('machine')}, Python {m.get('python')}, "
+          + ", ".join(f"{k} {v}" for k, v in (m.get("versions") or {}).items() if v),
+          f"- runtime {m.get('runtime_seconds', 0):.0f} s with {m.get('workers')} worker process(es); tracker FPS "
+          "counts only the tracker's `update` calls (one core per worker, the machine shared with other jobs, so "
+          "FPS is indicative; `socialtrack speed` measures it properly)",
+          f"- host: **{host}**; emulation of the official protocol: {emulation.to_dict()}", ""]
+    L += ["## Protocol", ""] + _protocol_lines(protocols) + [""]
+    if not uavdt:
+        L += ["Where the host forces a difference from the official code:", ""] + [f"- {x}" for x in HOST_NOTES[host]]
+        L += [""]
+    L += ["SocialTrack settings (patched rows): the `SocialTrackConfig` defaults"
+          + (" with `stmp_weights=\"uavdt\"`" if uavdt else "") + ", **none tuned on the MOT17 val half** "
+          "(each field's docstring in `socialtrack_plugins/config.py` says how it was chosen):", "",
+          "```", json.dumps(config), "```", ""]
+    for t in tables:
+        label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
+        if uavdt:
+            L += [f"## {label} on UAVDT test (simulated detections)", "",
+                  A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")), ""]
+        else:
+            num = {"bytetrack": "Table 3", "botsort": "Table 4"}.get(t.tracker, "")
+            L += [f"## {num}: {label} ({host})", "", A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)),
+                  ""]
+    if uavdt:
+        L += ["Paper Table 2 (SOFEPNet detections, *not comparable*): " + "; ".join(
+            f"{k}: " + ", ".join(f"{c} {v}" for c, v in row.items()) for k, row in A.PAPER_UAVDT.items()), ""]
+        sim = meta.get("simulator")
+        if sim:
+            L += ["## Simulator parameters", "", "```", json.dumps(sim, indent=1), "```", ""]
+    L += ["## Findings (computed from the numbers above)", ""] + _findings(tables) + [""]
+    L += ["## How often GMCS and STMP fired", "",
+          "Counts from `tracker.socialtrack.stats`: one count per low-quality track (unmatched after the first "
+          "association) per frame, by what the handler did with it.", ""] + _fired_lines(tables) + [""]
+    L += _idsw_lines(idsw)
+    L += ["## Per-sequence breakdown", ""]
+    for t in tables:
+        L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]
+    L += [f"Plot of the per-row deltas: `{stem}.png`; every number above is in `{stem}.json`.", ""]
+    (out_dir / f"{stem}.md").write_text("\n".join(L))
+
+
+def _json_default(o: Any):
+    import numpy as np
+
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
