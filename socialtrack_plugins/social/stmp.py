@@ -1,0 +1,344 @@
+"""STMP — Spatio-Temporal Memory Prediction (paper §3.E, Fig. 4, Eq. 10).
+
+A cascade of three LSTM stages whose time steps decrease, then two fully connected layers. Input: the last
+``history_length = 8`` observed box centres of a track; output: its centre in the next frame.
+
+Architecture (the paper states "three-stage cascading LSTM ... time steps gradually decreasing" without numbers;
+ours are **8 -> 4 -> 2**):
+
+* stage 1: LSTM(``IN_FEATURES`` -> H) over all 8 time steps;
+* stage 2: LSTM(H -> H) over the **last 4** outputs of stage 1;
+* stage 3: LSTM(H -> H) over the **last 2** outputs of stage 2;
+* FC1 (H -> H) + ReLU on stage 3's final hidden state, FC2 (H -> 2).
+
+H (``hidden``) is stored with the weights; the shipped models use H = 32 (see their cards). With ``residual=True``
+(the shipped models) FC2's output is added to the last normalised displacement ``(c_7 - c_6) / h``: the network
+learns a correction to constant velocity rather than the whole step. This is our choice, not the paper's; on the
+MOT17 val half it lowered STMP's 1-step mean error by ~4 % and its 10-step error by ~5 % against the same network
+predicting the offset directly (benchmarks/results/stmp.md gives the shipped model's figures).
+
+Normalisation (why one model works at any resolution and frame size). With centres ``c_0..c_7`` (c_7 the latest)
+and the latest box height ``h`` (``sizes[:, 1]``), the network sees, per time step t,
+
+    ( (c_t - c_7) / h ,  (c_t - c_{t-1}) / h )     (4 numbers; the difference is 0 at t = 0)
+
+and predicts ``(c_8 - c_7) / h``; the pixel prediction is ``c_7 + h * output``. Offsets from the last centre make the
+prediction translation-equivariant (shift the history by d, the prediction shifts by d), and dividing by the box
+height makes it scale-equivariant (scale centres and sizes by s, the prediction scales by s about the origin). Both
+hold exactly up to float rounding and are tested. The box height is used rather than the width because a
+pedestrian's width changes with the gait while its height is stable. Training minimises Eq. 10's MSE in this
+normalised space (units: box heights squared), so a 1080p sequence does not dominate a 480p one.
+
+Inference runs a pure-numpy float32 forward pass of the trained torch module (``build_module``, used for
+training); the two agree to ~1e-6 in normalised units (tested). Measured on the 2-core dev machine, one thread, batch
+16 (see ``benchmarks/results/stmp.md``): ``nn.LSTM`` modules under ``torch.inference_mode`` took ~350 us per call,
+direct ``torch.lstm`` calls ~225 us, this numpy forward ~150 us, because at these sizes per-op overhead dominates;
+torch wins only for large batches (~1 ms vs ~1.1 ms at 256), which the tracker never sends.
+
+Weights: ``STMP.pretrained("mot17" | "uavdt")`` loads ``socialtrack_plugins/weights/stmp_<name>.pt`` with
+``torch.load(weights_only=True)`` and checks its sha256 against the JSON model card next to it. A missing file raises
+``FileNotFoundError``; a corrupted file or a card that does not match raises ``STMPWeightsError``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+HISTORY_LENGTH = 8
+STAGE_STEPS = (8, 4, 2)
+IN_FEATURES = 4
+CHECKPOINT_FORMAT = "socialtrack-stmp"
+CHECKPOINT_VERSION = 1
+NORMALISER = "offset_from_last_centre/box_height"
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
+SHIPPED = ("mot17", "uavdt")
+
+
+class STMPWeightsError(ValueError):
+    """A weights file that cannot be trusted: corrupted, not an STMP checkpoint, or not the one its card describes."""
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# normalisation (shared by training, inference and the benchmark)
+# ---------------------------------------------------------------------------------------------------------------
+def _check_inputs(centres: Any, sizes: Any) -> tuple[np.ndarray, np.ndarray]:
+    c = np.asarray(centres, dtype=np.float64)
+    s = np.asarray(sizes, dtype=np.float64)
+    if c.ndim != 3 or c.shape[1:] != (HISTORY_LENGTH, 2):
+        raise ValueError(f"centres must have shape (B, {HISTORY_LENGTH}, 2); got {c.shape}")
+    if s.shape != (c.shape[0], 2):
+        raise ValueError(f"sizes must have shape (B, 2) = ({c.shape[0]}, 2) [w, h]; got {s.shape}")
+    if not np.isfinite(c).all():
+        raise ValueError("centres contain NaN or inf")
+    if not np.isfinite(s).all():
+        raise ValueError("sizes contain NaN or inf")
+    if c.shape[0] and not (s[:, 1] > 0).all():
+        raise ValueError("sizes: every box height (sizes[:, 1]) must be > 0")
+    return c, s
+
+
+def normalise(centres: np.ndarray, heights: np.ndarray) -> np.ndarray:
+    """(B, 8, 2) pixel centres and (B,) heights -> (B, 8, 4) network input (see the module docstring)."""
+    inv = (1.0 / heights)[:, None, None]
+    feats = np.empty(centres.shape[:2] + (IN_FEATURES,), dtype=np.float64)
+    feats[:, :, 0:2] = (centres - centres[:, -1:, :]) * inv
+    feats[:, 0, 2:4] = 0.0
+    feats[:, 1:, 2:4] = (centres[:, 1:, :] - centres[:, :-1, :]) * inv
+    return feats
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# torch module (training); imported lazily so that inference never needs torch beyond loading
+# ---------------------------------------------------------------------------------------------------------------
+def build_module(hidden: int = 32, residual: bool = True):
+    """The cascade LSTM as a ``torch.nn.Module``: input (B, 8, 4) normalised features, output (B, 2) normalised offset.
+
+    ``residual``: the network's FC2 output is added to the last normalised displacement (c_7 - c_6) / h, i.e. it
+    learns a correction to constant velocity (see the module docstring)."""
+    import torch
+    from torch import nn
+
+    class CascadeLSTM(nn.Module):
+        def __init__(self, hidden: int, residual: bool) -> None:
+            super().__init__()
+            self.hidden = int(hidden)
+            self.residual = bool(residual)
+            self.lstm1 = nn.LSTM(IN_FEATURES, hidden, batch_first=True)
+            self.lstm2 = nn.LSTM(hidden, hidden, batch_first=True)
+            self.lstm3 = nn.LSTM(hidden, hidden, batch_first=True)
+            self.fc1 = nn.Linear(hidden, hidden)
+            self.fc2 = nn.Linear(hidden, 2)
+
+        def forward(self, x: "torch.Tensor") -> "torch.Tensor":
+            y1, _ = self.lstm1(x)  # 8 steps
+            y2, _ = self.lstm2(y1[:, -STAGE_STEPS[1] :])  # last 4
+            _, (h3, _) = self.lstm3(y2[:, -STAGE_STEPS[2] :])  # last 2
+            out = self.fc2(torch.relu(self.fc1(h3[-1])))
+            return out + x[:, -1, 2:4] if self.residual else out
+
+    return CascadeLSTM(hidden, residual)
+
+
+def checkpoint_dict(module) -> dict:
+    """What ``torch.save`` writes: plain types and tensors only, so ``torch.load(weights_only=True)`` accepts it."""
+    return {
+        "format": CHECKPOINT_FORMAT,
+        "version": CHECKPOINT_VERSION,
+        "hidden": int(module.hidden),
+        "residual": bool(module.residual),
+        "stage_steps": list(STAGE_STEPS),
+        "history_length": HISTORY_LENGTH,
+        "normaliser": NORMALISER,
+        "state_dict": {k: v.detach().cpu().clone() for k, v in module.state_dict().items()},
+    }
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the predictor
+# ---------------------------------------------------------------------------------------------------------------
+class STMP:
+    """Batched next-centre predictor (paper §3.E). Numpy in, numpy out; see the module docstring.
+
+    ``STMP.pretrained(name)`` or ``STMP.from_state_dict(state_dict, hidden)``; then
+    ``predict(centres (B, 8, 2), sizes (B, 2) [w, h]) -> (B, 2)`` next centres in pixels.
+    """
+
+    history_length = HISTORY_LENGTH
+    stage_steps = STAGE_STEPS
+
+    def __init__(
+        self, params: Mapping[str, np.ndarray], hidden: int, card: Mapping[str, Any] | None = None, residual: bool = True
+    ) -> None:
+        self.hidden = int(hidden)
+        self.residual = bool(residual)
+        self.card = dict(card or {})
+        H = self.hidden
+        f32 = np.float32
+        # torch's gate order is (i, f, g, o); reorder to (i, f, o, g) so the three sigmoid gates are one contiguous
+        # block, and pre-scale their rows by 1/2: sigmoid(z) = 0.5 * tanh(z / 2) + 0.5, so one tanh over all four
+        # gates serves every gate non-linearity of a step. States are kept transposed, (H, B), so that each gate
+        # block is a contiguous row range (strided column slices cost several times more in numpy).
+        perm = np.r_[0:H, H : 2 * H, 3 * H : 4 * H, 2 * H : 3 * H]
+        scale = np.r_[np.full(3 * H, 0.5), np.ones(H)]
+        self._stages = []
+        for k, n_in in zip((1, 2, 3), (IN_FEATURES, H, H)):
+            try:
+                w_ih = np.asarray(params[f"lstm{k}.weight_ih_l0"], dtype=np.float64)
+                w_hh = np.asarray(params[f"lstm{k}.weight_hh_l0"], dtype=np.float64)
+                b = np.asarray(params[f"lstm{k}.bias_ih_l0"], dtype=np.float64) + np.asarray(
+                    params[f"lstm{k}.bias_hh_l0"], dtype=np.float64
+                )
+            except KeyError as exc:
+                raise STMPWeightsError(f"STMP state_dict lacks {exc}") from exc
+            if w_ih.shape != (4 * H, n_in) or w_hh.shape != (4 * H, H) or b.shape != (4 * H,):
+                raise STMPWeightsError(
+                    f"lstm{k} weights have shapes {w_ih.shape}, {w_hh.shape}, {b.shape}; expected "
+                    f"{(4 * H, n_in)}, {(4 * H, H)}, {(4 * H,)} for hidden={H}"
+                )
+            self._stages.append(
+                (
+                    np.ascontiguousarray(w_ih[perm] * scale[:, None], dtype=f32),
+                    np.ascontiguousarray(w_hh[perm] * scale[:, None], dtype=f32),
+                    np.ascontiguousarray((b[perm] * scale)[:, None], dtype=f32),
+                )
+            )
+        try:
+            self._fc1_w = np.ascontiguousarray(params["fc1.weight"], dtype=f32)
+            self._fc1_b = np.ascontiguousarray(np.asarray(params["fc1.bias"])[:, None], dtype=f32)
+            self._fc2_w = np.ascontiguousarray(params["fc2.weight"], dtype=f32)
+            self._fc2_b = np.ascontiguousarray(np.asarray(params["fc2.bias"])[:, None], dtype=f32)
+        except KeyError as exc:
+            raise STMPWeightsError(f"STMP state_dict lacks {exc}") from exc
+        if self._fc1_w.shape != (H, H) or self._fc2_w.shape != (2, H) or self._fc2_b.shape != (2, 1):
+            raise STMPWeightsError(f"fc weights have shapes {self._fc1_w.shape}, {self._fc2_w.shape}; hidden={H}")
+
+    # ---- construction --------------------------------------------------------------------------------------
+    @classmethod
+    def from_state_dict(
+        cls, state_dict: Mapping[str, Any], hidden: int, card: Mapping[str, Any] | None = None, residual: bool = True
+    ) -> "STMP":
+        params = {k: (v.detach().cpu().numpy() if hasattr(v, "detach") else np.asarray(v)) for k, v in state_dict.items()}
+        return cls(params, hidden, card, residual)
+
+    @classmethod
+    def from_module(cls, module) -> "STMP":
+        return cls.from_state_dict(module.state_dict(), module.hidden, residual=module.residual)
+
+    @classmethod
+    def pretrained(cls, name: str = "mot17") -> "STMP":
+        """Load shipped weights ("mot17", "uavdt") or a ``.pt`` path whose card is the same path with ``.json``."""
+        if not isinstance(name, (str, Path)):
+            raise ValueError(f"STMP weights name must be a string; got {type(name).__name__}")
+        if str(name) in SHIPPED:
+            pt = WEIGHTS_DIR / f"stmp_{name}.pt"
+        elif str(name).endswith(".pt"):
+            pt = Path(name)
+        else:
+            raise ValueError(f"unknown STMP weights {name!r}: use one of {SHIPPED} or a path to a .pt file")
+        return cls.load(pt, pt.with_suffix(".json"))
+
+    @classmethod
+    def load(cls, pt: str | Path, card_path: str | Path) -> "STMP":
+        pt, card_path = Path(pt), Path(card_path)
+        if not pt.is_file():
+            raise FileNotFoundError(f"STMP weights file not found: {pt}")
+        if not card_path.is_file():
+            raise FileNotFoundError(f"STMP model card not found: {card_path} (expected next to {pt.name})")
+        try:
+            card = json.loads(card_path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise STMPWeightsError(f"STMP model card {card_path} is not valid JSON: {exc}") from exc
+        if not isinstance(card, dict) or "sha256" not in card:
+            raise STMPWeightsError(f"STMP model card {card_path} has no 'sha256' field")
+        digest = sha256_file(pt)
+        if digest != card["sha256"]:
+            raise STMPWeightsError(
+                f"STMP weights {pt} do not match their card {card_path.name}: sha256 {digest} != {card['sha256']} "
+                "(file corrupted, or card and weights from different runs)"
+            )
+        import torch
+
+        try:
+            ckpt = torch.load(pt, map_location="cpu", weights_only=True)
+        except Exception as exc:  # torch raises several types for a damaged archive
+            raise STMPWeightsError(f"STMP weights {pt} cannot be read by torch.load(weights_only=True): {exc}") from exc
+        if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+            raise STMPWeightsError(f"{pt} is not a {CHECKPOINT_FORMAT} checkpoint")
+        if ckpt.get("version") != CHECKPOINT_VERSION:
+            raise STMPWeightsError(f"{pt}: checkpoint version {ckpt.get('version')!r}, expected {CHECKPOINT_VERSION}")
+        for key, want in (("stage_steps", list(STAGE_STEPS)), ("history_length", HISTORY_LENGTH), ("normaliser", NORMALISER)):
+            if ckpt.get(key) != want:
+                raise STMPWeightsError(f"{pt}: {key}={ckpt.get(key)!r}, this code implements {want!r}")
+        arch = card.get("architecture", {})
+        if not isinstance(ckpt.get("hidden"), int) or not isinstance(ckpt.get("state_dict"), dict):
+            raise STMPWeightsError(f"{pt}: checkpoint lacks an int 'hidden' or a 'state_dict'")
+        if arch.get("hidden") is not None and int(arch["hidden"]) != int(ckpt["hidden"]):
+            raise STMPWeightsError(f"{pt}: hidden={ckpt['hidden']} but card {card_path.name} says {arch['hidden']}")
+        try:
+            if not isinstance(ckpt.get("residual"), bool):
+                raise STMPWeightsError(f"{pt}: checkpoint lacks the bool 'residual'")
+            return cls.from_state_dict(ckpt["state_dict"], int(ckpt["hidden"]), card, ckpt["residual"])
+        except KeyError as exc:
+            raise STMPWeightsError(f"{pt}: state_dict lacks {exc}") from exc
+
+    # ---- inference -----------------------------------------------------------------------------------------
+    def _lstm(self, k: int, x: np.ndarray) -> np.ndarray:
+        """One LSTM stage over x (T, n_in, B) float32; returns all hidden states (T, H, B)."""
+        wx, wh, b = self._stages[k]
+        T, _, B = x.shape
+        H = self.hidden
+        gx = np.matmul(wx, x)  # (T, 4H, B): input projections of every step at once
+        gx += b
+        out = np.empty((T, H, B), dtype=np.float32)
+        tmp = np.empty((H, B), dtype=np.float32)
+        z = np.tanh(gx[0], out=gx[0])
+        sig = z[: 3 * H]
+        sig *= 0.5
+        sig += 0.5  # i, f, o are sigmoids now
+        c = z[:H] * z[3 * H :]  # c_0 = 0, so f * c vanishes at the first step
+        np.tanh(c, out=tmp)
+        np.multiply(z[2 * H : 3 * H], tmp, out=out[0])
+        for t in range(1, T):
+            z = gx[t]
+            z += wh @ out[t - 1]
+            np.tanh(z, out=z)
+            sig = z[: 3 * H]
+            sig *= 0.5
+            sig += 0.5
+            c *= z[H : 2 * H]
+            np.multiply(z[:H], z[3 * H :], out=tmp)
+            c += tmp
+            np.tanh(c, out=tmp)
+            np.multiply(z[2 * H : 3 * H], tmp, out=out[t])
+        return out
+
+    def predict_normalised(self, feats: np.ndarray) -> np.ndarray:
+        """(B, 8, 4) normalised features -> (B, 2) normalised next offsets (the trained network, in numpy float32)."""
+        x = np.ascontiguousarray(np.asarray(feats).transpose(1, 2, 0), dtype=np.float32)
+        y1 = self._lstm(0, x)
+        y2 = self._lstm(1, y1[-STAGE_STEPS[1] :])
+        y3 = self._lstm(2, y2[-STAGE_STEPS[2] :])
+        z = self._fc1_w @ y3[-1]
+        z += self._fc1_b
+        np.maximum(z, 0.0, out=z)
+        out = (self._fc2_w @ z + self._fc2_b).T.astype(np.float64)
+        if self.residual:
+            out += feats[:, -1, 2:4]
+        return out
+
+    def predict(self, centres: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+        """Next centres (B, 2) in pixels from the last 8 centres (B, 8, 2) and the latest sizes (B, 2) [w, h]."""
+        c, s = _check_inputs(centres, sizes)
+        if c.shape[0] == 0:
+            return np.zeros((0, 2))
+        h = s[:, 1]
+        return c[:, -1, :] + self.predict_normalised(normalise(c, h)) * h[:, None]
+
+    def rollout(self, centres: np.ndarray, sizes: np.ndarray, steps: int) -> np.ndarray:
+        """Autoregressive prediction (B, steps, 2): each prediction is appended to the history, sizes held fixed
+        (as for a lost track, whose Kalman size does not change)."""
+        if int(steps) < 1:
+            raise ValueError(f"steps must be >= 1; got {steps}")
+        c, s = _check_inputs(centres, sizes)
+        hist = c.copy()
+        out = np.empty((c.shape[0], int(steps), 2))
+        for k in range(int(steps)):
+            out[:, k] = self.predict(hist, s)
+            hist = np.concatenate([hist[:, 1:], out[:, k : k + 1]], axis=1)
+        return out
+
+    def __repr__(self) -> str:
+        data = self.card.get("data", {}).get("name", "?") if isinstance(self.card.get("data"), dict) else "?"
+        return f"STMP(hidden={self.hidden}, stages={STAGE_STEPS}, data={data!r})"
