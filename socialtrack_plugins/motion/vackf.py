@@ -101,7 +101,6 @@ from numbers import Real
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from scipy.linalg.lapack import dposv as _dposv
 
 from socialtrack_plugins.config import SocialTrackConfig
@@ -719,7 +718,7 @@ class VACKF:
         if metric == "gaussian":
             return np.sum(d * d, axis=1)
         L = robust_cholesky(S)
-        y = scipy.linalg.solve_triangular(L, d.T, lower=True, check_finite=False)
+        y = np.linalg.solve(L, d.T)  # (LAPACK gesv; scipy's solve_triangular stalls under a loaded BLAS pool)
         return np.sum(y * y, axis=0)
 
 
