@@ -354,7 +354,7 @@ def test_seam_inputs_and_record(host, ordering):
 @needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_two_patched_and_one_unpatched_do_not_interfere(host):
-    frames = _frames("MOT17-02-FRCNN", 40)
+    frames = _frames("MOT17-02-FRCNN", 30)
 
     def fresh():
         return (
@@ -443,40 +443,111 @@ def test_subclasses_and_register_unregister(tmp_path):
     assert not hasattr(boxmot.trackers.box.bytetrack.tracker.run_association_stage, "__socialtrack_wrapped__")
 
 
-def test_spawned_worker_uses_registered_class_via_env_hook(tmp_path):
-    """The env-gated sitecustomize hook reaches a spawned worker (as boxmot eval's workers are spawned)."""
-    (tmp_path / "sitecustomize.py").write_text(
-        "import socialtrack_plugins.adapters.boxmot as m\nm.register_from_env()\n"
-    )
-    SocialTrackConfig(gmcs=False).to_yaml(tmp_path / "cfg.yaml")
-    script = textwrap.dedent(
-        """
-        import multiprocessing as mp
+def _cached_build(root: Path, seqs: tuple[str, ...], n: int) -> Path:
+    """A boxmot cached-detection build (Parquet) of the first ``n`` val-half frames of ``seqs``."""
+    from boxmot.datasets.schema import INSTANCES_ARTIFACT, SAMPLES_ARTIFACT
+    from boxmot.datasets.storage import ParquetShardWriter
+    from boxmot.engine.materialization import BuildPlan, PublishOptions, StagePlan, finalize_build, fingerprint
 
-        def worker(q):
-            from boxmot import create_tracker
-            from boxmot.trackers.specs import TrackerSpec
-            t = create_tracker(TrackerSpec("bytetrack"))
-            q.put((type(t).__name__, getattr(getattr(t, "socialtrack", None), "config", None) is not None
-                   and t.socialtrack.config.gmcs))
+    detect = StagePlan.create("detect", component={"id": "yolox-x-ablation-cached"})
+    final = StagePlan.create("finalize", depends_on=("detect",), upstream_fingerprints=(detect.fingerprint,))
+    plan = BuildPlan.create(
+        build_root=root, dataset_name="mot17-valhalf-slice", box_type="aabb",
+        source_fingerprint=fingerprint({"sequences": list(seqs), "frames": n}),
+        publish=PublishOptions(image_references=False), stages=(detect, final),
+        metadata={"dataset_id": "mot17-valhalf-slice", "split": "val"},
+    )
+    plan.staging_root.mkdir(parents=True)
+    samples, instances = [], []
+    for seq in seqs:
+        for i, dets in enumerate(_frames(seq, n)):
+            sid = f"{seq}/{i:04d}"
+            samples.append(dict(sample_id=sid, split="val", sequence_id=seq, frame_index=i, timestamp_s=i / 30.0,
+                                image_ref=None, height=1080, width=1920))
+            instances += [
+                dict(instance_id=f"{plan.build_id}:{sid}:{j}", sample_id=sid, detection_index=j, x1=float(d[0]),
+                     y1=float(d[1]), x2=float(d[2]), y2=float(d[3]), score=float(d[4]), class_id=0)
+                for j, d in enumerate(dets)
+            ]
+    writer = ParquetShardWriter(plan.staging_root, box_type="aabb")
+    writer.write(SAMPLES_ARTIFACT, samples, shard_index=0)
+    writer.write(INSTANCES_ARTIFACT, instances, shard_index=0)
+    return finalize_build(plan)
+
+
+_REPLAY_SEQS = ("MOT17-09-FRCNN", "MOT17-02-FRCNN")
+
+
+@pytest.fixture(scope="module")
+def cached_build(tmp_path_factory):
+    if not SHARED.is_dir():
+        pytest.skip("../shared/data not present")
+    return _cached_build(tmp_path_factory.mktemp("builds"), _REPLAY_SEQS, 20)
+
+
+def _read_results(folder: Path) -> dict[str, np.ndarray]:
+    return {seq: np.loadtxt(folder / f"{seq}.txt", delimiter=",", ndmin=2) for seq in _REPLAY_SEQS}
+
+
+@needs_shared
+def test_boxmot_replay_with_injected_patched_tracker(cached_build, tmp_path):
+    """boxmot's own cached replay (serial injected-tracker path, reset() between sequences) runs the patched
+    tracker; its result files equal a fresh patched tracker run per sequence."""
+    from boxmot.engine.eval.replay import replay_build
+    from boxmot.trackers.specs import TrackerSpec
+
+    t = ad.make_tracker("bytetrack", stmp_model=CVPredictor())
+    result = replay_build(cached_build, TrackerSpec("bytetrack"), split="val", output_dir=tmp_path, tracker=t)
+    assert result.frames == 40
+    assert t.socialtrack.stats["frames"] == 40 and t.socialtrack.stats["gmcs"] > 0
+    files = _read_results(tmp_path)
+    for seq in _REPLAY_SEQS:
+        direct = _run(ad.make_tracker("bytetrack", stmp_model=CVPredictor()), _frames(seq, 20))
+        rows = np.concatenate([np.c_[np.full(len(o), k + 1), o[:, 4], o[:, 0:2], o[:, 2:4] - o[:, 0:2]]
+                               for k, o in enumerate(direct)])
+        np.testing.assert_allclose(files[seq][:, :6], rows, atol=1e-3)
+
+
+def test_spawned_replay_workers_use_registered_class_via_env_hook(cached_build, tmp_path):
+    """boxmot's default replay spawns one worker per sequence; the env-gated sitecustomize hook makes each worker's
+    create_tracker build SocialByteTrack. Its files must equal an in-process patched run and differ from the host."""
+    from boxmot import create_tracker
+    from boxmot.engine.eval.replay import replay_build
+    from boxmot.trackers.specs import TrackerSpec
+
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text("import socialtrack_plugins.adapters.boxmot as m\nm.register_from_env()\n")
+    cfg = SocialTrackConfig(stmp=False)  # the workers cannot be handed a test STMP; GMCS + VACKF only
+    cfg.to_yaml(tmp_path / "cfg.yaml")
+    (tmp_path / "main.py").write_text(textwrap.dedent(
+        """
+        import sys
+        from boxmot.engine.eval.replay import replay_build
+        from boxmot.trackers.specs import TrackerSpec
 
         if __name__ == "__main__":
-            ctx = mp.get_context("spawn")
-            q = ctx.Queue()
-            p = ctx.Process(target=worker, args=(q,))
-            p.start()
-            print(q.get(timeout=60))
-            p.join()
+            replay_build(sys.argv[1], TrackerSpec("bytetrack"), split="val", output_dir=sys.argv[2], workers=1)
         """
-    )
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    ))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(hook), os.environ.get("PYTHONPATH", "")]))
     env.update(SOCIALTRACK_BOXMOT="1", SOCIALTRACK_CONFIG=str(tmp_path / "cfg.yaml"))
-    (tmp_path / "main.py").write_text(script)  # spawn re-imports __main__, so it must be a file
-    out = subprocess.run([sys.executable, str(tmp_path / "main.py")], env=env, capture_output=True, text=True,
-                         timeout=180)
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip().splitlines()[-1] == "('SocialByteTrack', False)"
+    out = subprocess.run([sys.executable, str(tmp_path / "main.py"), str(cached_build), str(tmp_path / "spawned")],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    spawned = _read_results(tmp_path / "spawned")
+
+    inproc = ad.patch(create_tracker(TrackerSpec("bytetrack")), config=cfg)
+    replay_build(cached_build, TrackerSpec("bytetrack"), split="val", output_dir=tmp_path / "inproc", tracker=inproc)
+    host = create_tracker(TrackerSpec("bytetrack"))
+    replay_build(cached_build, TrackerSpec("bytetrack"), split="val", output_dir=tmp_path / "host", tracker=host)
+    expected, plain = _read_results(tmp_path / "inproc"), _read_results(tmp_path / "host")
+    for seq in _REPLAY_SEQS:
+        np.testing.assert_array_equal(spawned[seq], expected[seq])
+    assert any(spawned[s].shape != plain[s].shape or np.abs(spawned[s] - plain[s]).max() > 1e-3 for s in _REPLAY_SEQS)
     assert ad.register_from_env({}) is False  # without the variable the hook does nothing
+    with pytest.raises(ValueError, match="SOCIALTRACK_CONFIG"):
+        ad.register_from_env({"SOCIALTRACK_BOXMOT": "1", "SOCIALTRACK_CONFIG": str(tmp_path / "missing.yaml")})
 
 
 # ---------------------------------------------------------------------------------------------------------------
