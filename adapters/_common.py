@@ -25,8 +25,10 @@ Stable API (other adapters import these names; signatures do not change without 
 ``SocialTrackState``  — the object stored as ``tracker.socialtrack`` (attribute name ``STATE_ATTR``):
     ``.config`` (SocialTrackConfig), ``.kf`` (VACKF or None), ``.handler`` (LowQualityHandler or None),
     ``.mode`` (kf_mode), ``.host`` (str, e.g. "boxmot.ByteTrack"), ``.key`` (settings fingerprint),
-    ``.saved`` (dict: adapter-private originals to restore on unpatch), ``.frames`` (frames seen by ``record``),
-    ``.stats`` (dict: ``handler.stats`` copy, or zero counters, plus ``"frames"``),
+    ``.saved`` (dict: adapter-private originals to restore on unpatch), ``.frames`` (frames seen by ``record``
+    since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats`` — cumulative over resets: "gmcs",
+    "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or zero counters without a handler;
+    plus "frames_recorded" = ``.frames``),
     ``.step(low, high, frame_id, id_attr=...)`` -> HandlerStepResult | None  (wraps tracks in ``TrackView``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
     ``.reset()`` (clears the handler's history; call from the host's ``reset()``).
@@ -239,7 +241,9 @@ class SocialTrackState:
         return out
 
     def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id"):
-        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched)."""
+        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched).
+
+        Called every frame (also with an empty ``low``) so that ``handler.stats["steps"]`` counts frames."""
         if self.handler is None:
             return None
         return self.handler.step(make_views(low, id_attr), make_views(high, id_attr), int(frame_id))

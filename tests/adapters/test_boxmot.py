@@ -348,6 +348,19 @@ def test_seam_inputs_and_record(host, ordering):
     assert spy.steps == 25 and spy.records == 25
 
 
+@needs_shared
+def test_per_class_vackf_only_equals_host():
+    """per_class=True: VACKF alone is supported (one shared filter, class-local collections); linear = host."""
+    frames = [f.copy() for f in _frames("MOT17-09-FRCNN", 40)]
+    for f in frames:
+        f[1::2, 5] = 1.0  # two classes
+    ref = _run(ByteTrack(per_class=True, track_thresh=0.6), frames)
+    lin = _run(ad.patch(ByteTrack(per_class=True, track_thresh=0.6), vackf=False, gmcs=False, stmp=False,
+                        adaptive=False), frames)
+    _assert_same(ref, lin, atol=1e-3)
+    _assert_valid(_run(ad.patch(ByteTrack(per_class=True, track_thresh=0.6), gmcs=False, stmp=False), frames))
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # isolation, unpatch, reset
 # ---------------------------------------------------------------------------------------------------------------
