@@ -489,6 +489,7 @@ class VACKF:
         m[:, :4] += dt1 * means[:, 4:8]
         if not self.adaptive:
             self._add_process_noise(P, means, dt)
+            P = _sym(P)
             np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
             return m, P
         # acceleration: A has a zero acceleration row / column
@@ -522,6 +523,7 @@ class VACKF:
         m[:, 8] = 0.0
         m += b * mg[:, None]
         self._add_process_noise(P, means, dt)
+        P = _sym(P)
         np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
         return m, P
 
