@@ -102,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="write the table (markdown) here")
     args = ap.parse_args(argv)
 
+    try:  # single-threaded BLAS for every filter: tiny-matrix LAPACK calls stall in a busy thread pool
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
+        blas_note = "BLAS limited to 1 thread (threadpoolctl)"
+    except ImportError:
+        blas_note = "BLAS threads: library default"
     from boxmot.motion.kalman_filters.xyah import KalmanFilterXYAH
 
     from socialtrack_plugins.motion import VACKF
@@ -144,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             f"Command: `{cmd.strip()}`\n\n"
             f"Git commit: `{_commit()}`\n\n"
             f"Machine: {_machine()}\n\n"
-            "Median over repeats of the wall time per frame (predict + update of every track), single process; "
+            f"{blas_note}. Median over repeats of the wall time per frame (predict + update of every track), single process; "
             "the machine is shared, so absolute numbers carry noise; the ratios come from the same run.\n\n"
             + table + "\n"
         )
