@@ -31,7 +31,9 @@ Stable API (other adapters import these names; signatures do not change without 
     plus "frames_recorded" = ``.frames``),
     ``.step(low, high, frame_id, id_attr=...)`` -> HandlerStepResult | None  (wraps tracks in ``TrackView``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
-    ``.reset()`` (clears the handler's history; call from the host's ``reset()``).
+    ``.reset()`` (clears the handler's history; call from the host's ``reset()``),
+    ``.apply_camera_motion(warp)`` (hosts with global camera-motion compensation: once per frame, with the (2, 3)
+    affine applied to the track states, before ``step``; maps the handler's history into this frame).
 
 ``settings_key(config, mode) -> tuple``  — hashable fingerprint of everything a patch depends on.
 ``get_state(tracker) -> SocialTrackState | None``
@@ -257,6 +259,21 @@ class SocialTrackState:
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
         self.handler.record(make_views(tracks, id_attr), int(frame_id), observed)
+
+    def apply_camera_motion(self, warp: Any) -> None:
+        """Move the handler's stored history into this frame's coordinates (BoT-SORT-style CMC hosts)."""
+        if self.handler is None:
+            return
+        warp = np.asarray(warp, dtype=np.float64)
+        if warp.shape == (3, 3):
+            if not np.allclose(warp[2], [0.0, 0.0, 1.0]):
+                raise ValueError("the GMCS / STMP history can follow an affine camera motion only, not a homography")
+            warp = warp[:2]
+        if warp.shape != (2, 3):
+            raise ValueError(f"camera-motion warp must be (2, 3); got {warp.shape}")
+        if np.array_equal(warp, np.eye(2, 3)):
+            return
+        self.handler.apply_camera_motion(warp)
 
     def reset(self) -> None:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""

@@ -28,6 +28,7 @@ What ``patch`` changes, per instance (instance attributes only; the classes and 
   (``active_tracks + lost_stracks``) with ``observed = track.frame_id == tracker.frame_count`` (boxmot stamps
   ``frame_id`` only in activate / update / re_activate, ``common/track_state.py:125-172``).
 * **Camera motion (BotSort)**: ``_apply_aabb_camera_motion_compensation`` is overridden so that 9-state means work
+  and the handler's history is warped with the same matrix (``handler.apply_camera_motion``)
   (the host's ``STrack.multi_gmc`` raises for 9 states, ``common/geometry/obb.py:246-249``). The transform is
   boxmot's own AABB semantics (box corners warped, enclosing box taken; position and velocity blocks mapped by
   its Jacobian, ``common/geometry/obb.py:193-263``), computed batched with an analytic Jacobian; the acceleration
@@ -538,6 +539,7 @@ def _install_methods(tracker: Any, state: SocialTrackState, host: str) -> None:
         def _apply_aabb_camera_motion_compensation(self, dets, img, strack_pool, unconfirmed):
             warp = self.cmc.apply(img, self.cmc_detection_boxes(dets))
             _apply_warp_to_tracks(list(strack_pool) + list(unconfirmed), warp, state.saved["cmc"])
+            state.apply_camera_motion(warp)  # the handler's history follows the same warp (no-op without one)
 
         tracker._apply_aabb_camera_motion_compensation = types.MethodType(
             _apply_aabb_camera_motion_compensation, tracker

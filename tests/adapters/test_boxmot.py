@@ -304,6 +304,12 @@ class _Spy:
     def __init__(self, handler, tracker):
         self.h, self.t = handler, tracker
         self.steps = self.records = 0
+        self.warps = []
+
+    def apply_camera_motion(self, warp):
+        assert self.steps == self.t.frame_count - 1  # before this frame's step
+        self.warps.append((self.t.frame_count, np.asarray(warp).copy()))
+        return self.h.apply_camera_motion(warp)
 
     def __getattr__(self, name):
         return getattr(self.h, name)
@@ -346,6 +352,13 @@ def test_seam_inputs_and_record(host, ordering):
     t.socialtrack.handler = spy
     _run(t, _frames("MOT17-04-FRCNN", 25))
     assert spy.steps == 25 and spy.records == 25
+    if host == "botsort":  # history warped with the GMC file line of every non-identity frame, in order
+        lines = read_gmc(_gmc("MOT17-04-FRCNN"))[:25]
+        keep = [k for k in range(25) if not np.array_equal(lines[k], np.eye(2, 3))]
+        assert [f for f, _ in spy.warps] == [k + 1 for k in keep] and len(keep) >= 20
+        np.testing.assert_array_equal(np.stack([w for _, w in spy.warps]), lines[keep])
+    else:
+        assert spy.warps == []
 
 
 @needs_shared
