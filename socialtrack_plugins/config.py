@@ -93,10 +93,15 @@ class SocialTrackConfig:
     the current frame, are at most this many (1 = only in the first frame it goes unmatched). Unit: frames;
     0 = no limit, the paper's Algorithm 1 (every track unmatched in the first association, Lost ones
     included, every frame)."""
-    pseudo_update_covariance: str = "kalman"
+    pseudo_update_covariance: str = "keep"
     """Covariance after a GMCS / STMP pseudo-update: "kalman" (the Kalman posterior, shrinking like a real
-    update; Algorithm 1's VACKF_update) or "keep" (the mean moves by the same gain but the predicted
-    covariance is kept, so pseudo-measurements never make a track more confident)."""
+    update; Algorithm 1's VACKF_update read literally) or "keep" (the mean moves by the same Kalman gain, the
+    predicted covariance is kept). Default "keep": a pseudo-measurement is built from the track's own
+    prediction (GMCS: T^c = its one-step motion + the neighbours' velocity change; STMP: its own past centres),
+    so its error is not independent of the prior's and a Kalman covariance update would count that
+    information twice, leaving a re-found track over-confident (smaller gain on its real detection). On the
+    train-half / train-split occlusion replays (benchmarks/results/gmcs_occlusion*.md) "keep" was at least
+    as good as "kalman" on every summary figure (MOT17 IoU 0.535 vs 0.528, UAVDT 0.698 vs 0.695)."""
 
     def __post_init__(self) -> None:
         if self.ordering not in _ORDERINGS:

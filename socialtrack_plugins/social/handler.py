@@ -32,12 +32,13 @@ the centre velocity ``mean[4:6]`` (pixels / frame; the host steps one frame at a
 ``w = a * h`` (xyah) or ``mean[2]`` (xywh) and ``h = mean[3]``.
 
 Choices beyond the paper (each a ``SocialTrackConfig`` field; defaults in brackets, all the paper's reading
-except ``gmcs_anchor``, whose default coincides with it for the host's linear filter):
+except ``gmcs_anchor`` (its default coincides with the paper for the host's linear filter) and
+``pseudo_update_covariance``, see the config field for why):
 
 * ``lowq_max_missed`` [0] (frames; 0 = no limit): Algorithm 1 compensates every track unmatched in the first
   association, Lost ones included, every frame. A positive value restricts GMCS / STMP to tracks whose
   frames since the last real detection (counting the current one) are at most this many.
-* ``pseudo_update_covariance`` ["kalman"]: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
+* ``pseudo_update_covariance`` ["keep"]: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
   real update) or ``"keep"`` (the mean moves by the same Kalman gain but the predicted covariance is kept, so a
   track that has not seen a detection for a while does not become more confident from pseudo-measurements
   that are partly its own prediction).
@@ -49,10 +50,10 @@ except ``gmcs_anchor``, whose default coincides with it for the host's linear fi
   does) or ``"group"`` (after the update the centre velocity is set to Eq. 9's group-motion velocity
   ``T̄_v + Σ S_i (T^H_v,i - T̄^H_v,i) / Σ S_i``).
 
-On the MOT17 train-half occlusion replay (``benchmarks/gmcs_occlusion.py``, oracle association) none of these
-choices changed how often a track is re-found after an occlusion by more than about a point, except
-``gmcs_velocity="group"``, which hurt static-camera sequences and helped moving-camera ones; see
-``benchmarks/results/gmcs_occlusion.md``.
+On the MOT17 train-half and UAVDT train-split occlusion replays (``benchmarks/gmcs_occlusion.py``, oracle
+association) GMCS itself barely changed how often a track is re-found after an occlusion (within about a
+point either way), and no choice here changed that by more, except ``gmcs_velocity="group"``, which hurt
+static-camera sequences and helped moving-camera ones; see ``benchmarks/results/gmcs_occlusion*.md``.
 
 Camera motion: hosts that warp their tracks each frame (BoT-SORT's global motion compensation) must also call
 ``apply_camera_motion(warp)`` before ``step``, so the history (GMCS's previous-frame states, STMP's windows) is in

@@ -119,9 +119,10 @@ def test_scripted_scene_decisions_gmcs_stmp_none():
     assert handler.stats["gmcs"] == 1 and handler.stats["stmp"] == 2 and handler.stats["none"] == 1
 
 
-def test_pseudo_update_is_the_kalman_update_towards_tc_and_keeps_covariance_pd():
-    kf = make_kf("xyah")
-    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_pseudo_update_is_the_kalman_update_towards_tc_and_keeps_covariance_pd(adaptive):
+    kf = make_kf("xyah", adaptive=adaptive)
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, pseudo_update_covariance="kalman"))
     tr = _scene(kf)
     _run_history(handler, tr, 10)
     _advance(tr.values())
@@ -142,6 +143,21 @@ def test_pseudo_update_is_the_kalman_update_towards_tc_and_keeps_covariance_pd()
     assert np.linalg.eigvalsh(P).min() > 0
     assert np.trace(P[:2, :2]) < np.trace(P0[:2, :2])  # a position measurement shrinks position variance
     assert np.linalg.norm(tr[1].mean[:2] - tc) < np.linalg.norm(m0[:2] - tc)
+
+
+def test_default_keeps_the_predicted_covariance_and_moves_the_mean_by_the_kalman_gain():
+    kf = make_kf("xyah")
+    assert SocialTrackConfig().pseudo_update_covariance == "keep"
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+    tr = _scene(kf)
+    _run_history(handler, tr, 10)
+    _advance(tr.values())
+    tr[2].mean[4] = 3.0
+    m0, P0 = tr[1].mean.copy(), tr[1].covariance.copy()
+    res = handler.step([tr[1]], [tr[2]], 11)
+    ref_m, _ = kf.update_position(m0[None], P0[None], res.gmcs_centres, 2.0)
+    np.testing.assert_allclose(tr[1].mean, ref_m[0], rtol=1e-12)
+    np.testing.assert_array_equal(tr[1].covariance, P0)
 
 
 def test_keep_covariance_and_group_velocity_options():
