@@ -34,18 +34,24 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'socialtrack_plugins' has no attribute {name!r}")
 
 
-def patch(tracker: Any, vackf: bool = True, gmcs: bool = True, stmp: bool = True, config: Any = None) -> Any:
+def patch(
+    tracker: Any, vackf: bool | None = None, gmcs: bool | None = None, stmp: bool | None = None, config: Any = None
+) -> Any:
     """Patch a host tracker instance in place, choosing the adapter from the tracker's class.
+
+    ``config`` is a ``SocialTrackConfig``, a dict, a YAML path or None (all modules on); a keyword that is not
+    None overrides the config's toggle of that module.
 
     Supported hosts: boxmot 25 ``ByteTrack`` / ``BotSort``, ultralytics ``BYTETracker`` / ``BOTSORT``, and the
     official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else raises ``TypeError``.
     """
-    module = type(tracker).__module__ or ""
-    if module.startswith("boxmot"):
+    # Walk the MRO so that our own subclasses (adapters.boxmot.SocialByteTrack, ...) dispatch like their host class.
+    modules = [klass.__module__ or "" for klass in type(tracker).__mro__]
+    if any(m.startswith("boxmot") for m in modules):
         from socialtrack_plugins.adapters import boxmot as adapter
-    elif module.startswith("ultralytics"):
+    elif any(m.startswith("ultralytics") for m in modules):
         from socialtrack_plugins.adapters import ultralytics as adapter
-    elif module.startswith(("yolox.tracker", "tracker.bot_sort", "tracker.")):
+    elif any(m.startswith(("yolox.tracker", "tracker.")) for m in modules):
         from socialtrack_plugins.adapters import official as adapter
     else:
         raise TypeError(
