@@ -138,15 +138,18 @@ def cmd_ablation(args) -> int:
         rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
         tables.append(A.TrackerTable(t, aggregate(rs, rows)))
     idsw = None
-    if not args.no_idsw_analysis and not uavdt:
+    if not args.no_idsw_analysis:
         from .idsw import compare_rows
 
         idsw = {}
         for t in trackers:
-            names = {r.key: f"{args.host}-{t}-{r.key}" for r in rows}
-            if "baseline" in names and "full" in names:
-                idsw[t] = compare_rows(seqs, workdir, names["baseline"], names["full"],
-                                       results=[r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")])
+            pre = f"{args.host}-{t}-"
+            by_row = {}
+            for r in results:
+                if r.tracker_name.startswith(pre):
+                    by_row.setdefault(r.row_key, []).append(r)
+            if "baseline" in by_row:
+                idsw[t] = {k: compare_rows(by_row["baseline"], v) for k, v in by_row.items() if k != "baseline"}
     runtime = time.perf_counter() - t_start
     meta = A.provenance(argv)
     meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,

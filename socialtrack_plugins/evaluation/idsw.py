@@ -79,45 +79,43 @@ def _pseudo_updated(trace: dict | None, tid: int, frame: int, window: int, kind:
 
 
 def _last_match(matches: dict, gt: int, frame: int, lookback: int = 30) -> int | None:
-    for f in range(frame, frame - lookback - 1, -1):
+    for f in range(frame, frame - lookback - 1, -1):  # analysis only, a few hundred events
         tid = matches.get(f, {}).get(gt)
         if tid is not None:
             return tid
     return None
 
 
-def compare_rows(seqs: Sequence, trackers_folder: str | Path, base_name: str, other_name: str, *,
-                 results: Sequence | None = None, tolerance: int = 2, window: int = 30) -> dict[str, Any]:
-    """Fixed / caused switches of ``other_name`` against ``base_name`` over ``seqs`` and whether the other row's
-    handler pseudo-updated the involved track (GMCS / STMP) in the ``window`` frames before the switch.
+def compare_rows(base: Sequence, other: Sequence, *, tolerance: int = 2, window: int = 30) -> dict[str, Any]:
+    """Fixed / caused identity switches of one row against another.
 
-    ``results``: the runner's ``JobResult`` list (for the handler traces of ``other_name``)."""
-    traces = {}
-    for r in results or []:
-        if r.tracker_name == other_name and getattr(r, "trace", None):
-            traces[r.seq] = r.trace
+    ``base`` / ``other``: the runner's ``JobResult`` lists of the two rows (one per sequence, with ``switches`` and,
+    for ``other``, the handler ``trace``). A switch of ``base`` is *fixed* when ``other`` has none for the same GT id
+    within ``tolerance`` frames; the remaining switches of ``other`` are *caused*. For each, whether ``other``'s
+    handler pseudo-updated the involved track (for a caused switch: the track the GT was matched to before; for a
+    fixed one: the track ``other`` kept on that GT) by GMCS or STMP in the ``window`` frames before.
+    """
+    b_by = {r.seq: r for r in base}
     counts = dict(baseline=0, full=0, common=0, fixed=0, caused=0, caused_gmcs=0, caused_stmp=0, caused_none=0,
                   fixed_gmcs=0, fixed_stmp=0)
     per_seq, examples = {}, []
-    for s in seqs:
-        a = switch_events(s.gt_folder, trackers_folder, base_name, s.name, s.length, benchmark=s.benchmark)
-        b = switch_events(s.gt_folder, trackers_folder, other_name, s.name, s.length, benchmark=s.benchmark)
-        ea, eb = a["events"], b["events"]
+    for o in sorted(other, key=lambda r: r.seq):
+        b = b_by.get(o.seq)
+        if b is None or b.switches is None or o.switches is None:
+            continue
+        ea, eb = b.switches["events"], o.switches["events"]
         counts["baseline"] += len(ea)
         counts["full"] += len(eb)
-        used = set()
-        common = 0
-        fixed_list = []
+        used, fixed_list = set(), []
         for ev in ea:
-            hit = next((j for j, e in enumerate(eb) if j not in used and e[1] == ev[1] and abs(e[0] - ev[0]) <= tolerance),
-                       None)
+            hit = next((j for j, e in enumerate(eb)
+                        if j not in used and e[1] == ev[1] and abs(e[0] - ev[0]) <= tolerance), None)
             if hit is None:
                 fixed_list.append(ev)
             else:
                 used.add(hit)
-                common += 1
         caused_list = [e for j, e in enumerate(eb) if j not in used]
-        tr = traces.get(s.name)
+        tr = o.trace
         for f, g, old, new in caused_list:
             gm = _pseudo_updated(tr, old, f, window, "gmcs")
             st = _pseudo_updated(tr, old, f, window, "stmp")
@@ -125,16 +123,16 @@ def compare_rows(seqs: Sequence, trackers_folder: str | Path, base_name: str, ot
             counts["caused_stmp"] += st
             counts["caused_none"] += not (gm or st)
             if len(examples) < 12:
-                examples.append({"seq": s.name, "frame": f, "gt": g, "from": old, "to": new, "kind": "caused",
+                examples.append({"seq": o.seq, "frame": f, "gt": g, "from": old, "to": new, "kind": "caused",
                                  "gmcs_before": gm, "stmp_before": st})
         for f, g, old, new in fixed_list:
-            tid = _last_match(b["matches"], g, f)
+            tid = _last_match(o.switches["matches"], g, f)
             if tid is not None:
                 counts["fixed_gmcs"] += _pseudo_updated(tr, tid, f + 1, window + 1, "gmcs")
                 counts["fixed_stmp"] += _pseudo_updated(tr, tid, f + 1, window + 1, "stmp")
-        counts["common"] += common
+        counts["common"] += len(ea) - len(fixed_list)
         counts["fixed"] += len(fixed_list)
         counts["caused"] += len(caused_list)
-        per_seq[s.name] = {"baseline": len(ea), "full": len(eb), "fixed": len(fixed_list), "caused": len(caused_list)}
+        per_seq[o.seq] = {"baseline": len(ea), "full": len(eb), "fixed": len(fixed_list), "caused": len(caused_list)}
     return {"counts": counts, "per_sequence": per_seq, "examples": examples, "window_frames": window,
             "tolerance_frames": tolerance}

@@ -93,32 +93,37 @@ def _findings(tables: Sequence[A.TrackerTable]) -> list[str]:
     return out
 
 
-def _idsw_lines(idsw: dict | None) -> list[str]:
+def _idsw_lines(idsw: dict | None, tables: Sequence[A.TrackerTable]) -> list[str]:
     if not idsw:
         return []
-    lines = ["## Identity switches: full SocialTrack against the baseline", "",
-             "Switch events as TrackEval's CLEAR counts them (a GT id matched to a different tracker id than at its "
-             "last match), extracted from the same preprocessed data. *Fixed*: the baseline switches there (same "
-             "sequence, GT id, frame within ±2) and the full row does not; *caused*: the reverse. For each caused / "
-             "fixed switch we look at the tracker track the GT was matched to before the switch, and report whether "
-             "the full row's handler pseudo-updated it (GMCS or STMP) in the 30 frames before the switch.", ""]
-    lines.append("| host | IDSW baseline | IDSW full | common | fixed | caused | caused after GMCS | caused after STMP | "
-                 "caused, no pseudo-update | fixed after GMCS | fixed after STMP |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
-    for t, d in idsw.items():
-        c = d["counts"]
-        lines.append(
-            f"| {A.TRACKER_LABELS.get(t, t)} | {c['baseline']} | {c['full']} | {c['common']} | {c['fixed']} | "
-            f"{c['caused']} | {c['caused_gmcs']} | {c['caused_stmp']} | {c['caused_none']} | {c['fixed_gmcs']} | "
-            f"{c['fixed_stmp']} |"
-        )
+    lines = ["## Identity switches against the baseline: which ones each module fixed or caused", "",
+             "Switch events as TrackEval's CLEAR counts them (a GT id matched to another tracker id than at its last "
+             "match; re-derived from TrackEval's preprocessed data, the count equals TrackEval's IDSW). *Fixed*: the "
+             "baseline switches there and the row does not (same sequence and GT id, within ±2 frames); *caused*: the "
+             "reverse. *after GMCS / STMP*: the track involved (for a caused switch the one the GT was matched to "
+             "before it, for a fixed one the track the row kept on that GT) got a GMCS / STMP pseudo-update in the 30 "
+             "frames before.", "",
+             "| host | row | IDSW base | IDSW row | fixed | caused | caused after GMCS | caused after STMP | "
+             "caused, no pseudo-update | fixed after GMCS | fixed after STMP |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    labels = {r.row.key: r.row.label for t in tables for r in t.rows}
+    for t, rows in idsw.items():
+        lab = A.TRACKER_LABELS.get(t, t)
+        for key, d in rows.items():
+            c = d["counts"]
+            lines.append(
+                f"| {lab} | {labels.get(key, key).format(host=lab)} | {c['baseline']} | {c['full']} | {c['fixed']} | "
+                f"{c['caused']} | {c['caused_gmcs']} | {c['caused_stmp']} | {c['caused_none']} | {c['fixed_gmcs']} | "
+                f"{c['fixed_stmp']} |")
     lines.append("")
-    for t, d in idsw.items():
-        per = d.get("per_sequence", {})
-        if per:
-            lines.append(f"{A.TRACKER_LABELS.get(t, t)} per sequence (fixed / caused): " + ", ".join(
-                f"{s.replace('-FRCNN', '')} {v['fixed']}/{v['caused']}" for s, v in per.items()))
-            lines.append("")
+    for t, rows in idsw.items():
+        lab = A.TRACKER_LABELS.get(t, t)
+        for key, d in rows.items():
+            per = d.get("per_sequence", {})
+            if per:
+                lines.append(f"- {labels.get(key, key).format(host=lab)}, fixed/caused per sequence: " + ", ".join(
+                    f"{s.replace('-FRCNN', '')} {v['fixed']}/{v['caused']}" for s, v in per.items()))
+    lines.append("")
     return lines
 
 
@@ -188,7 +193,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     L += ["## How often GMCS and STMP fired", "",
           "Counts from `tracker.socialtrack.stats`: one count per low-quality track (unmatched after the first "
           "association) per frame, by what the handler did with it.", ""] + _fired_lines(tables) + [""]
-    L += _idsw_lines(idsw)
+    L += _idsw_lines(idsw, tables)
     L += ["## Per-sequence breakdown", ""]
     for t in tables:
         L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]

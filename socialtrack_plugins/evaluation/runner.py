@@ -34,7 +34,9 @@ class Job:
     emulation: Emulation = field(default_factory=Emulation)
     evaluate: bool = True
     keep_tracks: bool = False
-    """Return the written rows (for identity-switch analysis)."""
+    """Return the written rows."""
+    switch_events: bool = True
+    """Also extract the identity-switch events (:mod:`idsw`) in the worker."""
 
 
 @dataclass
@@ -56,6 +58,8 @@ class JobResult:
     wall_seconds: float = 0.0
     trace: dict | None = None
     """``{"gmcs" | "stmp": (frames, track ids)}`` of a patched tracker's pseudo-updates."""
+    switches: dict | None = None
+    """:func:`idsw.switch_events` of the written result file (when the job asked for it)."""
 
 
 def _drop_ignored(tlwh: np.ndarray, frame: int, regions: np.ndarray | None) -> np.ndarray:
@@ -84,7 +88,10 @@ def track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
     import torch
 
     torch.set_num_threads(1)
-    logging.getLogger("boxmot").setLevel(logging.WARNING)  # one INFO line per tracker construction otherwise
+    if job.host == "boxmot":
+        import boxmot  # noqa: F401  (its import configures the "boxmot" logger; quieten it afterwards)
+
+        logging.getLogger("boxmot").setLevel(logging.WARNING)  # one INFO line per tracker construction otherwise
     seq = job.seq
     runner = TrackerRunner(job.host, job.protocol, seq, job.row, config=job.config, emulation=job.emulation)
     chunks = []
@@ -105,10 +112,15 @@ def run_job(job: Job) -> JobResult:
     rows, runner, frames = track_sequence(job)
     res_file = Path(job.out_dir) / job.tracker_name / "data" / f"{job.seq.name}.txt"
     write_results(res_file, rows)
-    metrics = None
+    metrics = switches = None
     if job.evaluate:
         metrics = te.evaluate_sequence(job.seq.gt_folder, job.out_dir, job.tracker_name, job.seq.name, job.seq.length,
                                        benchmark=job.seq.benchmark)
+        if job.switch_events:
+            from .idsw import switch_events
+
+            switches = switch_events(job.seq.gt_folder, job.out_dir, job.tracker_name, job.seq.name, job.seq.length,
+                                     benchmark=job.seq.benchmark)
     return JobResult(
         tracker_name=job.tracker_name,
         row_key=job.row.key,
@@ -123,6 +135,7 @@ def run_job(job: Job) -> JobResult:
         result_file=str(res_file),
         wall_seconds=time.perf_counter() - t0,
         trace=runner.trace(),
+        switches=switches,
     )
 
 

@@ -119,3 +119,30 @@ def test_missing_result_file_is_a_clear_error(tmp_path):
     seq = slice_sequence(load_mot17(sequences=[SEQ])[0], 10, tmp_path / "gt")
     with pytest.raises(FileNotFoundError, match="tracker result"):
         te.evaluate_sequence(seq.gt_folder, tmp_path / "nothing", "x", SEQ, seq.length)
+
+
+def test_compare_rows_against_itself_and_counts(run):
+    from socialtrack_plugins.evaluation.idsw import compare_rows
+
+    _, _, _, results, table = run
+    base = [r for r in results if r.row_key == "baseline"]
+    same = compare_rows(base, base)["counts"]
+    assert same["fixed"] == 0 and same["caused"] == 0 and same["baseline"] == same["full"]
+    other = [r for r in results if r.row_key == "gmcs"]
+    c = compare_rows(base, other)["counts"]
+    by = {r.row.key: r for r in table.rows}
+    assert c["baseline"] == by["baseline"].summary["IDSW"] and c["full"] == by["gmcs"].summary["IDSW"]
+    assert c["full"] - c["caused"] == c["baseline"] - c["fixed"]  # the matched ("common") switches on both sides
+    assert c["caused_gmcs"] + c["caused_none"] >= c["caused"] - c["caused_stmp"]
+
+
+def test_cli_registers_ablation_and_speed(capsys):
+    from socialtrack_plugins.cli import build_parser
+
+    p = build_parser()
+    a = p.parse_args(["ablation", "--host", "ultralytics", "--rows", "baseline,full", "--workers", "1"])
+    assert a.func.__name__ == "cmd_ablation" and a.host == "ultralytics" and a.workers == 1
+    s = p.parse_args(["speed", "--repeats", "2"])
+    assert s.func.__name__ == "cmd_speed" and s.repeats == 2
+    with pytest.raises(ValueError, match="unknown row"):
+        A.select_rows(["nope"])
