@@ -68,6 +68,19 @@ shows up as a position innovation along ``u``). Inside the dead zone the points 
 acceleration forgets what it knew, which is the paper's "constant-velocity mode". The process noise
 ``Q_aa`` below keeps enough spread in ``acc`` for the filter to leave the dead zone when the data demand it.
 
+What the acceleration actually learns (measured, tests/motion/test_vackf_tracking.py): with the host's
+loose noise (position Q = (h/20)^2 per frame) one update moves ``acc`` by far less than the 0.1 px/frame^2
+threshold. The 18-point rule puts 16 of its points at the mean acceleration and 2 at ``+-3 sigma_a``, so
+Eq. 3's dead zone maps the mean to ~0 at every prediction even when most of the Gaussian's mass lies outside
+the zone: on a target accelerating at 0.3 px/frame^2 (h = 100) the filter holds only ~0.017 (6 %). It still
+predicts 15 % better than the constant-velocity filter there, mostly because the acceleration's spread adds
+velocity uncertainty along the heading. ``acc_moments="gaussian"`` replaces the rule's three-node
+quadrature of the one non-polynomial term ``g(acc)`` by its exact Gaussian moments
+(:func:`_dead_zone_moments`; everything else is unchanged and still exact); it then holds ~0.09 (30 %),
+predicts 19 % better on that target and is equally (4.6 %) worse on a constant-velocity one, but for boxes
+below ~40 px (sigma_a well inside the dead zone) it falls back to the constant-velocity filter. The default
+stays the paper's cubature rule (Eq. 4).
+
 Noise
 -----
 The first 8 states use the host noise exactly (boxmot / ultralytics / official): P0, Q and R with
@@ -173,6 +186,8 @@ class VACKF:
     config : :class:`SocialTrackConfig` (Eq. 3 constants and noise weights); ``None`` = defaults.
     noise_config : a boxmot ``KalmanNoiseConfig`` (or ``None``); its scales are applied as boxmot does.
     std_weight_position, std_weight_velocity : override the config's host noise weights.
+    heading : ``"mean"`` (default) or ``"point"``, see the module docstring.
+    acc_moments : ``"cubature"`` (default, Eq. 4) or ``"gaussian"`` (exact moments of Eq. 3's dead zone).
     """
 
     ndim = 4
@@ -193,6 +208,7 @@ class VACKF:
         std_weight_position: float | None = None,
         std_weight_velocity: float | None = None,
         heading: str | None = None,
+        acc_moments: str = "cubature",
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
@@ -200,6 +216,9 @@ class VACKF:
         if heading not in ("mean", "point"):
             raise ValueError(f"heading must be 'mean' or 'point'; got {heading!r}")
         self.heading = heading
+        if acc_moments not in ("cubature", "gaussian"):
+            raise ValueError(f"acc_moments must be 'cubature' or 'gaussian'; got {acc_moments!r}")
+        self.acc_moments = acc_moments
         if config is None:
             config = SocialTrackConfig()
         if not isinstance(config, SocialTrackConfig):
@@ -500,13 +519,16 @@ class VACKF:
         paa = np.maximum(covs[:, 8, 8], 0.0)
         sa = np.sqrt(paa)
         tau = self.accel_threshold
-        ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
-        gp = np.where(np.abs(ap) > tau, ap, 0.0)
-        gm = np.where(np.abs(am) > tau, am, 0.0)
-        g0 = np.where(np.abs(a) > tau, a, 0.0)
-        mg = (gp + gm + 16.0 * g0) / 18.0
-        vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) / 18.0
-        k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
+        if self.acc_moments == "gaussian":
+            mg, vg, k = _dead_zone_moments(a, sa, tau)
+        else:
+            ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
+            gp = np.where(np.abs(ap) > tau, ap, 0.0)
+            gm = np.where(np.abs(am) > tau, am, 0.0)
+            g0 = np.where(np.abs(a) > tau, a, 0.0)
+            mg = (gp + gm + 16.0 * g0) / 18.0
+            vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) / 18.0
+            k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
         # b (N, 9)
         b = np.zeros((n, 9))
         b[:, 0:2] = phi2 * u
@@ -722,6 +744,42 @@ class VACKF:
         L = robust_cholesky(S)
         y = np.linalg.solve(L, d.T)  # (LAPACK gesv; scipy's solve_triangular stalls under a loaded BLAS pool)
         return np.sum(y * y, axis=0)
+
+
+_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+def _dead_zone_moments(mu: np.ndarray, sigma: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact Gaussian moments of Eq. 3's dead zone g(a) = a 1{|a| > tau} for a ~ N(mu, sigma^2).
+
+    Returns ``E[g]``, ``Var[g]`` and ``k = Cov(a, g) / sigma^2`` (so that ``Cov(x, g) = P[:, 8] k`` for any
+    x jointly Gaussian with a). With ``t = (a - mu) / sigma``, ``alpha = (-tau - mu) / sigma``,
+    ``beta = (tau - mu) / sigma``, ``Z = Phi(beta) - Phi(alpha)``:
+    ``E[a 1_I] = mu Z + sigma (phi(alpha) - phi(beta))``,
+    ``E[a^2 1_I] = (mu^2 + sigma^2) Z + 2 mu sigma (phi(alpha) - phi(beta)) + sigma^2 (alpha phi(alpha) - beta phi(beta))``
+    over I = [-tau, tau]; then ``E[g] = mu - E[a 1_I]`` and ``E[g^2] = E[a g] = mu^2 + sigma^2 - E[a^2 1_I]``.
+    """
+    from scipy.special import ndtr
+
+    tiny = sigma <= 1e-12 * np.maximum(np.abs(mu), 1.0)
+    s = np.where(tiny, 1.0, sigma)
+    al = (-tau - mu) / s
+    be = (tau - mu) / s
+    Z = ndtr(be) - ndtr(al)
+    pa = np.exp(-0.5 * al * al) * _INV_SQRT_2PI
+    pb = np.exp(-0.5 * be * be) * _INV_SQRT_2PI
+    m1 = mu * Z + s * (pa - pb)
+    m2 = (mu * mu + s * s) * Z + 2.0 * mu * s * (pa - pb) + s * s * (al * pa - be * pb)
+    eg = mu - m1
+    eg2 = mu * mu + s * s - m2
+    vg = np.maximum(eg2 - eg * eg, 0.0)
+    k = (eg2 - mu * eg) / (s * s)
+    # sigma -> 0: the deterministic dead zone
+    out = np.abs(mu) > tau
+    eg = np.where(tiny, np.where(out, mu, 0.0), eg)
+    vg = np.where(tiny, 0.0, vg)
+    k = np.where(tiny, out.astype(float), k)
+    return eg, vg, k
 
 
 def _solve_spd(S: np.ndarray, B: np.ndarray) -> np.ndarray:
