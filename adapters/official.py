@@ -22,7 +22,8 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
      a 9-state filter.
    * BoT-SORT: ``STrack.multi_gmc`` becomes a dispatcher the same way; 9-state tracks go to
      ``socialtrack_plugins.motion.camera_motion`` (``kron(I4, R)`` on the host's 8 states, acceleration scaled by the speed factor),
-     8-state tracks to the original.
+     8-state tracks to the original; inside a patched tracker's ``update()`` the GMCS / STMP history is warped
+     once per frame with the same matrix.
    * the module's global ``matching`` (the only name through which ``update()`` reaches the association
      functions) becomes a proxy that forwards every attribute to the real ``matching`` module. Outside a patched
      tracker's ``update()`` the proxy only forwards.
@@ -252,6 +253,13 @@ def _make_gmc_dispatch(record: _ModulePatch) -> Callable:
         if nine:
             from socialtrack_plugins.motion import camera_motion
 
+            session = _SESSION.get()
+            if session is not None and session.record is record and not session.warped:
+                # once per frame (update() calls multi_gmc for the pool and for the unconfirmed tracks): the
+                # GMCS / STMP history follows the same warp as the track states
+                session.state.apply_camera_motion(np.asarray(H, dtype=np.float64))
+                session.warped = True
+
             means = np.asarray([t.mean for t in nine], dtype=np.float64)
             covs = np.asarray([t.covariance for t in nine], dtype=np.float64)
             means, covs = camera_motion(means, covs, np.asarray(H, dtype=np.float64))
@@ -299,6 +307,7 @@ class _UpdateSession:
         self.pool: list = []
         self.low: list = []
         self.high: list = []
+        self.warped = False
 
     def before_iou(self, atracks) -> None:
         if self.stage == 0:  # first association: iou_distance(strack_pool, detections)

@@ -16,7 +16,8 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    ``multi_gmc``) hard-codes an 8x8 transform; for 9-state means this applies
                                    ``socialtrack_plugins.motion.camera_motion(..., sizes="abs")``, the same
                                    map on the 8 host states (|R| for the extents, as the host) plus the
-                                   acceleration's speed scaling.
+                                   acceleration's speed scaling; the GMCS / STMP history is warped with the
+                                   same matrix (``SocialTrackState.apply_camera_motion``).
 ``_post_first_association`` (:401) the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
                                    before the second association (``config.ordering == "before_second"``).
@@ -210,6 +211,7 @@ class _SocialBotMixin(_SocialMixin):
         except Exception as exc:  # the host falls back to the identity as well (:380-384)
             LOGGER.warning("GMC failed, using the identity warp: %s", exc)
             warp = np.eye(2, 3)
+        state.apply_camera_motion(warp)  # GMCS / STMP history follows the same warp (no-op without a handler)
         for tracks in (strack_pool, unconfirmed):
             if not tracks:
                 continue

@@ -376,3 +376,17 @@ def test_config_from_yaml_and_top_level_dispatch(hosts, tmp_path):
 
     t2 = socialtrack_plugins.patch(hosts.bt.BYTETracker(_byte_args()), vackf=False, gmcs=False, stmp=False)
     assert t2.socialtrack.host == "official.BYTETracker" and t2.kalman_filter.__class__.__name__ == "KalmanFilter"
+
+
+@needs_shared
+def test_handler_history_follows_the_camera_warp_once_per_frame(hosts):
+    seq = "MOT17-02-FRCNN"
+    tracker = ad.patch(_make(hosts, "botsort", seq), stmp_model=_stmp_model())
+    seen = []
+    tracker.socialtrack.handler.apply_camera_motion = lambda w: seen.append(np.array(w))
+    _run(tracker, seq, 20)
+    warps = np.loadtxt(_seq(seq)[2], ndmin=2)[:20, 1:7].reshape(-1, 2, 3)
+    expected = [w for w in warps[1:] if not np.array_equal(w, np.eye(2, 3))]  # frame 1 has no tracks yet
+    assert len(seen) == len(expected) > 10
+    for a, b in zip(seen, expected):
+        np.testing.assert_array_equal(a, b)

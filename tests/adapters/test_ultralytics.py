@@ -472,3 +472,16 @@ def test_host_contract_second_association_ids_idx_and_degenerate_boxes(cls):
     assert len(low) == 1 and int(low[0, 7]) == 2  # idx in the full detection set, recovered by the 2nd association
     assert int(low[0, 4]) == ids1[2]  # and it keeps its id
     assert sorted(int(i) for i in out2[:, 4]) == sorted(ids1.values())
+
+
+@needs_shared
+def test_handler_history_follows_the_camera_warp_once_per_frame():
+    boxes, warps = _seq("MOT17-02-FRCNN", 20)
+    tracker = ad.patch(BOTSORT(_args()), stmp_model=_stmp_model())
+    seen = []
+    tracker.socialtrack.handler.apply_camera_motion = lambda w: seen.append(np.array(w))
+    _run(tracker, boxes, warps)
+    expected = [w for w in warps[1:] if not np.array_equal(w, np.eye(2, 3))]  # frame 1 has no tracks yet
+    assert len(seen) == len(expected) > 10
+    for a, b in zip(seen, expected):
+        np.testing.assert_array_equal(a, b)
