@@ -251,6 +251,17 @@ class VACKF:
             self._q_cont = self._q_disc
             self._p0 = np.array([nz.ip] * 4 + [nz.iv] * 5)
         self._r_scale = nz.ms
+        self._A_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        # coefficient vectors of the host process variances: q = h^2 * _qc_h (+ w^2 * _qc_w) + _qc_0
+        sp2, sv2 = self._std_weight_position**2, self._std_weight_velocity**2
+        if self._xyah:
+            self._qc_h = np.array([sp2, sp2, 0, sp2, sv2, sv2, 0, sv2, 0.0])
+            self._qc_w = np.zeros(9)
+            self._qc_0 = np.array([0, 0, _XYAH_POS_CONST**2, 0, 0, 0, _XYAH_VEL_CONST**2, 0, 0.0])
+        else:
+            self._qc_w = np.array([sp2, 0, sp2, 0, sv2, 0, sv2, 0, 0.0])
+            self._qc_h = np.array([0, sp2, 0, sp2, 0, sv2, 0, sv2, 0.0])
+            self._qc_0 = np.zeros(9)
         self._diag9 = np.arange(9)
 
     # identity hash / equality (boxmot groups tracks by their filter object)
@@ -335,32 +346,25 @@ class VACKF:
         w, h = means[:, 2], means[:, 3]
         vx, vy = means[:, 4], means[:, 5]
         s2 = vx * vx + vy * vy
-        with np.errstate(invalid="ignore", divide="ignore"):
-            r2 = np.where(s2 > 0, (w * w * vx * vx + h * h * vy * vy) / np.where(s2 > 0, s2, 1.0), 0.5 * (w * w + h * h))
+        r2 = np.where(s2 > 0, (w * w * vx * vx + h * h * vy * vy) / np.maximum(s2, 1e-300), 0.5 * (w * w + h * h))
         return np.sqrt(r2)
 
     def _base_process_var(self, means: np.ndarray) -> np.ndarray:
         """Unscaled per-frame process variances (N, 9) of the host (+ acceleration)."""
-        sx, sy = self._scales(means)
-        sp, sv = self._std_weight_position, self._std_weight_velocity
-        q = np.empty((means.shape[0], 9))
         if self._xyah:
-            h2 = sy * sy
-            q[:, 0] = q[:, 1] = q[:, 3] = sp * sp * h2
-            q[:, 2] = _XYAH_POS_CONST**2
-            q[:, 4] = q[:, 5] = q[:, 7] = sv * sv * h2
-            q[:, 6] = _XYAH_VEL_CONST**2
-        else:
-            w2, h2 = sx * sx, sy * sy
-            q[:, 0] = q[:, 2] = sp * sp * w2
-            q[:, 1] = q[:, 3] = sp * sp * h2
-            q[:, 4] = q[:, 6] = sv * sv * w2
-            q[:, 5] = q[:, 7] = sv * sv * h2
+            h2 = means[:, 3] * means[:, 3]
+            q = h2[:, None] * self._qc_h
+            q += self._qc_0
+            if self.adaptive:
+                q[:, 8] = (self._std_weight_acceleration**2) * h2
+            return q
+        w2 = means[:, 2] * means[:, 2]
+        h2 = means[:, 3] * means[:, 3]
+        q = w2[:, None] * self._qc_w
+        q += h2[:, None] * self._qc_h
         if self.adaptive:
             r = self._acc_scale(means)
             q[:, 8] = (self._std_weight_acceleration * r) ** 2
-        else:
-            q[:, 8] = 0.0
         return q
 
     def _process_noise(self, means: np.ndarray, dt: float | None) -> np.ndarray:
@@ -445,7 +449,10 @@ class VACKF:
         q = self._base_process_var(means)
         d = self._diag9
         if dt is None:
-            P[:, d, d] += q * self._q_disc
+            if P.flags.c_contiguous:
+                P.reshape(P.shape[0], 81)[:, ::10] += q * self._q_disc  # the diagonals, as a strided view
+            else:
+                P[:, d, d] += q * self._q_disc
             return
         L = q * self._q_cont
         Lp, Lv = L[:, :4], L[:, 4:8]
@@ -486,6 +493,20 @@ class VACKF:
         self._add_process_noise(P, means, dt)
         return m, P
 
+    def _motion_matrix(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """A (9, 9) of :meth:`_predict_closed` and its (contiguous) transpose, cached per dt."""
+        key = float(dt)
+        hit = self._A_cache.get(key)
+        if hit is None:
+            A = np.eye(9)
+            A[:4, 4:8] += dt * np.eye(4)
+            if self.adaptive:
+                A[8, 8] = 0.0  # the acceleration enters through b g(acc)
+            hit = (A, np.ascontiguousarray(A.T))
+            if len(self._A_cache) < 64:
+                self._A_cache[key] = hit
+        return hit
+
     def _predict_closed(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 4 for ``heading="mean"`` (or ``adaptive=False``) in closed form: the same 18 points, O(n^2).
 
@@ -499,22 +520,20 @@ class VACKF:
         (identical to :meth:`_predict_points` up to rounding; the tests check it).
         """
         dt1 = 1.0 if dt is None else dt
-        n = means.shape[0]
-        # A P A^T for the constant-velocity part, by blocks (cheaper than two batched 9x9 products)
-        P = covs.copy()
-        P[:, :4, :] += dt1 * covs[:, 4:8, :]
-        P[:, :, :4] += dt1 * P[:, :, 4:8]
-        m = means.copy()
-        m[:, :4] += dt1 * means[:, 4:8]
+        A, At = self._motion_matrix(dt1)
+        AP = np.matmul(A, covs)
+        P = np.matmul(AP, At)  # A P A^T (zero acceleration row / column when adaptive)
+        m = means @ At
         if not self.adaptive:
             self._add_process_noise(P, means, dt)
             P = _sym(P)
             np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
             return m, P
         # acceleration: A has a zero acceleration row / column
-        APa = P[:, :8, 8].copy()  # (A P)[:, :8, 8] = A C direction (before scaling)
+        APa = AP[:, :8, 8]  # A P[:, 8]: direction of A C = A Cov(x, g)
         phi1, phi2, decay = self._phi(dt1)
-        u = self._heading(means)
+        v = means[:, 4:6]
+        u = v / np.maximum(np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]), 1e-300)[:, None]  # 0 when v = 0
         a = means[:, 8]
         paa = np.maximum(covs[:, 8, 8], 0.0)
         sa = np.sqrt(paa)
@@ -523,26 +542,25 @@ class VACKF:
             mg, vg, k = _dead_zone_moments(a, sa, tau)
         else:
             ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
-            gp = np.where(np.abs(ap) > tau, ap, 0.0)
-            gm = np.where(np.abs(am) > tau, am, 0.0)
-            g0 = np.where(np.abs(a) > tau, a, 0.0)
-            mg = (gp + gm + 16.0 * g0) / 18.0
-            vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) / 18.0
+            gp = ap * (np.abs(ap) > tau)
+            gm = am * (np.abs(am) > tau)
+            g0 = a * (np.abs(a) > tau)
+            mg = (gp + gm + 16.0 * g0) * (1.0 / 18.0)
+            vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) * (1.0 / 18.0)
             k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
         # b (N, 9)
-        b = np.zeros((n, 9))
-        b[:, 0:2] = phi2 * u
-        b[:, 4:6] = phi1 * u
+        B = np.zeros((3, 9))  # b = [u, 1] @ B
+        B[0, 0] = B[1, 1] = phi2
+        B[0, 4] = B[1, 5] = phi1
+        B[2, 8] = decay
+        b = u @ B[:2]
         b[:, 8] = decay
         # A C b^T + b C^T A^T + V_g b b^T = w b^T + b w^T with w = A C + V_g b / 2
         w = 0.5 * vg[:, None] * b
         w[:, :8] += APa * k[:, None]
-        P[:, 8, :] = 0.0
-        P[:, :, 8] = 0.0
         wb = w[:, :, None] * b[:, None, :]
         P += wb
         P += np.swapaxes(wb, 1, 2)
-        m[:, 8] = 0.0
         m += b * mg[:, None]
         self._add_process_noise(P, means, dt)
         P = _sym(P)

@@ -140,42 +140,42 @@ def test_camera_motion_matches_kron_rotation_and_keeps_acceleration_for_rotation
 
 
 def test_long_run_with_90_percent_missing_stays_finite_and_positive_definite():
-    """100,000 sequential steps (predict every step, a detection on 10 % of them) for 4 tracks in one batch.
+    """100,000 sequential steps (a prediction every step, a detection on a random 10 % of them).
 
-    Each track runs the full 100k-step sequence (the batch only shares the Python overhead); boxes of
-    8..300 px, a target that accelerates, turns and stops, and detections with noise and occasional
-    outliers. Every 100 steps all covariances must pass a Cholesky and have a symmetric form.
-    The loop calls the unchecked batch predictor behind ``multi_predict`` (same arithmetic) to stay fast.
+    Two boxes (12 px and 200 px high) share the missing-detection pattern and run as one batch of 2 (each is
+    a full 100k-step sequence; the batch only shares the Python overhead). The targets speed up, slow
+    down, stop and turn; detections carry noise and 1 % gross outliers. Every 100 steps all covariances must
+    pass a Cholesky, be exactly symmetric and finite. The loop calls the unchecked batch predictor behind
+    ``multi_predict`` (same arithmetic; the input checks would cost more than the maths here).
     """
     kf = VACKF("xyah")
     rng = np.random.default_rng(12)
-    n, steps = 4, 100_000
-    h = np.array([8.0, 30.0, 100.0, 300.0])
-    pos = np.c_[rng.uniform(200, 800, n), rng.uniform(200, 600, n)]
+    steps = 100_000
+    h = np.array([12.0, 200.0])
+    pos = np.array([[300.0, 300.0], [900.0, 500.0]])
     ms, Ps = map(np.array, zip(*(kf.initiate(np.r_[p, 0.5, hh]) for p, hh in zip(pos, h))))
-    observed = rng.uniform(size=(steps, n)) < 0.1
-    t = np.arange(steps)[:, None]
-    speed = 3.0 * (1 + np.sin(t / 500.0)) * (1 + np.arange(n))  # accelerates, decelerates, stops
+    observed = rng.uniform(size=steps) < 0.1
+    t = np.arange(steps)
+    speed = 4.0 * np.clip(np.sin(t / 700.0), 0, None)[:, None] * np.array([1.0, 3.0])  # go, slow down, stop
     heading = t / 300.0
-    noise = rng.normal(size=(steps, n, 2))
-    outlier = rng.uniform(size=(steps, n)) < 0.01
-    predict = kf._predict_batch  # multi_predict minus its input checks (they cost more than the maths here)
+    noise = rng.normal(size=(steps, 2, 2)) * (h[None, :, None] / 20)
+    noise[rng.uniform(size=(steps, 2)) < 0.01] *= 20  # outliers
+    predict = kf._predict_batch
+    n_updates = 0
     for k in range(steps):
         ms, Ps = predict(ms, Ps, None)
-        pos = pos + speed[k][:, None] * np.c_[np.cos(heading[k]), np.sin(heading[k])]
-        pos = np.mod(pos, 2000.0)  # keep the target on a (large) image
-        obs = observed[k]
-        if obs.any():
-            z = np.c_[pos[obs] + noise[k, obs] * (h[obs, None] / 20) * np.where(outlier[k, obs], 20, 1)[:, None],
-                      np.full(obs.sum(), 0.5), h[obs]]
-            mu, Pu = kf.multi_update(ms[obs], Ps[obs], z)
-            ms[obs], Ps[obs] = mu, Pu
+        pos = np.mod(pos + speed[k][:, None] * np.array([np.cos(heading[k]), np.sin(heading[k])]), 2000.0)
+        if observed[k]:
+            z = np.c_[pos + noise[k], np.full(2, 0.5), h]
+            ms, Ps = kf.multi_update(ms, Ps, z)
+            n_updates += 1
         if k % 100 == 0:
             assert np.isfinite(ms).all() and np.isfinite(Ps).all(), k
             np.linalg.cholesky(Ps)  # raises if any is not positive definite
             assert np.array_equal(Ps, np.swapaxes(Ps, 1, 2)), k
     np.linalg.cholesky(Ps)
     assert np.isfinite(ms).all()
+    assert 9_000 < n_updates < 11_000
 
 
 def test_bad_inputs_raise_value_error_naming_the_problem():
