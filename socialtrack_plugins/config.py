@@ -48,10 +48,11 @@ class SocialTrackConfig:
     the heading (h for xyah; sqrt((w u_x)^2 + (h u_y)^2) for xywh), in pixels / frame^2. Chosen on synthetic
     targets only (never on MOT17 val): the host's velocity weight 1/160 made the one-step prediction error on
     constant-velocity targets 13-19 % worse than the host filter (the acceleration state is extra process
-    noise there); 1/640 keeps that penalty <= 5 % for h = 25..200 px while still cutting the error on
-    accelerating / decelerating and turning targets by 5-19 % (sweep over 1/160 .. 1/800, see the VACKF
-    docstring and tests/motion/test_vackf_tracking.py). Below ~h = 20 px the acceleration noise stays inside
-    Eq. 3's dead zone and VACKF behaves as the constant-velocity filter."""
+    noise there); 1/640 keeps that penalty <= 5 % for h = 25..200 px, and cuts the error on accelerating /
+    decelerating, turning targets by 5-19 % when detections are 4x more precise than the host's R assumes
+    (-4 % .. +2 % when they are exactly as noisy as R). Sweep over 1/160 .. 1/800, h = 25, 100, 200; see the
+    VACKF docstring and tests/motion/test_vackf_tracking.py. Below ~h = 20 px the acceleration noise stays
+    inside Eq. 3's dead zone and VACKF behaves as the constant-velocity filter."""
 
     # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
     gmcs_similarity_threshold: float = 0.5

@@ -51,10 +51,17 @@ biased whenever the velocity spread is comparable to the speed: the CKF points s
 so some points have a *reversed* velocity, and with the positive velocity-acceleration correlation that the
 updates build up, a negative acceleration at a reversed point pushes *forward*. Measured: on a straight
 5 px/frame constant-velocity target (h = 100, exact measurements, tau = lam = 0) the point-wise filter
-settles at acc = -0.27 px/frame^2, and its one-step prediction error at h = 100 is up to 30 % worse than
-the constant-velocity filter's, against 4 % for ``heading="mean"`` (synthetic sweeps, see
-tests/motion/test_vackf_tracking.py). The mean heading drops the term ``(acc / |v|) d u`` of the Jacobian,
-as an EKF evaluated at the mean would.
+settles at acc = -0.27 px/frame^2; on the constant-velocity target of tests/motion/test_vackf_tracking.py
+(h = 100) its one-step prediction error was 1.30x (sigma_a = 1/320) / 1.08x (1/640) the constant-velocity
+filter's, against 1.09x / 1.04x with ``heading="mean"`` (development sweep, not a test). The mean heading
+drops the term ``(acc / |v|) d u`` of the Jacobian, as an EKF evaluated at the mean would.
+
+Evaluation. With the mean heading, ``f(x) = A x + b g(acc)`` (A constant velocity with a zero acceleration
+row and column, b = [phi_2 u, 0, 0, phi_1 u, 0, 0, e^(-lam dt)], g the dead zone), and with the square root
+of :meth:`VACKF.square_root` the 18-point rule has a closed form (:meth:`VACKF._predict_closed`, O(n^2) per
+track, no Cholesky); :meth:`VACKF._predict_points` evaluates the 18 points literally and the tests check
+that both agree to rounding. ``heading="point"`` always uses the literal points.
+
 The box measurement ``h(x) = H x = x[:4]`` is linear, and for it Eq. 5-6 with points drawn from the
 predicted mean and covariance are *exactly* the linear Kalman update, which is what :meth:`VACKF.update`
 computes (``cubature_measurement_update`` is the general version; the tests check they agree).
@@ -65,8 +72,7 @@ How the acceleration is learned
 position (``~ phi_2 u P_aa``) and velocity (``~ phi_1 u P_aa``) wherever the points of ``acc`` lie outside
 the dead zone, and the measurement update corrects it through that cross-covariance (a persistent speed-up
 shows up as a position innovation along ``u``). Inside the dead zone the points map to 0 and the
-acceleration forgets what it knew, which is the paper's "constant-velocity mode". The process noise
-``Q_aa`` below keeps enough spread in ``acc`` for the filter to leave the dead zone when the data demand it.
+acceleration forgets what it knew, which is the paper's "constant-velocity mode".
 
 What the acceleration actually learns (measured, tests/motion/test_vackf_tracking.py): with the host's
 loose noise (position Q = (h/20)^2 per frame) one update moves ``acc`` by far less than the 0.1 px/frame^2
@@ -102,8 +108,10 @@ The acceleration adds (``sigma_a = config.std_weight_acceleration``, default 1/6
 * initial std ``ACC_INIT_FACTOR * sigma_a * r`` (= one step of process noise): a new track starts as a
   constant-velocity track and earns an acceleration from the data.
 
-``adaptive=False`` drops the acceleration from f (the point set still runs through the cubature rule, which
-is exact for the linear f) and sets ``Q_aa = 0``; the first 8 states then reproduce the host filter.
+``adaptive=False`` drops the acceleration from f (A keeps it constant, b = 0) and sets ``Q_aa = 0``; the
+cubature rule is exact for this linear f, and the first 8 states then reproduce the host filter (the tests
+check every method against boxmot and ultralytics to 1e-8, through both the closed form and the literal
+18 points).
 
 The instance is hashable by identity (boxmot groups tracks by their filter object).
 """
