@@ -279,3 +279,23 @@ def test_gaussian_moment_option_predicts_like_monte_carlo():
     kf._add_process_noise(Q, m[None], None)
     np.testing.assert_allclose(mp[0], Y.mean(0), atol=0.02)
     np.testing.assert_allclose(Pp[0] - Q[0], np.cov(Y.T), atol=0.03, rtol=0.02)
+
+
+@pytest.mark.parametrize("face", ["xyah", "xywh"])
+def test_update_equals_cubature_measurement_update_from_predicted_points(face):
+    """Eq. 5-6 with points redrawn from the predicted (mean, cov) == VACKF.update's exact linear update."""
+    from socialtrack_plugins.motion import cubature_measurement_update
+
+    kf = VACKF(face)
+    z0 = np.array([300.0, 200.0, 0.5 if face == "xyah" else 40.0, 90.0])
+    m, P = kf.initiate(z0)
+    m[4:6], m[8] = [3.0, -2.0], 0.4
+    for _ in range(3):
+        m, P = kf.predict(m, P)
+    z = z0 + [9.0, -6.0, 0.01, 1.0]
+    _, S = kf.project(m, P, confidence=0.3)
+    R = S - P[:4, :4]
+    mc, Pc = cubature_measurement_update(lambda X: X[..., :4], m, P, z, R)
+    mu, Pu = kf.update(m, P, z, confidence=0.3)
+    np.testing.assert_allclose(mu, mc, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(Pu, Pc, rtol=1e-9, atol=1e-12 * np.abs(P).max())
