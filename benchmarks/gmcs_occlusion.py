@@ -288,7 +288,8 @@ def main(argv=None) -> int:
         + " ground truth",
         "",
         f"Command: `python benchmarks/gmcs_occlusion.py --dataset {args.dataset}"
-        f"{f' --max-seqs {args.max_seqs}' if args.max_seqs else ''}{' --linear' if args.linear else ''} --vis {args.vis}"
+        f"{f' --max-seqs {args.max_seqs}' if args.max_seqs else ''}{' --linear' if args.linear else ''}"
+        f"{' --no-stmp' if args.no_stmp else ''} --vis {args.vis}"
         f" --gap-rate {args.gap_rate}` "
         f"(commit {commit}, {platform.machine()}, {platform.python_version()}; filter {kfname}).",
         stmp_note,

@@ -415,3 +415,47 @@ def test_reset_clears_history_and_empty_low_is_a_no_op():
     res = h.step([], list(tr.values()), 11)
     assert res.counts == {"gmcs": 0, "stmp": 0, "none": 0}
     assert h.ordering == "before_second"
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_long_random_run_with_adaptive_vackf_stays_finite_and_pd(measurement):
+    # 120 frames, 25 tracks with random occlusions, real predict / update / step / record loop
+    rng = np.random.default_rng(21)
+    kf = make_kf(measurement, adaptive=True)
+    stmp = FakeSTMP()
+    h = LowQualityHandler(kf, SocialTrackConfig(pseudo_update_covariance="kalman"), stmp=stmp)
+    n = 25
+    truth = np.c_[rng.uniform(100, 900, (n, 2)), rng.uniform(60, 160, n)]
+    vel = rng.normal(0, 2, (n, 2))
+    tracks = [_track(kf, i, *truth[i], *vel[i]) for i in range(n)]
+    lows = 0
+    for f in range(1, 121):
+        vel += rng.normal(0, 0.1, vel.shape)
+        truth[:, :2] += vel
+        M, P = kf.multi_predict(np.stack([t.mean for t in tracks]), np.stack([t.covariance for t in tracks]))
+        for t, m, p in zip(tracks, M, P):
+            t.mean, t.covariance = m, p
+        obs = rng.random(n) > 0.3
+        hi = [t for t, o in zip(tracks, obs) if o]
+        lo = [t for t, o in zip(tracks, obs) if not o]
+        if hi:
+            zs = np.c_[truth[obs, :2] + rng.normal(0, 2, (obs.sum(), 2)),
+                       np.full(obs.sum(), 0.5 if measurement == "xyah" else 0.0), truth[obs, 2]]
+            if measurement == "xywh":
+                zs[:, 2] = 0.5 * truth[obs, 2]
+            M, P = kf.multi_update(np.stack([t.mean for t in hi]), np.stack([t.covariance for t in hi]), zs)
+            for t, m, p in zip(hi, M, P):
+                t.mean, t.covariance = m, p
+        res = h.step(lo, hi, f)
+        lows += len(lo)
+        assert res.n_gmcs + res.n_stmp + res.n_none == len(lo)
+        h.record(tracks, f, obs)
+    assert h.stats["gmcs"] > 50 and h.stats["stmp"] > 50
+    assert h.stats["gmcs"] + h.stats["stmp"] + h.stats["none"] == lows
+    for t in tracks:
+        assert np.isfinite(t.mean).all()
+        np.testing.assert_allclose(t.covariance, t.covariance.T, atol=1e-9)
+        assert np.linalg.eigvalsh(t.covariance).min() > 0
+    # tracks followed their true centres (GMCS / STMP never threw them away)
+    err = np.linalg.norm(np.stack([t.mean[:2] for t in tracks]) - truth[:, :2], axis=1) / truth[:, 2]
+    assert np.median(err) < 0.1
