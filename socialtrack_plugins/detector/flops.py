@@ -72,13 +72,3 @@ def gflops(model: nn.Module, h: int, w: int) -> float:
         return 2.0 * count_macs(model, torch.zeros(1, 3, h, w)) / 1e9
     finally:
         model.train(was_training)
-
-
-def group_macs(per_module: dict[str, float], depth: int = 2) -> dict[str, float]:
-    """Sum per-module MACs by the first ``depth`` components of the module path (e.g. 'backbone.stages.0')."""
-    out: dict[str, float] = defaultdict(float)
-    for name, v in per_module.items():
-        parts = name.split(".")
-        key = ".".join(parts[: depth + (1 if parts[0] == "backbone" and len(parts) > 2 and parts[1] == "stages" else 0)])
-        out[key] += v
-    return dict(out)

@@ -69,7 +69,7 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> SOF
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"SOFEPNet weights not found: {path}")
-    ckpt = torch.load(str(path), map_location=device, weights_only=False)
+    ckpt = torch.load(str(path), map_location=device, weights_only=True)
     if not isinstance(ckpt, dict) or "spec" not in ckpt or "state_dict" not in ckpt:
         raise ValueError(f"{path} is not a SOFEPNet checkpoint (needs 'spec' and 'state_dict')")
     spec = dict(ckpt["spec"])

@@ -7,7 +7,7 @@ iterations, ``lr(t) = lrf + (lr0 - lrf) (1 + cos(pi t / T)) / 2``, after a linea
 30 to 1 over the first 10 % of iterations (Chen et al. 2020). Weights are evaluated and saved as an exponential
 moving average (decay ``0.998 (1 - exp(-t / 200))``; ours, as YOLOv5/8 do). Validation: mAP50 and mAP50-95
 (``metrics.evaluate_map``) at ``conf = 0.001``, NMS IoU 0.6, at most 300 detections per image. Progress goes to
-stdout and one row per epoch to ``results.csv``.
+stdout and one row per epoch to ``results.csv`` (wall and process-CPU seconds included).
 """
 from __future__ import annotations
 
@@ -138,7 +138,7 @@ def train(train_items: list, val_items: list, names: tuple, out_dir: str | Path,
         torch.set_num_threads(cfg.threads)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.time()
+    t0, c0 = time.time(), time.process_time()
     train_ds = DetectionDataset(train_items, cfg.imgsz, augment=True, seed=cfg.seed)
     val_ds = DetectionDataset(val_items, cfg.imgsz, augment=False)
     log(f"data: {len(train_ds)} train / {len(val_ds)} val images at {cfg.imgsz}, classes {names} "
@@ -152,7 +152,7 @@ def train(train_items: list, val_items: list, names: tuple, out_dir: str | Path,
     total = cfg.epochs * len(loader)
     ema = ModelEMA(model)
     csv_path = out / "results.csv"
-    fields = ["epoch", "iters", "lr", "loss", "box", "cls", "num_fg", "map50", "map50_95", "elapsed_s"]
+    fields = ["epoch", "iters", "lr", "loss", "box", "cls", "num_fg", "map50", "map50_95", "elapsed_s", "cpu_s"]
     with open(csv_path, "w", newline="") as f:
         csv.writer(f).writerow(fields)
     best, it, last_metrics = -1.0, 0, {}
@@ -194,9 +194,10 @@ def train(train_items: list, val_items: list, names: tuple, out_dir: str | Path,
         with open(csv_path, "a", newline="") as f:
             csv.writer(f).writerow([epoch, it, f"{lr:.6f}", f"{row['loss']:.4f}", f"{row['box']:.4f}",
                                     f"{row['cls']:.4f}", f"{row['num_fg']:.1f}", f"{metrics['map50']:.4f}",
-                                    f"{metrics['map50_95']:.4f}", f"{elapsed:.1f}"])
+                                    f"{metrics['map50_95']:.4f}", f"{elapsed:.1f}", f"{time.process_time() - c0:.1f}"])
         log(f"epoch {epoch}/{cfg.epochs} it {it} lr {lr:.5f} loss {row['loss']:.3f} (box {row['box']:.3f} "
             f"cls {row['cls']:.3f} fg {row['num_fg']:.0f}) mAP50 {metrics['map50']:.4f} "
             f"mAP50-95 {metrics['map50_95']:.4f} [{elapsed:.0f}s]")
-    return {"final": last_metrics, "best_map50_95": best, "elapsed_s": time.time() - t0, "iters": it,
+    return {"final": last_metrics, "best_map50_95": best, "elapsed_s": time.time() - t0,
+            "cpu_s": time.process_time() - c0, "iters": it,
             "out_dir": str(out)}

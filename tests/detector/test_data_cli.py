@@ -93,3 +93,25 @@ def test_cli_train_and_export(tmp_path, capsys):
                "64", "--out", str(onnx_path)])
     assert rc == 0 and onnx_path.stat().st_size > 1000
     assert "wrote" in capsys.readouterr().out
+
+
+def test_detector_imports_no_tracking_module_and_nothing_imports_it():
+    import ast
+    from pathlib import Path
+
+    pkg = Path(__file__).resolve().parents[2] / "socialtrack_plugins"
+    banned = ("socialtrack_plugins.motion", "socialtrack_plugins.social", "socialtrack_plugins.adapters",
+              "socialtrack_plugins.evaluation", "boxmot", "ultralytics")
+    for f in (pkg / "detector").glob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+                assert not any(n.startswith(banned) for n in names), (f.name, names)
+    # outside the detector package only the CLI dispatcher names it (as a string, imported on demand)
+    for f in pkg.rglob("*.py"):
+        if "detector" in f.relative_to(pkg).parts:
+            continue
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+                assert not any("detector" in n for n in names), (str(f), names)
