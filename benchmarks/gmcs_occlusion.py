@@ -225,6 +225,7 @@ def main(argv=None) -> int:
     ap.add_argument("--gap-rate", type=float, default=0.02,
                     help="per-frame probability that a visible person starts a synthetic 1..30-frame occlusion")
     ap.add_argument("--no-stmp", action="store_true", help="skip the STMP rows")
+    ap.add_argument("--stmp-weights", default="mot17", help="STMP weights name or .pt path (card beside it)")
     ap.add_argument("--linear", action="store_true", help="use VACKF(adaptive=False) (the host's linear KF)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "gmcs_occlusion.md")
     args = ap.parse_args(argv)
@@ -256,9 +257,10 @@ def main(argv=None) -> int:
         try:
             from socialtrack_plugins.social.stmp import STMP
 
-            stmp = STMP.pretrained("mot17")
+            stmp = STMP.pretrained(args.stmp_weights)
             variants += STMP_VARIANTS
-            stmp_note = "STMP rows use the shipped `mot17` weights (trained on the MOT17 train half)."
+            stmp_note = f"STMP rows use the `{args.stmp_weights}` weights" + (
+                " (shipped; trained on the MOT17 train half, so optimistic here)." if args.stmp_weights == "mot17" else ".")
         except Exception as exc:  # noqa: BLE001 - report why the STMP rows are missing
             stmp = None
             stmp_note = f"STMP rows skipped: the shipped weights did not load ({type(exc).__name__}: {exc})."
