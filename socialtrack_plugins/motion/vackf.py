@@ -637,9 +637,12 @@ class VACKF:
         mean = np.asarray(mean, dtype=np.float64)
         cov = np.asarray(covariance, dtype=np.float64)
         z = np.asarray(measurement, dtype=np.float64)
-        if mean.shape != (9,) or cov.shape != (9, 9) or z.shape != (4,) or not math.isfinite(
-            mean.sum() + cov.sum() + z.sum()
-        ) or not (mean[2] > 0 and mean[3] > 0 and z[2] > 0 and z[3] > 0):
+        if mean.shape != (9,) or cov.shape != (9, 9) or z.shape != (4,):
+            self._check_state(mean, cov)
+            self._check_z(z)
+        ml, zl = mean.tolist(), z.tolist()
+        w, h = ml[2], ml[3]
+        if not (math.isfinite(sum(ml) + sum(zl) + cov.sum()) and w > 0 and h > 0 and zl[2] > 0 and zl[3] > 0):
             # slow path: name the problem (or, for values so large that the sum overflowed, proceed)
             mean, cov = self._check_state(mean, cov)
             z = self._check_z(z)
@@ -649,7 +652,6 @@ class VACKF:
             c = self._check_confidence(confidence)
             f = (1.0 - c) ** 2 * self._r_scale
         sp = self._std_weight_position
-        h = float(mean[3])
         S = cov[:4, :4].copy()
         if self._xyah:
             rp = (sp * h) ** 2 * f
@@ -658,7 +660,6 @@ class VACKF:
             S[2, 2] += _XYAH_MEAS_CONST**2 * f
             S[3, 3] += rp
         else:
-            w = float(mean[2])
             rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
             S[0, 0] += rw
             S[1, 1] += rh
