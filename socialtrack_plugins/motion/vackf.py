@@ -263,7 +263,8 @@ class VACKF:
         # coefficient vectors of the host process variances: q = h^2 * _qc_h (+ w^2 * _qc_w) + _qc_0
         sp2, sv2 = self._std_weight_position**2, self._std_weight_velocity**2
         if self._xyah:
-            self._qc_h = np.array([sp2, sp2, 0, sp2, sv2, sv2, 0, sv2, 0.0])
+            sa2 = self._std_weight_acceleration**2 if self.adaptive else 0.0
+            self._qc_h = np.array([sp2, sp2, 0, sp2, sv2, sv2, 0, sv2, sa2])
             self._qc_w = np.zeros(9)
             self._qc_0 = np.array([0, 0, _XYAH_POS_CONST**2, 0, 0, 0, _XYAH_VEL_CONST**2, 0, 0.0])
         else:
@@ -325,6 +326,8 @@ class VACKF:
             raise ValueError(f"means must have shape (N, 9); got {means.shape}")
         if covs.shape != (means.shape[0], 9, 9):
             raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
+        if means.shape[0] and math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0:
+            return means, covs  # fast path (a NaN / inf anywhere makes the sum non-finite)
         if not (np.isfinite(means).all() and np.isfinite(covs).all()):
             raise ValueError("means or covariances contain NaN or inf")
         if not ((means[:, 2] > 0).all() and (means[:, 3] > 0).all()):
@@ -359,12 +362,10 @@ class VACKF:
 
     def _base_process_var(self, means: np.ndarray) -> np.ndarray:
         """Unscaled per-frame process variances (N, 9) of the host (+ acceleration)."""
-        if self._xyah:
+        if self._xyah:  # (the acceleration's h^2 coefficient is in _qc_h when adaptive)
             h2 = means[:, 3] * means[:, 3]
             q = h2[:, None] * self._qc_h
             q += self._qc_0
-            if self.adaptive:
-                q[:, 8] = (self._std_weight_acceleration**2) * h2
             return q
         w2 = means[:, 2] * means[:, 2]
         h2 = means[:, 3] * means[:, 3]
