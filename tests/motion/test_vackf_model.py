@@ -145,8 +145,7 @@ def test_long_run_with_90_percent_missing_stays_finite_and_positive_definite():
     Two boxes (12 px and 200 px high) share the missing-detection pattern and run as one batch of 2 (each is
     a full 100k-step sequence; the batch only shares the Python overhead). The targets speed up, slow
     down, stop and turn; detections carry noise and 1 % gross outliers. Every 100 steps all covariances must
-    pass a Cholesky, be exactly symmetric and finite. The loop calls the unchecked batch predictor behind
-    ``multi_predict`` (same arithmetic; the input checks would cost more than the maths here).
+    pass a Cholesky, be exactly symmetric and finite.
     """
     kf = VACKF("xyah")
     rng = np.random.default_rng(12)
@@ -160,10 +159,9 @@ def test_long_run_with_90_percent_missing_stays_finite_and_positive_definite():
     heading = t / 300.0
     noise = rng.normal(size=(steps, 2, 2)) * (h[None, :, None] / 20)
     noise[rng.uniform(size=(steps, 2)) < 0.01] *= 20  # outliers
-    predict = kf._predict_batch
     n_updates = 0
     for k in range(steps):
-        ms, Ps = predict(ms, Ps, None)
+        ms, Ps = kf.multi_predict(ms, Ps)
         pos = np.mod(pos + speed[k][:, None] * np.array([np.cos(heading[k]), np.sin(heading[k])]), 2000.0)
         if observed[k]:
             z = np.c_[pos + noise[k], np.full(2, 0.5), h]
@@ -299,3 +297,22 @@ def test_update_equals_cubature_measurement_update_from_predicted_points(face):
     mu, Pu = kf.update(m, P, z, confidence=0.3)
     np.testing.assert_allclose(mu, mc, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(Pu, Pc, rtol=1e-9, atol=1e-12 * np.abs(P).max())
+
+
+def test_methods_never_modify_their_inputs():
+    kf = VACKF("xywh")
+    ms, Ps = map(np.array, zip(*(kf.initiate(np.array([100.0 * i, 50, 20, 40])) for i in range(1, 4))))
+    ms[:, 4:6], ms[:, 8] = 2.0, 0.5
+    ms.setflags(write=False)
+    Ps.setflags(write=False)
+    zs = np.array([[101.0, 51, 20, 40], [202, 49, 21, 41], [299, 50, 19, 39]])
+    zs.setflags(write=False)
+    kf.multi_predict(ms, Ps)
+    kf.multi_predict(ms, Ps, dt=2.0)
+    kf.multi_update(ms, Ps, zs)
+    kf.update_position(ms, Ps, zs[:, :2])
+    kf.predict(ms[0], Ps[0])
+    kf.update(ms[0], Ps[0], zs[0])
+    kf.project(ms[0], Ps[0])
+    kf.gating_distance(ms[0], Ps[0], zs)
+    camera_motion(ms, Ps, np.array([[1.0, 0.01, 2.0], [-0.01, 1.0, 3.0]]))
