@@ -89,11 +89,14 @@ def track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
 
     torch.set_num_threads(1)
     if job.host == "boxmot":
-        import boxmot  # noqa: F401  (its import configures the "boxmot" logger; quieten it afterwards)
+        # importing boxmot's tracker modules (re)configures the "boxmot" logger at INFO; quieten it afterwards
+        import boxmot.trackers.box.botsort.tracker  # noqa: F401
+        import boxmot.trackers.box.bytetrack.tracker  # noqa: F401
 
         logging.getLogger("boxmot").setLevel(logging.WARNING)  # one INFO line per tracker construction otherwise
     seq = job.seq
     runner = TrackerRunner(job.host, job.protocol, seq, job.row, config=job.config, emulation=job.emulation)
+    logging.getLogger("boxmot").setLevel(logging.WARNING)  # boxmot may configure its logger lazily on first use
     chunks = []
     for frame, rows in iter_frames(seq.detections, seq.length):
         if not len(rows) and job.protocol.skip_empty_frames:

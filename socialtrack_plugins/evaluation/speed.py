@@ -20,26 +20,30 @@ from .runner import make_jobs, track_sequence
 
 
 def measure(host: str, tracker: str, rows, seqs, *, emulation: Emulation, config=None, repeats: int = 1,
-            workdir: Path | None = None) -> dict[str, dict]:
-    """``{row_key: {"fps", "frames", "seconds", "passes": [fps per pass]}}``."""
+             workdir: Path | None = None) -> dict[str, dict]:
+    """``{row_key: {"fps", "frames", "seconds", "per_sequence": {seq: fps}, "passes": [fps per pass]}}``.
+
+    Every (row, sequence) run is repeated ``repeats`` times, rows interleaved within each sequence and pass; the
+    fastest run of each (row, sequence) counts (the minimum is the estimate least disturbed by other load)."""
     proto = PROTOCOLS[tracker]
     jobs = {r.key: make_jobs(host, proto, [r], seqs, workdir or Path("."), emulation=emulation,
                              config_for=lambda rr: A.row_config(rr, config) if rr.patched else None) for r in rows}
-    passes: dict[str, list[tuple[int, float]]] = {r.key: [] for r in rows}
+    times: dict[str, dict[str, list[float]]] = {r.key: {s.name: [] for s in seqs} for r in rows}
+    calls: dict[str, dict[str, int]] = {r.key: {} for r in rows}
     for _ in range(max(1, repeats)):
-        acc = {r.key: [0, 0.0] for r in rows}
-        for i in range(len(seqs)):
+        for i, s in enumerate(seqs):
             for r in rows:
                 _, runner, _ = track_sequence(jobs[r.key][i])
-                acc[r.key][0] += runner.calls
-                acc[r.key][1] += runner.elapsed
-        for k, (n, s) in acc.items():
-            passes[k].append((n, s))
+                times[r.key][s.name].append(runner.elapsed)
+                calls[r.key][s.name] = runner.calls
     out = {}
-    for k, ps in passes.items():
-        best = max(ps, key=lambda p: p[0] / p[1] if p[1] > 0 else 0.0)
-        out[k] = {"fps": best[0] / best[1] if best[1] > 0 else float("nan"), "frames": best[0], "seconds": best[1],
-                  "passes": [n / s if s > 0 else float("nan") for n, s in ps]}
+    for r in rows:
+        n = sum(calls[r.key].values())
+        best = sum(min(v) for v in times[r.key].values())
+        passes = [sum(v[p] for v in times[r.key].values()) for p in range(max(1, repeats))]
+        out[r.key] = {"fps": n / best if best > 0 else float("nan"), "frames": n, "seconds": best,
+                      "per_sequence": {k: calls[r.key][k] / min(v) for k, v in times[r.key].items()},
+                      "passes": [n / t if t > 0 else float("nan") for t in passes]}
     return out
 
 
@@ -99,18 +103,24 @@ def run_speed(args) -> int:
          f"- commit {meta['commit']}{' (dirty tree)' if meta['dirty'] else ''}, {meta['date_utc']} UTC, "
          f"{meta['machine']}; " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items() if v),
          f"- host **{args.host}**, emulation {emulation.to_dict()}; MOT17 half-val, "
-         f"{sum(s.length for s in seqs)} frames over {len(seqs)} sequences, best of {args.repeats} pass(es); "
-         f"one process, one thread; only the tracker's `update` is timed; rows interleaved per sequence",
+         f"{sum(s.length for s in seqs)} frames over {len(seqs)} sequences; each (row, sequence) run "
+         f"{args.repeats} time(s), rows interleaved, the fastest run of each counts; one process, one thread; only "
+         "the tracker's `update` is timed",
          f"- runtime {meta['runtime_seconds']:.0f} s. The machine is shared: absolute FPS vary between runs, "
          "the ratios (same run, interleaved) are the figure to read.", ""]
     for t in trackers:
         label = A.TRACKER_LABELS[t]
         base = results[t]["baseline"]["fps"]
-        L += [f"## {label}", "", "| row | tracker FPS | x unpatched | passes (FPS) |", "|---|---|---|---|"]
+        seq_names = list(results[t]["baseline"]["per_sequence"])
+        L += [f"## {label}", "", "| row | tracker FPS | x unpatched | per pass (FPS) | "
+              + " | ".join(s.replace("-FRCNN", "") + " x" for s in seq_names) + " |",
+              "|---|---|---|---|" + "---|" * len(seq_names)]
         for r in rows:
             v = results[t][r.key]
+            per = [v["per_sequence"][s] / results[t]["baseline"]["per_sequence"][s] for s in seq_names]
             L.append(f"| {r.label.format(host=label)} | {v['fps']:.0f} | {v['fps'] / base:.2f} | "
-                     + ", ".join(f"{p:.0f}" for p in v["passes"]) + " |")
+                     + ", ".join(f"{p:.0f}" for p in v["passes"]) + " | " + " | ".join(f"{x:.2f}" for x in per)
+                     + " |")
         L.append("")
     if prof:
         L += ["## Profile", ""]

@@ -22,9 +22,13 @@ to a tracking-by-detection tracker, with the parameters of :class:`SimulatorPara
    and scored ``sigmoid(N(clutter_score_mu, score_sigma))`` (persistent false tracks, like parked-car look-alikes).
    Detections with score < 0.1 are dropped (no protocol uses them).
 
-The defaults were set by eye to give a detector of roughly the quality the paper reports for UAVDT (MOTA in the
-50-65 range for ByteTrack-class trackers), before any tracker was run on the output; they were not tuned to make any
-row look better. ``seed`` makes every sequence reproducible (one generator per sequence, seeded by ``(seed, name)``).
+How the defaults were set: by eye first, then one recalibration of the detector-quality knobs (box jitter and
+false-positive rate / scores) after a first baseline run came out with MOTP 88.6 and 0.04 output FP per frame -- far
+cleaner than a real UAVDT detector (the paper's Table 2 ByteTrack-class rows: MOTP about 75-76, tens of thousands of
+FP). With the defaults below the unpatched ByteTrack scores MOTA 65.1, MOTP 81.6, IDF1 77.5, about 1 output FP per
+frame on the default 300-frame cut. Only the unpatched baseline's detection-quality figures (MOTP, FP, FN) were
+looked at for this; no SocialTrack row took part, and no parameter was chosen to make any row look better.
+``seed`` makes every sequence reproducible (one generator per sequence, seeded by ``(seed, name)``).
 
 To keep the run short the test sequences are cut to their first ``max_frames`` frames (default 300; the 20 test
 sequences have 265-1859 frames). The cut GT is written with its seqinfo for TrackEval; tracker outputs whose centre
@@ -64,20 +68,20 @@ class SimulatorParams:
     out_of_view: float = 0.10
     rho: float = 0.6
     """Temporal persistence of misses (0 = independent frames)."""
-    jitter_centre: float = 0.04
+    jitter_centre: float = 0.07
     """Centre noise std as a fraction of the box width / height."""
-    jitter_size: float = 0.05
+    jitter_size: float = 0.10
     """Log-size noise std."""
     score_mu0: float = 1.2
     score_mu_slope: float = 1.0
     score_sigma: float = 1.0
     score_occl_penalty: float = 0.7
-    fp_rate: float = 2.0
+    fp_rate: float = 3.0
     """Mean random false positives per frame."""
-    fp_score_mu: float = -1.5
-    clutter_per_seq: int = 2
-    clutter_prob: float = 0.3
-    clutter_score_mu: float = -0.3
+    fp_score_mu: float = -0.8
+    clutter_per_seq: int = 4
+    clutter_prob: float = 0.5
+    clutter_score_mu: float = 0.3
     min_score: float = 0.1
 
     def replace(self, **kw) -> "SimulatorParams":
