@@ -231,6 +231,7 @@ def train(args: argparse.Namespace) -> dict:
     torch.set_num_threads(int(args.threads))
     torch.manual_seed(args.seed)
     t_start = time.perf_counter()
+    commit = _git_commit()  # at the start, so a later commit during a long run is not recorded
 
     w = load_windows(args.gt, args.format, args.split, args.sequences, stride=args.window_stride)
     if args.max_windows and len(w) > args.max_windows:  # for quick tests: a seeded subset
@@ -280,11 +281,13 @@ def train(args: argparse.Namespace) -> dict:
                 sign[flip, 0, 0] = -1.0
                 xb = xb * sign.repeat(1, 1, 2)
                 yb = yb * sign[:, 0]
-            loss = loss_fn(model(xb), yb)
+            pred = model(xb)
+            loss = loss_fn(pred, yb)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
-            tot += float(loss.detach()) * len(idx)
+            mse = loss.detach() if args.loss == "mse" else ((pred.detach() - yb) ** 2).sum(dim=1).mean()
+            tot += float(mse) * len(idx)
             seen += len(idx)
         sched.step()
         val = evaluate(xv, yv)
@@ -340,7 +343,10 @@ def train(args: argparse.Namespace) -> dict:
             "optimizer": "Adam",
             "lr": float(args.lr),
             "schedule": "CosineAnnealingLR(T_max=epochs), stepped per epoch",
-            "loss": "MSE, Eq. 10: mean over windows of dx^2 + dy^2, in normalised units (box heights^2)",
+            "loss": "MSE, Eq. 10: mean over windows of dx^2 + dy^2, in normalised units (box heights^2)"
+            if args.loss == "mse" else "Euclidean: mean over windows of sqrt(dx^2 + dy^2), normalised units (NOT Eq. 10)",
+            "output": "residual: correction added to constant velocity" if not args.no_residual else "offset",
+            "augment": "left-right mirror of a random half of each batch" if args.augment == "mirror" else "none",
             "seed": int(args.seed),
             "threads": int(args.threads),
             "wall_time_s": round(time.perf_counter() - t_start, 1),
@@ -356,14 +362,15 @@ def train(args: argparse.Namespace) -> dict:
             "best_val_epoch": best["epoch"] if best else None,
             "constant_velocity_train_loss": cv_train,
             "constant_velocity_val_loss": cv_val,
-            "loss_units": "normalised: (pixel error / box height of the last input frame)^2, summed over x and y",
+            "loss_units": "all losses here are the MSE of Eq. 10 in normalised units: (pixel error / box height of the "
+            "last input frame)^2, summed over x and y (also when training used --loss euclidean)",
             "history": history,
         },
         "sha256": sha256_file(out),
         "size_bytes": out.stat().st_size,
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "command": _command_line(args),
-        "code_commit": _git_commit(),
+        "code_commit": commit,
         "licence": "weights derived from the ground truth named under data; see weights/README.md",
     }
     out.with_suffix(".json").write_text(json.dumps(card, indent=2) + "\n", encoding="utf-8")
