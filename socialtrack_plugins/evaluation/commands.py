@@ -155,6 +155,7 @@ def cmd_ablation(args) -> int:
     meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
                  "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs}, **extra_meta})
     cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
+    meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
     from .report import write_ablation_report
 
     from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
@@ -164,6 +165,21 @@ def cmd_ablation(args) -> int:
                           config=cfg_record, meta=meta, idsw=idsw, uavdt=uavdt, complete=complete)
     print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
     return 0
+
+
+def _weights_card(name: str | None) -> dict | None:
+    """sha256 / name / date of the STMP weights a run used (from their model card), for the provenance record."""
+    if not name:
+        return None
+    pt = Path(name) if name.endswith(".pt") else REPO_ROOT / "socialtrack_plugins" / "weights" / f"stmp_{name}.pt"
+    card = pt.with_suffix(".json")
+    if not card.is_file():
+        return {"name": name, "card": None}
+    try:
+        c = json.loads(card.read_text())
+    except ValueError:
+        return {"name": name, "card": "unreadable"}
+    return {"name": name, "sha256": c.get("sha256"), "date": c.get("date"), "file": pt.name}
 
 
 def cmd_speed(args) -> int:

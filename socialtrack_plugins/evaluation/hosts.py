@@ -84,14 +84,19 @@ class Emulation:
     new_tracks: str = "official"
     cmc: str = "host"
     iou: str = "host"
+    unconfirmed: str = "host"
+    """BoT-SORT on boxmot: "official" also outputs the tracks started this frame (not yet activated), as the
+    official BoT-SORT does (its output is every tracked track, ``bot_sort.py:429-430``); "host" outputs activated
+    tracks only."""
 
     def __post_init__(self):
-        for name, value in (("new_tracks", self.new_tracks), ("cmc", self.cmc), ("iou", self.iou)):
+        for name, value in (("new_tracks", self.new_tracks), ("cmc", self.cmc), ("iou", self.iou),
+                            ("unconfirmed", self.unconfirmed)):
             if value not in ("official", "host"):
                 raise ValueError(f"Emulation.{name} must be 'official' or 'host'; got {value!r}")
 
     def to_dict(self) -> dict:
-        return {"new_tracks": self.new_tracks, "cmc": self.cmc, "iou": self.iou}
+        return {"new_tracks": self.new_tracks, "cmc": self.cmc, "iou": self.iou, "unconfirmed": self.unconfirmed}
 
 
 @dataclass
@@ -268,6 +273,7 @@ class TrackerRunner:
                 else:
                     tracker.gmc = self.cmc
         self.tracker = tracker
+        self._emit_unconfirmed = (host == "boxmot" and protocol.name == "botsort" and emulation.unconfirmed == "official")
         self._frame = 0
         self._trace: dict[str, list] = {"gmcs": [], "stmp": []}
         handler = getattr(getattr(tracker, "socialtrack", None), "handler", None)
@@ -327,6 +333,14 @@ class TrackerRunner:
             self.elapsed += time.perf_counter() - t0
         self.calls += 1
         out = np.asarray(out, dtype=np.float64).reshape(-1, 8) if len(out) else np.zeros((0, 8))
+        if self._emit_unconfirmed:
+            new = [t for t in self.tracker.active_tracks if not t.is_activated and t.mean is not None]
+            if new:  # xywh state (BotSort): centre x, y, w, h -> x1, y1, x2, y2
+                m = np.array([t.mean[:4] for t in new], dtype=np.float64)
+                extra = np.column_stack([m[:, 0] - m[:, 2] / 2, m[:, 1] - m[:, 3] / 2, m[:, 0] + m[:, 2] / 2,
+                                         m[:, 1] + m[:, 3] / 2, [t.id for t in new], [t.conf for t in new],
+                                         np.zeros(len(new)), -np.ones(len(new))])
+                out = np.concatenate([out, extra])
         tlwh = np.column_stack([out[:, 0], out[:, 1], out[:, 2] - out[:, 0], out[:, 3] - out[:, 1]])
         return tlwh, out[:, 4].astype(np.int64), out[:, 5]
 

@@ -165,7 +165,8 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
           f"- runtime {m.get('runtime_seconds', 0):.0f} s with {m.get('workers')} worker process(es); tracker FPS "
           "counts only the tracker's `update` calls (one core per worker, the machine shared with other jobs, so "
           "FPS is indicative; `socialtrack speed` measures it properly)",
-          f"- host: **{host}**; emulation of the official protocol: {emulation.to_dict()}", ""]
+          f"- host: **{host}**; emulation of the official protocol: {emulation.to_dict()}",
+          f"- STMP weights: {m.get('stmp_weights')}", ""]
     L += ["## Protocol", ""] + _protocol_lines(protocols) + [""]
     if not uavdt:
         L += ["Where the host forces a difference from the official code:", ""] + [f"- {x}" for x in HOST_NOTES[host]]

@@ -81,8 +81,24 @@ def _drop_ignored(tlwh: np.ndarray, frame: int, regions: np.ndarray | None) -> n
     return ~inside.any(axis=1)
 
 
+def _one_blas_thread():
+    """BLAS limited to one thread while tracking (the pool already uses every core), when threadpoolctl exists."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it BLAS keeps its own default
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
     """Run the tracker of ``job`` over its sequence; returns (rows ``frame,id,x,y,w,h,score``, runner, frames)."""
+    with _one_blas_thread():
+        return _track_sequence(job)
+
+
+def _track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
     import logging
 
     import torch
