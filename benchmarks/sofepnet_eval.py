@@ -103,8 +103,8 @@ def read_log(run: Path) -> list[dict]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True, help="synthetic data.yaml")
-    ap.add_argument("--ded-run", required=True)
-    ap.add_argument("--fpn-run", required=True)
+    ap.add_argument("--ded-run", required=True, nargs="+", help="DED run folder(s), one per seed")
+    ap.add_argument("--fpn-run", required=True, nargs="+", help="FPN run folder(s), same seeds in the same order")
     ap.add_argument("--reps", type=int, default=10, help="latency repetitions (median reported)")
     ap.add_argument("--imgsz", type=int, default=256, help="validation image size (as in training)")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "sofepnet.md"))
@@ -133,21 +133,23 @@ def main() -> int:
     val_items, names = load_yolo(args.data, "val")
     val_ds = DetectionDataset(val_items, args.imgsz)
     torch.set_num_threads(1)
-    res = {}
-    for neck, run in (("ded", Path(args.ded_run)), ("fpn", Path(args.fpn_run))):
-        model = load_checkpoint(run / "last.pt")
-        met = evaluate(model, val_ds)
-        log = read_log(run)
-        last = log[-1]
-        res[neck] = {"metrics": met, "log": log, "iters": int(last["iters"]), "wall_s": float(last["elapsed_s"]),
-                     "cpu_s": float(last.get("cpu_s", "nan")), "log_map50": float(last["map50"])}
+    res = {"ded": [], "fpn": []}
+    for neck, runs in (("ded", args.ded_run), ("fpn", args.fpn_run)):
+        for run in map(Path, runs):
+            model = load_checkpoint(run / "last.pt")
+            met = evaluate(model, val_ds)
+            log = read_log(run)
+            last = log[-1]
+            res[neck].append({"run": run.name, "metrics": met, "log": log, "iters": int(last["iters"]),
+                              "wall_s": float(last["elapsed_s"]), "cpu_s": float(last.get("cpu_s", "nan")),
+                              "log_map50": float(last["map50"])})
 
     import numpy as np
 
     from socialtrack_plugins.detector.infer import SOFEPNetDetector
 
     blank = {}
-    for neck, run in (("ded", Path(args.ded_run)), ("fpn", Path(args.fpn_run))):
+    for neck, run in (("ded", Path(args.ded_run[0])), ("fpn", Path(args.fpn_run[0]))):
         det = SOFEPNetDetector(run / "last.pt")
         blank[neck] = det.detect(np.full((H, W, 3), 114, np.uint8)).shape
     early = stage_gflops(Backbone.BASE_DEPTHS)
@@ -158,7 +160,11 @@ def main() -> int:
     L.append(f"- command: `{cmd}`")
     L.append(f"- commit: {stamp_commit}")
     L.append(f"- machine: {stamp_machine}")
-    L.append(f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n")
+    L.append(f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
+    L.append("- data: `socialtrack detector synth --out SYN --train 800 --val 200 --imgsz 256 --seed 0`")
+    L.append("- each training run: `nice -n 10 socialtrack detector train --data SYN/data.yaml --neck {ded,fpn} "
+             "--size n --epochs 4 --batch 8 --imgsz 256 --warmup-iters 50 --val-every 1 --seed {0,1} --threads 1 "
+             "--out RUNS/<run>` (run folders named below; two runs at a time in parallel on the shared CPU)\n")
     L.append("Data: the seeded synthetic small-object set (`socialtrack detector synth --train 800 --val 200 "
              "--imgsz 256 --seed 0`; objects 4-32 px, 3 classes, distractors, occlusion, blur, noise). "
              "It is *not* UAVDT: these figures show that the detector and its training converge, and how DED and "
@@ -177,26 +183,34 @@ def main() -> int:
     L.append("\nBackbone compute by stage (size n, GFLOPs at 1024x544; stem, stride 4, 8, 16, 32 incl. SPPF): "
              f"ours (C3 depths 9,6,3,3 x 0.33) = {', '.join(f'{v:.2f}' for v in early)}; the YOLOv5 order "
              f"(3,6,9,3 x 0.33) would be {', '.join(f'{v:.2f}' for v in yolo_order)}.\n")
-    L.append("## Accuracy from equal training budgets (synthetic val split, 200 images at 256x256)\n")
+    L.append(f"## Accuracy from equal training budgets (synthetic val split, {len(val_ds)} images at "
+             f"{args.imgsz}x{args.imgsz})\n")
     L.append("Both runs: size n, SGD (Nesterov, momentum 0.937, wd 5e-4), cosine LR 0.01 -> 0.0001, 50 warm-up "
-             "iterations, batch 8, horizontal/vertical flips, seed 0, EMA weights; same iterations. mAP: our COCO-style "
-             "implementation (checked against pycocotools in tests/detector), conf 0.001, NMS IoU 0.6, 300 dets.\n")
-    L.append("| neck | iterations | train wall (s) | train CPU (s) | mAP50 | mAP50-95 | AP50 car / truck / person |")
-    L.append("|---|---|---|---|---|---|---|")
+             "iterations, batch 8, horizontal/vertical flips, seeds 0 and 1 (init, shuffling, flips), EMA weights; "
+             "same iterations. mAP: our COCO-style implementation (checked against pycocotools in tests/detector), conf 0.001, NMS IoU 0.6, 300 dets.\n")
+    L.append("| neck | run (seed) | iterations | train wall (s) | train CPU (s) | mAP50 | mAP50-95 | "
+             "AP50 car / truck / person |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    means = {}
     for neck in ("ded", "fpn"):
-        r = res[neck]
-        ap50 = " / ".join(f"{v:.3f}" for v in r["metrics"]["ap50_per_class"])
-        L.append(f"| {neck.upper()} | {r['iters']} | {r['wall_s']:.0f} | {r['cpu_s']:.0f} | "
-                 f"{r['metrics']['map50']:.4f} | {r['metrics']['map50_95']:.4f} | {ap50} |")
-    L.append("\nValidation after each epoch (from each run's results.csv):\n")
+        for r in res[neck]:
+            ap50 = " / ".join(f"{v:.3f}" for v in r["metrics"]["ap50_per_class"])
+            L.append(f"| {neck.upper()} | {r['run']} | {r['iters']} | {r['wall_s']:.0f} | {r['cpu_s']:.0f} | "
+                     f"{r['metrics']['map50']:.4f} | {r['metrics']['map50_95']:.4f} | {ap50} |")
+        m50 = [r["metrics"]["map50"] for r in res[neck]]
+        m95 = [r["metrics"]["map50_95"] for r in res[neck]]
+        means[neck] = (statistics.mean(m50), statistics.mean(m95))
+        L.append(f"| {neck.upper()} | mean of {len(m50)} | | | | {means[neck][0]:.4f} | {means[neck][1]:.4f} | |")
+    L.append("\nValidation after each epoch (first run of each neck, from its results.csv):\n")
     L.append("| epoch | DED mAP50 | DED mAP50-95 | FPN mAP50 | FPN mAP50-95 |")
     L.append("|---|---|---|---|---|")
-    for a, b in zip(res["ded"]["log"], res["fpn"]["log"]):
+    for a, b in zip(res["ded"][0]["log"], res["fpn"][0]["log"]):
         L.append(f"| {a['epoch']} | {a['map50']} | {a['map50_95']} | {b['map50']} | {b['map50_95']} |")
-    d50 = res["ded"]["metrics"]["map50"] - res["fpn"]["metrics"]["map50"]
-    d5095 = res["ded"]["metrics"]["map50_95"] - res["fpn"]["metrics"]["map50_95"]
-    L.append(f"\nDED - FPN: mAP50 {d50:+.4f}, mAP50-95 {d5095:+.4f} (one seed each: run-to-run spread was not "
-             "measured, so a difference of a point or two is not evidence either way).\n")
+    d50 = means["ded"][0] - means["fpn"][0]
+    d5095 = means["ded"][1] - means["fpn"][1]
+    spread = [abs(a["metrics"]["map50"] - b["metrics"]["map50"]) for rs in res.values() for a, b in zip(rs, rs[1:])]
+    L.append(f"\nDED - FPN (means): mAP50 {d50:+.4f}, mAP50-95 {d5095:+.4f}. Seed-to-seed mAP50 spread within a neck: "
+             + (", ".join(f"{v:.4f}" for v in spread) if spread else "not measured (one seed)") + ".\n")
     L.append(f"Trained checkpoints on a blank grey 1024x544 image, `SOFEPNetDetector(last.pt).detect` (conf 0.25): "
              f"DED -> shape {blank['ded']}, FPN -> shape {blank['fpn']}.\n")
     out = Path(args.out)
@@ -206,12 +220,13 @@ def main() -> int:
           "cost": {f"{k[0]}_{k[1]}": v for k, v in rows.items()},
           "latency_ms": {n: {str(t): v for t, v in d.items()} for n, d in lat.items()},
           "stage_gflops": {"ours": early, "yolov5_order": yolo_order},
-          "accuracy": {n: {k: v for k, v in r.items() if k != "log"} for n, r in res.items()}}
+          "accuracy": {n: [{k: v for k, v in r.items() if k != "log"} for r in rs] for n, rs in res.items()}}
     out.with_suffix(".json").write_text(json.dumps(js, indent=2))
     print("\n".join(L))
-    for neck in ("ded", "fpn"):
-        if abs(res[neck]["metrics"]["map50"] - res[neck]["log_map50"]) > 1e-3:
-            print(f"WARNING: {neck}: re-evaluated mAP50 differs from the training log", file=sys.stderr)
+    for neck, rs in res.items():
+        for r in rs:
+            if abs(r["metrics"]["map50"] - r["log_map50"]) > 1e-3:
+                print(f"WARNING: {neck} {r['run']}: re-evaluated mAP50 differs from the training log", file=sys.stderr)
     return 0
 
 

@@ -99,7 +99,7 @@ def test_overfit_one_tiny_batch():
         opt.step()
         losses.append(float(loss.detach()))
     assert all(np.isfinite(losses))
-    assert losses[-1] < 0.5 * losses[0], losses
+    assert np.mean(losses[-5:]) < 0.5 * losses[0], losses  # BN on a batch of 2 makes single steps noisy
 
 
 def test_sgd_update_and_cosine_schedule():
