@@ -13,9 +13,12 @@ ours are **8 -> 4 -> 2**):
 
 H (``hidden``) is stored with the weights; the shipped models use H = 32 (see their cards). With ``residual=True``
 (the shipped models) FC2's output is added to the last normalised displacement ``(c_7 - c_6) / h``: the network
-learns a correction to constant velocity rather than the whole step. This is our choice, not the paper's; on the
-MOT17 val half it lowered STMP's 1-step mean error by ~4 % and its 10-step error by ~5 % against the same network
-predicting the offset directly (benchmarks/results/stmp.md gives the shipped model's figures).
+learns a correction to constant velocity rather than the whole step. This is our choice, not the paper's, and it
+matters little: on the MOT17 val half, against the same recipe predicting the offset directly, the 1-step mean error
+was 1.037 vs 1.034 px and the 10-step error 12.09 vs 12.27 px (18-frame windows; benchmarks/results/stmp.md gives
+the shipped model's figures). Training also mirrors a random half of each batch left-right (x -> -x), which is
+physically valid for both datasets; without it the MOT17 model overfitted (train / held-out loss 0.00016 / 0.00027
+vs 0.00023 / 0.00024 with it) and was ~3 % worse on the val half at 1 and 10 steps.
 
 Normalisation (why one model works at any resolution and frame size). With centres ``c_0..c_7`` (c_7 the latest)
 and the latest box height ``h`` (``sizes[:, 1]``), the network sees, per time step t,
