@@ -64,6 +64,27 @@ PAPER_UAVDT = {
 }
 
 
+# anchors.md "Measured on this kind of machine" (TrackEval 1.3.0, same detections, official ByteTrack settings)
+ANCHOR_ROWS = {
+    "official ByteTrack code (new tracks at thresh+0.1)": dict(HOTA=67.80, MOTA=77.79, IDF1=79.89, IDR=74.91,
+                                                               IDP=85.59, IDSW=170),
+    "ultralytics 8.4.190 BYTETracker (new 0.7)": dict(HOTA=67.65, MOTA=77.78, IDF1=79.66, IDR=74.95, IDP=85.00,
+                                                      IDSW=180),
+    "boxmot 25.0.0 ByteTrack (new tracks at thresh)": dict(HOTA=67.50, MOTA=77.95, IDF1=79.28, IDR=74.75,
+                                                           IDP=84.39, IDSW=203),
+}
+# (host, tracker, Emulation kwargs, label, anchor row it should reproduce or None)
+BASELINE_CHECKS = (
+    ("boxmot", "bytetrack", dict(new_tracks="host"), "boxmot ByteTrack, new tracks at track_thresh (host)",
+     "boxmot 25.0.0 ByteTrack (new tracks at thresh)"),
+    ("boxmot", "bytetrack", dict(new_tracks="official", iou="official"),
+     "boxmot ByteTrack, new tracks +0.1 and +1-pixel IoU", "official ByteTrack code (new tracks at thresh+0.1)"),
+    ("boxmot", "botsort", dict(cmc="official"), "boxmot BotSort with BoT-SORT's kron(I4,R) camera motion", None),
+    ("boxmot", "botsort", dict(iou="official"), "boxmot BotSort with +1-pixel IoU", None),
+    ("ultralytics", "bytetrack", dict(), "ultralytics BYTETracker", "ultralytics 8.4.190 BYTETracker (new 0.7)"),
+)
+
+
 def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
     if not keys:
         return list(ROWS)

@@ -57,6 +57,9 @@ def register(subparsers) -> None:
     a.add_argument("--work-dir", default=None, help="where result .txt files go (default: a temporary folder)")
     a.add_argument("--no-idsw-analysis", action="store_true",
                    help="skip the identity-switch comparison of the full row against the baseline")
+    a.add_argument("--check-baselines", action="store_true",
+                   help="also run the unpatched hosts under the other emulation settings and compare with the "
+                        "anchors' measured rows (MOT17 only; about 30 more jobs)")
     a.add_argument("--uavdt-root", default=None, help="UAVDT folder (default ../shared/data/UAVDT)")
     a.add_argument("--uavdt-frames", type=int, default=None,
                    help="UAVDT: frames per test sequence (default: the simulator's documented default)")
@@ -130,13 +133,27 @@ def cmd_ablation(args) -> int:
         jobs += make_jobs(args.host, protocols[t], rows, seqs, workdir, emulation=emulation,
                           config_for=lambda r: A.row_config(r, base_cfg) if r.patched else None,
                           keep_tracks=False)
-    print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences), "
+    checks = []
+    if args.check_baselines and not uavdt:
+        for i, (h, t, emu, label, anchor) in enumerate(A.BASELINE_CHECKS):
+            row = A.RowSpec(f"check{i}", label, patched=False)
+            checks.append((row, h, t, label, anchor))
+            jobs += make_jobs(h, PROTOCOLS[t], [row], seqs, workdir, emulation=Emulation(**emu), prefix="check-")
+    print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences"
+          + (f" + {len(checks)} baseline checks" if checks else "") + "), "
           f"{args.workers} worker(s); result files under {workdir}", flush=True)
     results = run_jobs(jobs, workers=args.workers, progress=not args.no_progress)
     tables = []
     for t in trackers:
         rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
         tables.append(A.TrackerTable(t, aggregate(rs, rows)))
+    baseline_checks = []
+    for row, h, t, label, anchor in checks:
+        rs = [r for r in results if r.tracker_name == f"check-{h}-{t}-{row.key}"]
+        agg = aggregate(rs, [row])[0]
+        baseline_checks.append({"label": label, "host": h, "tracker": t, "summary": agg.summary,
+                                "anchor": anchor, "anchor_row": A.ANCHOR_ROWS.get(anchor) if anchor else None})
+    results = [r for r in results if not r.tracker_name.startswith("check-")]
     idsw = None
     if not args.no_idsw_analysis:
         from .idsw import compare_rows
@@ -153,7 +170,10 @@ def cmd_ablation(args) -> int:
     runtime = time.perf_counter() - t_start
     meta = A.provenance(argv)
     meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
-                 "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs}, **extra_meta})
+                 "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs},
+                 "sliced": bool(args.frames), **extra_meta})
+    if baseline_checks:
+        meta["baseline_checks"] = baseline_checks
     cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
     meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
     from .report import write_ablation_report

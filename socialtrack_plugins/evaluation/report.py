@@ -67,6 +67,24 @@ def _fired_lines(tables: Sequence[A.TrackerTable]) -> list[str]:
     return lines
 
 
+def _fmt_ref(k: str, v: float) -> str:
+    return f"{int(v)}" if k == "IDSW" else f"{v:.2f}"
+
+
+def _verdict(d_idf1: float, d_idsw: float) -> str:
+    """Changes within the noise band (|dIDF1| <= 0.05 points, |dIDSW| <= 2) count as none. helps: IDF1 up and/or
+    IDSW down, neither the wrong way; hurts: the reverse; mixed: one each way; no measurable effect: both none."""
+    i = 0 if abs(d_idf1) <= 0.05 else (1 if d_idf1 > 0 else -1)
+    w = 0 if abs(d_idsw) <= 2 else (1 if d_idsw > 0 else -1)  # +1 = more identity switches (worse)
+    if i == 0 and w == 0:
+        return "no measurable effect"
+    if i >= 0 and w <= 0:
+        return "helps"
+    if i <= 0 and w >= 0:
+        return "hurts"
+    return "mixed"
+
+
 def _findings(tables: Sequence[A.TrackerTable]) -> list[str]:
     """Data-driven statements: which rows beat their baseline on IDF1 / HOTA / IDSW, and on which sequences."""
     out = []
@@ -79,8 +97,7 @@ def _findings(tables: Sequence[A.TrackerTable]) -> list[str]:
             if r is base:
                 continue
             d = {k: r.summary[k] - base.summary[k] for k in ("IDF1", "HOTA", "MOTA", "IDSW")}
-            verdict = "helps" if d["IDF1"] > 0.05 and d["IDSW"] <= 0 else (
-                "hurts" if d["IDF1"] < -0.05 or d["IDSW"] > 0 else "no measurable effect")
+            verdict = _verdict(d["IDF1"], d["IDSW"])
             worse = [s.replace("-FRCNN", "") for s in r.per_seq
                      if s in base.per_seq and r.per_seq[s]["IDF1"] < base.per_seq[s]["IDF1"] - 0.05]
             better = [s.replace("-FRCNN", "") for s in r.per_seq
@@ -190,6 +207,22 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         sim = meta.get("simulator")
         if sim:
             L += ["## Simulator parameters", "", "```", json.dumps(sim, indent=1), "```", ""]
+    checks = meta.get("baseline_checks")
+    if checks:
+        L += ["## Baseline checks (unpatched hosts, other emulation settings, same run)", "",
+              "Against the anchors' rows measured on this kind of machine (`../shared/reference/anchors.md`) and "
+              "the paper's baselines.", "",
+              "| variant | HOTA | MOTA | IDF1 | IDR | IDP | IDSW | reproduces |", "|---|---|---|---|---|---|---|---|"]
+        for c in checks:
+            sm = c["summary"]
+            ref = c.get("anchor_row")
+            same = ""
+            if ref:
+                ok = all(abs(sm[k] - v) <= (0.011 if k != "IDSW" else 0) for k, v in ref.items())
+                same = ("yes: " if ok else "no: ") + c["anchor"] + " (" + " / ".join(
+                    _fmt_ref(k, v) for k, v in ref.items()) + ")"
+            L.append(f"| {c['label']} | " + " | ".join(A._fmt(k, sm[k]) for k in A.TABLE_COLUMNS) + f" | {same} |")
+        L += [""]
     L += ["## Findings (computed from the numbers above)", ""] + _findings(tables) + [""]
     L += ["## How often GMCS and STMP fired", "",
           "Counts from `tracker.socialtrack.stats`: one count per low-quality track (unmatched after the first "
@@ -200,6 +233,38 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]
     L += [f"Plot of the per-row deltas: `{stem}.png`; every number above is in `{stem}.json`.", ""]
     (out_dir / f"{stem}.md").write_text("\n".join(L))
+
+
+def rebuild_report(json_path: str | Path, out_dir: str | Path | None = None, stem: str | None = None) -> Path:
+    """Re-write the markdown / PNG / JSON of an earlier run from its JSON (no tracking, no evaluation)."""
+    from .hosts import RowSpec
+    from .runner import RowResult
+
+    json_path = Path(json_path)
+    d = json.loads(json_path.read_text())
+    tables = []
+    for tr, rows in d["trackers"].items():
+        rr = []
+        for r in rows:
+            spec = RowSpec(**r["row"])
+            rr.append(RowResult(tracker_name=f"{d['host']}-{tr}-{spec.key}", row=spec, summary=r["summary"],
+                                per_seq=r["per_sequence"], fps=r["tracker_fps"], frames=r["frames"],
+                                seconds=r["tracker_seconds"], stats=r["socialtrack_stats"],
+                                per_seq_stats=r["socialtrack_stats_per_sequence"]))
+        tables.append(A.TrackerTable(tr, rr))
+    protocols = {k: Protocol(**v) for k, v in d["protocols"].items()}
+    meta = d["meta"]
+    uavdt = meta.get("dataset") == "uavdt"
+    from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
+
+    complete = (not uavdt and sorted(meta.get("sequences", [])) == sorted(MOT17_VAL_SEQUENCES)
+                and not meta.get("sliced") and "--frames" not in (meta.get("command") or ""))
+    out_dir = Path(out_dir) if out_dir else json_path.parent
+    stem = stem or json_path.stem
+    write_ablation_report(out_dir, stem, tables, host=d["host"], protocols=protocols,
+                          emulation=Emulation(**d["emulation"]), config=d["config"], meta=meta,
+                          idsw=d.get("idsw_analysis"), uavdt=uavdt, complete=complete)
+    return out_dir / f"{stem}.md"
 
 
 def _json_default(o: Any):

@@ -146,3 +146,25 @@ def test_cli_registers_ablation_and_speed(capsys):
     assert s.func.__name__ == "cmd_speed" and s.repeats == 2
     with pytest.raises(ValueError, match="unknown row"):
         A.select_rows(["nope"])
+
+
+def test_verdicts():
+    from socialtrack_plugins.evaluation.report import _verdict
+
+    assert _verdict(0.77, 2) == "helps"  # IDSW change inside the noise band
+    assert _verdict(0.5, -10) == "helps" and _verdict(0.0, -5) == "helps"
+    assert _verdict(-0.55, 3) == "hurts" and _verdict(0.02, 4) == "hurts"
+    assert _verdict(-0.09, -3) == "mixed" and _verdict(0.3, 5) == "mixed"
+    assert _verdict(0.03, -1) == "no measurable effect"
+
+
+def test_report_rebuilds_from_json(run, tmp_path):
+    from socialtrack_plugins.evaluation.report import rebuild_report
+
+    _, _, _, _, table = run
+    write_ablation_report(tmp_path, "r", [table], host="boxmot", protocols={"bytetrack": PROTOCOLS["bytetrack"]},
+                          emulation=Emulation(), config={}, meta={"runtime_seconds": 1.0, "sliced": True},
+                          complete=False)
+    first = (tmp_path / "r.md").read_text()
+    rebuild_report(tmp_path / "r.json", tmp_path / "again")
+    assert (tmp_path / "again" / "r.md").read_text() == first
