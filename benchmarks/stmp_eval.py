@@ -146,7 +146,7 @@ def one_step_table(w, predictors, *, title_note=""):
     ]
     cv = res.get("constant velocity (last 2 centres)")
     for name, px, rel, _ in rows:
-        d = f"{100 * (1 - px.mean() / cv[0].mean()):+.1f} % lower" if cv is not None and name != "constant velocity (last 2 centres)" else "—"
+        d = f"{100 * (1 - px.mean() / cv[0].mean()):.1f} % lower" if cv is not None and name != "constant velocity (last 2 centres)" else "—"
         if cv is not None and px.mean() > cv[0].mean() and name != "constant velocity (last 2 centres)":
             d = f"{100 * (px.mean() / cv[0].mean() - 1):.1f} % HIGHER"
         lines.append(
@@ -162,11 +162,13 @@ def rollout_table(w, predictors, horizons=(1, 5, 10)):
     h = w.sizes[:, 7, 1]
     head = "| predictor | " + " | ".join(f"{k}-step mean px | {k}-step mean err / h" for k in horizons) + " |"
     lines = [head, "|---|" + "---|---|" * len(horizons)]
+    res = {}
     for name, fn in predictors:
         px, rel = errors(fn(c, s, H_MAX), truth, h)
+        res[name] = (px, rel)
         cells = " | ".join(f"{_fmt(px[:, k - 1].mean())} | {_fmt(rel[:, k - 1].mean(), 4)}" for k in horizons)
         lines.append(f"| {name} | {cells} |")
-    return "\n".join(lines)
+    return "\n".join(lines), res
 
 
 def per_sequence_table(w, res, names):
@@ -221,7 +223,9 @@ def latency(model: STMP, w, batches=(1, 16, 256), repeats=7, budget_s=1.0):
                 per.append((time.perf_counter() - t0) / n * 1e3)
             res.append((min(per), float(np.median(per))))
         rows.append((b, res[0], res[1]))
-    lines = ["| batch | STMP.predict (numpy) min / median ms per call | same net, torch nn.Module + inference_mode, min / median ms |",
+    lines = [f"Load average when the latency runs ended: {os.getloadavg()[0]:.2f} (2-core machine shared by several "
+             "engineers; per-op overhead dominates at these sizes, so the figures scale with the load).", "",
+             "| batch | STMP.predict (numpy) min / median ms per call | same net, torch nn.Module + inference_mode, min / median ms |",
              "|---|---|---|"]
     for b, a, t in rows:
         lines.append(f"| {b} | {a[0]:.3f} / {a[1]:.3f} | {t[0]:.3f} / {t[1]:.3f} |")
@@ -263,6 +267,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="benchmarks/results/stmp.md")
     ap.add_argument("--mot17-weights", default="mot17", help="STMP.pretrained name or .pt path")
     ap.add_argument("--uavdt-weights", default="uavdt", help="STMP.pretrained name or .pt path")
+    ap.add_argument("--ablation", action="append", default=[], metavar="NAME=PT",
+                    help="extra MOT17 checkpoints (with cards) for the training-recipe ablation table")
+    ap.add_argument("--uavdt-ablation", action="append", default=[], metavar="NAME=PT",
+                    help="extra UAVDT checkpoints (with cards) added as rows of the UAVDT tables")
     ap.add_argument("--no-kf", action="store_true", help="skip the (slow, per-window) host Kalman filter table")
     ap.add_argument("--kf-windows", type=int, default=2000, help="windows for the host Kalman filter table")
     args = ap.parse_args(argv)
@@ -293,7 +301,7 @@ def main(argv=None) -> int:
     t1, res = one_step_table(w9, preds)
     seq_names = ["STMP mot17 weights", "constant velocity (last 2 centres)"]
     tseq = per_sequence_table(w9, res, seq_names)
-    t2 = rollout_table(w18, preds)
+    t2, roll = rollout_table(w18, preds)
 
     # the host's linear KF runs one window at a time (boxmot has no batched update): a seeded subsample
     kf_section = ""
@@ -307,7 +315,7 @@ def main(argv=None) -> int:
             f"### Against the host's linear Kalman filter (seeded subsample of {len(sub)} of the 18-frame windows)\n\n"
             "boxmot's `KalmanFilterXYAH` (the ByteTrack / BoT-SORT filter) is initiated on frame 0, predicted and "
             "updated on frames 1-7, then predicted; it updates one window at a time, hence the subsample.\n\n"
-            + rollout_table(sub, kpreds) + "\n"
+            + rollout_table(sub, kpreds)[0] + "\n"
         )
 
     # UAVDT test
@@ -321,8 +329,11 @@ def main(argv=None) -> int:
             ("constant velocity (last 2 centres)", constant_velocity),
             ("mean velocity over the 8 centres", mean_velocity),
         ]
+        for spec in args.uavdt_ablation:
+            name, path = spec.split("=", 1)
+            upreds.append((name, stmp_predictor(STMP.pretrained(path))))
         u1, _ = one_step_table(u9, upreds)
-        u2 = rollout_table(u18, upreds)
+        u2, _ = rollout_table(u18, upreds)
         uavdt = (
             f"## UAVDT test split (20 sequences of `{args.uavdt_test}`, `M*_gt_whole.txt`, all vehicles)\n\n"
             f"One step: {len(u9)} windows of 9 frames. Rollout: {len(u18)} windows of 18 frames.\n\n{u1}\n\n{u2}\n"
@@ -334,12 +345,52 @@ def main(argv=None) -> int:
     st_px = res["STMP mot17 weights"][0].mean()
     cv_rel = res["constant velocity (last 2 centres)"][1].mean()
     st_rel = res["STMP mot17 weights"][1].mean()
+    def rel_change(a, b):
+        return f"{100 * (1 - a / b):.1f} % lower" if a < b else f"{100 * (a / b - 1):.1f} % HIGHER"
+
+    st_rmse = np.sqrt((res["STMP mot17 weights"][0] ** 2).mean())
+    cv_rmse = np.sqrt((res["constant velocity (last 2 centres)"][0] ** 2).mean())
+    r_st, r_cv = roll["STMP mot17 weights"], roll["constant velocity (last 2 centres)"]
     verdict = (
-        f"STMP (mot17) beats constant velocity on the MOT17 val half by {100 * (1 - st_px / cv_px):.1f} % in mean pixel "
-        f"error ({st_px:.2f} vs {cv_px:.2f} px) and {100 * (1 - st_rel / cv_rel):.1f} % in mean error / box height."
-        if st_px < cv_px
-        else f"STMP (mot17) does NOT beat constant velocity on the MOT17 val half: {st_px:.2f} vs {cv_px:.2f} px."
+        "STMP (mot17 weights) against constant velocity on the MOT17 val half, one step: mean error "
+        f"{st_px:.3f} vs {cv_px:.3f} px ({rel_change(st_px, cv_px)}), mean error / box height {st_rel:.5f} vs "
+        f"{cv_rel:.5f} ({rel_change(st_rel, cv_rel)}), RMSE {st_rmse:.2f} vs {cv_rmse:.2f} px "
+        f"({rel_change(st_rmse, cv_rmse)}); rolled forward, 5 steps {r_st[0][:, 4].mean():.2f} vs "
+        f"{r_cv[0][:, 4].mean():.2f} px ({rel_change(r_st[0][:, 4].mean(), r_cv[0][:, 4].mean())}), 10 steps "
+        f"{r_st[0][:, 9].mean():.2f} vs {r_cv[0][:, 9].mean():.2f} px "
+        f"({rel_change(r_st[0][:, 9].mean(), r_cv[0][:, 9].mean())})."
     )
+
+    # training-recipe ablation: extra checkpoints (not shipped), same windows
+    abl = ""
+    if args.ablation:
+        arows = ["| model | train-stmp options that differ from the shipped run | held-out (train-half) val MSE | "
+                 "1-step mean px | 1-step mean err / h | 1-step RMSE px | 10-step mean px | 10-step mean err / h |",
+                 "|---|---|---|---|---|---|---|---|"]
+        ship_opts = {o.strip() for o in m17.card.get("command", "").split("--")[1:]}
+        for name, fn_model in [("shipped stmp_mot17", m17)] + [
+            (spec.split("=", 1)[0], STMP.pretrained(spec.split("=", 1)[1])) for spec in args.ablation
+        ]:
+            opts = {o.strip() for o in fn_model.card.get("command", "").split("--")[1:]}
+            diff = sorted(o.strip() for o in opts - ship_opts if not o.startswith(("out ", "gt ")))
+            p1 = stmp_predictor(fn_model)(w9.centres[:, :8], w9.sizes[:, :8], 1)[:, 0]
+            e1 = np.linalg.norm(p1 - w9.centres[:, 8], axis=1)
+            p10 = stmp_predictor(fn_model)(w18.centres[:, :8], w18.sizes[:, :8], H_MAX)[:, 9]
+            e10 = np.linalg.norm(p10 - w18.centres[:, 8 + H_MAX - 1], axis=1)
+            arows.append(
+                f"| {name} | {', '.join('--' + d for d in diff) or '—'} | "
+                f"{fn_model.card.get('results', {}).get('final_val_loss', float('nan')):.6f} | {e1.mean():.3f} | "
+                f"{(e1 / w9.sizes[:, 7, 1]).mean():.5f} | {np.sqrt((e1 ** 2).mean()):.2f} | {e10.mean():.2f} | "
+                f"{(e10 / w18.sizes[:, 7, 1]).mean():.4f} |"
+            )
+        abl = (
+            "## Training-recipe ablation (MOT17 val half; checkpoints not shipped)\n\n"
+            "Each row is a `socialtrack train-stmp` run on the MOT17 train half that differs from the shipped one only "
+            "in the options listed (its card's `command`). The held-out loss is on that run's own validation tracks "
+            "(for `--window-stride 4` a different, 4x smaller set). Constant velocity: "
+            f"{cv_px:.3f} px, {cv_rel:.5f} err / h, RMSE {cv_rmse:.2f} px at 1 step; "
+            f"{r_cv[0][:, 9].mean():.2f} px at 10 steps.\n\n" + "\n".join(arows) + "\n"
+        )
     cmd = "python " + " ".join([Path(sys.argv[0]).as_posix() if not Path(sys.argv[0]).is_absolute() else "benchmarks/stmp_eval.py", *(argv if argv is not None else sys.argv[1:])])
     md = f"""# STMP: next-centre prediction error and latency
 
@@ -350,7 +401,9 @@ Code commit: {_commit()}. Machine: {machine}. numpy {np.__version__}, torch {tor
 Weights: `stmp_mot17` sha256 {m17.card['sha256'][:16]}… (trained on the MOT17 train half), `stmp_uavdt` sha256
 {mu.card['sha256'][:16]}… (UAVDT train split). See `socialtrack_plugins/weights/*.json`.
 
-**{verdict}** Latency at batch 16: {b16[0]:.3f} ms min / {b16[1]:.3f} ms median per call (target <= 0.3 ms).
+**{verdict}**
+
+Latency at batch 16: {b16[0]:.3f} ms min / {b16[1]:.3f} ms median per call (target <= 0.3 ms).
 
 ## MOT17 val half, one step ahead
 
@@ -374,6 +427,7 @@ frame 8 (STMP feeds its own predictions back into its 8-frame history, box size 
 {t2}
 
 {kf_section}
+{abl}
 {uavdt}
 ## Latency (`STMP.predict`, MOT17 weights, hidden {m17.hidden})
 
@@ -386,6 +440,9 @@ Notes
 * The ground truth of MOT17 is partly interpolated by the annotators (occluded stretches are linear), which favours
   constant-velocity-like predictors; errors on detections would be larger for every predictor.
 * All predictors here see exact GT centres; the tracker feeds STMP the Kalman-filtered centres of its history.
+* The shipped models are trained with Eq. 10's MSE. The Euclidean-loss rows show the trade-off: better typical
+  (1-step mean / median) error, worse 10-step rollouts; MSE was kept because it is the paper's recipe and lost tracks
+  roll the predictor forward. Selecting between them on these val-half numbers would be tuning on the evaluation set.
 """
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
