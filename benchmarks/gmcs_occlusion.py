@@ -259,8 +259,9 @@ def main(argv=None) -> int:
 
             stmp = STMP.pretrained(args.stmp_weights)
             variants += STMP_VARIANTS
+            trained_on = {"mot17": "the MOT17 train half", "uavdt": "the UAVDT train split"}.get(str(args.stmp_weights))
             stmp_note = f"STMP rows use the `{args.stmp_weights}` weights" + (
-                " (shipped; trained on the MOT17 train half, so optimistic here)." if args.stmp_weights == "mot17" else ".")
+                f" (shipped; trained on {trained_on}, so optimistic here)." if trained_on else ".")
         except Exception as exc:  # noqa: BLE001 - report why the STMP rows are missing
             stmp = None
             stmp_note = f"STMP rows skipped: the shipped weights did not load ({type(exc).__name__}: {exc})."
@@ -292,7 +293,8 @@ def main(argv=None) -> int:
         f"Command: `python benchmarks/gmcs_occlusion.py --dataset {args.dataset}"
         f"{f' --max-seqs {args.max_seqs}' if args.max_seqs else ''}{' --linear' if args.linear else ''}"
         f"{' --no-stmp' if args.no_stmp else ''} --vis {args.vis}"
-        f" --gap-rate {args.gap_rate}` "
+        f" --gap-rate {args.gap_rate}"
+        f"{'' if args.stmp_weights == 'mot17' or args.no_stmp else f' --stmp-weights {args.stmp_weights}'}` "
         f"(commit {commit}, {platform.machine()}, {platform.python_version()}; filter {kfname}).",
         stmp_note,
         "Protocol: see the script's docstring (oracle association; visibility >= "
