@@ -211,6 +211,18 @@ def main() -> int:
     spread = [abs(a["metrics"]["map50"] - b["metrics"]["map50"]) for rs in res.values() for a, b in zip(rs, rs[1:])]
     L.append(f"\nDED - FPN (means): mAP50 {d50:+.4f}, mAP50-95 {d5095:+.4f}. Seed-to-seed mAP50 spread within a neck: "
              + (", ".join(f"{v:.4f}" for v in spread) if spread else "not measured (one seed)") + ".\n")
+    rd, rf = rows[("ded", "n")], rows[("fpn", "n")]
+    cost = (f"DED costs {100 * (rd['params_M'] / rf['params_M'] - 1):+.1f} % parameters, "
+            f"{100 * (rd['gflops'] / rf['gflops'] - 1):+.1f} % GFLOPs and "
+            f"{100 * (lat['ded'][1][0] / lat['fpn'][1][0] - 1):+.1f} % median CPU latency against FPN (size n).")
+    if spread and abs(d50) <= max(spread):
+        verdict = ("Verdict: on this synthetic data DED does **not** improve on the plain FPN — the mAP difference is "
+                   "within the seed-to-seed spread. The paper's claim (DED > FPN on UAVDT) is neither confirmed nor "
+                   "refuted here.")
+    else:
+        verdict = (f"Verdict: DED {'beats' if d50 > 0 else 'trails'} FPN by more than the seed-to-seed spread on "
+                   "this synthetic data (two seeds only).")
+    L.append(cost + " " + verdict + "\n")
     L.append(f"Trained checkpoints on a blank grey 1024x544 image, `SOFEPNetDetector(last.pt).detect` (conf 0.25): "
              f"DED -> shape {blank['ded']}, FPN -> shape {blank['fpn']}.\n")
     out = Path(args.out)
