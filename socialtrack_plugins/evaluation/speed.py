@@ -28,6 +28,14 @@ def measure(host: str, tracker: str, rows, seqs, *, emulation: Emulation, config
     proto = PROTOCOLS[tracker]
     jobs = {r.key: make_jobs(host, proto, [r], seqs, workdir or Path("."), emulation=emulation,
                              config_for=lambda rr: A.row_config(rr, config) if rr.patched else None) for r in rows}
+    # warm-up (not timed): every row once over the first 30 frames of the first sequence, so lazy imports, first
+    # allocations and the STMP weights load are not charged to whichever row happens to run first
+    from .datasets import slice_sequence
+
+    warm_seq = slice_sequence(seqs[0], min(30, seqs[0].length), (workdir or Path(".")) / "warmup")
+    for r in rows:
+        track_sequence(make_jobs(host, proto, [r], [warm_seq], workdir or Path("."), emulation=emulation,
+                                 config_for=lambda rr: A.row_config(rr, config) if rr.patched else None)[0])
     times: dict[str, dict[str, list[float]]] = {r.key: {s.name: [] for s in seqs} for r in rows}
     calls: dict[str, dict[str, int]] = {r.key: {} for r in rows}
     for _ in range(max(1, repeats)):
@@ -81,9 +89,16 @@ def run_speed(args) -> int:
     work = Path(tempfile.mkdtemp(prefix="socialtrack-speed-"))
     seqs = _load(args, work)
     results = {}
+    extra: dict[str, dict] = {}
     for t in trackers:
         results[t] = measure(args.host, t, rows, seqs, emulation=emulation, config=args.config,
                              repeats=args.repeats, workdir=work)
+        if args.host == "boxmot" and t == "botsort" and emulation.cmc == "host":
+            # reference: the same unpatched host with BoT-SORT's batched kron(I4, R) camera motion instead of
+            # boxmot's per-track corner mapping (which dominates the unpatched BotSort's time)
+            ref = measure(args.host, t, [A.ROWS[0]], seqs, emulation=Emulation(new_tracks=args.new_tracks,
+                          cmc="official", iou=args.iou), config=args.config, repeats=args.repeats, workdir=work)
+            extra[t] = ref["baseline"]
         base = results[t]["baseline"]["fps"]
         for r in rows:
             v = results[t][r.key]
@@ -121,6 +136,13 @@ def run_speed(args) -> int:
             L.append(f"| {r.label.format(host=label)} | {v['fps']:.0f} | {v['fps'] / base:.2f} | "
                      + ", ".join(f"{p:.0f}" for p in v["passes"]) + " | " + " | ".join(f"{x:.2f}" for x in per)
                      + " |")
+        if t in extra:
+            v = extra[t]
+            L.append(f"| {label}, unpatched, with BoT-SORT's batched `kron(I4, R)` camera motion (`--cmc official`; "
+                     f"reference, not a row of the ablation) | {v['fps']:.0f} | {v['fps'] / base:.2f} | "
+                     + ", ".join(f"{p:.0f}" for p in v["passes"]) + " | "
+                     + " | ".join(f"{v['per_sequence'][s] / results[t]['baseline']['per_sequence'][s]:.2f}"
+                                  for s in seq_names) + " |")
         L.append("")
     if prof:
         L += ["## Profile", ""]
