@@ -67,7 +67,16 @@ def profile_row(host: str, tracker: str, row, seqs, *, emulation: Emulation, con
     buf = io.StringIO()
     st = pstats.Stats(pr, stream=buf)
     st.sort_stats("tottime").print_stats(top)
-    return buf.getvalue()
+    return _relative_paths(buf.getvalue())
+
+
+def _relative_paths(text: str) -> str:
+    """Profile text without machine paths: installed packages as ``site-packages/...``, ours relative to the repo."""
+    import re
+
+    text = re.sub(r"\S*?/site-packages/", "site-packages/", text)
+    root = str(Path(__file__).resolve().parents[2]) + "/"
+    return text.replace(root, "")
 
 
 def run_speed(args) -> int:

@@ -123,3 +123,12 @@ def test_bundle_equals_split_of_full_detections():
     b = load_mot17(None, ["MOT17-05-FRCNN"])[0]
     assert len(a.detections) > len(b.detections)  # it keeps scores < 0.1
     np.testing.assert_array_equal(a.detections[a.detections[:, 6] >= 0.1], b.detections)
+
+
+def test_profile_paths_are_made_relative():
+    from socialtrack_plugins.evaluation.speed import _relative_paths
+
+    root = str(Path(__file__).resolve().parents[2])
+    t = f"1 0.1 {root}/.venv/lib/python3.11/site-packages/boxmot/x.py:3(f)\n2 0.2 {root}/socialtrack_plugins/a.py:1(g)"
+    out = _relative_paths(t)
+    assert "site-packages/boxmot/x.py:3(f)" in out and " socialtrack_plugins/a.py:1(g)" in out and root not in out
