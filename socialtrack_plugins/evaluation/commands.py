@@ -42,6 +42,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iou", choices=("host", "official"), default="host",
                    help="boxmot only: host IoU (default) or the official +1-pixel IoU (reproduces the official "
                         "ByteTrack numbers exactly)")
+    p.add_argument("--unconfirmed", choices=("host", "official"), default="host",
+                   help="boxmot BotSort: output activated tracks only (host, default) or also the tracks started "
+                        "this frame, as the official BoT-SORT does")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -100,7 +103,7 @@ def cmd_ablation(args) -> int:
         if t not in PROTOCOLS:
             raise ValueError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
     rows = A.select_rows(_csv(args.rows))
-    emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou)
+    emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
     workdir = Path(args.work_dir) if args.work_dir else Path(tempfile.mkdtemp(prefix="socialtrack-ablation-"))
     workdir.mkdir(parents=True, exist_ok=True)
     out_dir = Path(args.out) if args.out else RESULTS

@@ -23,7 +23,9 @@ HOST_NOTES = {
         "no ReID (`use_embeddings=False`); its camera-motion step maps box corners (boxmot's own semantics, which the "
         "boxmot adapter keeps for 9-state tracks) instead of BoT-SORT's `kron(I4, R)`; `--cmc official` switches the "
         "unpatched host to the latter. The warps come from BoT-SORT's precomputed MOT17_ablation files (FileCMC).",
-        "Official BoT-SORT also outputs tracks that are not yet activated (their first frame); boxmot does not.",
+        "Official BoT-SORT also outputs tracks that are not yet activated (their first frame); boxmot does not. "
+        "`--unconfirmed official` emulates it (measured on the unpatched BotSort: IDF1 unchanged, more IDSW), default "
+        "off.",
     ],
     "ultralytics": [
         "ultralytics takes first-stage detections with `score >= track_high_thresh` (official: `>`); scores are "

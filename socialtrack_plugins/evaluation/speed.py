@@ -92,7 +92,7 @@ def run_speed(args) -> int:
     rows = A.select_rows(_csv(args.rows))
     if rows[0].key != "baseline":
         rows = [A.ROWS[0]] + [r for r in rows if r.key != "baseline"]
-    emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou)
+    emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
     import tempfile
 
     work = Path(tempfile.mkdtemp(prefix="socialtrack-speed-"))
