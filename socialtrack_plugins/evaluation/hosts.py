@@ -30,43 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from socialtrack_plugins.data.gmc import FileCMC  # noqa: F401  (re-exported: the runner's camera motion)
+
 from .datasets import SequenceData
 from .protocols import Protocol
 
 HOSTS = ("boxmot", "ultralytics")
-
-
-class FileCMC:
-    """Camera motion from precomputed warps (BoT-SORT ``GMC_files``): ``apply`` returns ``warps[k]`` on its k-th call
-    (0-based), as BoT-SORT's file mode reads one line per call. The image argument is ignored.
-
-    ``warps``: (F, 2, 3) affine matrices mapping the previous frame's coordinates into the current frame's.
-    """
-
-    method = "file"  # ultralytics' BOTSORT checks ``gmc.method is not None``
-
-    def __init__(self, warps: np.ndarray):
-        warps = np.asarray(warps, dtype=np.float64)
-        if warps.ndim != 3 or warps.shape[1:] != (2, 3):
-            raise ValueError(f"warps must be (F, 2, 3) affine matrices; got shape {warps.shape}")
-        self.warps = warps
-        self._k = 0
-
-    def apply(self, img: Any = None, dets: Any = None) -> np.ndarray:
-        if self._k >= len(self.warps):
-            raise ValueError(f"FileCMC: asked for warp {self._k} but only {len(self.warps)} frames are in the file")
-        w = self.warps[self._k].copy()
-        self._k += 1
-        return w
-
-    def seek(self, k: int) -> None:
-        """Make the next ``apply`` return ``warps[k]`` (used when frames are skipped)."""
-        self._k = int(k)
-
-    def reset(self) -> None:  # boxmot
-        self._k = 0
-
-    reset_params = reset  # ultralytics
 
 
 @dataclass(frozen=True)

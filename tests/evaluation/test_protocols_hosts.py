@@ -40,7 +40,7 @@ def test_file_cmc_order_and_errors():
     w[:, 0, 2] = [0.0, 1.0, 2.0]
     c = FileCMC(w)
     assert [c.apply(None, None)[0, 2] for _ in range(3)] == [0.0, 1.0, 2.0]
-    with pytest.raises(ValueError, match="only 3 frames"):
+    with pytest.raises(ValueError, match="has 3 lines"):
         c.apply()
     c.seek(1)
     assert c.apply()[0, 2] == 1.0
