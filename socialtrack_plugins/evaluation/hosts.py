@@ -191,14 +191,17 @@ def _ultralytics_tracker(protocol: Protocol, seq: SequenceData):
     raise ValueError(f"unknown protocol {protocol.name!r}")
 
 
-def _patch(host: str, tracker, row: RowSpec, config):
+def _patch(host: str, tracker, row: RowSpec, config, emulation: Emulation):
     if host == "boxmot":
         from socialtrack_plugins.adapters import boxmot as adapter
-    elif host == "ultralytics":
+
+        # patched rows use the same camera-motion formula as the unpatched baseline of this emulation
+        return adapter.patch(tracker, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp, config=config, cmc=emulation.cmc)
+    if host == "ultralytics":
         from socialtrack_plugins.adapters import ultralytics as adapter
-    else:
-        raise ValueError(f"unknown host {host!r}; known: {HOSTS}")
-    return adapter.patch(tracker, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp, config=config)
+
+        return adapter.patch(tracker, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp, config=config)
+    raise ValueError(f"unknown host {host!r}; known: {HOSTS}")
 
 
 class TrackerRunner:
@@ -235,7 +238,7 @@ class TrackerRunner:
         if host == "boxmot" and emulation.iou == "official":
             tracker.asso_func = iou_plus_one  # read by BaseTracker.association_similarity for every stage
         if row.patched:
-            tracker = _patch(host, tracker, row, config)
+            tracker = _patch(host, tracker, row, config, emulation)
             if self.cmc is not None:  # an adapter may have wrapped / replaced the CMC object; keep ours in place
                 if host == "boxmot":
                     tracker.cmc = self.cmc

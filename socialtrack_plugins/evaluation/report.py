@@ -22,7 +22,7 @@ HOST_NOTES = {
         "boxmot BotSort fuses the score into the first association only with `fuse_first_associate=True` (passed); "
         "no ReID (`use_embeddings=False`); its camera-motion step maps box corners (boxmot's own semantics, which the "
         "boxmot adapter keeps for 9-state tracks) instead of BoT-SORT's `kron(I4, R)`; `--cmc official` switches the "
-        "unpatched host to the latter. The warps come from BoT-SORT's precomputed MOT17_ablation files (FileCMC).",
+        "unpatched host and the patched rows to the latter. The warps come from BoT-SORT's precomputed MOT17_ablation files (FileCMC).",
         "Official BoT-SORT also outputs tracks that are not yet activated (their first frame); boxmot does not. "
         "`--unconfirmed official` emulates it (measured on the unpatched BotSort: IDF1 unchanged, more IDSW), default "
         "off.",

@@ -132,3 +132,13 @@ def test_profile_paths_are_made_relative():
     t = f"1 0.1 {root}/.venv/lib/python3.11/site-packages/boxmot/x.py:3(f)\n2 0.2 {root}/socialtrack_plugins/a.py:1(g)"
     out = _relative_paths(t)
     assert "site-packages/boxmot/x.py:3(f)" in out and " socialtrack_plugins/a.py:1(g)" in out and root not in out
+
+
+@pytest.mark.parametrize("cmc", ["host", "official"])
+def test_patched_rows_use_the_baselines_camera_motion_formula(cmc):
+    from socialtrack_plugins.evaluation.hosts import RowSpec, TrackerRunner
+
+    (seq,) = load_mot17(sequences=["MOT17-09-FRCNN"])
+    row = RowSpec("vackf", "BoT-SORT+VACKF", vackf=True, patched=True)
+    runner = TrackerRunner("boxmot", BOTSORT_MOT17, seq, row, emulation=Emulation(cmc=cmc))
+    assert runner.tracker.socialtrack.saved.get("cmc", "host") == cmc
