@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         __doc__.split("\n\n")[1].replace("\n", " "),
         "",
-        f"- command: `python benchmarks/vackf_cmc_diagnosis.py {' '.join(argv or sys.argv[1:])}`".replace(" `", "`"),
+        "- command: `" + " ".join(["python benchmarks/vackf_cmc_diagnosis.py", *(argv or sys.argv[1:])]) + "`",
     ]
     p = provenance()
     lines += [f"- commit {p['commit']}{' (dirty tree)' if p['dirty'] else ''}, {p['date_utc']} UTC, {p['machine']}",
