@@ -97,19 +97,7 @@ def resolve_config(
     stmp: bool | None = None,
 ) -> SocialTrackConfig:
     """Turn any accepted config form into a ``SocialTrackConfig`` and apply the toggle keywords."""
-    if config is None:
-        cfg = SocialTrackConfig()
-    elif isinstance(config, SocialTrackConfig):
-        cfg = config
-    elif isinstance(config, Mapping):
-        cfg = SocialTrackConfig.from_dict(config)
-    elif isinstance(config, (str, os.PathLike)):
-        cfg = SocialTrackConfig.from_yaml(config)
-    else:
-        raise TypeError(
-            "config must be a SocialTrackConfig, a dict of its keys, a YAML path or None; "
-            f"got {type(config).__name__}"
-        )
+    cfg = SocialTrackConfig.coerce(config)
     changes: dict[str, bool] = {}
     for name, value in (("vackf", vackf), ("gmcs", gmcs), ("stmp", stmp)):
         if value is None:

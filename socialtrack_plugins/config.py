@@ -16,6 +16,7 @@ How the defaults were chosen (none was tuned on the MOT17 val half unless the fi
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Mapping
@@ -136,6 +137,22 @@ class SocialTrackConfig:
         if unknown:
             raise ValueError(f"unknown SocialTrackConfig key(s) {unknown}; known keys: {sorted(known)}")
         return cls(**data)
+
+    @classmethod
+    def coerce(cls, config: "SocialTrackConfig | Mapping[str, Any] | str | os.PathLike | None") -> "SocialTrackConfig":
+        """Any accepted config form -> a ``SocialTrackConfig``: itself, a dict of its keys, a YAML path, or None
+        (the defaults)."""
+        if config is None:
+            return cls()
+        if isinstance(config, cls):
+            return config
+        if isinstance(config, Mapping):
+            return cls.from_dict(config)
+        if isinstance(config, (str, os.PathLike)):
+            return cls.from_yaml(config)
+        raise TypeError(
+            f"config must be a SocialTrackConfig, a dict of its keys, a YAML path or None; got {type(config).__name__}"
+        )
 
     def replace(self, **changes: Any) -> "SocialTrackConfig":
         return self.from_dict({**self.to_dict(), **changes})

@@ -47,3 +47,15 @@ def test_frozen_and_hashable():
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.gmcs = False  # type: ignore[misc]
     assert hash(c) == hash(SocialTrackConfig())
+
+
+def test_coerce_accepts_every_config_form(tmp_path):
+    c = SocialTrackConfig().replace(stmp=False)
+    path = tmp_path / "c.yaml"
+    c.to_yaml(path)
+    assert SocialTrackConfig.coerce(None) == SocialTrackConfig()
+    assert SocialTrackConfig.coerce(c) is c
+    assert SocialTrackConfig.coerce({"stmp": False}) == c
+    assert SocialTrackConfig.coerce(path) == c and SocialTrackConfig.coerce(str(path)) == c
+    with pytest.raises(TypeError, match="got int"):
+        SocialTrackConfig.coerce(3)

@@ -11,7 +11,6 @@ default (its docstrings say how each was chosen), unless ``--config`` passes ano
 """
 from __future__ import annotations
 
-import json
 import platform
 import subprocess
 import time
@@ -98,14 +97,7 @@ def row_config(row: RowSpec, base: Any = None):
     """The ``SocialTrackConfig`` of a row: ``base`` (config / dict / YAML path / None) with the row's toggles."""
     from socialtrack_plugins.config import SocialTrackConfig
 
-    if base is None:
-        cfg = SocialTrackConfig()
-    elif isinstance(base, SocialTrackConfig):
-        cfg = base
-    elif isinstance(base, dict):
-        cfg = SocialTrackConfig.from_dict(base)
-    else:
-        cfg = SocialTrackConfig.from_yaml(base)
+    cfg = SocialTrackConfig.coerce(base)
     return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
 
 
@@ -123,14 +115,9 @@ def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     import os
 
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from socialtrack_plugins.provenance import cpu_model
+
+    cpu = cpu_model()
     versions = {}
     for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval"):
         try:
