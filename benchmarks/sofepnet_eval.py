@@ -44,14 +44,9 @@ H, W = 544, 1024
 
 
 def machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from socialtrack_plugins.provenance import cpu_model
+
+    cpu = cpu_model()
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),)
     return (f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} logical CPUs (shared by several "
             f"users), load average {load[0]:.2f} at start; torch {torch.__version__}")

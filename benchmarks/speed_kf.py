@@ -27,15 +27,9 @@ import numpy as np
 
 
 def _machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
+    from socialtrack_plugins.provenance import cpu_model
+
+    cpu = cpu_model()
     try:
         import os
 

@@ -236,14 +236,9 @@ STMP_STATE: list = []
 
 
 def _machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from socialtrack_plugins.provenance import cpu_model
+
+    cpu = cpu_model()
     load = os.getloadavg() if hasattr(os, "getloadavg") else ("?",)
     return f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} logical CPUs, load average at start {load[0]:.2f}"
 
