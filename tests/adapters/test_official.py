@@ -129,7 +129,7 @@ def _equal(a: list[np.ndarray], b: list[np.ndarray], atol: float = 0.0) -> None:
 
 
 class _ConstantVelocity:
-    """Deterministic STMP stand-in (last centre + last displacement), used only when no shipped weights exist."""
+    """A deterministic STMP stand-in (last centre + last displacement) for tests that need no trained model."""
 
     history_length = 8
 
@@ -140,12 +140,10 @@ class _ConstantVelocity:
 
 @lru_cache(maxsize=1)
 def _stmp_model():
-    try:
-        from socialtrack_plugins.social.stmp import STMP
+    """The shipped MOT17 STMP weights (a missing or broken file fails the test, as it should)."""
+    from socialtrack_plugins.social.stmp import STMP
 
-        return STMP.pretrained("mot17")
-    except (FileNotFoundError, ValueError):
-        return _ConstantVelocity()
+    return STMP.pretrained("mot17")
 
 
 FLAVOURS = ["bytetrack", "botsort"]

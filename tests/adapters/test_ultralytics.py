@@ -97,7 +97,7 @@ def _run(tracker, boxes, warps=None) -> list[np.ndarray]:
 
 
 class _ConstantVelocity:
-    """A deterministic STMP stand-in (last centre + last displacement), used only when no shipped weights exist."""
+    """A deterministic STMP stand-in (last centre + last displacement) for tests that need no trained model."""
 
     history_length = 8
 
@@ -108,12 +108,10 @@ class _ConstantVelocity:
 
 @lru_cache(maxsize=1)
 def _stmp_model():
-    try:
-        from socialtrack_plugins.social.stmp import STMP
+    """The shipped MOT17 STMP weights (a missing or broken file fails the test, as it should)."""
+    from socialtrack_plugins.social.stmp import STMP
 
-        return STMP.pretrained("mot17")
-    except (FileNotFoundError, ValueError):
-        return _ConstantVelocity()
+    return STMP.pretrained("mot17")
 
 
 def _assert_valid(frames: list[np.ndarray]) -> None:
