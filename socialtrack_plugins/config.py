@@ -54,6 +54,17 @@ class SocialTrackConfig:
     (-4 % .. +2 % when they are exactly as noisy as R). Sweep over 1/160 .. 1/800, h = 25, 100, 200; see the
     VACKF docstring and tests/motion/test_vackf_tracking.py. Below ~h = 20 px the acceleration noise stays
     inside Eq. 3's dead zone and VACKF behaves as the constant-velocity filter."""
+    vackf_heading: str = "mean"
+    """Direction the acceleration acts along within one time step: "mean" (the prior mean velocity's heading,
+    held for the step) or "point" (each cubature point's own velocity). "mean" is the default because the
+    point-wise heading is biased when the speed is not large against its uncertainty (some cubature points have
+    reversed velocity; on a straight 5 px/frame synthetic target it settled at -0.27 px/frame^2). See the VACKF
+    module docstring."""
+    vackf_acc_moments: str = "cubature"
+    """How the time update treats Eq. 3's dead zone: "cubature" (the paper's 18-point rule, Eq. 4; default) or
+    "gaussian" (exact Gaussian moments through the dead zone). With host-sized noise the 18-point rule leaves
+    16 points at the mean acceleration, so the state learns only ~6 % of a true acceleration; "gaussian" learns
+    ~30 % (tests/motion/test_vackf_tracking.py). The default stays the paper's rule."""
 
     # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
     gmcs_similarity_threshold: float = 0.5
@@ -106,6 +117,10 @@ class SocialTrackConfig:
     as good as "kalman" on every summary figure (MOT17 IoU 0.535 vs 0.528, UAVDT 0.698 vs 0.695)."""
 
     def __post_init__(self) -> None:
+        if self.vackf_heading not in ("mean", "point"):
+            raise ValueError(f"vackf_heading must be 'mean' or 'point'; got {self.vackf_heading!r}")
+        if self.vackf_acc_moments not in ("cubature", "gaussian"):
+            raise ValueError(f"vackf_acc_moments must be 'cubature' or 'gaussian'; got {self.vackf_acc_moments!r}")
         if self.ordering not in _ORDERINGS:
             raise ValueError(f"ordering must be one of {_ORDERINGS}; got {self.ordering!r}")
         if self.gmcs_anchor not in ("history", "prediction"):

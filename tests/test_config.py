@@ -59,3 +59,13 @@ def test_coerce_accepts_every_config_form(tmp_path):
     assert SocialTrackConfig.coerce(path) == c and SocialTrackConfig.coerce(str(path)) == c
     with pytest.raises(TypeError, match="got int"):
         SocialTrackConfig.coerce(3)
+
+
+def test_vackf_variants_are_config_fields():
+    from socialtrack_plugins.motion import VACKF
+
+    kf = VACKF("xywh", config=SocialTrackConfig(vackf_heading="point", vackf_acc_moments="gaussian"))
+    assert (kf.heading, kf.acc_moments) == ("point", "gaussian")
+    assert (VACKF("xyah").heading, VACKF("xyah").acc_moments) == ("mean", "cubature")
+    with pytest.raises(ValueError, match="vackf_acc_moments"):
+        SocialTrackConfig(vackf_acc_moments="unscented")

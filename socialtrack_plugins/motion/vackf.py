@@ -194,15 +194,14 @@ class VACKF:
     config : :class:`SocialTrackConfig` (Eq. 3 constants and noise weights); ``None`` = defaults.
     noise_config : a boxmot ``KalmanNoiseConfig`` (or ``None``); its scales are applied as boxmot does.
     std_weight_position, std_weight_velocity : override the config's host noise weights.
-    heading : ``"mean"`` (default) or ``"point"``, see the module docstring.
-    acc_moments : ``"cubature"`` (default, Eq. 4) or ``"gaussian"`` (exact moments of Eq. 3's dead zone).
+    heading : ``"mean"`` or ``"point"``, see the module docstring; ``None`` = ``config.vackf_heading``.
+    acc_moments : ``"cubature"`` (Eq. 4) or ``"gaussian"`` (exact moments of Eq. 3's dead zone); ``None`` =
+        ``config.vackf_acc_moments``.
     """
 
     ndim = 4
     dim_z = 4
     dim_x = 9
-    #: default heading mode, see the module docstring ("mean" or "point")
-    HEADING = "mean"
     #: use the closed-form evaluation of the cubature rule where it exists (tests switch it off to compare)
     _closed_form = True
 
@@ -216,21 +215,22 @@ class VACKF:
         std_weight_position: float | None = None,
         std_weight_velocity: float | None = None,
         heading: str | None = None,
-        acc_moments: str = "cubature",
+        acc_moments: str | None = None,
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
-        heading = self.HEADING if heading is None else heading
-        if heading not in ("mean", "point"):
-            raise ValueError(f"heading must be 'mean' or 'point'; got {heading!r}")
-        self.heading = heading
-        if acc_moments not in ("cubature", "gaussian"):
-            raise ValueError(f"acc_moments must be 'cubature' or 'gaussian'; got {acc_moments!r}")
-        self.acc_moments = acc_moments
         if config is None:
             config = SocialTrackConfig()
         if not isinstance(config, SocialTrackConfig):
             raise ValueError(f"config must be a SocialTrackConfig or None; got {type(config).__name__}")
+        heading = config.vackf_heading if heading is None else heading
+        if heading not in ("mean", "point"):
+            raise ValueError(f"heading must be 'mean' or 'point'; got {heading!r}")
+        self.heading = heading
+        acc_moments = config.vackf_acc_moments if acc_moments is None else acc_moments
+        if acc_moments not in ("cubature", "gaussian"):
+            raise ValueError(f"acc_moments must be 'cubature' or 'gaussian'; got {acc_moments!r}")
+        self.acc_moments = acc_moments
         self.measurement = measurement
         self._xyah = measurement == "xyah"
         self.adaptive = bool(adaptive)

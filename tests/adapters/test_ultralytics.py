@@ -483,3 +483,14 @@ def test_handler_history_follows_the_camera_warp_once_per_frame():
     assert len(seen) == len(expected) > 10
     for a, b in zip(seen, expected):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["socialbytetrack", "socialbotsort"])
+def test_shipped_yaml_names_every_config_field(name):
+    """A field added to SocialTrackConfig must be documented in the shipped tracker YAMLs' socialtrack section."""
+    import dataclasses
+
+    text = Path(ad.tracker_yaml(name)).read_text()
+    section = text[text.index("socialtrack:"):]
+    missing = [f.name for f in dataclasses.fields(SocialTrackConfig) if f"{f.name}:" not in section]
+    assert not missing, f"{name}.yaml does not name {missing}"
