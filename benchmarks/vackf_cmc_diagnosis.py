@@ -10,6 +10,8 @@ told from the static ones (02, 04, 09). Nothing here is tuned; the SocialTrackCo
 
     python benchmarks/vackf_cmc_diagnosis.py [--halves val,train] [--workers 2]
         -> benchmarks/results/vackf_cmc_diagnosis.md
+    python benchmarks/vackf_cmc_diagnosis.py --tracker bytetrack   (no CMC step: one row pair per half)
+    python benchmarks/vackf_cmc_diagnosis.py --config my.yaml      (a SocialTrackConfig variant for +VACKF)
 """
 from __future__ import annotations
 
@@ -36,12 +38,12 @@ from socialtrack_plugins.evaluation import trackeval_wrapper as te
 from socialtrack_plugins.evaluation.ablation import provenance
 from socialtrack_plugins.evaluation.datasets import SequenceData, load_mot17
 from socialtrack_plugins.evaluation.hosts import RowSpec
-from socialtrack_plugins.evaluation.protocols import BOTSORT_MOT17
+from socialtrack_plugins.evaluation.protocols import PROTOCOLS
 from socialtrack_plugins.evaluation.runner import Job, run_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_MOT17 = ROOT.parent / "shared" / "data" / "MOT17"
-ROWS = (RowSpec("baseline", "BoT-SORT"), RowSpec("vackf", "BoT-SORT+VACKF", vackf=True, patched=True))
+ROWS = (RowSpec("baseline", "baseline"), RowSpec("vackf", "+VACKF", vackf=True, patched=True))
 MOVING_CAMERA = ("MOT17-05", "MOT17-10", "MOT17-11", "MOT17-13")
 
 
@@ -72,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--halves", default="val,train")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--shared", type=Path, default=SHARED_MOT17, help="full MOT17 files (train half)")
+    ap.add_argument("--tracker", choices=sorted(PROTOCOLS), default="botsort")
+    ap.add_argument("--config", default=None, help="SocialTrackConfig YAML for the +VACKF rows (default: defaults)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "vackf_cmc_diagnosis.md")
     args = ap.parse_args(argv)
     t0 = time.time()
@@ -79,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     halves = {}
     for half in args.halves.split(","):
         halves[half] = load_mot17() if half == "val" else train_half(args.shared, work / "gt_train")
-    cfg = SocialTrackConfig()
-    cmc_modes = {"on": BOTSORT_MOT17, "off": dataclasses.replace(BOTSORT_MOT17, camera_motion=False)}
+    cfg = SocialTrackConfig.coerce(args.config)
+    protocol = PROTOCOLS[args.tracker]
+    cmc_modes = ({"on": protocol, "off": dataclasses.replace(protocol, camera_motion=False)}
+                 if protocol.camera_motion else {"none": protocol})
     jobs, keys = [], []
     for half, seqs in halves.items():
         for cmc, protocol in cmc_modes.items():
@@ -98,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
 
     metrics = ("HOTA", "IDF1", "IDSW")
     lines = [
-        "# VACKF on BoT-SORT: camera-motion compensation on and off",
+        f"# VACKF on {args.tracker}: baseline vs +VACKF" + (", camera-motion compensation on and off"
+                                                            if protocol.camera_motion else ""),
         "",
         __doc__.split("\n\n")[1].replace("\n", " "),
         "",
@@ -106,8 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     p = provenance()
     lines += [f"- commit {p['commit']}{' (dirty tree)' if p['dirty'] else ''}, {p['date_utc']} UTC, {p['machine']}",
-              f"- runtime {time.time() - t0:.0f} s, {args.workers} worker(s); boxmot 25 BotSort, official settings,"
-              " no ReID; patched rows: VACKF only (GMCS, STMP off)", ""]
+              f"- runtime {time.time() - t0:.0f} s, {args.workers} worker(s); boxmot 25 {args.tracker}, official "
+              "settings, no ReID; patched rows: VACKF only (GMCS, STMP off)",
+              f"- config of the +VACKF rows: `{cfg.replace(gmcs=False, stmp=False).to_dict()}`", ""]
     lines += ["| half | CMC | baseline HOTA / IDF1 / IDSW | +VACKF HOTA / IDF1 / IDSW | Δ HOTA | Δ IDF1 | Δ IDSW |",
               "|---|---|---|---|---|---|---|"]
     deltas = {}

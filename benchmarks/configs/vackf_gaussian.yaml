@@ -1,0 +1,1 @@
+vackf_acc_moments: gaussian
