@@ -606,37 +606,39 @@ def official_host_kwargs(host: str, sequence: str | None = None) -> dict[str, An
     proximity 0.5, appearance 0.25, score fusion on (not MOT20), no ReID, frame_rate 30. ``make_tracker`` also sets
     ByteTrack's ``det_thresh = track_thresh + 0.1`` (official ``byte_tracker.py:154``; boxmot uses track_thresh).
     """
+    from socialtrack_plugins.evaluation.protocols import PROTOCOLS  # one source of the official settings
+
+    if host not in PROTOCOLS:
+        raise ValueError(f"host must be 'bytetrack' or 'botsort'; got {host!r}")
+    protocol = PROTOCOLS[host]
     seq = (sequence or "").upper()
-    buffer = 30
-    if any(s in seq for s in ("MOT17-05", "MOT17-06")):
-        buffer = 14
-    elif any(s in seq for s in ("MOT17-13", "MOT17-14")):
-        buffer = 25
-    high = 0.6
+    buffer = protocol.buffer_for(seq)
+    # MOT17 *test* sequences run with a higher first-association threshold in both official evaluators
+    high = protocol.track_high_thresh
     if any(s in seq for s in ("MOT17-01", "MOT17-06")):
         high = 0.65
     elif "MOT17-12" in seq:
         high = 0.7
     elif "MOT17-14" in seq:
         high = 0.67
+    new_offset = protocol.new_track_thresh - protocol.track_high_thresh  # 0.1 in both protocols
     if host == "bytetrack":
-        return dict(track_thresh=high, match_thresh=0.9, track_buffer=buffer, min_conf=0.1, frame_rate=30)
-    if host == "botsort":
-        return dict(
-            track_high_thresh=high,
-            track_low_thresh=0.1,
-            new_track_thresh=round(high + 0.1, 10),
-            track_buffer=buffer,
-            match_thresh=0.8,
-            proximity_thresh=0.5,
-            appearance_thresh=0.25,
-            fuse_first_associate=True,
-            use_embeddings=False,
-            second_match_thresh=0.5,
-            unconfirmed_match_thresh=0.7,
-            frame_rate=30,
-        )
-    raise ValueError(f"host must be 'bytetrack' or 'botsort'; got {host!r}")
+        return dict(track_thresh=high, match_thresh=protocol.match_thresh, track_buffer=buffer,
+                    min_conf=protocol.track_low_thresh, frame_rate=30)
+    return dict(
+        track_high_thresh=high,
+        track_low_thresh=protocol.track_low_thresh,
+        new_track_thresh=round(high + new_offset, 10),
+        track_buffer=buffer,
+        match_thresh=protocol.match_thresh,
+        proximity_thresh=0.5,
+        appearance_thresh=0.25,
+        fuse_first_associate=True,
+        use_embeddings=False,
+        second_match_thresh=0.5,
+        unconfirmed_match_thresh=0.7,
+        frame_rate=30,
+    )
 
 
 def make_tracker(
