@@ -1,0 +1,565 @@
+"""``socialtrack tune``: choose ``SocialTrackConfig`` values on training data with Optuna.
+
+A study samples configurations from a *search space* (a YAML over ``SocialTrackConfig`` fields), runs the patched
+host tracker on one or more datasets with each, scores the output with TrackEval and maximises the mean of one
+metric over the datasets (so a setting that only helps one dataset does not win).
+
+Search-space YAML::
+
+    fixed:                      # SocialTrackConfig fields held at a value in every trial (optional)
+      stmp: false
+    params:                     # fields sampled per trial
+      vackf: {type: bool}
+      std_weight_acceleration: {type: float, low: 1.0e-4, high: 1.0e-2, log: true, when: vackf}
+      gmcs_similarity_threshold: {type: float, low: 0.1, high: 2.0, when: gmcs}
+      lowq_max_missed: {type: int, low: 0, high: 30}
+      ordering: {type: categorical, choices: [before_second, after_second]}
+
+``type`` is ``bool``, ``float`` (``low``, ``high``, optional ``log``, ``step``), ``int`` (``low``, ``high``, optional
+``step``) or ``categorical`` (``choices``). ``when: FIELD`` makes a parameter conditional: it is sampled only in
+trials where the boolean field ``FIELD`` (a module toggle, sampled or fixed) is true, and otherwise keeps the base
+value. ``unit`` and ``note`` keys are free text for the reader. A space is checked against ``SocialTrackConfig``
+before any trial runs (unknown fields, wrong types, empty ranges, values the config refuses): the error names the
+field.
+
+Storage: an SQLite file (``sqlite:///DIR/study.db``, the default) or an Optuna journal file
+(``journal:PATH``, safe for several local processes), or any SQLAlchemy URL (``postgresql://...``) for several
+machines working on one study. Re-running with the same storage and study name resumes it and adds ``--trials``
+new trials. Trial 0 of a new study is the base configuration, so ``tune.md`` can compare the best trial with it.
+Sampler: TPE, seeded (``--seed``).
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from socialtrack_plugins.config import SocialTrackConfig
+
+__all__ = [
+    "OBJECTIVES",
+    "ParamSpec",
+    "SearchSpace",
+    "TuneResult",
+    "default_space_path",
+    "open_study",
+    "resolve_storage",
+    "run_study",
+    "write_outputs",
+]
+
+OBJECTIVES = ("HOTA", "IDF1", "MOTA", "AssA", "DetA", "IDSW")
+"""Metrics a study can optimise (``IDSW`` is minimised, every other one maximised)."""
+
+_TYPES = ("bool", "float", "int", "categorical")
+_SPEC_KEYS = {"type", "low", "high", "log", "step", "choices", "when", "unit", "note"}
+
+
+def default_space_path() -> Path:
+    """The shipped default search space (``socialtrack_plugins/configs/tune_space.yaml``)."""
+    return Path(__file__).resolve().parents[1] / "configs" / "tune_space.yaml"
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# search space
+# ------------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ParamSpec:
+    """One sampled ``SocialTrackConfig`` field."""
+
+    name: str
+    type: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    choices: tuple = ()
+    when: str | None = None
+
+    def suggest(self, trial) -> Any:
+        if self.type == "bool":
+            return bool(trial.suggest_categorical(self.name, [False, True]))
+        if self.type == "categorical":
+            return trial.suggest_categorical(self.name, list(self.choices))
+        if self.type == "int":
+            return int(trial.suggest_int(self.name, int(self.low), int(self.high), step=int(self.step or 1)))
+        return float(trial.suggest_float(self.name, float(self.low), float(self.high), log=self.log, step=self.step))
+
+    def values_to_check(self) -> list[Any]:
+        """Representative values (ends of the range, every choice) that the config must accept."""
+        if self.type == "bool":
+            return [False, True]
+        if self.type == "categorical":
+            return list(self.choices)
+        if self.type == "int":
+            return [int(self.low), int(self.high)]
+        return [float(self.low), float(self.high)]
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    params: tuple[ParamSpec, ...]
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def names(self) -> list[str]:
+        return [p.name for p in self.params]
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike, base: SocialTrackConfig | None = None) -> "SearchSpace":
+        import yaml
+
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"search space {path}: no such file")
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except yaml.YAMLError as exc:
+            raise ValueError(f"search space {path}: not valid YAML: {exc}") from exc
+        return cls.from_dict(data, base=base, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: Any, *, base: SocialTrackConfig | None = None, source: str = "") -> "SearchSpace":
+        where = f"search space {source}" if source else "search space"
+        if not isinstance(data, Mapping) or "params" not in data:
+            raise ValueError(f"{where}: expected a mapping with a 'params:' section")
+        unknown_top = sorted(set(data) - {"params", "fixed"})
+        if unknown_top:
+            raise ValueError(f"{where}: unknown section(s) {unknown_top}; expected 'params' and 'fixed'")
+        base = base or SocialTrackConfig()
+        types = _field_types()
+        fixed = dict(data.get("fixed") or {})
+        for name in fixed:
+            if name not in types:
+                raise ValueError(f"{where}: fixed field {name!r} is not a SocialTrackConfig field")
+        try:
+            base_fixed = base.replace(**fixed)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: fixed values refused by SocialTrackConfig: {exc}") from exc
+        raw = data.get("params") or {}
+        if not isinstance(raw, Mapping) or not raw:
+            raise ValueError(f"{where}: 'params' must be a non-empty mapping of SocialTrackConfig fields")
+        specs = []
+        for name, spec in raw.items():
+            specs.append(_parse_param(where, name, spec, types))
+        for p in specs:
+            if p.name in fixed:
+                raise ValueError(f"{where}: field {p.name!r} is both fixed and sampled")
+            if p.when is not None:
+                if p.when not in types or types[p.when] is not bool:
+                    raise ValueError(f"{where}: {p.name}.when must name a boolean SocialTrackConfig field; got {p.when!r}")
+                sampled_toggle = next((q for q in specs if q.name == p.when), None)
+                if sampled_toggle is not None and sampled_toggle.type != "bool":
+                    raise ValueError(f"{where}: {p.name}.when={p.when!r} is sampled but not as type: bool")
+                if sampled_toggle is None and not getattr(base_fixed, p.when):
+                    raise ValueError(
+                        f"{where}: {p.name} is conditional on {p.when!r}, which is fixed to False: it would never be "
+                        "sampled"
+                    )
+            for v in p.values_to_check():
+                try:
+                    base_fixed.replace(**{p.name: v})
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"{where}: {p.name}={v!r} is refused by SocialTrackConfig: {exc}") from exc
+        return cls(params=tuple(specs), fixed=fixed, source=source)
+
+    def sample(self, trial, base: SocialTrackConfig) -> SocialTrackConfig:
+        """This trial's configuration: ``base`` + ``fixed`` + the sampled values (conditional ones when enabled)."""
+        values: dict[str, Any] = dict(self.fixed)
+        # toggles first, so that conditional parameters see this trial's value
+        ordered = sorted(self.params, key=lambda p: p.when is not None)
+        for p in ordered:
+            if p.when is not None:
+                on = values.get(p.when, getattr(base, p.when))
+                if not on:
+                    continue
+            values[p.name] = p.suggest(trial)
+        return base.replace(**values)
+
+    def base_params(self, base: SocialTrackConfig) -> dict[str, Any]:
+        """The parameter dict that reproduces ``base`` (+ fixed) as a trial (for ``enqueue_trial``)."""
+        cfg = base.replace(**self.fixed)
+        out = {}
+        for p in sorted(self.params, key=lambda p: p.when is not None):
+            if p.when is not None and not (out.get(p.when, getattr(cfg, p.when))):
+                continue
+            v = getattr(cfg, p.name)
+            if p.type in ("float", "int") and not (p.low <= v <= p.high):
+                continue  # outside the range: let the sampler choose
+            if p.type == "categorical" and v not in p.choices:
+                continue
+            out[p.name] = v
+        return out
+
+
+def _field_types() -> dict[str, type]:
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(SocialTrackConfig)
+    return {f.name: hints[f.name] for f in dataclasses.fields(SocialTrackConfig)}
+
+
+def _parse_param(where: str, name: str, spec: Any, types: Mapping[str, type]) -> ParamSpec:
+    if name not in types:
+        raise ValueError(f"{where}: {name!r} is not a SocialTrackConfig field")
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"{where}: {name}: expected a mapping like {{type: float, low: ..., high: ...}}; got {spec!r}")
+    extra = sorted(set(spec) - _SPEC_KEYS)
+    if extra:
+        raise ValueError(f"{where}: {name}: unknown key(s) {extra}; known: {sorted(_SPEC_KEYS)}")
+    kind = spec.get("type")
+    if kind not in _TYPES:
+        raise ValueError(f"{where}: {name}.type must be one of {_TYPES}; got {kind!r}")
+    ftype = types[name]
+    expect = {bool: ("bool", "categorical"), float: ("float", "categorical"), int: ("int", "categorical"),
+              str: ("categorical",)}.get(ftype, ("categorical",))
+    if kind not in expect:
+        raise ValueError(f"{where}: {name} is a {ftype.__name__} field; type {kind!r} does not fit (use {expect[0]!r})")
+    when = spec.get("when")
+    if kind == "bool":
+        return ParamSpec(name, kind, when=when)
+    if kind == "categorical":
+        choices = spec.get("choices")
+        if not isinstance(choices, (list, tuple)) or not choices:
+            raise ValueError(f"{where}: {name}.choices must be a non-empty list")
+        return ParamSpec(name, kind, choices=tuple(choices), when=when)
+    low, high = spec.get("low"), spec.get("high")
+    for label, v in (("low", low), ("high", high)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ValueError(f"{where}: {name}.{label} must be a finite number; got {v!r}")
+    if kind == "int" and not (float(low).is_integer() and float(high).is_integer()):
+        raise ValueError(f"{where}: {name}: int range needs integer low/high; got {low!r}, {high!r}")
+    if not low < high:
+        raise ValueError(f"{where}: {name}: empty range, low {low!r} must be < high {high!r}")
+    log = spec.get("log", False)
+    if not isinstance(log, bool):
+        raise ValueError(f"{where}: {name}.log must be true or false; got {log!r}")
+    if log and low <= 0:
+        raise ValueError(f"{where}: {name}: log scale needs low > 0; got {low!r}")
+    step = spec.get("step")
+    if step is not None:
+        if isinstance(step, bool) or not isinstance(step, (int, float)) or not step > 0:
+            raise ValueError(f"{where}: {name}.step must be a positive number; got {step!r}")
+        if log:
+            raise ValueError(f"{where}: {name}: step and log cannot be combined")
+    return ParamSpec(name, kind, low=float(low), high=float(high), log=log, step=step, when=when)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# storage and study
+# ------------------------------------------------------------------------------------------------------------------
+def resolve_storage(storage: str | None, out_dir: Path):
+    """``None`` -> SQLite file ``out_dir/study.db``; ``journal:PATH`` -> an Optuna journal file; else a URL."""
+    import optuna
+
+    if storage is None:
+        return f"sqlite:///{(Path(out_dir) / 'study.db').resolve()}"
+    if storage.startswith("journal:"):
+        from optuna.storages.journal import JournalFileBackend
+
+        path = Path(storage[len("journal:"):]).expanduser()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
+    if "://" not in storage:
+        raise ValueError(f"--storage must be an SQLAlchemy URL (sqlite:///study.db, postgresql://...) or journal:PATH; "
+                         f"got {storage!r}")
+    return storage
+
+
+def open_study(storage, study_name: str, objective: str, seed: int):
+    import optuna
+
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+    direction = "minimize" if objective == "IDSW" else "maximize"
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5)
+    study = optuna.create_study(storage=storage, study_name=study_name, sampler=sampler, direction=direction,
+                                load_if_exists=True)
+    old = study.user_attrs.get("objective")
+    if old is not None and old != objective:
+        raise ValueError(f"study {study_name!r} optimises {old}; cannot resume it with objective {objective}")
+    return study
+
+
+@dataclass
+class TuneResult:
+    study_name: str
+    objective: str
+    trials: list[dict]
+    """One dict per finished trial: number, state, value, params, per-dataset metrics, seconds."""
+    best: dict | None
+    base: dict | None
+    """Trial 0 (the base configuration), when it finished."""
+    baseline: dict | None
+    """Per-dataset metrics of the unpatched host (study attribute ``baseline``)."""
+    interrupted: bool = False
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# the study loop
+# ------------------------------------------------------------------------------------------------------------------
+Evaluate = Callable[[SocialTrackConfig | None], Mapping[str, Mapping[str, float]]]
+"""config -> {dataset: TrackEval summary (HOTA, IDF1, ...)}; ``None`` runs the unpatched host."""
+
+
+def objective_value(metrics: Mapping[str, Mapping[str, float]], objective: str) -> float:
+    vals = [float(m[objective]) for m in metrics.values()]
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"objective {objective} is missing or not finite in {dict(metrics)}")
+    return sum(vals) / len(vals)
+
+
+def _optimise(storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
+              evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None) -> None:
+    """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = open_study(storage, study_name, objective, seed)
+
+    def run_trial(trial) -> float:
+        cfg = space.sample(trial, base)
+        t0 = time.perf_counter()
+        metrics = evaluate(cfg)
+        trial.set_user_attr("metrics", {k: dict(v) for k, v in metrics.items()})
+        trial.set_user_attr("config", cfg.to_dict())
+        trial.set_user_attr("seconds", time.perf_counter() - t0)
+        return objective_value(metrics, objective)
+
+    callbacks = [lambda st, tr: on_trial(tr)] if on_trial is not None else None
+    study.optimize(run_trial, n_trials=n_trials, callbacks=callbacks, catch=())
+
+
+def _worker_main(args: tuple) -> None:
+    # a spawned process: ignore Ctrl-C here, the parent terminates the pool
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _optimise(*args)
+
+
+def run_study(*, storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
+              evaluate: Evaluate, n_trials: int, workers: int = 1, progress: bool = True,
+              study_attrs: Mapping[str, Any] | None = None) -> TuneResult:
+    """Add ``n_trials`` trials to the study (creating it, with the base configuration as trial 0, if new).
+
+    ``workers > 1`` runs trials in that many spawned processes on the same storage (an SQLite file serialises
+    their writes; prefer ``journal:`` or a server URL for many workers). Ctrl-C stops the study: running trials are
+    abandoned (marked failed), finished ones are kept, and the result says ``interrupted``.
+    """
+    if n_trials < 1:
+        raise ValueError(f"trials must be >= 1; got {n_trials}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1; got {workers}")
+    study = open_study(storage, study_name, objective, seed)
+    if "objective" not in study.user_attrs:
+        study.set_user_attr("objective", objective)
+        for k, v in (study_attrs or {}).items():
+            study.set_user_attr(k, v)
+        study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
+    if "baseline" not in study.user_attrs:
+        study.set_user_attr("baseline", {k: dict(v) for k, v in evaluate(None).items()})
+    done_before = len(study.get_trials(deepcopy=False))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_trials, desc=f"tune {study_name}", unit="trial", dynamic_ncols=True)
+
+    def on_trial(trial) -> None:
+        if bar is None:
+            return
+        try:
+            best = study.best_value
+            bar.set_postfix_str(f"best {objective} {best:.3f}", refresh=False)
+        except ValueError:
+            pass
+        bar.update()
+
+    interrupted = False
+    try:
+        if workers == 1:
+            _optimise(storage, study_name, objective, seed, space, base, evaluate, n_trials, on_trial)
+        else:
+            _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
+                          done_before)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    return _result(study, objective, interrupted)
+
+
+def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
+                  done_before) -> None:
+    import multiprocessing as mp
+
+    if not isinstance(storage, str):
+        raise ValueError("--workers > 1 needs a storage URL or journal:PATH that other processes can open")
+    ctx = mp.get_context("spawn")
+    shares = [n_trials // workers + (1 if i < n_trials % workers else 0) for i in range(workers)]
+    procs = [ctx.Process(target=_worker_main,
+                         args=((storage, study_name, objective, seed + 1 + i, space, base, evaluate, n, None),))
+             for i, n in enumerate(shares) if n]
+    for p in procs:
+        p.start()
+    try:
+        seen = 0
+        while any(p.is_alive() for p in procs):
+            time.sleep(1.0)
+            finished = sum(1 for t in study.get_trials(deepcopy=False) if t.state.is_finished()) - done_before
+            if bar is not None and finished > seen:
+                bar.update(finished - seen)
+                seen = finished
+        bad = [p.exitcode for p in procs if p.exitcode]
+        if bad:
+            raise RuntimeError(f"tune worker(s) failed with exit code(s) {bad}; see their output above")
+    except KeyboardInterrupt:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(timeout=2)
+        _fail_running(study)
+        raise
+
+
+def _fail_running(study) -> None:
+    import optuna
+
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        try:
+            study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+        except Exception:  # noqa: BLE001 - another process may have finished it meanwhile
+            pass
+
+
+def _result(study, objective: str, interrupted: bool) -> TuneResult:
+    recs = _records(study)
+    complete = [r for r in recs if r["state"] == "COMPLETE"]
+    best = None
+    if complete:
+        key = (lambda r: r["value"]) if objective == "IDSW" else (lambda r: -r["value"])
+        best = sorted(complete, key=lambda r: (key(r), r["number"]))[0]
+    base = next((r for r in complete if r.get("role") == "base"), None)
+    return TuneResult(study.study_name, objective, recs, best, base, study.user_attrs.get("baseline"), interrupted)
+
+
+def _records(study) -> list[dict]:
+    out = []
+    for t in study.get_trials(deepcopy=False):
+        out.append({"number": t.number, "state": t.state.name, "value": t.value, "params": dict(t.params),
+                    "metrics": t.user_attrs.get("metrics"), "config": t.user_attrs.get("config"),
+                    "seconds": t.user_attrs.get("seconds"), "role": t.user_attrs.get("role")})
+    return out
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# outputs
+# ------------------------------------------------------------------------------------------------------------------
+def write_outputs(result: TuneResult, out_dir: Path, *, header: Mapping[str, Any], study=None) -> dict[str, Path]:
+    """``best.yaml`` (a config ``config=`` accepts, headed by its provenance), ``tune.md`` and PNG plots."""
+    import yaml
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths: dict[str, Path] = {}
+    if result.best is None:
+        raise ValueError(f"study {result.study_name!r} has no finished trial; nothing to write")
+    best_cfg = SocialTrackConfig.from_dict(result.best["config"])
+    head = {**header, "study": result.study_name, "trial": result.best["number"], "objective": result.objective,
+            "value": round(float(result.best["value"]), 4)}
+    lines = [f"# {k}: {v}" for k, v in head.items()]
+    body = yaml.safe_dump(best_cfg.to_dict(), sort_keys=False)
+    paths["best"] = out_dir / "best.yaml"
+    paths["best"].write_text("\n".join(lines) + "\n" + body, encoding="utf-8")
+    paths["md"] = out_dir / "tune.md"
+    paths["md"].write_text(_markdown(result, head), encoding="utf-8")
+    if study is not None:
+        paths.update(_plots(study, result, out_dir))
+    return paths
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _markdown(result: TuneResult, head: Mapping[str, Any]) -> str:
+    out = [f"# socialtrack tune: study `{result.study_name}`", ""]
+    out += [f"- {k}: {v}" for k, v in head.items()]
+    finished = [r for r in result.trials if r["state"] == "COMPLETE"]
+    out.append(f"- trials: {len(result.trials)} ({len(finished)} complete)"
+               + ("; **interrupted** (finished trials kept)" if result.interrupted else ""))
+    out.append("")
+    datasets = sorted((result.best or {}).get("metrics") or {})
+    cols = ("HOTA", "IDF1", "MOTA", "IDSW")
+    out += ["## Best vs base configuration vs unpatched host", "",
+            "| dataset | row | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
+    for ds in datasets:
+        for label, m in (("unpatched host", (result.baseline or {}).get(ds)),
+                         ("base config (trial 0)", ((result.base or {}).get("metrics") or {}).get(ds)),
+                         (f"best (trial {result.best['number']})", result.best["metrics"].get(ds))):
+            if m:
+                out.append(f"| {ds} | {label} | " + " | ".join(_fmt(m.get(c)) for c in cols) + " |")
+    out += ["", "## Best parameters", ""]
+    out += [f"- `{k}`: {_fmt(v)}" for k, v in sorted(result.best["params"].items())]
+    names = sorted({k for r in result.trials for k in r["params"]})
+    out += ["", "## Trials", "", "| # | state | " + result.objective + " | s | " + " | ".join(names) + " |",
+            "|---|---|---|---|" + "---|" * len(names)]
+    for r in result.trials:
+        val = "" if r["value"] is None else f"{r['value']:.3f}"
+        secs = "" if r["seconds"] is None else f"{r['seconds']:.0f}"
+        out.append(f"| {r['number']} | {r['state']} | {val} | {secs} | "
+                   + " | ".join(_fmt(r["params"].get(n, "")) for n in names) + " |")
+    return "\n".join(out) + "\n"
+
+
+def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = {}
+    done = [r for r in result.trials if r["state"] == "COMPLETE"]
+    if done:
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        xs = [r["number"] for r in done]
+        ys = [r["value"] for r in done]
+        best = []
+        for y in ys:
+            best.append(y if not best else (min(best[-1], y) if result.objective == "IDSW" else max(best[-1], y)))
+        ax.plot(xs, ys, "o", ms=4, label="trial")
+        ax.step(xs, best, where="post", label="best so far")
+        ax.set_xlabel("trial")
+        ax.set_ylabel(result.objective)
+        ax.set_title(f"{result.study_name}: optimisation history")
+        ax.legend()
+        fig.tight_layout()
+        paths["history"] = out_dir / "history.png"
+        fig.savefig(paths["history"], dpi=110)
+        plt.close(fig)
+    try:
+        import optuna
+
+        imp = optuna.importance.get_param_importances(study)
+    except Exception:  # noqa: BLE001 - needs >= 2 complete trials with varied parameters
+        imp = {}
+    if imp:
+        fig, ax = plt.subplots(figsize=(6, 0.4 * len(imp) + 1.2))
+        names = list(imp)[::-1]
+        ax.barh(names, [imp[n] for n in names])
+        ax.set_xlabel("importance (fANOVA)")
+        ax.set_title(f"{result.study_name}: parameter importances")
+        fig.tight_layout()
+        paths["importances"] = out_dir / "importances.png"
+        fig.savefig(paths["importances"], dpi=110)
+        plt.close(fig)
+    return paths
