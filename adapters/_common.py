@@ -22,18 +22,30 @@ Stable API (other adapters import these names; signatures do not change without 
 ``build_handler(kf, config, stmp=None) -> LowQualityHandler | None``
     ``None`` when both GMCS and STMP are off.
 
-``SocialTrackState``  — the object stored as ``tracker.socialtrack`` (attribute name ``STATE_ATTR``):
+``SocialTrackState``  — the object stored as ``tracker.socialtrack`` (attribute name ``STATE_ATTR``), typed:
     ``.config`` (SocialTrackConfig), ``.kf`` (VACKF or None), ``.handler`` (LowQualityHandler or None),
     ``.mode`` (kf_mode), ``.host`` (str, e.g. "boxmot.ByteTrack"), ``.key`` (settings fingerprint),
-    ``.saved`` (dict: adapter-private originals to restore on unpatch), ``.frames`` (frames seen by ``record``
-    since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats`` — cumulative over resets: "gmcs",
-    "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or zero counters without a handler;
-    plus "frames_recorded" = ``.frames``),
+    ``.host_class`` (the tracker's class before ``patch``; ``unpatch`` restores it), ``.host_kf`` (the host's
+    filter before ``patch``), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
+    ``.frames`` (frames seen by ``record`` since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats``
+    — cumulative over resets: "gmcs", "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or
+    zero counters without a handler; plus "frames_recorded" = ``.frames``),
     ``.step(low, high, frame_id, id_attr=...)`` -> HandlerStepResult | None  (wraps tracks in ``TrackView``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
     ``.reset()`` (clears the handler's history; call from the host's ``reset()``),
     ``.apply_camera_motion(warp)`` (hosts with global camera-motion compensation: once per frame, with the (2, 3)
     affine applied to the track states, before ``step``; maps the handler's history into this frame).
+
+``HostOptions(new_track_thresh=None, iou="host", cmc="host")``  — the host-emulation options every adapter's
+    ``patch(..., **host_options)`` / ``apply_protocol(tracker, **host_options)`` takes (plus ``camera_motion=``, a
+    camera-motion source to install); see the class. Stored as ``tracker.socialtrack_options`` (``OPTIONS_ATTR``).
+    An adapter refuses an option its host cannot honour with ``ValueError``.
+``UnsupportedHostError``  — the one "not a tracker this adapter supports" error (a ``TypeError`` and a
+    ``ValueError``, so ``except TypeError`` keeps working).
+``iou_plus_one(a, b)``  — IoU with the "+1 pixel" convention of the official trackers (the ``iou="official"``
+    option).
+``SubclassPickleMixin``  — base of every generated ``Social<Host>`` subclass: ``copy`` / ``pickle`` rebuild the
+    generated class from its host class (so generated classes for user subclasses pickle too).
 
 ``settings_key(config, mode) -> tuple``  — hashable fingerprint of everything a patch depends on.
 ``get_state(tracker) -> SocialTrackState | None``
@@ -51,10 +63,19 @@ Stable API (other adapters import these names; signatures do not change without 
     ``track.frame_id == frame_id`` after the host's update means "updated with a real detection this frame"
     (a GMCS / STMP pseudo-update does not touch ``frame_id``).
 
+The contract every adapter module implements (same signatures in boxmot, ultralytics, official):
+``patch(tracker, *, vackf=None, gmcs=None, stmp=None, config=None, adaptive=None, stmp_model=None,
+**host_options) -> tracker``, ``unpatch(tracker) -> tracker``, ``is_patched(tracker) -> bool``,
+``apply_protocol(tracker, **host_options) -> tracker``, ``register(config=None, *, vackf=None, gmcs=None,
+stmp=None)``, ``unregister()``. A patched tracker is an instance of a generated subclass ``Social<Host>`` (its
+``__class__`` is swapped; the host class is its base), so ``copy.deepcopy`` gives an independent tracker and
+``pickle`` round-trips the patch.
+
 Nothing here patches anything or keeps module-level mutable state.
 """
 from __future__ import annotations
 
+import importlib
 import os
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
@@ -62,9 +83,21 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.motion.cmc import normalise_warp
 
 __all__ = [
+    "OPTIONS_ATTR",
     "STATE_ATTR",
+    "HostOptions",
+    "StageSeam",
+    "ConstructorPatchMixin",
+    "HOST_OPTION_NAMES",
+    "SubclassPickleMixin",
+    "check_host_option_names",
+    "UnsupportedHostError",
+    "get_options",
+    "iou_plus_one",
+    "set_options",
     "MEASUREMENTS",
     "SocialTrackState",
     "TrackView",
@@ -82,6 +115,7 @@ __all__ = [
 ]
 
 STATE_ATTR = "socialtrack"
+OPTIONS_ATTR = "socialtrack_options"
 MEASUREMENTS = ("xyah", "xywh")
 _MODES = ("host", "linear", "adaptive")
 
@@ -203,17 +237,144 @@ def observed_mask(tracks: Sequence[Any], frame_id: int, attr: str = "frame_id") 
 # ---------------------------------------------------------------------------------------------------------------
 # per-tracker state object (tracker.socialtrack)
 # ---------------------------------------------------------------------------------------------------------------
+class UnsupportedHostError(TypeError, ValueError):
+    """The object is not a tracker (or module layout) the adapter supports. A ``TypeError`` (wrong kind of object)
+    and a ``ValueError`` (for callers that caught the adapters' earlier ``ValueError``)."""
+
+
+_HOST_OR_OFFICIAL = ("host", "official")
+
+
+@dataclass(frozen=True)
+class HostOptions:
+    """Host-emulation options (the official ByteTrack / BoT-SORT protocol on a host that differs from it).
+
+    ``new_track_thresh``: score a leftover first-stage detection needs to start a track (boxmot ``ByteTrack``:
+    its ``det_thresh``, which boxmot sets to ``track_thresh``; the official code uses ``track_thresh + 0.1``).
+    ``None`` keeps the host's value.
+    ``iou``: "host" keeps the host's IoU; "official" uses :func:`iou_plus_one` (the official trackers' "+1 pixel"
+    convention) in every association stage (boxmot only).
+    ``cmc``: camera-motion formula of BoT-SORT hosts (boxmot ``BotSort``): "host" = boxmot's warped-corner box
+    (``motion.cmc.aabb_camera_motion``; for the 9-state tracks of a patched tracker too), "official" = BoT-SORT's
+    ``kron(I4, R)`` (``motion.cmc.camera_motion``), for unpatched and patched trackers alike.
+    """
+
+    new_track_thresh: float | None = None
+    iou: str = "host"
+    cmc: str = "host"
+
+    def __post_init__(self) -> None:
+        t = self.new_track_thresh
+        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float, np.floating))
+                              or not np.isfinite(t) or not 0.0 <= float(t) <= 1.0):
+            raise ValueError(f"new_track_thresh must be a score in [0, 1] or None; got {t!r}")
+        for name in ("iou", "cmc"):
+            if getattr(self, name) not in _HOST_OR_OFFICIAL:
+                raise ValueError(f"{name} must be one of {_HOST_OR_OFFICIAL}; got {getattr(self, name)!r}")
+
+    @property
+    def is_default(self) -> bool:
+        return self == HostOptions()
+
+
+def get_options(tracker: Any) -> HostOptions:
+    """The tracker's host options (defaults when none were applied)."""
+    opts = tracker.__dict__.get(OPTIONS_ATTR) if hasattr(tracker, "__dict__") else None
+    return opts if isinstance(opts, HostOptions) else HostOptions()
+
+
+def set_options(tracker: Any, options: HostOptions) -> None:
+    setattr(tracker, OPTIONS_ATTR, options)
+
+
+def iou_plus_one(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of (N,4) x (M,4) ``x1,y1,x2,y2`` boxes with the "+1 pixel" convention of the official trackers
+    (cython_bbox ``bbox_overlaps``: width = x2 - x1 + 1), as an (N, M) matrix."""
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
+    area_a = (a[:, 2] - a[:, 0] + 1) * (a[:, 3] - a[:, 1] + 1)
+    area_b = (b[:, 2] - b[:, 0] + 1) * (b[:, 3] - b[:, 1] + 1)
+    iw = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0]) + 1
+    ih = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1]) + 1
+    inter = np.clip(iw, 0, None) * np.clip(ih, 0, None)
+    return inter / (area_a[:, None] + area_b[None, :] - inter)
+
+
+@dataclass(eq=False)
+class StageSeam:
+    """Per-frame bookkeeping of a host whose seam is a sequence of calls inside one ``update`` (``clear()`` at the
+    start of every frame): ``stage`` (how far the frame got), ``pool`` (the first association's tracks), ``low`` /
+    ``high`` (unmatched / matched after the first association), ``depth`` (nesting guard), ``warped`` (the
+    handler's history already followed this frame's camera motion)."""
+
+    stage: int = 0
+    pool: list = field(default_factory=list)
+    low: list = field(default_factory=list)
+    high: list = field(default_factory=list)
+    depth: int = 0
+    warped: bool = False
+
+    def clear(self) -> None:
+        self.stage, self.depth, self.warped = 0, 0, False
+        self.pool, self.low, self.high = [], [], []
+
+
+def _rebuild_subclass(adapter: str, host_class: type) -> Any:
+    cls = importlib.import_module(adapter).social_class_for(host_class)
+    return cls.__new__(cls)
+
+
+class SubclassPickleMixin:
+    """Makes instances of generated ``Social<Host>`` classes copyable and picklable: the generated class is found
+    again through ``<adapter>.social_class_for(host_class)``; the instance ``__dict__`` is the state."""
+
+    _st_adapter: str = ""  # module of the adapter that generated the class
+    _st_base: type = object  # the host class the generated class extends
+
+    def __reduce_ex__(self, protocol: int):
+        return (_rebuild_subclass, (type(self)._st_adapter, type(self)._st_base), self.__dict__.copy())
+
+
+class ConstructorPatchMixin(SubclassPickleMixin):
+    """``Social<Host>(*host_args, socialtrack=None, vackf=None, gmcs=None, stmp=None, adaptive=None,
+    **host_kwargs)``: build the host, then ``<adapter>.patch`` it (``socialtrack`` defaults to the class's
+    ``_socialtrack_default_config``, which ``register()`` sets). ``patch`` on an existing instance swaps its class
+    without calling this."""
+
+    _socialtrack_default_config: Any = None
+    _socialtrack_registered = False
+
+    def __init__(self, *args: Any, socialtrack: Any = None, vackf: bool | None = None, gmcs: bool | None = None,
+                 stmp: bool | None = None, adaptive: bool | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        config = socialtrack if socialtrack is not None else type(self)._socialtrack_default_config
+        importlib.import_module(type(self)._st_adapter).patch(self, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config,
+                                                               adaptive=adaptive)
+
+
+HOST_OPTION_NAMES = ("new_track_thresh", "iou", "cmc", "camera_motion")
+
+
+def check_host_option_names(host_options: Mapping[str, Any]) -> None:
+    """``TypeError`` naming any keyword of ``patch(..., **host_options)`` that is not a host option."""
+    unknown = sorted(set(host_options) - set(HOST_OPTION_NAMES))
+    if unknown:
+        raise TypeError(f"patch() got unknown keyword(s) {unknown}; host options are {', '.join(HOST_OPTION_NAMES)}")
+
+
 @dataclass(eq=False)
 class SocialTrackState:
-    """What a patched tracker carries as ``tracker.socialtrack``."""
+    """What a patched tracker carries as ``tracker.socialtrack`` (see the module docstring)."""
 
     config: SocialTrackConfig
     mode: str
     host: str
     kf: Any = None
     handler: Any = None
-    saved: dict = field(default_factory=dict)
     frames: int = 0
+    host_class: type | None = None
+    host_kf: Any = None
+    seam: StageSeam = field(default_factory=StageSeam)
 
     @property
     def key(self) -> tuple:
@@ -252,13 +413,7 @@ class SocialTrackState:
         """Move the handler's stored history into this frame's coordinates (BoT-SORT-style CMC hosts)."""
         if self.handler is None:
             return
-        warp = np.asarray(warp, dtype=np.float64)
-        if warp.shape == (3, 3):
-            if not np.allclose(warp[2], [0.0, 0.0, 1.0]):
-                raise ValueError("the GMCS / STMP history can follow an affine camera motion only, not a homography")
-            warp = warp[:2]
-        if warp.shape != (2, 3):
-            raise ValueError(f"camera-motion warp must be (2, 3); got {warp.shape}")
+        warp = normalise_warp(warp)
         if np.array_equal(warp, np.eye(2, 3)):
             return
         self.handler.apply_camera_motion(warp)
@@ -271,6 +426,7 @@ class SocialTrackState:
 
 
 def get_state(tracker: Any) -> SocialTrackState | None:
+    """The tracker's ``SocialTrackState`` or ``None`` if it is not patched."""
     state = tracker.__dict__.get(STATE_ATTR) if hasattr(tracker, "__dict__") else None
     return state if isinstance(state, SocialTrackState) else None
 

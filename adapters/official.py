@@ -29,7 +29,8 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
      tracker's ``update()`` the proxy only forwards.
 
 2. ``patch(tracker)`` — per instance: ``tracker.kalman_filter`` becomes the VACKF (so new tracks are 9-state) and
-   ``tracker.update`` (an instance attribute) wraps the class's ``update``. While it runs, the ``matching`` proxy
+   the instance's class becomes the generated subclass ``Social<Host>`` whose ``update`` wraps the host's (so
+   ``copy.deepcopy`` and ``pickle`` keep the patch). While it runs, the ``matching`` proxy
    follows the official call order, which is the same in both repositories:
 
    ``iou_distance(strack_pool, detections)``  (1st association)  ->  ``linear_assignment(...)`` giving
@@ -53,6 +54,7 @@ tracker per sequence — patch each new one), and both repositories use ``np.flo
 from __future__ import annotations
 
 import contextvars
+import functools
 import importlib
 import sys
 import types
@@ -63,7 +65,11 @@ from typing import Any, Callable
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
+    check_host_option_names,
+    HostOptions,
     SocialTrackState,
+    ConstructorPatchMixin,
+    UnsupportedHostError,
     attach_state,
     build_handler,
     build_kf,
@@ -76,14 +82,10 @@ from socialtrack_plugins.adapters._common import (
     settings_key,
 )
 
-__all__ = ["patch", "unpatch", "patch_module", "unpatch_module", "UnsupportedHostError", "FLAVOURS"]
+__all__ = ["FLAVOURS", "UnsupportedHostError", "apply_protocol", "is_patched", "patch", "patch_module", "register",
+           "social_class_for", "unpatch", "unpatch_module", "unregister"]
 
 _MARK = "_socialtrack_module_patch"
-
-
-class UnsupportedHostError(TypeError, ValueError):
-    """The object is not an official ByteTrack ``BYTETracker`` / BoT-SORT ``BoTSORT`` (or the module lacks the
-    layout this adapter relies on)."""
 
 
 @dataclass(frozen=True)
@@ -356,7 +358,8 @@ def _host_module(tracker: Any) -> tuple[types.ModuleType, _Flavour]:
         if cls.__name__ not in ("BYTETracker", "BoTSORT"):
             continue
         module = sys.modules.get(cls.__module__)
-        if module is not None and getattr(module, cls.__name__, None) is cls:
+        attr = getattr(module, cls.__name__, None) if module is not None else None
+        if attr is not None and (attr is cls or getattr(attr, "_st_base", None) is cls):
             flavour = _module_flavour(module)
             if flavour.tracker_class == cls.__name__:
                 return module, flavour
@@ -367,40 +370,79 @@ def _host_module(tracker: Any) -> tuple[types.ModuleType, _Flavour]:
     )
 
 
-def _patched_update(self, *args, **kwargs):
-    state = get_state(self)
-    record: _ModulePatch = state.saved["module_patch"]
-    session = _UpdateSession(self, state, record)
-    token = _SESSION.set(session)
-    try:
-        out = state.saved["host_update"](self, *args, **kwargs)
-    finally:
-        _SESSION.reset(token)
-    session.finish()
-    live = list(self.tracked_stracks) + list(self.lost_stracks)
-    state.record(live, self.frame_id, observed_mask(live, self.frame_id))
-    return out
+class _OfficialMixin(ConstructorPatchMixin):
+    """``update`` of a patched official tracker: the host's ``update`` inside an :class:`_UpdateSession`."""
+
+    _st_adapter = __name__
+
+    def update(self, *args, **kwargs):
+        state = get_state(self)
+        if state is None:
+            return super().update(*args, **kwargs)
+        module, _ = _host_module(self)
+        record = patch_module(module)  # idempotent; a tracker unpickled in a fresh process needs it too
+        record.trackers.add(self)
+        session = _UpdateSession(self, state, record)
+        token = _SESSION.set(session)
+        try:
+            out = super().update(*args, **kwargs)
+        finally:
+            _SESSION.reset(token)
+        session.finish()
+        live = list(self.tracked_stracks) + list(self.lost_stracks)
+        state.record(live, self.frame_id, observed_mask(live, self.frame_id))
+        return out
+
+
+@functools.lru_cache(maxsize=None)
+def social_class_for(cls: type) -> type:
+    """The generated subclass ``Social<Host>`` a patched instance of the official class ``cls`` becomes."""
+    if issubclass(cls, _OfficialMixin):
+        return cls
+    return type(f"Social{cls.__name__}", (_OfficialMixin, cls), {"__module__": __name__, "_st_base": cls,
+                                                                 "__doc__": cls.__doc__})
+
+
+def is_patched(tracker: Any) -> bool:
+    """Whether ``patch`` was applied to this tracker (and not undone)."""
+    return get_state(tracker) is not None
+
+
+def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: str | None = None,
+                   cmc: str | None = None, camera_motion: Any = None) -> Any:
+    """Host options for the official trackers: they *are* the official protocol, so only the host values are
+    accepted (``None`` / "host"); anything else is a ``ValueError``. Returns the tracker."""
+    _host_module(tracker)
+    HostOptions(new_track_thresh, iou or "host", cmc or "host")  # validates the values
+    given = {k: v for k, v in (("new_track_thresh", new_track_thresh), ("iou", iou), ("cmc", cmc),
+                               ("camera_motion", camera_motion)) if v not in (None, "host")}
+    if given:
+        raise ValueError(f"the official trackers take no host options (they are the official protocol); got {given}")
+    return tracker
 
 
 def patch(
     tracker: Any,
+    *,
     vackf: bool | None = None,
     gmcs: bool | None = None,
     stmp: bool | None = None,
     config: Any = None,
-    *,
     adaptive: bool | None = None,
     stmp_model: Any = None,
+    **host_options: Any,
 ) -> Any:
     """Patch one official ``BYTETracker`` / ``BoTSORT`` in place and return it (``patch_module`` runs first).
 
-    Keywords as for every adapter: ``config`` (``SocialTrackConfig`` / dict / YAML path / ``None``), ``vackf`` /
-    ``gmcs`` / ``stmp`` (``None`` keeps the config's toggle), ``adaptive`` (``False``: VACKF in linear mode, the
-    host KF in the 9-state layout), ``stmp_model`` (an STMP predictor instead of ``STMP.pretrained(config.
-    stmp_weights)``). The tracker must be fresh (no ``update`` yet). Patching twice with the same
-    settings is a no-op; different settings raise ``ValueError``.
+    Keywords as for every adapter: ``config`` (``SocialTrackConfig`` / preset name / dict / YAML path / ``None``),
+    ``vackf`` / ``gmcs`` / ``stmp`` (``None`` keeps the config's toggle), ``adaptive`` (``False``: VACKF in linear
+    mode, the host KF in the 9-state layout), ``stmp_model`` (an STMP predictor instead of ``STMP.pretrained(config.
+    stmp_weights)``), ``host_options`` (:func:`apply_protocol`: host values only). The tracker must be fresh (no
+    ``update`` yet). Patching twice with the same settings is a no-op; different settings raise ``ValueError``.
     """
     module, flavour = _host_module(tracker)
+    check_host_option_names(host_options)
+    apply_protocol(tracker, **host_options)
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
@@ -414,30 +456,65 @@ def patch(
     kf = None if mode == "host" else build_kf(flavour.measurement, cfg, mode)
     state = SocialTrackState(
         config=cfg, mode=mode, host=f"official.{flavour.tracker_class}", kf=kf,
-        handler=build_handler(kf, cfg, stmp=stmp_model),
-    )
-    state.saved.update(
-        module_patch=record, host_update=type(tracker).update, kalman_filter=tracker.kalman_filter
+        handler=build_handler(kf, cfg, stmp=stmp_model), host_class=type(tracker), host_kf=tracker.kalman_filter,
     )
     attach_state(tracker, state)
     if kf is not None:
         tracker.kalman_filter = kf
-    tracker.update = types.MethodType(_patched_update, tracker)
+    tracker.__class__ = social_class_for(type(tracker))
     record.trackers.add(tracker)
     return tracker
 
 
 def unpatch(tracker: Any) -> Any:
-    """Undo ``patch``: the host's ``update`` and Kalman filter come back. If the tracker has run, its pools are
+    """Undo ``patch``: the host's class and Kalman filter come back. If the tracker has run, its pools are
     emptied and ``frame_id`` set to 0 (the official trackers have no ``reset()``; their 9-state tracks cannot be
     continued by the host filter), i.e. it behaves like a freshly built tracker (ids continue from the host's global
     counter, as for any new official tracker). ``ValueError`` if not patched. The module stays patched
     (behaviour-neutral); ``unpatch_module`` removes that too."""
     state = detach_state(tracker)
-    tracker.__dict__.pop("update", None)
-    tracker.kalman_filter = state.saved["kalman_filter"]
-    state.saved["module_patch"].trackers.discard(tracker)
+    tracker.__class__ = state.host_class
+    tracker.kalman_filter = state.host_kf
+    module, _ = _host_module(tracker)
+    record = module.__dict__.get(_MARK)
+    if isinstance(record, _ModulePatch):
+        record.trackers.discard(tracker)
     if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks or tracker.removed_stracks:
         tracker.tracked_stracks, tracker.lost_stracks, tracker.removed_stracks = [], [], []
         tracker.frame_id = 0
     return tracker
+
+
+def register(config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+             stmp: bool | None = None) -> list[type]:
+    """Replace ``BYTETracker`` / ``BoTSORT`` in every official tracker module already imported
+    (``yolox.tracker.byte_tracker``, ``tracker.bot_sort``) by a generated subclass that patches itself on
+    construction with this config / toggles; returns the registered classes. Code that imports the class *after*
+    ``register()`` (``from yolox.tracker.byte_tracker import BYTETracker``) builds patched trackers. Undo with
+    ``unregister()``."""
+    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    out = []
+    for name, flavour in (("yolox.tracker.byte_tracker", FLAVOURS["bytetrack"]),
+                          ("tracker.bot_sort", FLAVOURS["botsort"])):
+        module = sys.modules.get(name)
+        if module is None:
+            continue
+        current = getattr(module, flavour.tracker_class)
+        host = getattr(current, "_st_base", current) if getattr(current, "_socialtrack_registered", False) else current
+        cls = type(host.__name__, (social_class_for(host),), {
+            "_socialtrack_default_config": cfg, "_socialtrack_registered": True, "__module__": host.__module__,
+            "__qualname__": host.__qualname__, "__doc__": host.__doc__})
+        setattr(module, flavour.tracker_class, cls)
+        out.append(cls)
+    return out
+
+
+def unregister() -> None:
+    """Put the host classes back into the official modules ``register()`` changed. Trackers already built or
+    patched keep their patch."""
+    for name, flavour in (("yolox.tracker.byte_tracker", FLAVOURS["bytetrack"]),
+                          ("tracker.bot_sort", FLAVOURS["botsort"])):
+        module = sys.modules.get(name)
+        current = getattr(module, flavour.tracker_class, None) if module is not None else None
+        if current is not None and getattr(current, "_socialtrack_registered", False):
+            setattr(module, flavour.tracker_class, current._st_base)

@@ -48,9 +48,12 @@ from typing import Any
 
 import numpy as np
 
-from socialtrack_plugins.motion import camera_motion
 from socialtrack_plugins.adapters._common import (
+    check_host_option_names,
+    HostOptions,
     SocialTrackState,
+    SubclassPickleMixin,
+    UnsupportedHostError,
     attach_state,
     build_handler,
     build_kf,
@@ -62,6 +65,7 @@ from socialtrack_plugins.adapters._common import (
     resolve_config,
     settings_key,
 )
+from socialtrack_plugins.motion.cmc import warp_tracks
 
 from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT
@@ -70,7 +74,10 @@ from ultralytics.trackers.byte_tracker import BYTETracker
 __all__ = [
     "SocialBYTETracker",
     "SocialBOTSORT",
+    "apply_protocol",
+    "is_patched",
     "patch",
+    "social_class_for",
     "unpatch",
     "register",
     "unregister",
@@ -90,16 +97,15 @@ _YAML_ALIASES = {
 }
 
 
-class UnsupportedHostError(TypeError, ValueError):
-    """The object is not an ultralytics ``BYTETracker`` / ``BOTSORT`` (or a user subclass of them)."""
-
-
 # ---------------------------------------------------------------------------------------------------------------
 # the mixin holding every override
 # ---------------------------------------------------------------------------------------------------------------
-class _SocialMixin:
+class _SocialMixin(SubclassPickleMixin):
     """Overrides shared by ``SocialBYTETracker`` and ``SocialBOTSORT`` (see the module table)."""
 
+    _st_adapter = __name__
+    _socialtrack_default_config: Any = None
+    _socialtrack_registered = False
     _st_measurement = "xyah"  # state layout of the host filter
     _st_zero_on_lost = (7,)  # velocity entries the host zeroes for non-Tracked tracks before predicting
     _st_host_class: type = BYTETracker
@@ -120,9 +126,11 @@ class _SocialMixin:
         ``stmp_model``: an STMP predictor to use instead of ``STMP.pretrained(config.stmp_weights)``."""
         if config is None:
             config = getattr(args, "socialtrack", None)
+        if config is None:
+            config = type(self)._socialtrack_default_config
         cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
         state = _new_state(cfg, kf_mode(cfg, adaptive), self._st_measurement, self._st_host_class, stmp_model)
-        state.saved["class"] = self._st_host_class
+        state.host_class = self._st_host_class
         attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
         super().__init__(args)
 
@@ -160,7 +168,7 @@ class _SocialMixin:
         if state is not None and state.handler is not None:
             low = [strack_pool[i] for i in u_track]
             high = list(activated) + list(refind)  # only first-stage matches so far, already KF-updated
-            state.saved["first_stage"] = (low, high)
+            state.seam.low, state.seam.high = low, high
             if state.config.ordering == "before_second":
                 state.step(low, high, self.frame_id)
         return u_track, u_detection
@@ -169,7 +177,8 @@ class _SocialMixin:
         super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
         state = get_state(self)
         if state is not None and state.handler is not None and state.config.ordering == "after_second":
-            low, high = state.saved.pop("first_stage", ([], []))
+            low, high = state.seam.low, state.seam.high
+            state.seam.clear()
             still = [t for t in low if t.frame_id != self.frame_id]  # frame_id is stamped by update/re_activate
             state.step(still, high, self.frame_id)
 
@@ -182,7 +191,7 @@ class _SocialMixin:
         out = super().update(results, img, feats, **kwargs)
         state = get_state(self)
         if state is not None:
-            state.saved.pop("first_stage", None)
+            state.seam.clear()
             live = list(self.tracked_stracks) + list(self.lost_stracks)
             state.record(live, self.frame_id, observed_mask(live, self.frame_id))
         return out
@@ -215,13 +224,11 @@ class _SocialBotMixin(_SocialMixin):
         for tracks in (strack_pool, unconfirmed):
             if not tracks:
                 continue
-            means = np.asarray([t.mean for t in tracks], dtype=np.float64)
-            covs = np.asarray([t.covariance for t in tracks], dtype=np.float64)
-            _check_state_shape(means, covs, type(self).__name__)
-            # ultralytics' multi_gmc maps extents with |R| (utils/stracks.py:170): sizes="abs"
-            means, covs = camera_motion(means, covs, warp, sizes="abs")
-            for t, m, c in zip(tracks, means, covs):
-                t.mean, t.covariance = m, c
+            if any(np.shape(t.mean) != (9,) for t in tracks):
+                raise ValueError(f"{type(self).__name__}: expected 9-state tracks (VACKF); tracks created before "
+                                 "patch() cannot be continued - patch a fresh tracker or call reset()")
+            # ultralytics' STrack.multi_gmc maps extents with |R|: sizes="abs"
+            warp_tracks(tracks, warp, "kron", sizes="abs")
         return None
 
 
@@ -232,10 +239,14 @@ class SocialBYTETracker(_SocialMixin, BYTETracker):
     host's YAML namespace. ``tracker.socialtrack`` holds ``.config``, ``.handler``, ``.stats``.
     """
 
+    _st_base = BYTETracker
+
 
 class SocialBOTSORT(_SocialBotMixin, BOTSORT):
     """ultralytics ``BOTSORT`` with VACKF + GMCS + STMP (xywh state, acceleration at index 8) and 9-state camera
     motion. Same constructor as ``SocialBYTETracker``."""
+
+    _st_base = BOTSORT
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -282,7 +293,8 @@ def _host_base(tracker: Any) -> type:
 
 
 @functools.lru_cache(maxsize=None)
-def _social_class_for(cls: type) -> type:
+def social_class_for(cls: type) -> type:
+    """The generated subclass a patched instance of ``cls`` becomes (``cls`` itself if it already is one)."""
     if issubclass(cls, _SocialMixin):
         return cls
     if cls is BYTETracker:
@@ -290,18 +302,51 @@ def _social_class_for(cls: type) -> type:
     if cls is BOTSORT:
         return SocialBOTSORT
     mixin = _SocialBotMixin if issubclass(cls, BOTSORT) else _SocialMixin
-    return type(f"Social{cls.__name__}", (mixin, cls), {"__module__": __name__, "__doc__": cls.__doc__})
+    return type(f"Social{cls.__name__}", (mixin, cls), {"__module__": __name__, "_st_base": cls,
+                                                        "__doc__": cls.__doc__})
+
+
+def is_patched(tracker: Any) -> bool:
+    """Whether ``patch`` was applied to this tracker (and not undone)."""
+    return get_state(tracker) is not None
+
+
+def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: str | None = None,
+                   cmc: str | None = None, camera_motion: Any = None) -> Any:
+    """Host-emulation options on an ultralytics tracker, patched or not; returns it.
+
+    ``camera_motion`` (BOTSORT): a camera-motion object with ``apply(img, dets)`` / ``reset_params()`` and a set
+    ``method`` (e.g. ``socialtrack_plugins.data.gmc.FileCMC``), installed as ``tracker.gmc``; BOTSORT runs it when
+    ``update`` gets an image. ``new_track_thresh`` / ``iou`` / ``cmc``: ultralytics takes its new-track threshold
+    from ``args.new_track_thresh`` already and has one camera-motion formula, so only the host values (``None``,
+    "host") are accepted; ``iou="official"`` is refused (not emulated on this host).
+    """
+    _host_base(tracker)
+    HostOptions(new_track_thresh, iou or "host", cmc or "host")  # validates the values
+    if new_track_thresh is not None:
+        raise ValueError("ultralytics trackers take new_track_thresh from their args (tracker YAML); "
+                         "the new_track_thresh host option is boxmot's")
+    if iou not in (None, "host"):
+        raise ValueError("iou='official' (+1 pixel IoU) is only emulated on the boxmot host")
+    if cmc not in (None, "host"):
+        raise ValueError("cmc='official' is a boxmot BotSort option (ultralytics has one camera-motion formula)")
+    if camera_motion is not None:
+        if not isinstance(tracker, BOTSORT):
+            raise ValueError("camera_motion is a BOTSORT option (BYTETracker has no camera-motion step)")
+        tracker.gmc = camera_motion
+    return tracker
 
 
 def patch(
     tracker: Any,
+    *,
     vackf: bool | None = None,
     gmcs: bool | None = None,
     stmp: bool | None = None,
     config: Any = None,
-    *,
     adaptive: bool | None = None,
     stmp_model: Any = None,
+    **host_options: Any,
 ) -> Any:
     """Patch one ultralytics ``BYTETracker`` / ``BOTSORT`` instance in place and return it.
 
@@ -310,6 +355,7 @@ def patch(
     ``True`` / ``False`` overrides it. ``adaptive``: ``False`` forces VACKF's linear mode (the host KF in 9-state
     layout; for equivalence checks), ``True`` forces VACKF even when ``vackf`` is off. ``stmp_model``: an STMP
     predictor (``predict(centres, sizes)``, ``history_length``) instead of ``STMP.pretrained(config.stmp_weights)``.
+    ``host_options``: :func:`apply_protocol`'s keywords (``camera_motion``).
 
     The tracker must be fresh (before its first ``update`` or right after ``reset()``): tracks created by the host
     filter carry 8-state means. Only this instance changes (its class becomes the matching ``Social*`` subclass);
@@ -318,22 +364,28 @@ def patch(
     ``update``.
     """
     base = _host_base(tracker)
+    check_host_option_names(host_options)
     if config is None and get_state(tracker) is None:
         config = getattr(getattr(tracker, "args", None), "socialtrack", None)
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
+        if host_options:
+            apply_protocol(tracker, **host_options)
         return tracker
     if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks:
         raise ValueError(
             f"{type(tracker).__name__} has already run {tracker.frame_id} frame(s); patch a fresh tracker or call "
             "tracker.reset() first (existing tracks hold the host's 8-state means)"
         )
+    if host_options:
+        apply_protocol(tracker, **host_options)
     measurement = "xywh" if base is BOTSORT else "xyah"
     state = _new_state(cfg, mode, measurement, base, stmp_model)
-    state.saved["class"] = type(tracker)
+    state.host_class = type(tracker)
+    state.host_kf = getattr(tracker, "kalman_filter", None)
     attach_state(tracker, state)
-    tracker.__class__ = _social_class_for(type(tracker))
+    tracker.__class__ = social_class_for(type(tracker))
     tracker.kalman_filter = tracker.get_kalmanfilter()
     return tracker
 
@@ -345,7 +397,7 @@ def unpatch(tracker: Any) -> Any:
     then behaves exactly like a freshly built host tracker. ``ValueError`` if the tracker is not patched.
     """
     state = detach_state(tracker)
-    tracker.__class__ = state.saved["class"]
+    tracker.__class__ = state.host_class
     tracker.reset()  # host reset: fresh host Kalman filter, empty pools, ids from 1
     return tracker
 
@@ -359,28 +411,39 @@ def _tracker_map() -> dict:
     return TRACKER_MAP
 
 
-def register() -> None:
-    """Add ``"socialbytetrack"`` and ``"socialbotsort"`` to ultralytics' ``TRACKER_MAP`` (idempotent).
+def register(config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+             stmp: bool | None = None) -> tuple[type, type]:
+    """Add ``"socialbytetrack"`` and ``"socialbotsort"`` to ultralytics' ``TRACKER_MAP``; returns the two classes.
 
-    ``model.track(..., tracker=yaml)`` looks ``tracker_type`` up in that dict at call time
-    (``ultralytics/trackers/track.py:59,90``), so a YAML with ``tracker_type: socialbytetrack`` then builds a
-    ``SocialBYTETracker``. The stock ``"bytetrack"`` / ``"botsort"`` entries are not touched. Note that the host
-    wires its ``model: auto`` ReID feature hook only for the names ``botsort`` / ``tracktrack`` / ``deepocsort``
-    (``track.py:69``), so ``with_reid: True`` with ``model: auto`` is not wired for ``socialbotsort``.
+    ``model.track(..., tracker=yaml)`` looks ``tracker_type`` up in that dict at call time, so a YAML with
+    ``tracker_type: socialbytetrack`` then builds a ``SocialBYTETracker``. ``config`` / toggles (as for ``patch``)
+    become the classes' defaults for YAMLs without a ``socialtrack:`` section; with none given the stock
+    ``SocialBYTETracker`` / ``SocialBOTSORT`` are registered (idempotent). The stock ``"bytetrack"`` /
+    ``"botsort"`` entries are not touched. Note that the host wires its ``model: auto`` ReID feature hook only for
+    the names ``botsort`` / ``tracktrack`` / ``deepocsort``, so ``with_reid: True`` with ``model: auto`` is not
+    wired for ``socialbotsort``.
     """
     tmap = _tracker_map()
-    for name, cls in (("socialbytetrack", SocialBYTETracker), ("socialbotsort", SocialBOTSORT)):
+    classes = [SocialBYTETracker, SocialBOTSORT]
+    if config is not None or vackf is not None or gmcs is not None or stmp is not None:
+        cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+        classes = [type(c.__name__, (c,), {"_socialtrack_default_config": cfg, "_socialtrack_registered": True,
+                                           "__module__": __name__, "__doc__": c.__doc__}) for c in classes]
+    for name, cls in zip(("socialbytetrack", "socialbotsort"), classes):
         current = tmap.get(name)
-        if current is not None and current is not cls:
+        if current is not None and current is not cls and not getattr(current, "_socialtrack_registered", False):
             raise ValueError(f"TRACKER_MAP[{name!r}] is already taken by {current!r}; call unregister() first")
         tmap[name] = cls
+    return classes[0], classes[1]
 
 
 def unregister() -> None:
-    """Remove the two entries ``register()`` added (entries owned by someone else are left alone)."""
+    """Remove the two entries ``register()`` added (entries owned by someone else are left alone). Trackers
+    already built or patched are not changed."""
     tmap = _tracker_map()
     for name, cls in (("socialbytetrack", SocialBYTETracker), ("socialbotsort", SocialBOTSORT)):
-        if tmap.get(name) is cls:
+        current = tmap.get(name)
+        if current is cls or getattr(current, "_socialtrack_registered", False):
             del tmap[name]
 
 

@@ -34,16 +34,18 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'socialtrack_plugins' has no attribute {name!r}")
 
 
-def patch(
-    tracker: Any, vackf: bool | None = None, gmcs: bool | None = None, stmp: bool | None = None, config: Any = None
-) -> Any:
+def patch(tracker: Any, *, vackf: bool | None = None, gmcs: bool | None = None, stmp: bool | None = None,
+          config: Any = None, **options: Any) -> Any:
     """Patch a host tracker instance in place, choosing the adapter from the tracker's class.
 
-    ``config`` is a ``SocialTrackConfig``, a dict, a YAML path or None (all modules on); a keyword that is not
-    None overrides the config's toggle of that module.
+    ``config`` is a ``SocialTrackConfig``, a preset name, a dict, a YAML path or None (all modules on); a keyword
+    that is not None overrides the config's toggle of that module. Every other keyword (``adaptive``,
+    ``stmp_model``, the host options ``new_track_thresh`` / ``iou`` / ``cmc`` / ``camera_motion``) is forwarded to
+    the adapter's ``patch`` unchanged.
 
     Supported hosts: boxmot 25 ``ByteTrack`` / ``BotSort``, ultralytics ``BYTETracker`` / ``BOTSORT``, and the
-    official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else raises ``TypeError``.
+    official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else raises
+    ``UnsupportedHostError`` (a ``TypeError``).
     """
     # Walk the MRO so that our own subclasses (adapters.boxmot.SocialByteTrack, ...) dispatch like their host class.
     modules = [klass.__module__ or "" for klass in type(tracker).__mro__]
@@ -54,8 +56,10 @@ def patch(
     elif any(m.startswith(("yolox.tracker", "tracker.")) for m in modules):
         from socialtrack_plugins.adapters import official as adapter
     else:
-        raise TypeError(
+        from socialtrack_plugins.adapters._common import UnsupportedHostError
+
+        raise UnsupportedHostError(
             f"unknown host tracker {type(tracker).__module__}.{type(tracker).__qualname__}; supported: boxmot "
             "ByteTrack/BotSort, ultralytics BYTETracker/BOTSORT, official ByteTrack/BoT-SORT"
         )
-    return adapter.patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config)
+    return adapter.patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config, **options)

@@ -14,12 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-RESULTS = REPO_ROOT / "benchmarks" / "results"
-
-
-def _csv(s: str | None) -> list[str] | None:
-    return [x.strip() for x in s.split(",") if x.strip()] if s else None
+from .cli_args import REPO_ROOT, RESULTS, _csv, _load  # noqa: F401  (shared with speed.py)
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -78,15 +73,6 @@ def register(subparsers) -> None:
 
 
 # ------------------------------------------------------------------------------------------------------------------
-def _load(args, workdir: Path):
-    from .datasets import load_mot17, slice_sequence
-
-    seqs = load_mot17(args.data, _csv(args.sequences))
-    if args.frames:
-        seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
-    return seqs
-
-
 def cmd_ablation(args) -> int:
     import torch
 

@@ -84,7 +84,7 @@ def run_speed(args) -> int:
 
     import torch
 
-    from .commands import RESULTS, _csv, _load
+    from .cli_args import RESULTS, _csv, _load
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()

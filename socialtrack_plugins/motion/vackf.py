@@ -125,7 +125,8 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.motion.cubature import cubature_transform, robust_cholesky
+from socialtrack_plugins.motion.cmc import camera_motion  # noqa: F401  (old home of the name; lives in motion.cmc)
+from socialtrack_plugins.motion.cubature import _sym, cubature_transform, robust_cholesky
 
 __all__ = ["VACKF", "camera_motion", "ACC_INIT_FACTOR", "MIN_SIZE"]
 
@@ -178,10 +179,6 @@ def _validate_dt(dt: Any) -> float | None:
     if not math.isfinite(dt) or dt <= 0.0:
         raise ValueError(f"dt must be a finite, strictly positive real scalar; got {dt!r}")
     return dt
-
-
-def _sym(P: np.ndarray) -> np.ndarray:
-    return 0.5 * (P + np.swapaxes(P, -1, -2))
 
 
 class VACKF:
@@ -818,50 +815,3 @@ def _solve_spd(S: np.ndarray, B: np.ndarray) -> np.ndarray:
         L = robust_cholesky(S)
         Lt = np.swapaxes(L, -1, -2)
         return np.linalg.solve(Lt, np.linalg.solve(L, B))
-
-
-def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rotate") -> tuple[np.ndarray, np.ndarray]:
-    """BoT-SORT global camera-motion compensation for 9-state (xywh layout) means, batched.
-
-    With ``warp = [R | t]`` (2x3): ``M = kron(I_4, R)`` acts on the 8 host states (x,y), (w,h), (vx,vy),
-    (vw,vh) exactly as BoT-SORT's ``multi_gmc`` does; ``t`` is added to the centre. ``sizes="abs"`` uses
-    ``|R|`` for the two size blocks instead (ultralytics 8.4's variant: sizes never change sign).
-
-    The acceleration is a *speed* change along the heading; a pure rotation leaves it unchanged. For a general
-    R the speed along the mapped heading scales by ``c = |R u|`` (u the unit velocity of the mean;
-    ``sqrt(|det R|)`` when the track stands still), so ``acc`` is multiplied by ``c`` (its covariance row by
-    ``c``, neglecting the second-order dependence of c on the velocity). c = 1 for the rotation-only warps of
-    BoT-SORT's GMC, where this reduces to "acceleration unchanged".
-    """
-    means = np.asarray(means, dtype=np.float64)
-    covs = np.asarray(covariances, dtype=np.float64)
-    if means.ndim != 2 or means.shape[1] != 9:
-        raise ValueError(f"means must have shape (N, 9); got {means.shape}")
-    if covs.shape != (means.shape[0], 9, 9):
-        raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
-    W = np.asarray(warp, dtype=np.float64)
-    if W.shape != (2, 3):
-        raise ValueError(f"warp must be a 2x3 affine matrix; got shape {W.shape}")
-    if not (np.isfinite(W).all() and np.isfinite(means).all() and np.isfinite(covs).all()):
-        raise ValueError("warp, means or covariances contain NaN or inf")
-    if sizes not in ("rotate", "abs"):
-        raise ValueError(f"sizes must be 'rotate' or 'abs'; got {sizes!r}")
-    n = means.shape[0]
-    if n == 0:
-        return means.copy(), covs.copy()
-    R, t = W[:, :2], W[:, 2]
-    M = np.kron(np.eye(4), R)
-    if sizes == "abs":
-        M[2:4, 2:4] = M[6:8, 6:8] = np.abs(R)
-    v = means[:, 4:6]
-    s = np.hypot(v[:, 0], v[:, 1])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = v / np.where(s > 0, s, 1.0)[:, None]
-    c = np.where(s > 0, np.hypot(*(u @ R.T).T), math.sqrt(abs(np.linalg.det(R))))
-    T = np.zeros((n, 9, 9))
-    T[:, :8, :8] = M
-    T[:, 8, 8] = c
-    new_means = np.einsum("nij,nj->ni", T, means)
-    new_means[:, :2] += t
-    new_covs = _sym(np.matmul(np.matmul(T, covs), np.swapaxes(T, 1, 2)))
-    return new_means, new_covs

@@ -20,6 +20,7 @@ boxmot = pytest.importorskip("boxmot")
 from boxmot import BotSort, ByteTrack  # noqa: E402
 
 from socialtrack_plugins.adapters import boxmot as ad  # noqa: E402
+from socialtrack_plugins.adapters._common import get_options  # noqa: E402
 from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
 from socialtrack_plugins.data import (  # noqa: E402
     MOT17_VAL_SEQUENCES,
@@ -243,13 +244,11 @@ def test_cmc_official_formula_matches_botsort_reference():
     assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1e-3 for x, y in zip(ref, host_cmc))
     with pytest.raises(ValueError, match="cmc must be"):
         ad.patch(BotSort(use_embeddings=False, use_cmc=False), cmc="kron")
-    # an instance override installed before patch() is restored by unpatch()
-    own = ref_t.__dict__["_apply_aabb_camera_motion_compensation"]
+    # an instance override would shadow the generated subclass's method: patch() refuses it
     ref_t.reset()
-    ad.patch(ref_t, stmp=False)
-    assert ref_t.__dict__["_apply_aabb_camera_motion_compensation"] is not own
-    ad.unpatch(ref_t)
-    assert ref_t.__dict__["_apply_aabb_camera_motion_compensation"] is own
+    with pytest.raises(ValueError, match="shadow"):
+        ad.patch(ref_t, stmp=False)
+    assert not ad.is_patched(ref_t) and type(ref_t) is BotSort
 
 
 @needs_shared
@@ -608,9 +607,14 @@ def test_errors():
     with pytest.raises(ValueError, match="different settings"):
         ad.patch(t)  # stmp now True
     b = ad.patch(BotSort(use_embeddings=False, use_cmc=False), stmp=False, cmc="official")
-    assert ad.patch(b, stmp=False, cmc="official") is b
-    with pytest.raises(ValueError, match="cmc="):
-        ad.patch(b, stmp=False)
+    assert ad.patch(b, stmp=False, cmc="official") is b and get_options(b).cmc == "official"
+    assert ad.patch(b, stmp=False) is b and get_options(b).cmc == "official"  # host options left as they are
+    with pytest.raises(ValueError, match="cmc='official' / camera_motion are BotSort options"):
+        ad.patch(ByteTrack(), cmc="official")
+    with pytest.raises(ValueError, match="new_track_thresh must be"):
+        ad.patch(ByteTrack(), new_track_thresh=1.5)
+    with pytest.raises(TypeError, match="unknown keyword"):
+        ad.patch(ByteTrack(), det_thresh=0.7)
     used = ByteTrack()
     used.update(np.array([[10, 10, 50, 90, 0.9, 0]], np.float32))
     with pytest.raises(ValueError, match="before its first update"):

@@ -91,6 +91,11 @@ def test_bundle_manifest_and_size():
     root = BUNDLED_MOT17.parent
     lines = (root / "MANIFEST.sha256").read_text().split("\n")
     files = [ln.split("  ", 1) for ln in lines if ln]
+    # the MOT17 val-half part of the bundle (the bundle also carries train-half, UAVDT and DanceTrack subsets,
+    # pinned by tests/data/test_bundled.py)
+    val_parts = ("MOT17/val_half/", "MOT17/detections/yolox_x_ablation_valhalf/", "MOT17/gmc/MOT17_ablation/",
+                 "MOT17/seqmaps/MOT17-val_half.txt")
+    files = [(d, rel) for d, rel in files if rel.startswith(val_parts)]
     assert len(files) == 29
     total = 0
     for digest, rel in files:
@@ -136,9 +141,12 @@ def test_profile_paths_are_made_relative():
 
 @pytest.mark.parametrize("cmc", ["host", "official"])
 def test_patched_rows_use_the_baselines_camera_motion_formula(cmc):
+    pytest.importorskip("boxmot")
+    from socialtrack_plugins.adapters._common import get_options
     from socialtrack_plugins.evaluation.hosts import RowSpec, TrackerRunner
 
     (seq,) = load_mot17(sequences=["MOT17-09-FRCNN"])
-    row = RowSpec("vackf", "BoT-SORT+VACKF", vackf=True, patched=True)
-    runner = TrackerRunner("boxmot", BOTSORT_MOT17, seq, row, emulation=Emulation(cmc=cmc))
-    assert runner.tracker.socialtrack.saved.get("cmc", "host") == cmc
+    for row in (RowSpec("vackf", "BoT-SORT+VACKF", vackf=True, patched=True), RowSpec("baseline", "BoT-SORT")):
+        runner = TrackerRunner("boxmot", BOTSORT_MOT17, seq, row, emulation=Emulation(cmc=cmc))
+        assert get_options(runner.tracker).cmc == cmc
+        assert runner.tracker.cmc is runner.cmc  # the runner's FileCMC, installed by the adapter
