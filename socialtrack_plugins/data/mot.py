@@ -66,10 +66,34 @@ def _load_csv(path: str | Path, min_cols: int) -> np.ndarray:
         raise FileNotFoundError(f"MOT text file not found: {path}")
     if path.stat().st_size == 0:
         return np.zeros((0, min_cols), dtype=np.float64)
-    arr = np.loadtxt(path, delimiter=",", dtype=np.float64, ndmin=2)
+    try:
+        arr = np.loadtxt(path, delimiter=",", dtype=np.float64, ndmin=2)
+    except ValueError as exc:
+        raise ValueError(f"{_first_bad_line(path, min_cols) or path}: {exc}") from exc
     if arr.shape[1] < min_cols:
         raise ValueError(f"{path}: expected at least {min_cols} comma-separated columns, got {arr.shape[1]}")
+    if not np.isfinite(arr[:, :min_cols]).all():
+        bad = int(np.flatnonzero(~np.isfinite(arr[:, :min_cols]).all(axis=1))[0])
+        raise ValueError(f"{path}: row {bad + 1} has a non-finite value in its first {min_cols} columns")
     return arr
+
+
+def _first_bad_line(path: Path, min_cols: int) -> str | None:
+    """``"path:line"`` of the first line that is not ``min_cols`` or more comma-separated numbers (for errors)."""
+    width = None
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        for no, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            parts = line.strip().split(",")
+            try:
+                [float(x) for x in parts]
+            except ValueError:
+                return f"{path}:{no} ({line.strip()[:60]!r} is not comma-separated numbers)"
+            if len(parts) < min_cols or (width is not None and len(parts) != width):
+                return f"{path}:{no} ({len(parts)} columns; expected {width or min_cols})"
+            width = len(parts)
+    return None
 
 
 def read_gt(path: str | Path, *, pedestrians_only: bool = False) -> np.ndarray:

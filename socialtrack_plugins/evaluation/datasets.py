@@ -1,4 +1,5 @@
-"""Evaluation sequences: detections, ground-truth location, camera motion — for MOT17 half-val (bundled) and UAVDT.
+"""Evaluation sequences: detections, ground-truth location, camera motion — MOT17 halves (bundled), any
+MOTChallenge-layout folder (with its detections or simulated ones), and UAVDT (:mod:`.uavdt`).
 
 A :class:`SequenceData` carries everything one (row, sequence) job needs, as plain arrays, so it can be sent to a
 worker process. Frames are 1-based and contiguous from 1 to ``length`` (the val half is renumbered from 1).
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -19,9 +20,12 @@ from socialtrack_plugins.data.mot import (
     split_half,
 )
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-BUNDLED_MOT17 = REPO_ROOT / "benchmarks" / "data" / "MOT17"
-SHARED_DATA = REPO_ROOT / ".." / "shared" / "data"
+from socialtrack_plugins.data.bundled import MOT17_SPLITS, mot17_root
+
+BUNDLED_MOT17 = mot17_root()
+"""The bundled MOT17 folder (``benchmarks/data/MOT17``, installed as package data)."""
+SPLITS = tuple(MOT17_SPLITS)
+"""MOT17 splits the runner knows: "val-half" (reported figures) and "train-half" (choosing settings)."""
 
 
 @dataclass(frozen=True)
@@ -48,38 +52,48 @@ def _seq_key(name: str) -> str:
     return name[:8]  # "MOT17-02"
 
 
-def load_mot17(data: str | Path | None = None, sequences: Sequence[str] | None = None) -> list[SequenceData]:
-    """MOT17 half-val sequences from ``data`` (default: the bundled ``benchmarks/data/MOT17``).
+def load_mot17(data: str | Path | None = None, sequences: Sequence[str] | None = None,
+               split: str = "val-half") -> list[SequenceData]:
+    """MOT17 half sequences of ``split`` from ``data`` (default: the bundled data, ``benchmarks/data/MOT17``).
+
+    ``split`` is "val-half" (frames ``N//2+2 .. N`` renumbered from 1; the split every reported table uses) or
+    "train-half" (frames ``1 .. N//2+1``; the YOLOX-X ablation detector was trained on these frames, so its
+    detections are cleaner there than on unseen data: use it to choose settings, not to report them).
 
     Accepted layouts under ``data``:
 
-    * the bundle: ``val_half/<seq>/{gt/gt.txt,seqinfo.ini}``, ``detections/yolox_x_ablation_valhalf/MOT17-XX.txt``
-      (val-half frames numbered from 1), ``gmc/MOT17_ablation/GMC-MOT17-XX.txt``;
-    * the full data: the same ``val_half`` GT, plus ``train/<seq>/seqinfo.ini`` and full-sequence
-      ``detections/yolox_x_ablation/MOT17-XX.txt``, split here with the half rule (frames > N//2+1, renumbered).
+    * the bundle: ``val_half/<seq>/`` and ``train_half/<seq>/`` (``gt/gt.txt``, ``seqinfo.ini``),
+      ``detections/yolox_x_ablation_{valhalf,trainhalf}/MOT17-XX.txt``, ``gmc/MOT17_{ablation,trainhalf}/``;
+    * for the val half also the full data: the same ``val_half`` GT, plus ``train/<seq>/seqinfo.ini`` and
+      full-sequence ``detections/yolox_x_ablation/MOT17-XX.txt``, split here with the half rule.
     """
-    root = Path(data) if data is not None else BUNDLED_MOT17
-    if not (root / "val_half").is_dir():
-        raise FileNotFoundError(f"{root}: no val_half/ folder (expected the MOT17 half-val layout, see benchmarks/data)")
+    if split not in MOT17_SPLITS:
+        raise ValueError(f"unknown MOT17 split {split!r}; known: {list(MOT17_SPLITS)}")
+    gt_sub, det_sub, gmc_sub, _ = MOT17_SPLITS[split]
+    root = Path(data) if data is not None else mot17_root()
+    if not (root / gt_sub).is_dir():
+        raise FileNotFoundError(f"{root}: no {gt_sub}/ folder (expected the MOT17 half layout, see benchmarks/data)")
     names = list(sequences) if sequences else list(MOT17_VAL_SEQUENCES)
+    unknown = [n for n in names if n not in MOT17_VAL_SEQUENCES]
+    if unknown:
+        raise ValueError(f"unknown MOT17 sequence(s) {unknown}; known: {list(MOT17_VAL_SEQUENCES)}")
     out = []
     for name in names:
-        if name not in MOT17_VAL_SEQUENCES:
-            raise ValueError(f"unknown MOT17 val-half sequence {name!r}; known: {list(MOT17_VAL_SEQUENCES)}")
-        info = read_seqinfo(root / "val_half" / name)
+        info = read_seqinfo(root / gt_sub / name)
         key = _seq_key(name)
-        half_file = root / "detections" / "yolox_x_ablation_valhalf" / f"{key}.txt"
+        half_file = root / det_sub / f"{key}.txt"
         full_file = root / "detections" / "yolox_x_ablation" / f"{key}.txt"
         if half_file.is_file():
             dets = read_detections(half_file)
-        elif full_file.is_file():
+        elif split == "val-half" and full_file.is_file():
             full = read_seqinfo(root / "train" / name)
             dets = split_half(read_detections(full_file), full.length, "val_half")
         else:
-            raise FileNotFoundError(f"no YOLOX-X ablation detections for {name}: looked for {half_file} and {full_file}")
+            raise FileNotFoundError(f"no YOLOX-X ablation detections for {name} ({split}): looked for {half_file}"
+                                    + (f" and {full_file}" if split == "val-half" else ""))
         if len(dets) and (dets[:, 0].min() < 1 or dets[:, 0].max() > info.length):
             raise ValueError(f"{name}: detection frames outside 1..{info.length}")
-        gmc_file = root / "gmc" / "MOT17_ablation" / f"GMC-{key}.txt"
+        gmc_file = root / gmc_sub / f"GMC-{key}.txt"
         warps = None
         if gmc_file.is_file():
             w = read_gmc(gmc_file)
@@ -94,7 +108,7 @@ def load_mot17(data: str | Path | None = None, sequences: Sequence[str] | None =
                 width=info.width,
                 height=info.height,
                 detections=dets,
-                gt_folder=root / "val_half",
+                gt_folder=root / gt_sub,
                 warps=warps,
             )
         )
@@ -134,3 +148,94 @@ def slice_sequence(seq: SequenceData, num_frames: int, workdir: str | Path) -> S
         ignore_regions=ign,
         benchmark=seq.benchmark,
     )
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# any MOTChallenge-layout folder
+# ------------------------------------------------------------------------------------------------------------------
+def _gmc_file(gmc_dir: Path, name: str) -> Path | None:
+    """``GMC-<name>.txt``, else ``GMC-<name without its detector suffix>.txt`` (``MOT17-02-FRCNN`` -> ``MOT17-02``)."""
+    for cand in (name, name.rsplit("-", 1)[0]):
+        path = gmc_dir / f"GMC-{cand}.txt"
+        if path.is_file():
+            return path
+    return None
+
+
+def _check_boxes(rows: np.ndarray, path: Path, length: int, what: str) -> None:
+    if not len(rows):
+        return
+    bad = np.flatnonzero((rows[:, 0] < 1) | (rows[:, 0] > length) | (rows[:, 0] != np.round(rows[:, 0])))
+    if bad.size:
+        raise ValueError(f"{path}: row {bad[0] + 1}: {what} frame {rows[bad[0], 0]:g} outside 1..{length} (seqLength)")
+    bad = np.flatnonzero((rows[:, 4] <= 0) | (rows[:, 5] <= 0))
+    if bad.size:
+        raise ValueError(f"{path}: row {bad[0] + 1}: {what} box with w or h <= 0 ({rows[bad[0], 4]:g} x {rows[bad[0], 5]:g})")
+
+
+def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: str | Path | None = None,
+                    sequences: Sequence[str] | None = None, simulate: Any = None,
+                    benchmark: str = "MOT17") -> list[SequenceData]:
+    """Every sequence of a MOTChallenge-layout folder: ``root/<seq>/{seqinfo.ini, gt/gt.txt, det/det.txt}``.
+
+    ``dets``: a folder of per-sequence files ``<seq>.txt`` used instead of ``det/det.txt``. Detection rows are
+    ``frame, id(-1), x, y, w, h, score, ...``. ``gmc``: a folder of BoT-SORT camera-motion files ``GMC-<seq>.txt``
+    (absent: no file camera motion). ``simulate``: build the detections from the ground truth with the seeded
+    simulator (:mod:`.simulator`) instead of reading any (for datasets that ship no detector output); ground-truth
+    rows with consider flag 0 are not simulated. Every file is read and checked here, before any job runs: a missing
+    or malformed file raises naming the file (and the line).
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"--data {root}: not a folder")
+    found = sorted(p.name for p in root.iterdir() if (p / "seqinfo.ini").is_file())
+    if not found:
+        raise FileNotFoundError(f"--data {root}: no sequence folder with a seqinfo.ini (MOTChallenge layout "
+                                "<root>/<seq>/{seqinfo.ini,gt/gt.txt,det/det.txt})")
+    names = list(sequences) if sequences else found
+    unknown = [n for n in names if n not in found]
+    if unknown:
+        raise ValueError(f"unknown sequence(s) {unknown} in {root}; found: {found}")
+    dets_dir = Path(dets) if dets is not None else None
+    gmc_dir = Path(gmc) if gmc is not None else None
+    for label, d in (("--dets", dets_dir), ("--gmc", gmc_dir)):
+        if d is not None and not d.is_dir():
+            raise FileNotFoundError(f"{label} {d}: not a folder")
+    if simulate is not None:
+        from .simulator import simulate as _simulate
+    from socialtrack_plugins.data.mot import read_gt
+
+    out = []
+    for name in names:
+        seq_dir = root / name
+        try:
+            info = read_seqinfo(seq_dir)
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"{seq_dir / 'seqinfo.ini'}: missing or malformed key ({exc}); needs name, frameRate, "
+                             "seqLength, imWidth, imHeight") from exc
+        gt_path = seq_dir / "gt" / "gt.txt"
+        gt = read_gt(gt_path)
+        _check_boxes(gt, gt_path, info.length, "ground-truth")
+        if simulate is not None:
+            keep = gt[:, 6] != 0 if gt.shape[1] > 6 else np.ones(len(gt), bool)
+            det_rows = _simulate(gt[keep][:, :6], None, info.length, simulate, name, info.width, info.height)
+            det_path = gt_path
+        else:
+            det_path = dets_dir / f"{name}.txt" if dets_dir is not None else seq_dir / "det" / "det.txt"
+            if not det_path.is_file():
+                raise FileNotFoundError(f"{name}: detections not found: {det_path} (or pass --simulate-dets)")
+            det_rows = read_detections(det_path)
+            _check_boxes(det_rows, det_path, info.length, "detection")
+        warps = None
+        if gmc_dir is not None:
+            gmc_path = _gmc_file(gmc_dir, name)
+            if gmc_path is None:
+                raise FileNotFoundError(f"{name}: no camera-motion file GMC-{name}.txt in --gmc {gmc_dir}")
+            w = read_gmc(gmc_path)
+            if len(w) < info.length:
+                raise ValueError(f"{gmc_path}: {len(w)} warps for {info.length} frames")
+            warps = w[: info.length]
+        out.append(SequenceData(name=name, length=info.length, frame_rate=info.frame_rate, width=info.width,
+                                height=info.height, detections=det_rows, gt_folder=root, warps=warps,
+                                benchmark=benchmark))
+    return out

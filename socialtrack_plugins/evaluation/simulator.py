@@ -1,0 +1,177 @@
+"""A seeded detection simulator on real ground truth, for datasets that ship no detector output (UAVDT, DanceTrack).
+
+Every number produced with simulated detections must be labelled as simulated. The simulator models the four things
+that matter to a tracking-by-detection tracker, with the parameters of :class:`SimulatorParams`:
+
+1. **Size-dependent misses, bursty in time.** The miss probability of a GT box of size ``s = sqrt(w h)`` (pixels) is
+   ``p(s) = p_min + (p_max - p_min) / (1 + exp((s - s_half) / s_scale))``, raised by occlusion (UAVDT occlusion
+   2 = medium: ``+ occl_medium``; 3 = heavy: ``+ occl_heavy``) and out-of-view (2 or 3: ``+ out_of_view``), capped at
+   0.95. Misses of one object are correlated in time by a two-state Markov chain with that marginal ``p`` and
+   persistence ``rho``: ``P(miss | missed before) = p + rho (1 - p)``, ``P(miss | seen before) = p (1 - rho)``.
+2. **Box jitter.** Centre ``+ N(0, (jitter_centre w, jitter_centre_y h))``, size ``* exp(N(0, jitter_size))``.
+3. **Scores.** ``score = sigmoid(N(m, score_sigma))`` with ``m = score_mu0 + score_mu_slope * tanh((s - s_half) /
+   s_scale)`` minus ``score_occl_penalty`` per occlusion level above 1, rounded to 0.01.
+4. **False positives.** Per frame ``Poisson(fp_rate)`` boxes at uniform positions with sizes drawn from the GT boxes
+   (clipped to the image), scored ``sigmoid(N(fp_score_mu, score_sigma))``; plus ``clutter_per_seq`` static clutter
+   boxes per sequence, each present in a frame with probability ``clutter_prob``. Scores below ``min_score`` are
+   dropped.
+
+``SimulatorParams.preset("uavdt" | "dancetrack")``: the calibrations, documented in ``docs/simulator.md``.
+``seed`` makes every sequence reproducible (one generator per sequence, seeded by ``(seed, name)``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+UAVDT_WIDTH, UAVDT_HEIGHT, UAVDT_FPS = 1024, 540, 30
+
+@dataclass(frozen=True)
+class SimulatorParams:
+    seed: int = 0
+    max_frames: int | None = 300
+    """Frames per test sequence (first frames); None = whole sequences."""
+    p_min: float = 0.05
+    """Miss probability of large, unoccluded objects."""
+    p_max: float = 0.60
+    """Miss probability of tiny objects (s -> 0)."""
+    s_half: float = 18.0
+    """Size sqrt(w h) (pixels) at which the miss probability is halfway between p_min and p_max."""
+    s_scale: float = 5.0
+    """Width (pixels) of the size transition."""
+    occl_medium: float = 0.15
+    occl_heavy: float = 0.40
+    out_of_view: float = 0.10
+    rho: float = 0.6
+    """Temporal persistence of misses (0 = independent frames)."""
+    jitter_centre: float = 0.07
+    """Centre noise std as a fraction of the box width (and of the height unless ``jitter_centre_y`` is set)."""
+    jitter_centre_y: float | None = None
+    """Vertical centre noise std as a fraction of the box height; None = ``jitter_centre``."""
+    jitter_size: float = 0.10
+    """Log-size noise std."""
+    score_mu0: float = 1.2
+    score_mu_slope: float = 1.0
+    score_sigma: float = 1.0
+    score_occl_penalty: float = 0.7
+    fp_rate: float = 3.0
+    """Mean random false positives per frame."""
+    fp_score_mu: float = -0.8
+    clutter_per_seq: int = 4
+    clutter_prob: float = 0.5
+    clutter_score_mu: float = 0.3
+    min_score: float = 0.1
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> "SimulatorParams":
+        """The calibration for a dataset: "uavdt" (the defaults) or "dancetrack" (see ``docs/simulator.md``)."""
+        if name not in SIMULATOR_PRESETS:
+            raise ValueError(f"unknown simulator preset {name!r}; known: {sorted(SIMULATOR_PRESETS)}")
+        return cls(**{**SIMULATOR_PRESETS[name], **overrides})
+
+    def replace(self, **kw) -> "SimulatorParams":
+        return dataclasses.replace(self, **kw)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+def _rng(seed: int, name: str) -> np.random.Generator:
+    h = int.from_bytes(hashlib.sha256(f"{seed}:{name}".encode()).digest()[:8], "little")
+    return np.random.default_rng(h)
+
+
+def simulate(gt: np.ndarray, attrs: np.ndarray | None, num_frames: int, params: SimulatorParams, name: str,
+             width: int = UAVDT_WIDTH, height: int = UAVDT_HEIGHT) -> np.ndarray:
+    """Simulated detections ``frame, idx, x, y, w, h, score`` (M, 7) for GT rows ``frame, id, x, y, w, h`` (frames
+    1..num_frames). ``attrs``: per GT row ``(out_of_view, occlusion)`` (UAVDT levels, 1 = none) or None."""
+    rng = _rng(params.seed, name)
+    gt = np.asarray(gt, dtype=np.float64)
+    if gt.ndim != 2 or gt.shape[1] < 6:
+        raise ValueError(f"gt must be (M, >=6) rows 'frame,id,x,y,w,h'; got {gt.shape}")
+    n = len(gt)
+    if attrs is None:
+        attrs = np.ones((n, 2))
+    order = np.lexsort((gt[:, 0], gt[:, 1]))  # by id, then frame
+    g, at = gt[order], np.asarray(attrs, dtype=np.float64)[order]
+    s = np.sqrt(np.clip(g[:, 4] * g[:, 5], 1.0, None))
+    p = params.p_min + (params.p_max - params.p_min) / (1.0 + np.exp((s - params.s_half) / params.s_scale))
+    p += np.where(at[:, 1] == 2, params.occl_medium, 0.0) + np.where(at[:, 1] >= 3, params.occl_heavy, 0.0)
+    p += np.where(at[:, 0] >= 2, params.out_of_view, 0.0)
+    p = np.clip(p, 0.0, 0.95)
+    # Markov misses along each track (consecutive rows of one id, frames adjacent)
+    u = rng.random(n)
+    miss = np.zeros(n, dtype=bool)
+    new_track = np.ones(n, dtype=bool)
+    new_track[1:] = (g[1:, 1] != g[:-1, 1]) | (g[1:, 0] != g[:-1, 0] + 1)
+    rho = params.rho
+    for i in range(n):  # simulator only (not a tracker hot path): sequential by construction of the chain
+        if new_track[i]:
+            miss[i] = u[i] < p[i]
+        else:
+            q = p[i] + rho * (1.0 - p[i]) if miss[i - 1] else p[i] * (1.0 - rho)
+            miss[i] = u[i] < q
+    keep = ~miss
+    tp = g[keep].copy()
+    s_tp, at_tp = s[keep], at[keep]
+    w, h = tp[:, 4], tp[:, 5]
+    cx = tp[:, 2] + w / 2 + rng.normal(0.0, params.jitter_centre, len(tp)) * w
+    jy = params.jitter_centre if params.jitter_centre_y is None else params.jitter_centre_y
+    cy = tp[:, 3] + h / 2 + rng.normal(0.0, jy, len(tp)) * h
+    w2 = w * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
+    h2 = h * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
+    m = params.score_mu0 + params.score_mu_slope * np.tanh((s_tp - params.s_half) / params.s_scale)
+    m -= params.score_occl_penalty * np.clip(at_tp[:, 1] - 1, 0, None)
+    score = _sigmoid(rng.normal(m, params.score_sigma))
+    det = [np.column_stack([tp[:, 0], cx - w2 / 2, cy - h2 / 2, w2, h2, score])]
+    # random false positives
+    frames = np.arange(1, num_frames + 1)
+    k = rng.poisson(params.fp_rate, num_frames)
+    if k.sum():
+        f_fp = np.repeat(frames, k)
+        pool = gt[:, 4:6]
+        sizes = pool[rng.integers(0, len(pool), len(f_fp))] if len(pool) else np.full((len(f_fp), 2), 20.0)
+        sizes = np.minimum(sizes, [width, height])  # a GT box may be larger than the image (it is partly outside)
+        x = rng.uniform(0, width - sizes[:, 0])
+        y = rng.uniform(0, height - sizes[:, 1])
+        sc = _sigmoid(rng.normal(params.fp_score_mu, params.score_sigma, len(f_fp)))
+        det.append(np.column_stack([f_fp, x, y, sizes[:, 0], sizes[:, 1], sc]))
+    # static clutter
+    for _ in range(params.clutter_per_seq):
+        if not len(gt):
+            break
+        wh = np.minimum(gt[rng.integers(0, len(gt)), 4:6], [width, height])
+        x0, y0 = rng.uniform(0, width - wh[0]), rng.uniform(0, height - wh[1])
+        on = frames[rng.random(num_frames) < params.clutter_prob]
+        sc = _sigmoid(rng.normal(params.clutter_score_mu, params.score_sigma, len(on)))
+        jit = rng.normal(0.0, params.jitter_centre, (len(on), 2)) * wh
+        det.append(np.column_stack([on, x0 + jit[:, 0], y0 + jit[:, 1], np.full(len(on), wh[0]),
+                                    np.full(len(on), wh[1]), sc]))
+    d = np.concatenate(det)
+    d[:, 5] = np.round(d[:, 5], 2)
+    d = d[(d[:, 5] >= params.min_score) & (d[:, 3] > 1) & (d[:, 4] > 1)]
+    d = d[np.lexsort((-d[:, 5], d[:, 0]))]
+    idx = np.zeros(len(d))
+    if len(d):
+        starts = np.r_[0, np.flatnonzero(np.diff(d[:, 0])) + 1]
+        counts = np.diff(np.r_[starts, len(d)])
+        idx = np.arange(len(d)) - np.repeat(starts, counts) + 1
+    return np.column_stack([d[:, 0], idx, d[:, 1:6]])
+
+
+SIMULATOR_PRESETS: dict[str, dict] = {
+    "uavdt": {},
+    # DanceTrack: large, mostly unoccluded dancers filmed by static cameras; a real YOLOX detector gives about 0.9 false
+    # positives per frame at precision 0.91 and recall 0.96, with centre errors of about 0.05 w and 0.03 h
+    # (measured on another DanceTrack split). docs/simulator.md records the calibration run.
+    "dancetrack": dict(p_min=0.035, p_max=0.30, s_half=30.0, jitter_centre=0.05, jitter_centre_y=0.03,
+                       jitter_size=0.06, fp_rate=0.9, clutter_per_seq=1, clutter_prob=0.3),
+}
+"""Simulator calibrations per dataset (overrides of the :class:`SimulatorParams` defaults, which are UAVDT's)."""

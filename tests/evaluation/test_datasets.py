@@ -1,0 +1,126 @@
+"""Evaluation datasets on the bundled data: MOT17 halves, any MOTChallenge folder, simulated detections."""
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from socialtrack_plugins.data.bundled import dancetrack_root, mot17_root
+from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES, read_seqinfo
+from socialtrack_plugins.evaluation.datasets import load_mot17, load_mot_folder
+from socialtrack_plugins.evaluation.simulator import SimulatorParams, simulate
+
+# official MOT17 train lengths (MOTChallenge seqinfo), independent of the bundle
+FULL_LENGTH = {"MOT17-02": 600, "MOT17-04": 1050, "MOT17-05": 837, "MOT17-09": 525, "MOT17-10": 654,
+               "MOT17-11": 900, "MOT17-13": 750}
+
+
+def test_train_half_is_the_first_half_of_each_sequence():
+    seqs = load_mot17(split="train-half")
+    assert [s.name for s in seqs] == list(MOT17_VAL_SEQUENCES)
+    for s in seqs:
+        n = FULL_LENGTH[s.name[:8]]
+        assert s.length == n // 2 + 1
+        assert s.detections[:, 0].min() >= 1 and s.detections[:, 0].max() <= s.length
+        assert s.warps is not None and s.warps.shape == (s.length, 2, 3)
+        assert s.gt_folder.name == "train_half"
+
+
+def test_val_half_is_the_default_split_and_unknown_splits_are_refused():
+    assert [s.gt_folder.name for s in load_mot17(sequences=["MOT17-09-FRCNN"])] == ["val_half"]
+    with pytest.raises(ValueError, match="unknown MOT17 split 'val'"):
+        load_mot17(split="val")
+    with pytest.raises(ValueError, match="unknown MOT17 sequence"):
+        load_mot17(sequences=["MOT17-03-FRCNN"])
+
+
+def _motchallenge_copy(tmp_path, seq="MOT17-09-FRCNN", split="val_half"):
+    """A MOTChallenge-layout folder made from the bundle: gt/gt.txt, seqinfo.ini and det/det.txt (id column -1)."""
+    src = mot17_root()
+    root = tmp_path / "mot"
+    shutil.copytree(src / split / seq, root / seq)
+    det_sub = {"val_half": "yolox_x_ablation_valhalf", "train_half": "yolox_x_ablation_trainhalf"}[split]
+    rows = np.loadtxt(src / "detections" / det_sub / f"{seq[:8]}.txt", delimiter=",", ndmin=2)
+    rows[:, 1] = -1
+    (root / seq / "det").mkdir()
+    np.savetxt(root / seq / "det" / "det.txt", rows, fmt="%d,%d,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%d,%d")
+    gmc = tmp_path / "gmc"
+    gmc.mkdir()
+    gmc_sub = {"val_half": "MOT17_ablation", "train_half": "MOT17_trainhalf"}[split]
+    shutil.copy(src / "gmc" / gmc_sub / f"GMC-{seq[:8]}.txt", gmc)
+    return root, gmc
+
+
+def test_a_motchallenge_folder_gives_the_same_sequence_as_the_mot17_path(tmp_path):
+    root, gmc = _motchallenge_copy(tmp_path)
+    (ref,) = load_mot17(sequences=["MOT17-09-FRCNN"])
+    (seq,) = load_mot_folder(root, gmc=gmc)
+    assert (seq.name, seq.length, seq.frame_rate, seq.width, seq.height) == (
+        ref.name, ref.length, ref.frame_rate, ref.width, ref.height)
+    np.testing.assert_allclose(seq.detections[:, [0, 2, 3, 4, 5, 6]], ref.detections[:, [0, 2, 3, 4, 5, 6]], atol=0.006)
+    np.testing.assert_array_equal(seq.warps, ref.warps)
+    (no_cmc,) = load_mot_folder(root)
+    assert no_cmc.warps is None
+
+
+def test_motchallenge_folder_errors_name_the_file_and_line(tmp_path):
+    root, _ = _motchallenge_copy(tmp_path)
+    det = root / "MOT17-09-FRCNN" / "det" / "det.txt"
+    lines = det.read_text().splitlines()
+    lines[4] = "5,-1,10,20,abc,40,0.9,-1,-1,-1"
+    det.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"det\.txt:5 "):
+        load_mot_folder(root)
+    lines[4] = "5,-1,10,20,0,40,0.9,-1,-1,-1"
+    det.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"row 5: detection box with w or h <= 0"):
+        load_mot_folder(root)
+    det.unlink()
+    with pytest.raises(FileNotFoundError, match="--simulate-dets"):
+        load_mot_folder(root)
+    with pytest.raises(FileNotFoundError, match="no sequence folder"):
+        load_mot_folder(tmp_path)
+    with pytest.raises(FileNotFoundError, match="not a folder"):
+        load_mot_folder(root, dets=tmp_path / "nope")
+
+
+def test_dancetrack_with_simulated_detections_is_seeded_and_calibrated():
+    root = dancetrack_root() / "train"
+    p = SimulatorParams.preset("dancetrack")
+    a = load_mot_folder(root, simulate=p)
+    b = load_mot_folder(root, simulate=p)
+    c = load_mot_folder(root, simulate=p.replace(seed=1))
+    assert len(a) >= 3
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.detections, y.detections)
+    assert any(len(x.detections) != len(z.detections) or not np.array_equal(x.detections, z.detections)
+               for x, z in zip(a, c))
+    # the calibration targets a detector with about 1 false positive per frame: far fewer boxes than UAVDT's preset
+    uav = load_mot_folder(root, simulate=SimulatorParams.preset("uavdt"))
+    n_dance = sum(len(s.detections) for s in a)
+    n_uav = sum(len(s.detections) for s in uav)
+    assert n_dance < n_uav
+
+
+def test_simulator_survives_a_box_larger_than_the_image():
+    gt = np.array([[f, 1, -50.0, -20.0, 900.0, 700.0] for f in range(1, 11)])  # larger than 640 x 480
+    d = simulate(gt, None, 10, SimulatorParams.preset("uavdt", fp_rate=5.0, clutter_per_seq=0), "big", width=640,
+                 height=480)
+    assert len(d) and np.isfinite(d).all()
+    fp = d[(d[:, 4] == 640) & (d[:, 5] == 480)]  # false positives: the GT size clipped to the image
+    assert len(fp) >= 10
+    assert (fp[:, 2] >= 0).all() and (fp[:, 2] + fp[:, 4] <= 640 + 1e-9).all()
+
+
+def test_unknown_simulator_preset_is_refused():
+    with pytest.raises(ValueError, match="unknown simulator preset 'mot20'"):
+        SimulatorParams.preset("mot20")
+
+
+def test_dancetrack_bundle_seqinfo_matches_its_frames():
+    root = dancetrack_root() / "train"
+    for seq in sorted(p for p in root.iterdir() if p.is_dir()):
+        info = read_seqinfo(seq)
+        gt = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
+        assert gt[:, 0].max() <= info.length
