@@ -563,3 +563,59 @@ def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
         fig.savefig(paths["importances"], dpi=110)
         plt.close(fig)
     return paths
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# the objective on real data: the evaluation runner
+# ------------------------------------------------------------------------------------------------------------------
+@dataclass
+class TuneDataset:
+    """One dataset of a study: its sequences, the host protocol for it, and config fields it always overrides
+    (e.g. ``{"stmp_weights": "uavdt"}``)."""
+
+    name: str
+    sequences: list
+    protocol: Any
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    simulated: bool = False
+
+
+@dataclass
+class RunnerEvaluator:
+    """``config -> {dataset: TrackEval summary}`` by running the host tracker (patched with ``config``, or unpatched
+    for ``None``) on every sequence of every dataset through the evaluation runner. Picklable (``--workers``)."""
+
+    host: str
+    datasets: list[TuneDataset]
+    workdir: Path
+    emulation: Any = None
+    workers: int = 1
+
+    def __call__(self, config: SocialTrackConfig | None) -> dict[str, dict[str, float]]:
+        import shutil
+        import tempfile
+
+        from .hosts import Emulation, RowSpec
+        from .runner import aggregate, make_jobs, run_jobs
+
+        emulation = self.emulation or Emulation()
+        out: dict[str, dict[str, float]] = {}
+        Path(self.workdir).mkdir(parents=True, exist_ok=True)
+        for ds in self.datasets:
+            if config is None:
+                row, cfg = RowSpec("baseline", "baseline", patched=False), None
+            else:
+                cfg = config.replace(**dict(ds.overrides))
+                row = RowSpec("trial", "trial", vackf=cfg.vackf, gmcs=cfg.gmcs, stmp=cfg.stmp, patched=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f"{ds.name}-", dir=self.workdir))
+            try:
+                jobs = make_jobs(self.host, ds.protocol, [row], ds.sequences, tmp, emulation=emulation,
+                                 config_for=lambda r, cfg=cfg: cfg)
+                for job in jobs:
+                    job.switch_events = False
+                results = run_jobs(jobs, workers=self.workers, progress=False)
+                (agg,) = aggregate(results, [row])
+                out[ds.name] = dict(agg.summary)
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+        return out
