@@ -18,6 +18,7 @@ _LAZY = {
     "SocialTrackConfig": ("socialtrack_plugins.config", "SocialTrackConfig"),
     "VACKF": ("socialtrack_plugins.motion.vackf", "VACKF"),
     "GMCS": ("socialtrack_plugins.social.gmcs", "GMCS"),
+    "group_motion_compensation": ("socialtrack_plugins.social.gmcs", "group_motion_compensation"),
     "STMP": ("socialtrack_plugins.social.stmp", "STMP"),
     "LowQualityHandler": ("socialtrack_plugins.social.handler", "LowQualityHandler"),
 }

@@ -10,7 +10,8 @@ import argparse
 from importlib import import_module
 from typing import Sequence
 
-# (module, human description) — a module that fails to import is reported when its command is used.
+# modules whose register(subparsers) adds sub-commands; a module of ours that is absent is skipped, any other
+# missing dependency raises
 _COMMAND_MODULES = (
     "socialtrack_plugins.evaluation.commands",  # ablation, speed
     "socialtrack_plugins.social.train",  # train-stmp

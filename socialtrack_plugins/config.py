@@ -23,6 +23,14 @@ from typing import Any, Mapping
 
 _ORDERINGS = ("before_second", "after_second")
 
+#: named presets: field overrides of the defaults. "paper" = the defaults, which reproduce the paper's Tables 3/4
+#: (benchmarks/results/mot17_ablation.md).
+PRESETS: dict[str, dict[str, Any]] = {"paper": {}}
+
+_FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
+                 "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
+                 "gmcs_min_distance", "stmp_noise_scale")
+
 
 @dataclass(frozen=True)
 class SocialTrackConfig:
@@ -117,6 +125,18 @@ class SocialTrackConfig:
     as good as "kalman" on every summary figure (MOT17 IoU 0.535 vs 0.528, UAVDT 0.698 vs 0.695)."""
 
     def __post_init__(self) -> None:
+        import math
+        from numbers import Real
+
+        for name in ("vackf", "gmcs", "stmp"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False; got {getattr(self, name)!r}")
+        for name in _FLOAT_FIELDS:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(float(v)):
+                raise ValueError(f"{name} must be a finite real number; got {v!r}")
+        if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
+            raise ValueError(f"stmp_weights must be a weights name or a .pt path; got {self.stmp_weights!r}")
         if self.vackf_heading not in ("mean", "point"):
             raise ValueError(f"vackf_heading must be 'mean' or 'point'; got {self.vackf_heading!r}")
         if self.vackf_acc_moments not in ("cubature", "gaussian"):
@@ -140,7 +160,14 @@ class SocialTrackConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
 
-    # ---- (de)serialisation ---------------------------------------------------------------------
+    # ---- presets and (de)serialisation -----------------------------------------------------------
+    @classmethod
+    def preset(cls, name: str) -> "SocialTrackConfig":
+        """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4)."""
+        if name not in PRESETS:
+            raise ValueError(f"unknown SocialTrackConfig preset {name!r}; known presets: {sorted(PRESETS)}")
+        return cls(**PRESETS[name])
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -155,18 +182,25 @@ class SocialTrackConfig:
 
     @classmethod
     def coerce(cls, config: "SocialTrackConfig | Mapping[str, Any] | str | os.PathLike | None") -> "SocialTrackConfig":
-        """Any accepted config form -> a ``SocialTrackConfig``: itself, a dict of its keys, a YAML path, or None
-        (the defaults)."""
+        """Any accepted config form -> a ``SocialTrackConfig``: itself, a dict of its keys, a preset name
+        (``"paper"``), a YAML path, or None (the defaults). A string that is neither a preset nor an existing file
+        is a ``ValueError``."""
         if config is None:
             return cls()
         if isinstance(config, cls):
             return config
         if isinstance(config, Mapping):
             return cls.from_dict(config)
+        if isinstance(config, str) and config in PRESETS and not Path(config).is_file():
+            return cls.preset(config)
         if isinstance(config, (str, os.PathLike)):
+            if not Path(config).is_file():
+                raise ValueError(f"config {str(config)!r} is neither a preset name ({', '.join(sorted(PRESETS))}) "
+                                 "nor an existing YAML file")
             return cls.from_yaml(config)
         raise TypeError(
-            f"config must be a SocialTrackConfig, a dict of its keys, a YAML path or None; got {type(config).__name__}"
+            f"config must be a SocialTrackConfig, a preset name, a dict of its keys, a YAML path or None; got "
+            f"{type(config).__name__}"
         )
 
     def replace(self, **changes: Any) -> "SocialTrackConfig":

@@ -69,3 +69,25 @@ def test_vackf_variants_are_config_fields():
     assert (VACKF("xyah").heading, VACKF("xyah").acc_moments) == ("mean", "cubature")
     with pytest.raises(ValueError, match="vackf_acc_moments"):
         SocialTrackConfig(vackf_acc_moments="unscented")
+
+
+def test_presets_and_preset_names_as_config(tmp_path):
+    from socialtrack_plugins.config import PRESETS
+
+    assert SocialTrackConfig.preset("paper") == SocialTrackConfig()  # the defaults reproduce Tables 3/4
+    assert "paper" in PRESETS
+    with pytest.raises(ValueError, match="unknown SocialTrackConfig preset 'nope'.*paper"):
+        SocialTrackConfig.preset("nope")
+    assert SocialTrackConfig.coerce("paper") == SocialTrackConfig()
+    with pytest.raises(ValueError, match="neither a preset name .* nor an existing YAML file"):
+        SocialTrackConfig.coerce("papr")
+    path = tmp_path / "c.yaml"
+    SocialTrackConfig(stmp=False).to_yaml(path)
+    assert SocialTrackConfig.coerce(str(path)).stmp is False
+
+
+def test_every_value_is_validated_in_the_config():
+    for bad in ({"std_weight_position": float("inf")}, {"accel_threshold": float("nan")}, {"vackf": 1},
+                {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"vackf_heading": "sideways"}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            SocialTrackConfig(**bad)

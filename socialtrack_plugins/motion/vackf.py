@@ -188,12 +188,12 @@ class VACKF:
     ----------
     measurement : ``"xyah"`` (ByteTrack hosts) or ``"xywh"`` (BoT-SORT hosts).
     adaptive : ``True`` for VACKF, ``False`` for the constant-velocity special case (= the host filter).
-    config : :class:`SocialTrackConfig` (Eq. 3 constants and noise weights); ``None`` = defaults.
+    config : :class:`SocialTrackConfig` (or a preset name); ``None`` = the "paper" preset. The one source of the
+        Eq. 3 constants, noise weights, ``vackf_heading`` and ``vackf_acc_moments`` (validated there).
     noise_config : a boxmot ``KalmanNoiseConfig`` (or ``None``); its scales are applied as boxmot does.
-    std_weight_position, std_weight_velocity : override the config's host noise weights.
-    heading : ``"mean"`` or ``"point"``, see the module docstring; ``None`` = ``config.vackf_heading``.
-    acc_moments : ``"cubature"`` (Eq. 4) or ``"gaussian"`` (exact moments of Eq. 3's dead zone); ``None`` =
-        ``config.vackf_acc_moments``.
+    std_weight_position, std_weight_velocity, heading, acc_moments : deprecated overrides of the config fields
+        ``std_weight_position``, ``std_weight_velocity``, ``vackf_heading``, ``vackf_acc_moments``; pass
+        ``config=SocialTrackConfig(...)`` instead.
     """
 
     ndim = 4
@@ -216,31 +216,27 @@ class VACKF:
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
-        if config is None:
-            config = SocialTrackConfig()
-        if not isinstance(config, SocialTrackConfig):
-            raise ValueError(f"config must be a SocialTrackConfig or None; got {type(config).__name__}")
-        heading = config.vackf_heading if heading is None else heading
-        if heading not in ("mean", "point"):
-            raise ValueError(f"heading must be 'mean' or 'point'; got {heading!r}")
-        self.heading = heading
-        acc_moments = config.vackf_acc_moments if acc_moments is None else acc_moments
-        if acc_moments not in ("cubature", "gaussian"):
-            raise ValueError(f"acc_moments must be 'cubature' or 'gaussian'; got {acc_moments!r}")
-        self.acc_moments = acc_moments
+        config = SocialTrackConfig.coerce(config)
+        overrides = {k: v for k, v in (("std_weight_position", std_weight_position),
+                                       ("std_weight_velocity", std_weight_velocity),
+                                       ("vackf_heading", heading), ("vackf_acc_moments", acc_moments))
+                     if v is not None}
+        if overrides:
+            import warnings
+
+            warnings.warn(f"VACKF keyword overrides {sorted(overrides)} are deprecated; pass "
+                          "config=SocialTrackConfig(...) with those fields", DeprecationWarning, stacklevel=2)
+            config = config.replace(**overrides)  # validated by SocialTrackConfig
+        self.heading = config.vackf_heading
+        self.acc_moments = config.vackf_acc_moments
         self.measurement = measurement
         self._xyah = measurement == "xyah"
         self.adaptive = bool(adaptive)
         self.config = config
         self.noise_config = noise_config
         self._noise = _Noise(noise_config)
-        sp = config.std_weight_position if std_weight_position is None else std_weight_position
-        sv = config.std_weight_velocity if std_weight_velocity is None else std_weight_velocity
-        for name, v in (("std_weight_position", sp), ("std_weight_velocity", sv)):
-            if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(float(v)) or float(v) <= 0:
-                raise ValueError(f"{name} must be a finite positive real; got {v!r}")
-        self._std_weight_position = float(sp)
-        self._std_weight_velocity = float(sv)
+        self._std_weight_position = float(config.std_weight_position)
+        self._std_weight_velocity = float(config.std_weight_velocity)
         self._std_weight_acceleration = float(config.std_weight_acceleration)
         nz = self._noise
         # Eq. 3 constants in the filter's time unit
@@ -309,7 +305,7 @@ class VACKF:
             raise ValueError(f"mean must have shape (9,) (8 host states + acceleration); got {mean.shape}")
         if cov.shape != (9, 9):
             raise ValueError(f"covariance must have shape (9, 9); got {cov.shape}")
-        if not (math.isfinite(mean.sum()) and np.isfinite(mean).all() and np.isfinite(cov).all()):
+        if not (np.isfinite(mean).all() and np.isfinite(cov).all()):
             raise ValueError("mean or covariance contains NaN or inf")
         if not (mean[2] > 0 and mean[3] > 0):
             a, b = self._size_names()
@@ -372,24 +368,6 @@ class VACKF:
             r = self._acc_scale(means)
             q[:, 8] = (self._std_weight_acceleration * r) ** 2
         return q
-
-    def _process_noise(self, means: np.ndarray, dt: float | None) -> np.ndarray:
-        """Q (N, 9, 9) for one step (module docstring, 'Noise')."""
-        n = means.shape[0]
-        q = self._base_process_var(means)
-        Q = np.zeros((n, 9, 9))
-        d = self._diag9
-        if dt is None:
-            Q[:, d, d] = q * self._q_disc
-            return Q
-        L = q * self._q_cont
-        Lp, Lv = L[:, :4], L[:, 4:8]
-        i4 = d[:4]
-        Q[:, i4, i4] = dt * Lp + (dt**3 / 3.0) * Lv
-        Q[:, i4 + 4, i4 + 4] = dt * Lv
-        Q[:, i4, i4 + 4] = Q[:, i4 + 4, i4] = (dt**2 / 2.0) * Lv
-        Q[:, 8, 8] = dt * L[:, 8]
-        return Q
 
     def _meas_var(self, means: np.ndarray, conf: np.ndarray | float) -> np.ndarray:
         """Diagonal of R (N, 4) at the (predicted) means, NSA-scaled by (1 - confidence)^2."""
@@ -554,12 +532,11 @@ class VACKF:
             mg = (gp + gm + 16.0 * g0) * (1.0 / 18.0)
             vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) * (1.0 / 18.0)
             k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
-        # b (N, 9)
-        B = np.zeros((3, 9))  # b = [u, 1] @ B
+        # b (N, 9) = [phi2 u, 0, 0, phi1 u, 0, 0, decay]: the heading part u @ B, then the decay entry
+        B = np.zeros((2, 9))
         B[0, 0] = B[1, 1] = phi2
         B[0, 4] = B[1, 5] = phi1
-        B[2, 8] = decay
-        b = u @ B[:2]
+        b = u @ B
         b[:, 8] = decay
         # A C b^T + b C^T A^T + V_g b b^T = w b^T + b w^T with w = A C + V_g b / 2
         w = 0.5 * vg[:, None] * b

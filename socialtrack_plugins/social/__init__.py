@@ -1,6 +1,7 @@
 """The social modules for low-quality tracks (tracks unmatched after the first association).
 
-* ``gmcs.GMCS`` — Group Motion Compensation Strategy, paper §3.D, Eq. 7-9 (pure numpy function).
+* ``gmcs.group_motion_compensation`` — Group Motion Compensation Strategy, paper §3.D, Eq. 7-9 (pure numpy
+  function; ``GMCS`` is its deprecated old name).
 * ``stmp.STMP`` — Spatio-Temporal Memory Prediction, the cascade LSTM of §3.E (weights loading, batched predictor).
 * ``history.TrackHistory`` — per-track ring buffer of centres / sizes / velocities (hosts keep none).
 * ``handler.LowQualityHandler`` — GMCS, else STMP, else nothing, then a position-only pseudo-update of VACKF
@@ -14,6 +15,7 @@ from importlib import import_module
 from typing import Any
 
 _LAZY = {
+    "group_motion_compensation": "socialtrack_plugins.social.gmcs",
     "GMCS": "socialtrack_plugins.social.gmcs",
     "GMCSResult": "socialtrack_plugins.social.gmcs",
     "TrackHistory": "socialtrack_plugins.social.history",

@@ -83,7 +83,7 @@ def cosine_with_standing(a: np.ndarray, b: np.ndarray, min_speed: float) -> np.n
     return np.where(both, 1.0, np.where(one, 0.0, cos))
 
 
-def GMCS(
+def group_motion_compensation(
     low_pos,
     low_vel,
     low_width,
@@ -162,3 +162,12 @@ def GMCS(
     centres = np.full((n, 2), np.nan)
     centres[has] = (weights[has, :, None] * t_pi[has]).sum(axis=1) / total[has, None]
     return GMCSResult(centres, has, s, neighbours)
+
+
+def GMCS(*args, **kwargs) -> GMCSResult:
+    """Deprecated name of :func:`group_motion_compensation` (same arguments and result)."""
+    import warnings
+
+    warnings.warn("socialtrack_plugins GMCS() is deprecated; use group_motion_compensation()", DeprecationWarning,
+                  stacklevel=2)
+    return group_motion_compensation(*args, **kwargs)

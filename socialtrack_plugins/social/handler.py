@@ -70,7 +70,7 @@ from typing import Any, Protocol, Sequence, runtime_checkable
 import numpy as np
 
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.social.gmcs import GMCS
+from socialtrack_plugins.social.gmcs import group_motion_compensation
 from socialtrack_plugins.social.history import TrackHistory
 
 __all__ = ["LowQualityHandler", "TrackView", "HandlerStepResult", "box_geometry"]
@@ -274,7 +274,7 @@ class LowQualityHandler:
             ok = l_prev.valid[:, None] & (cfg.gmcs_anchor == "history")
             l_prev_pos = np.where(ok, l_prev.centres, pos[idx] - vel[idx])
             l_prev_vel = np.where(ok, l_prev.velocities, vel[idx])
-            res = GMCS(
+            res = group_motion_compensation(
                 pos[idx], vel[idx], size[idx, 0], l_prev_pos, l_prev_vel, h_pos, h_vel, h_prev_vel,
                 threshold=cfg.gmcs_similarity_threshold, min_speed=cfg.gmcs_min_speed,
                 min_distance=cfg.gmcs_min_distance,
@@ -295,20 +295,19 @@ class LowQualityHandler:
             run = self.history.observed_run(low_ids[idx], frame_id)
             # the shipped predictor (L = 8) is loaded only once some track has a run of 8 observed frames
             length = int(self._stmp.history_length) if self._stmp is not None else 8
-            ready = run >= length
-            if ready.any():
+            if (run >= length).any():
                 pred = self.stmp
                 length = int(pred.history_length)
                 win = self.history.window(low_ids[idx], frame_id, length)
                 ready = (run >= length) & win.complete
-            if ready.any():
-                sel = idx[ready]
-                out = np.asarray(pred.predict(win.centres[ready], size[sel]), float)
-                if out.shape != (sel.size, 2):
-                    raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
-                finite = np.isfinite(out).all(axis=1)
-                use_stmp[sel[finite]] = True
-                stmp_centres = out[finite]
+                if ready.any():
+                    sel = idx[ready]
+                    out = np.asarray(pred.predict(win.centres[ready], size[sel]), float)
+                    if out.shape != (sel.size, 2):
+                        raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
+                    finite = np.isfinite(out).all(axis=1)
+                    use_stmp[sel[finite]] = True
+                    stmp_centres = out[finite]
 
         # ---- one batched pseudo-update (position only) ----
         g_idx = np.flatnonzero(use_gmcs)

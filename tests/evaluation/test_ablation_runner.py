@@ -133,7 +133,11 @@ def test_compare_rows_against_itself_and_counts(run):
     by = {r.row.key: r for r in table.rows}
     assert c["baseline"] == by["baseline"].summary["IDSW"] and c["full"] == by["gmcs"].summary["IDSW"]
     assert c["full"] - c["caused"] == c["baseline"] - c["fixed"]  # the matched ("common") switches on both sides
-    assert c["caused_gmcs"] + c["caused_none"] >= c["caused"] - c["caused_stmp"]
+    # the "gmcs" row has no STMP: nothing can be attributed to it, and every caused switch is either preceded by a
+    # GMCS pseudo-update of the track or by none (an exact partition, so a lost or double count fails)
+    assert c["caused_stmp"] == 0 and c["fixed_stmp"] == 0
+    assert c["caused_gmcs"] + c["caused_none"] == c["caused"]
+    assert 0 <= c["fixed_gmcs"] <= c["fixed"]
 
 
 def test_cli_registers_ablation_and_speed(capsys):

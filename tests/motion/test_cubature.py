@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion import (
     VACKF,
     cubature_measurement_update,
@@ -130,7 +131,7 @@ def test_time_update_matches_filterpy_ckf_on_nonlinear_model():
 def test_time_update_matches_filterpy_on_vackf_pointwise_model():
     """filterpy as the oracle for the cubature rule applied to VACKF's own f (point-wise heading)."""
     kalman = pytest.importorskip("filterpy.kalman")
-    kf = VACKF("xyah", heading="point")
+    kf = VACKF("xyah", config=SocialTrackConfig(vackf_heading="point"))
     rng = np.random.default_rng(5)
     m = np.array([300.0, 200.0, 0.5, 60.0, 2.0, -1.0, 0.0, 0.1, 0.4])
     A = rng.normal(size=(9, 9)) * 0.2

@@ -224,7 +224,9 @@ def test_bad_inputs_raise_value_error_naming_the_problem():
     with pytest.raises(ValueError, match="measurement must be"):
         VACKF("xyxy")
     with pytest.raises(ValueError, match="heading"):
-        VACKF("xyah", heading="sideways")
+        VACKF("xyah", config={"vackf_heading": "sideways"})
+    with pytest.warns(DeprecationWarning, match="deprecated"):
+        assert VACKF("xyah", heading="point").heading == "point"  # the old keyword still works
     neg_h = m.copy()
     neg_h[3] = -1.0
     with pytest.raises(ValueError, match="height h must be > 0"):
@@ -264,7 +266,7 @@ def test_exact_dead_zone_moments_against_numerical_integration(mu, sigma):
 
 def test_gaussian_moment_option_predicts_like_monte_carlo():
     """acc_moments="gaussian": the time update equals the Monte-Carlo mean / covariance of f(x), x ~ N(m, P)."""
-    kf = VACKF("xyah", acc_moments="gaussian")
+    kf = VACKF("xyah", config={"vackf_acc_moments": "gaussian"})
     m = np.array([100.0, 50.0, 0.5, 80.0, 3.0, 4.0, 0.0, 0.1, 0.05])
     rng = np.random.default_rng(13)
     A = rng.normal(size=(9, 9)) * 0.1

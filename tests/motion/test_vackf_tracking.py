@@ -57,7 +57,7 @@ def _run(kf: VACKF, pos: np.ndarray, seed: int):
 def _ratio(face: str, kind: str, acc_moments: str = "cubature", **cfg):
     pos = _truth(kind)
     cv = np.mean([_run(VACKF(face, adaptive=False), pos, s)[0] for s in SEEDS])
-    runs = [_run(VACKF(face, config=SocialTrackConfig(**cfg), acc_moments=acc_moments), pos, s) for s in SEEDS]
+    runs = [_run(VACKF(face, config=SocialTrackConfig(vackf_acc_moments=acc_moments, **cfg)), pos, s) for s in SEEDS]
     va = np.mean([r[0] for r in runs])
     return va / cv, np.mean([r[1] for r in runs], axis=0)
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from socialtrack_plugins.social.gmcs import GMCS, cosine_with_standing
+from socialtrack_plugins.social.gmcs import GMCS, cosine_with_standing, group_motion_compensation
 
 
 def _low(pos, vel, w, prev_pos, prev_vel):
@@ -34,7 +34,7 @@ def test_hand_worked_scene_two_neighbours_one_opposite_one_far():
     high_pos = [[110, 100], [100, 125], [95, 100], [200, 100]]
     high_vel = [[3, 0], [3, 4], [-2, 0], [2, 0]]
     high_prev = [[2, 0], [3, 3], [-2, 0], [2, 0]]
-    res = GMCS(**low, high_pos=high_pos, high_vel=high_vel, high_prev_vel=high_prev, threshold=0.5, min_speed=0.5)
+    res = group_motion_compensation(**low, high_pos=high_pos, high_vel=high_vel, high_prev_vel=high_prev, threshold=0.5, min_speed=0.5)
 
     np.testing.assert_allclose(res.similarity[0, [0, 1, 3]], [2.0, 4 / 7, 0.2], rtol=1e-12)
     assert res.similarity[0, 2] == -np.inf
@@ -54,7 +54,7 @@ def test_single_neighbour_centre_is_its_compensated_position():
     # One neighbour: T^c = T_p,1 = prev_pos + prev_vel - prev_vel_H + vel_H exactly, whatever S is.
     # prev (50, 60) + (1, -1) - (0.5, 0.5) + (2.5, 0.5) = (53, 59)
     low = _low([51, 59], [1, -1], 8, [50, 60], [1, -1])
-    res = GMCS(**low, high_pos=[[54, 59]], high_vel=[[2.5, 0.5]], high_prev_vel=[[0.5, 0.5]], threshold=0.1)
+    res = group_motion_compensation(**low, high_pos=[[54, 59]], high_vel=[[2.5, 0.5]], high_prev_vel=[[0.5, 0.5]], threshold=0.1)
     # D = 3/8 = 0.375; cos((1,-1),(2.5,0.5)) = (2.5-0.5)/(sqrt2*sqrt6.5) = 2/3.6056 = 0.5547 -> V = 1.4453
     cos = 2.0 / (math.sqrt(2) * math.sqrt(6.5))
     assert res.similarity[0, 0] == pytest.approx(1 / (0.375 * (2 - cos)), rel=1e-12)
@@ -65,25 +65,25 @@ def test_threshold_is_strict():
     # D = 1, V = 1 -> S = 1 exactly; threshold 1 -> not a neighbour, threshold 0.999 -> neighbour
     low = _low([0, 0], [1, 0], 10, [-1, 0], [1, 0])
     kw = dict(high_pos=[[10, 0]], high_vel=[[1, 0]], high_prev_vel=[[1, 0]])
-    assert GMCS(**low, **kw, threshold=1.0).similarity[0, 0] == 1.0
-    assert not GMCS(**low, **kw, threshold=1.0).has_neighbour[0]
-    assert GMCS(**low, **kw, threshold=0.999).has_neighbour[0]
+    assert group_motion_compensation(**low, **kw, threshold=1.0).similarity[0, 0] == 1.0
+    assert not group_motion_compensation(**low, **kw, threshold=1.0).has_neighbour[0]
+    assert group_motion_compensation(**low, **kw, threshold=0.999).has_neighbour[0]
 
 
 def test_perpendicular_is_excluded_by_eq8():
     # cos = 0 -> V_sim = 2 -> S = -inf even when the tracks touch and the threshold is negative
     low = _low([0, 0], [0, 2], 10, [0, -2], [0, 2])
-    res = GMCS(**low, high_pos=[[1, 0]], high_vel=[[3, 0]], high_prev_vel=[[3, 0]], threshold=-1e9)
+    res = group_motion_compensation(**low, high_pos=[[1, 0]], high_vel=[[3, 0]], high_prev_vel=[[3, 0]], threshold=-1e9)
     assert res.similarity[0, 0] == -np.inf and not res.has_neighbour[0]
     # slightly towards each other's direction (cos > 0) -> finite, positive S
-    res = GMCS(**low, high_pos=[[1, 0]], high_vel=[[3, 0.01]], high_prev_vel=[[3, 0]], threshold=-1e9)
+    res = group_motion_compensation(**low, high_pos=[[1, 0]], high_vel=[[3, 0.01]], high_prev_vel=[[3, 0]], threshold=-1e9)
     assert 0 < res.similarity[0, 0] < np.inf and res.has_neighbour[0]
 
 
 def test_standing_tracks_are_alike_and_standing_vs_moving_are_not():
     # low standing (speed 0.1 < 0.5); high 0 standing (0.2), high 1 moving (3, 0)
     low = _low([0, 0], [0.1, 0], 10, [0, 0], [0.1, 0])
-    res = GMCS(
+    res = group_motion_compensation(
         **low, high_pos=[[5, 0], [5, 0]], high_vel=[[0, 0.2], [3, 0]], high_prev_vel=[[0, 0.2], [3, 0]],
         threshold=0.5, min_speed=0.5,
     )
@@ -105,7 +105,7 @@ def test_exact_zero_velocity_with_min_speed_zero():
 def test_coincident_centres_are_floored_not_infinite():
     # D_sim = 0 -> floored at min_distance = 0.01 -> S = 1/(0.01 * 1) = 100; the co-located neighbour dominates
     low = _low([0, 0], [1, 0], 10, [-1, 0], [1, 0])
-    res = GMCS(
+    res = group_motion_compensation(
         **low, high_pos=[[0, 0], [10, 0]], high_vel=[[2, 0], [1, 0]], high_prev_vel=[[1, 0], [1, 0]],
         threshold=0.5, min_distance=0.01,
     )
@@ -117,12 +117,12 @@ def test_coincident_centres_are_floored_not_infinite():
 
 def test_no_matched_tracks_and_no_low_tracks():
     low = _low([[0, 0], [5, 5]], [[1, 0], [1, 0]], [10, 10], [[0, 0], [5, 5]], [[1, 0], [1, 0]])
-    res = GMCS(**low, high_pos=np.zeros((0, 2)), high_vel=np.zeros((0, 2)), high_prev_vel=np.zeros((0, 2)))
+    res = group_motion_compensation(**low, high_pos=np.zeros((0, 2)), high_vel=np.zeros((0, 2)), high_prev_vel=np.zeros((0, 2)))
     assert res.centres.shape == (2, 2) and np.all(np.isnan(res.centres))
     assert res.similarity.shape == (2, 0) and res.neighbours.shape == (2, 0)
     assert not res.has_neighbour.any()
     z = np.zeros((0, 2))
-    res = GMCS(z, z, np.zeros(0), z, z, [[0, 0]], [[1, 0]], [[1, 0]])
+    res = group_motion_compensation(z, z, np.zeros(0), z, z, [[0, 0]], [[1, 0]], [[1, 0]])
     assert res.centres.shape == (0, 2) and res.similarity.shape == (0, 1)
 
 
@@ -143,7 +143,7 @@ def test_bad_input_names_the_argument(change, word):
     kw = dict(**_low([0, 0], [1, 0], 10, [0, 0], [1, 0]), high_pos=[[1, 0]], high_vel=[[1, 0]], high_prev_vel=[[1, 0]])
     kw.update(change)
     with pytest.raises(ValueError, match=word):
-        GMCS(**kw)
+        group_motion_compensation(**kw)
 
 
 def _reference(low_pos, low_vel, low_width, low_prev_pos, low_prev_vel, high_pos, high_vel, high_prev_vel,
@@ -189,8 +189,19 @@ def test_vectorised_matches_scalar_reference_on_random_scenes():
         )
         args["low_vel"][rng.random(n) < 0.2] = 0.0  # some standing tracks
         kw = dict(threshold=0.3, min_speed=0.5, min_distance=0.01)
-        res = GMCS(**args, **kw)
+        res = group_motion_compensation(**args, **kw)
         S, centres = _reference(**args, **kw)
         np.testing.assert_allclose(res.similarity, S, rtol=1e-12)
         np.testing.assert_allclose(res.centres, centres, rtol=1e-12, atol=1e-9)
         np.testing.assert_array_equal(res.has_neighbour, ~np.isnan(centres[:, 0]))
+
+
+def test_gmcs_is_a_deprecated_alias():
+    low = dict(low_pos=[[0.0, 0.0]], low_vel=[[1.0, 0.0]], low_width=[10.0], low_prev_pos=[[-1.0, 0.0]],
+               low_prev_vel=[[1.0, 0.0]])
+    kw = dict(high_pos=[[5.0, 0.0]], high_vel=[[2.0, 0.0]], high_prev_vel=[[1.0, 0.0]], threshold=0.5)
+    with pytest.warns(DeprecationWarning, match="group_motion_compensation"):
+        old = GMCS(**low, **kw)
+    new = group_motion_compensation(**low, **kw)
+    for a, b in zip(old, new):
+        np.testing.assert_array_equal(a, b)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.social.gmcs import GMCS
+from socialtrack_plugins.social.gmcs import group_motion_compensation
 from socialtrack_plugins.social.handler import LowQualityHandler, box_geometry
 
 from socialtrack_plugins.motion import VACKF
@@ -227,7 +227,8 @@ def test_gmcs_off_sends_neighboured_tracks_to_stmp_and_both_off_does_nothing():
 
 @pytest.mark.parametrize("anchor", ["history", "prediction"])
 def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
-    # the handler's GMCS centres equal GMCS() fed by hand: from the recorded previous frame ("history") or from
+    # the handler's GMCS centres equal group_motion_compensation() fed by hand: from the recorded previous frame
+    # ("history") or from
     # the current prediction ("prediction": prev_pos := T_p - T_v, prev_vel := T_v)
     rng = np.random.default_rng(3)
     kf = make_kf()
@@ -247,7 +248,8 @@ def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
     _, _, hpv = box_geometry(np.stack(prev[12:]), "xyah")
     if anchor == "prediction":
         pp, pv = lp - lv, lv
-    ref = GMCS(lp, lv, lsz[:, 0], pp, pv, hp, hv, hpv, threshold=0.3, min_speed=0.5, min_distance=0.01)
+    ref = group_motion_compensation(lp, lv, lsz[:, 0], pp, pv, hp, hv, hpv, threshold=0.3, min_speed=0.5,
+                                    min_distance=0.01)
     res = handler.step(low, high, 4)
     np.testing.assert_array_equal(res.gmcs_ids, np.flatnonzero(ref.has_neighbour))
     np.testing.assert_allclose(res.gmcs_centres, ref.centres[ref.has_neighbour], rtol=1e-12)
