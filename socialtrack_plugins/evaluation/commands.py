@@ -18,8 +18,9 @@ from .cli_args import REPO_ROOT, RESULTS, _csv, _load  # noqa: F401  (shared wit
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--host", choices=("boxmot", "ultralytics"), default="boxmot",
-                   help="host implementation of ByteTrack / BoT-SORT (default: boxmot 25)")
+    p.add_argument("--host", choices=("boxmot", "ultralytics", "trackers"), default="boxmot",
+                   help="host implementation of ByteTrack / BoT-SORT (default: boxmot 25; trackers: roboflow "
+                        "trackers 2.6, settings mapped as in adapters.trackers.PROTOCOL_MAPPING)")
     p.add_argument("--trackers", default=None,
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,

@@ -24,6 +24,10 @@ Host-forced differences from the official protocols (all written into the result
 * The official trackers compute IoU with the "+1 pixel" convention (cython_bbox); boxmot and ultralytics do not
   (host option ``iou="official"`` on boxmot).
 * Official BoT-SORT also outputs not-yet-activated tracks; boxmot and ultralytics output activated tracks only.
+* roboflow ``trackers`` (``--host trackers``): settings mapped as in ``adapters.trackers.PROTOCOL_MAPPING`` (no score
+  fusion and one IoU threshold for both stages in its ByteTrack; output = the matched detection boxes); the runner
+  drops detections at or below the low threshold (its ByteTrack has no low floor) and passes a 1x1 dummy image so
+  that BoTSORTTracker runs its camera-motion step with :class:`FileCMC`.
 """
 from __future__ import annotations
 
@@ -40,7 +44,7 @@ from socialtrack_plugins.motion.cmc import warp_tracks
 
 from .datasets import SequenceData
 
-HOSTS = ("boxmot", "ultralytics")
+HOSTS = ("boxmot", "ultralytics", "trackers")
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,7 @@ class Emulation:
     def host_options(self, host: str, protocol: Protocol, warps=None) -> dict:
         """The adapter host options (``patch(..., **options)`` / ``apply_protocol(tracker, **options)``) that
         realise this emulation for ``host`` under ``protocol``; ``warps``: the camera-motion source, if any."""
-        if host == "ultralytics":
+        if host in ("ultralytics", "trackers"):
             return {} if warps is None else {"camera_motion": warps}
         if protocol.name == "bytetrack":
             opts = {"new_track_thresh": protocol.new_track_thresh} if self.new_tracks == "official" else {}
@@ -168,11 +172,27 @@ def _ultralytics_tracker(protocol: Protocol, seq: SequenceData):
     raise ValueError(f"unknown protocol {protocol.name!r}")
 
 
+def _trackers_tracker(protocol: Protocol, seq: SequenceData):
+    """roboflow ``trackers`` with the protocol mapped as in ``adapters.trackers.PROTOCOL_MAPPING``."""
+    from socialtrack_plugins.adapters.trackers import protocol_host_kwargs
+
+    kwargs = protocol_host_kwargs(protocol, seq.name)
+    if protocol.name == "bytetrack":
+        from trackers import ByteTrackTracker
+
+        return ByteTrackTracker(**kwargs)
+    from trackers import BoTSORTTracker
+
+    return BoTSORTTracker(**kwargs)
+
+
 def _adapter(host: str):
     if host == "boxmot":
         from socialtrack_plugins.adapters import boxmot as adapter
     elif host == "ultralytics":
         from socialtrack_plugins.adapters import ultralytics as adapter
+    elif host == "trackers":
+        from socialtrack_plugins.adapters import trackers as adapter
     else:
         raise ValueError(f"unknown host {host!r}; known: {HOSTS}")
     return adapter
@@ -186,7 +206,7 @@ class TrackerRunner:
         emulation = emulation or Emulation()
         if host not in HOSTS:
             raise ValueError(f"unknown host {host!r}; known: {HOSTS}")
-        if host == "ultralytics" and emulation.iou == "official":
+        if host in ("ultralytics", "trackers") and emulation.iou == "official":
             raise ValueError("iou='official' (+1 pixel IoU) is only emulated on the boxmot host")
         self.emulation = emulation
         self.host = host
@@ -195,6 +215,8 @@ class TrackerRunner:
         self.row = row
         if host == "boxmot":
             tracker = _boxmot_tracker(protocol, seq)
+        elif host == "trackers":
+            tracker = _trackers_tracker(protocol, seq)
         else:
             tracker = _ultralytics_tracker(protocol, seq)
         self.cmc = None
@@ -260,6 +282,8 @@ class TrackerRunner:
             t0 = time.perf_counter()
             out = self.tracker.update(d, None)
             self.elapsed += time.perf_counter() - t0
+        elif self.host == "trackers":
+            out = self._step_trackers(dets)
         else:
             from ultralytics.engine.results import Boxes
 
@@ -276,6 +300,27 @@ class TrackerRunner:
                 out = np.concatenate([out, extra])
         tlwh = np.column_stack([out[:, 0], out[:, 1], out[:, 2] - out[:, 0], out[:, 3] - out[:, 1]])
         return tlwh, out[:, 4].astype(np.int64), out[:, 5]
+
+    def _step_trackers(self, dets: np.ndarray) -> np.ndarray:
+        """roboflow ``trackers``: supervision ``Detections`` in (scores <= the protocol's low threshold dropped: the
+        host ByteTrack has no low floor), the confirmed rows out as ``[x1, y1, x2, y2, id (1-based), score, cls,
+        -1]`` (the host returns the matched detection boxes, ``tracker_id`` -1 for the rest)."""
+        import supervision as sv
+
+        d = np.asarray(dets, dtype=np.float32).reshape(-1, 6)
+        d = d[d[:, 4] > self.protocol.track_low_thresh]
+        det = sv.Detections(xyxy=d[:, :4], confidence=d[:, 4], class_id=d[:, 5].astype(int))
+        img = self._dummy_img if self.cmc is not None else None
+        t0 = time.perf_counter()
+        res = self.tracker.update(det, img)
+        self.elapsed += time.perf_counter() - t0
+        ids = np.asarray(res.tracker_id, dtype=np.int64)
+        keep = ids >= 0
+        if not keep.any():
+            return np.zeros((0, 8))
+        conf = res.confidence[keep] if res.confidence is not None else np.ones(int(keep.sum()))
+        return np.column_stack([res.xyxy[keep], ids[keep] + 1, conf, np.zeros(int(keep.sum())),
+                                -np.ones(int(keep.sum()))]).astype(np.float64)
 
     def stats(self) -> dict | None:
         st = getattr(self.tracker, "socialtrack", None)

@@ -34,6 +34,18 @@ HOST_NOTES = {
         "(FileCMC, with a 1x1 dummy image because BOTSORT only runs GMC when an image is passed).",
         "No +1-pixel IoU; outputs activated tracks only.",
     ],
+    "trackers": [
+        "roboflow trackers 2.6: the official settings map as in `adapters.trackers.PROTOCOL_MAPPING` "
+        "(first stage `score >= 0.6`, new tracks at `>= 0.7`, `minimum_consecutive_frames=2`, the per-sequence "
+        "`lost_track_buffer`; the runner drops detections with score <= 0.1, ByteTrackTracker having no low floor).",
+        "ByteTrackTracker cannot match: no score fusion in the first association (IoU >= 1 - 0.9 = 0.1 instead of "
+        "IoU * score >= 0.1), one IoU threshold (0.1) for both stages (official second stage: IoU >= 0.5), lost "
+        "tracks in the second stage, no separate unconfirmed stage, no first-frame activation; its filter runs on "
+        "corners with constant noise (R = 0.1 I, Q = 0.01 I), not ByteTrack's scale-aware xyah noise.",
+        "BoTSORTTracker matches the official thresholds (fused 0.2, second 0.5, unconfirmed 0.3); its camera motion "
+        "(the same GMC files, FileCMC with a 1x1 dummy image) moves the box centre and velocity only, not the sizes.",
+        "Both output the matched *detection* boxes (not the Kalman state) of confirmed tracks; no +1-pixel IoU.",
+    ],
 }
 
 

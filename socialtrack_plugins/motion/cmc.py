@@ -10,7 +10,9 @@ Two formulas:
 :func:`camera_motion` — BoT-SORT's linear map (``STrack.multi_gmc`` of the official BoT-SORT)
     ``M = kron(I_4, R)`` on the 8 host states, ``t`` added to the centre:
     ``mean <- M mean + [t, 0...]``, ``P <- M P M^T``. ``sizes="abs"`` uses ``|R|`` for the (w, h) and (vw, vh)
-    blocks (ultralytics' variant). 9 states: ``acc`` is a speed change along the heading ``u`` (unit centre
+    blocks (ultralytics' variant); ``sizes="keep"`` leaves them unchanged (roboflow ``trackers``'
+    ``CMC.apply_batch`` for its centre-width-height state: only the centre and its velocity follow the warp).
+    9 states: ``acc`` is a speed change along the heading ``u`` (unit centre
     velocity), so it is scaled by ``c = |R u|`` (``sqrt|det R|`` for a standing track; ``c = 1`` for a rotation)
     and the 9-state covariance is symmetrised. 8 states: the official formula exactly (no symmetrisation).
 
@@ -72,8 +74,8 @@ def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rota
         raise ValueError(f"warp must be a 2x3 affine matrix; got shape {W.shape}")
     if not (np.isfinite(W).all() and np.isfinite(means).all() and np.isfinite(covs).all()):
         raise ValueError("warp, means or covariances contain NaN or inf")
-    if sizes not in ("rotate", "abs"):
-        raise ValueError(f"sizes must be 'rotate' or 'abs'; got {sizes!r}")
+    if sizes not in ("rotate", "abs", "keep"):
+        raise ValueError(f"sizes must be 'rotate', 'abs' or 'keep'; got {sizes!r}")
     n = means.shape[0]
     if n == 0:
         return means.copy(), covs.copy()
@@ -81,6 +83,8 @@ def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rota
     M = np.kron(np.eye(4), R)
     if sizes == "abs":
         M[2:4, 2:4] = M[6:8, 6:8] = np.abs(R)
+    elif sizes == "keep":
+        M[2:4, 2:4] = M[6:8, 6:8] = np.eye(2)
     if d == 8:  # the official formula as written (BoT-SORT ``multi_gmc``): no symmetrisation
         new_means = means @ M.T
         new_means[:, :2] += t
