@@ -6,22 +6,22 @@ AGPL-3.0; this module calls ``super()`` for everything the host already does):
 =================================  ===========================================================================
 host seam (``byte_tracker.py``)    what the subclass does
 =================================  ===========================================================================
-``get_kalmanfilter()`` (:516)      returns the tracker's VACKF (paper §3.C, Eq. 1-6) — called by ``__init__``
+``get_kalmanfilter()``             returns the tracker's VACKF (paper §3.C, Eq. 1-6) — called by ``__init__``
                                    and ``reset()``, so the filter survives ``reset()``.
-``multi_predict(tracks)`` (:534)   batched ``VACKF.multi_predict`` on this tracker's pool. The host routes this
+``multi_predict(tracks)``          batched ``VACKF.multi_predict`` on this tracker's pool. The host routes this
                                    through the class attribute ``STrack.shared_kalman`` / ``BOTrack.
                                    shared_kalman``, which every tracker in the process shares; it is never
                                    touched here, so unpatched trackers keep working beside patched ones.
-``_pre_first_associate`` (:375)    BOTSORT only: the host's camera-motion step (``utils/stracks.py:145``
-                                   ``multi_gmc``) hard-codes an 8x8 transform; for 9-state means this applies
-                                   ``socialtrack_plugins.motion.camera_motion(..., sizes="abs")``, the same
+``_pre_first_associate``           BOTSORT only: the host's camera-motion step (``STrack.multi_gmc``)
+                                   hard-codes an 8x8 transform; for 9-state means this applies
+                                   ``socialtrack_plugins.motion.cmc.camera_motion(..., sizes="abs")``, the same
                                    map on the 8 host states (|R| for the extents, as the host) plus the
                                    acceleration's speed scaling; the GMCS / STMP history is warped with the
                                    same matrix (``SocialTrackState.apply_camera_motion``).
-``_post_first_association`` (:401) the paper's seam (Algorithm 1): tracks left unmatched by the first,
+``_post_first_association``       the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
                                    before the second association (``config.ordering == "before_second"``).
-``_second_association`` (:438)     with ``ordering == "after_second"`` the pseudo-update runs here instead, for
+``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
                                    the tracks the second association did not match either.
 ``update`` / ``reset``             ``update`` refuses OBB input and, after the host's update, records every live
                                    track's state for STMP's history; ``reset`` clears that history.
@@ -152,7 +152,7 @@ class _SocialMixin(SubclassPickleMixin):
         covs = np.asarray([t.covariance for t in tracks], dtype=np.float64)
         _check_state_shape(means, covs, type(self).__name__)
         lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), dtype=bool, count=len(tracks))
-        # host convention (byte_tracker.py:95-97, bot_sort.py:114-117): size velocities of tracks that are not
+        # host convention (STrack.multi_predict, BOTrack.multi_predict): size velocities of tracks that are not
         # Tracked are zeroed before predicting, so a lost box keeps its size
         means[np.ix_(lost, list(self._st_zero_on_lost))] = 0.0
         means, covs = state.kf.multi_predict(means, covs)
@@ -213,11 +213,11 @@ class _SocialBotMixin(_SocialMixin):
         if state is None or state.kf is None:
             return super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         gmc = getattr(self, "gmc", None)
-        if gmc is None or gmc.method is None or img is None:  # same conditions as the host (:379)
+        if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
             return None
         try:
             warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
-        except Exception as exc:  # the host falls back to the identity as well (:380-384)
+        except Exception as exc:  # the host falls back to the identity as well
             LOGGER.warning("GMC failed, using the identity warp: %s", exc)
             warp = np.eye(2, 3)
         state.apply_camera_motion(warp)  # GMCS / STMP history follows the same warp (no-op without a handler)

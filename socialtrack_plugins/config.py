@@ -1,17 +1,13 @@
-"""SocialTrackConfig: every threshold of the plug-ins, named once, with its unit and provenance.
+"""SocialTrackConfig: every threshold of the plug-ins, named once, with its unit, default and source.
 
-One frozen dataclass. ``SocialTrackConfig.from_yaml(path)`` / ``.to_yaml(path)`` and ``from_dict`` /
-``to_dict`` round-trip it; unknown keys raise ``ValueError`` naming the key (a typo never silently falls
-back to a default).
+One frozen dataclass, validated once in ``__post_init__`` (every other module trusts it).
+``SocialTrackConfig.preset("paper")`` is the defaults, which reproduce the paper's Tables 3/4;
+``coerce(config)`` turns a config, a preset name, a dict or a YAML path into one. ``from_yaml`` / ``to_yaml`` /
+``from_dict`` / ``to_dict`` round-trip it; unknown keys raise ``ValueError`` naming the key.
 
-How the defaults were chosen (none was tuned on the MOT17 val half unless the field says so):
-
-* ``accel_threshold`` and ``accel_decay_rate`` are the constants of Eq. 3 of the paper
-  (|a| <= 0.1 -> 0, else a * exp(-0.1 dt)).
-* Kalman noise weights (``std_weight_position`` 1/20, ``std_weight_velocity`` 1/160) are the hosts' own
-  (ByteTrack / BoT-SORT / boxmot / ultralytics), so ``adaptive=False`` reproduces the host filter exactly.
-* ``std_weight_acceleration``: see the field comment.
-* GMCS / STMP values are documented at their fields.
+Variant switches (kept readable in YAML; the defaults are the paper's): ``vackf_heading`` ("point" is biased),
+``vackf_acc_moments``, ``gmcs_anchor`` (both values gave the same figures), ``gmcs_velocity``, ``ordering``,
+``pseudo_update_covariance``, ``lowq_max_missed``. How each default was chosen, with the measurements: docs/config.md.
 """
 from __future__ import annotations
 
@@ -53,26 +49,14 @@ class SocialTrackConfig:
     std_weight_velocity: float = 1.0 / 160
     """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default."""
     std_weight_acceleration: float = 1.0 / 640
-    """Process-noise std of VACKF's acceleration state per frame step, as a fraction of the box scale along
-    the heading (h for xyah; sqrt((w u_x)^2 + (h u_y)^2) for xywh), in pixels / frame^2. Chosen on synthetic
-    targets only (never on MOT17 val): the host's velocity weight 1/160 made the one-step prediction error on
-    constant-velocity targets 13-19 % worse than the host filter (the acceleration state is extra process
-    noise there); 1/640 keeps that penalty <= 5 % for h = 25..200 px, and cuts the error on accelerating /
-    decelerating, turning targets by 5-19 % when detections are 4x more precise than the host's R assumes
-    (-4 % .. +2 % when they are exactly as noisy as R). Sweep over 1/160 .. 1/800, h = 25, 100, 200; see the
-    VACKF docstring and tests/motion/test_vackf_tracking.py. Below ~h = 20 px the acceleration noise stays
-    inside Eq. 3's dead zone and VACKF behaves as the constant-velocity filter."""
+    """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
+    (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md)."""
     vackf_heading: str = "mean"
-    """Direction the acceleration acts along within one time step: "mean" (the prior mean velocity's heading,
-    held for the step) or "point" (each cubature point's own velocity). "mean" is the default because the
-    point-wise heading is biased when the speed is not large against its uncertainty (some cubature points have
-    reversed velocity; on a straight 5 px/frame synthetic target it settled at -0.27 px/frame^2). See the VACKF
-    module docstring."""
+    """Variant. Heading the acceleration acts along within a step: "mean" (the prior mean velocity's; default) or
+    "point" (each cubature point's own; biased at low speed, docs/config.md)."""
     vackf_acc_moments: str = "cubature"
-    """How the time update treats Eq. 3's dead zone: "cubature" (the paper's 18-point rule, Eq. 4; default) or
-    "gaussian" (exact Gaussian moments through the dead zone). With host-sized noise the 18-point rule leaves
-    16 points at the mean acceleration, so the state learns only ~6 % of a true acceleration; "gaussian" learns
-    ~30 % (tests/motion/test_vackf_tracking.py). The default stays the paper's rule."""
+    """Variant. Time update of Eq. 3's dead zone: "cubature" (the paper's 18-point rule, Eq. 4; default) or
+    "gaussian" (exact Gaussian moments; docs/config.md)."""
 
     # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
     gmcs_similarity_threshold: float = 0.5
@@ -83,21 +67,14 @@ class SocialTrackConfig:
     gmcs_noise_scale: float = 2.0
     """Measurement-noise std multiplier for a GMCS pseudo-update relative to a real detection's R."""
     gmcs_min_distance: float = 0.01
-    """Floor of D_sim (Eq. 7), in units of the low track's width: keeps S = 1 / (D_sim * V_sim) finite when
-    two centres coincide (then that neighbour dominates the weighted mean of Eq. 9). A numerical guard, not a
-    tuned value: 1/100 of a box width is below any meaningful localisation accuracy."""
+    """Floor of D_sim (Eq. 7) in units of the low track's width, so S stays finite when two centres coincide.
+    A numerical guard, not tuned."""
     gmcs_anchor: str = "prediction"
-    """Where Eq. 9's own-motion term T̄_p + T̄_v comes from: "history" (the low track's centre and velocity
-    recorded in the previous frame, the literal reading) or "prediction" (T̄_p + T̄_v := the track's own
-    predicted centre T_p this frame, T̄_v := T_v). For the host's linear filter without camera motion the two are
-    identical (one predict step is exactly T̄_p + T̄_v). Default "prediction": it stays right when a host warps
-    its tracks for camera motion (BoT-SORT) and respects VACKF's motion model; on the MOT17 train-half occlusion
-    replay (benchmarks/results/gmcs_occlusion.md) the two gave the same figures to 3 decimals."""
+    """Variant. Source of Eq. 9's own-motion term: "prediction" (the track's predicted centre; default, right
+    under camera motion) or "history" (last frame's recorded centre + velocity). Same figures (docs/config.md)."""
     gmcs_velocity: str = "kalman"
-    """How a GMCS pseudo-update changes the centre velocity: "kalman" (only through the filter's gain, like
-    any position measurement; Algorithm 1's VACKF_update) or "group" (set to the group-motion velocity of
-    Eq. 9, T̄_v + the similarity-weighted change of the neighbours' velocities, pixels / frame). Default: the
-    paper's update."""
+    """Variant. Velocity after a GMCS pseudo-update: "kalman" (through the filter's gain; Algorithm 1, default) or
+    "group" (set to Eq. 9's group-motion velocity, pixels / frame)."""
 
     # ---- STMP (§3.E) ---------------------------------------------------------------------------
     stmp_weights: str = "mot17"
@@ -107,22 +84,14 @@ class SocialTrackConfig:
 
     # ---- handler -------------------------------------------------------------------------------
     ordering: str = "before_second"
-    """When pseudo-updates run: "before_second" (before the host's second, low-score association, as in
-    the paper's Algorithm 1 order) or "after_second" (only for tracks still unmatched after it)."""
+    """When pseudo-updates run: "before_second" (before the host's second association; Algorithm 1, default) or
+    "after_second" (only for tracks still unmatched after it)."""
     lowq_max_missed: int = 0
-    """GMCS / STMP treat a low-quality track only while its frames since the last real detection, counting
-    the current frame, are at most this many (1 = only in the first frame it goes unmatched). Unit: frames;
-    0 = no limit, the paper's Algorithm 1 (every track unmatched in the first association, Lost ones
-    included, every frame)."""
+    """Treat a low-quality track only while its frames since the last detection (this one included) are at most
+    this many. Unit: frames; default 0 = no limit (Algorithm 1)."""
     pseudo_update_covariance: str = "keep"
-    """Covariance after a GMCS / STMP pseudo-update: "kalman" (the Kalman posterior, shrinking like a real
-    update; Algorithm 1's VACKF_update read literally) or "keep" (the mean moves by the same Kalman gain, the
-    predicted covariance is kept). Default "keep": a pseudo-measurement is built from the track's own
-    prediction (GMCS: T^c = its one-step motion + the neighbours' velocity change; STMP: its own past centres),
-    so its error is not independent of the prior's and a Kalman covariance update would count that
-    information twice, leaving a re-found track over-confident (smaller gain on its real detection). On the
-    train-half / train-split occlusion replays (benchmarks/results/gmcs_occlusion*.md) "keep" was at least
-    as good as "kalman" on every summary figure (MOT17 IoU 0.535 vs 0.528, UAVDT 0.698 vs 0.695)."""
+    """Covariance after a GMCS / STMP pseudo-update: "keep" (the predicted covariance; default, the
+    pseudo-measurement is not independent of the prior) or "kalman" (the Kalman posterior). docs/config.md."""
 
     def __post_init__(self) -> None:
         import math

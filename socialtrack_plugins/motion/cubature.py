@@ -182,7 +182,7 @@ def cubature_measurement_update(
     ``h`` maps points ``(N, 2n, n) -> (N, 2n, k)``; ``z`` is ``(N, k)``, ``R`` ``(k, k)`` or ``(N, k, k)``.
     P_zz = cov of h(X) + R, P_xz = cross-cov of X and h(X), K = P_xz P_zz^-1, x += K (z - z_bar),
     P -= K P_zz K^T. (filterpy's CKF reuses the propagated points instead, which drops H Q H^T from P_zz;
-    see ../shared/reference/host-anatomy.md §7.)
+    see docs/vackf.md.)
     """
     mean, cov, single = _batch(mean, cov)
     z = np.asarray(z, dtype=np.float64).reshape(mean.shape[0], -1)

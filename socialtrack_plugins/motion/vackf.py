@@ -1,128 +1,35 @@
 r"""VACKF: the velocity-adaptive cubature Kalman filter of SocialTrack (paper §3.C, Eq. 3-6).
 
-A drop-in replacement for the host trackers' linear Kalman filters (boxmot ``KalmanFilterXYAH`` /
-``KalmanFilterXYWH``, ultralytics' and the official ByteTrack / BoT-SORT ``KalmanFilter``), with the same
-method names and signatures, batched over tracks.
+A drop-in replacement for the hosts' linear Kalman filters (boxmot ``KalmanFilterXYAH`` / ``KalmanFilterXYWH``,
+ultralytics' and the official ``KalmanFilter``): same method names and signatures, batched over tracks.
 
-State (9)
----------
-The host's 8 states in the host's order, then a scalar acceleration at index 8:
+State (9): the host's 8 states in the host's order, then a scalar acceleration at index 8.
+``measurement="xyah"`` (ByteTrack): ``[x, y, a, h, vx, vy, va, vh, acc]``; ``"xywh"`` (BoT-SORT):
+``[x, y, w, h, vx, vy, vw, vh, acc]``. Units: pixels (a unitless), per frame; ``acc`` in pixels / frame^2 along
+the centre velocity's heading (signed; it never turns the heading). With boxmot's ``time_unit="seconds"`` read
+"second" for "frame" (the Eq. 3 constants are converted with boxmot's ``reference_dt_s``).
 
-* ``measurement="xyah"`` (ByteTrack): ``[x, y, a, h, vx, vy, va, vh, acc]``; (x, y) box centre, a = w / h,
-  h box height.
-* ``measurement="xywh"`` (BoT-SORT): ``[x, y, w, h, vx, vy, vw, vh, acc]``.
+Transition f over a step ``dt`` (1 frame unless the host passes ``dt=``), ``tau = config.accel_threshold``,
+``lam = config.accel_decay_rate``, ``u`` the unit heading of the prior mean velocity (0 when standing)::
 
-Units (``noise_config.time_unit == "frames"``, the default): positions and sizes in pixels (a unitless),
-velocities per frame, ``acc`` in pixels / frame^2 *along the direction of the centre velocity* (a signed
-tangential acceleration: > 0 speeds the target up, < 0 slows it down; it never changes the heading).
-With boxmot's ``time_unit == "seconds"`` every "frame" above reads "second"; the Eq. 3 constants (given per
-frame in :class:`SocialTrackConfig`) are then converted with boxmot's fixed ``reference_dt_s``
-(threshold / ref^2, rate / ref).
+    a~ = 0 if |a| <= tau else a                                      (Eq. 3 dead zone)
+    phi1 = (1 - exp(-lam dt)) / lam,   phi2 = (dt - phi1) / lam       (-> dt, dt^2/2 for lam = 0)
+    (x, y) += v dt + a~ phi2 u,   v += a~ phi1 u,   sizes += size velocities * dt
+    a <- a~ exp(-lam dt)                                             (Eq. 3 decay)
 
-Motion model f (paper Eq. 3 + tangential acceleration)
-------------------------------------------------------
-For a step of length ``dt`` (1 frame unless the host passes ``dt=``), threshold ``tau``
-(``config.accel_threshold``) and decay rate ``lam`` (``config.accel_decay_rate``), applied to every
-cubature point:
+The time update is the third-degree cubature rule of Eq. 4 (18 points; closed form when the heading is the
+mean's, ``VACKF._predict_closed``). The measurement ``h(x) = x[:4]`` is linear, so Eq. 5-6 are the linear Kalman
+update. Noise: the hosts' P0, Q and R on the first 8 states (``std_weight_position`` 1/20 and
+``std_weight_velocity`` 1/160 of the box size, NSA confidence scaling, boxmot's ``KalmanNoiseConfig``); the
+acceleration adds ``Q_aa = (sigma_a r)^2`` per step and starts with std ``ACC_INIT_FACTOR sigma_a r``
+(``sigma_a = config.std_weight_acceleration``, ``r`` the box scale along the heading). ``adaptive=False`` drops
+the acceleration (b = 0, ``Q_aa = 0``): the first 8 states then reproduce the host filter.
 
-.. math::
-
-    \tilde a &= \begin{cases} 0 & |a_k| \le \tau \\ a_k & |a_k| > \tau \end{cases}
-    \qquad a(t) = \tilde a\, e^{-\lambda t},\ 0 \le t \le dt  \quad\text{(Eq. 3 in continuous form)}\\
-    u &= \bar v / \lVert \bar v \rVert,\ \bar v = (\bar v_x, \bar v_y) \text{ of the prior mean}
-         \quad (u = 0 \text{ when } \bar v = 0;\ \text{see "Heading" below})\\
-    \phi_1 &= \int_0^{dt} e^{-\lambda t} dt = (1 - e^{-\lambda dt}) / \lambda, \qquad
-    \phi_2 = \int_0^{dt}\!\!\int_0^{t} e^{-\lambda s} ds\,dt = (dt - \phi_1) / \lambda \\
-    (x, y)' &= (x, y) + v\,dt + \tilde a\,\phi_2\,u, \qquad v' = v + \tilde a\,\phi_1\,u \\
-    (s_1, s_2)' &= (s_1, s_2) + (\dot s_1, \dot s_2)\,dt \quad (s = (a, h) \text{ or } (w, h):
-                 \text{constant velocity, acceleration acts on the centre only}) \\
-    a_{k+1} &= \tilde a\, e^{-\lambda\,dt} \qquad \text{(paper Eq. 3: } |a_k| \le \tau \to 0,
-               \text{ else } a_k e^{-\lambda \Delta t})
-
-(``phi_1 -> dt``, ``phi_2 -> dt^2 / 2`` for ``lam = 0``.) The heading is kept as long as a deceleration
-does not exceed the current speed within one step; beyond that the point moves back along the same line.
-``f`` is nonlinear through the dead zone and decay of Eq. 3 (and, with ``heading="point"``, through
-``u = v / |v|`` of every point), so the time update is the cubature rule of Eq. 4
-(:mod:`socialtrack_plugins.motion.cubature`, 2n = 18 points).
-
-Heading. ``heading="mean"`` (default) takes ``u`` from the prior mean velocity and holds it fixed for the
-step; ``heading="point"`` evaluates ``u = v_i / |v_i|`` at every cubature point. The point-wise form is
-biased whenever the velocity spread is comparable to the speed: the CKF points sit at ``+-3 sigma`` (n = 9),
-so some points have a *reversed* velocity, and with the positive velocity-acceleration correlation that the
-updates build up, a negative acceleration at a reversed point pushes *forward*. Measured: on a straight
-5 px/frame constant-velocity target (h = 100, exact measurements, tau = lam = 0) the point-wise filter
-settles at acc = -0.27 px/frame^2; on the constant-velocity target of tests/motion/test_vackf_tracking.py
-(h = 100) its one-step prediction error was 1.30x (sigma_a = 1/320) / 1.08x (1/640) the constant-velocity
-filter's, against 1.09x / 1.04x with ``heading="mean"`` (development sweep, not a test). The mean heading
-drops the term ``(acc / |v|) d u`` of the Jacobian, as an EKF evaluated at the mean would.
-
-Evaluation. With the mean heading, ``f(x) = A x + b g(acc)`` (A constant velocity with a zero acceleration
-row and column, b = [phi_2 u, 0, 0, phi_1 u, 0, 0, e^(-lam dt)], g the dead zone), and with the square root
-of :meth:`VACKF.square_root` the 18-point rule has a closed form (:meth:`VACKF._predict_closed`, O(n^2) per
-track, no Cholesky); :meth:`VACKF._predict_points` evaluates the 18 points literally and the tests check
-that both agree to rounding. ``heading="point"`` always uses the literal points.
-
-The box measurement ``h(x) = H x = x[:4]`` is linear, and for it Eq. 5-6 with points drawn from the
-predicted mean and covariance are *exactly* the linear Kalman update, which is what :meth:`VACKF.update`
-computes (``cubature_measurement_update`` is the general version; the tests check they agree).
-
-How the acceleration is learned
--------------------------------
-``acc`` is never measured. After a prediction the cubature rule gives it a cross-covariance with the centre
-position (``~ phi_2 u P_aa``) and velocity (``~ phi_1 u P_aa``) wherever the points of ``acc`` lie outside
-the dead zone, and the measurement update corrects it through that cross-covariance (a persistent speed-up
-shows up as a position innovation along ``u``). Inside the dead zone the points map to 0 and the
-acceleration forgets what it knew, which is the paper's "constant-velocity mode".
-
-What the acceleration actually learns (measured, tests/motion/test_vackf_tracking.py): with the host's
-loose noise (position Q = (h/20)^2 per frame) one update moves ``acc`` by far less than the 0.1 px/frame^2
-threshold. The 18-point rule puts 16 of its points at the mean acceleration and 2 at ``+-3 sigma_a``, so
-Eq. 3's dead zone maps the mean to ~0 at every prediction even when most of the Gaussian's mass lies outside
-the zone: on a target accelerating at 0.3 px/frame^2 (h = 100) the filter holds only ~0.017 (6 %). It still
-predicts 15 % better than the constant-velocity filter there, mostly because the acceleration's spread adds
-velocity uncertainty along the heading. ``acc_moments="gaussian"`` replaces the rule's three-node
-quadrature of the one non-polynomial term ``g(acc)`` by its exact Gaussian moments
-(:func:`_dead_zone_moments`; everything else is unchanged and still exact); it then holds ~0.09 (30 %),
-predicts 19 % better on that target and is equally (4.6 %) worse on a constant-velocity one, but for boxes
-below ~40 px (sigma_a well inside the dead zone) it falls back to the constant-velocity filter. The default
-stays the paper's cubature rule (Eq. 4).
-
-Noise
------
-The first 8 states use the host noise exactly (boxmot / ultralytics / official): P0, Q and R with
-``sigma_p = 1/20``, ``sigma_v = 1/160`` scaled by ``h`` (xyah; the aspect entries are the constants 1e-2,
-1e-5, 1e-1) or by ``w`` and ``h`` (xywh), NSA confidence scaling ``std * (1 - confidence)`` of R (boxmot's
-convention), boxmot's ``KalmanNoiseConfig`` multipliers, and, with ``dt``, boxmot's continuous-noise
-integration ``Q(dt) = dt L + dt^2/2 (A L + L A^T) + dt^3/3 A L A^T``, ``F = I + dt A``. The size entries
-(a, h) / (w, h) of the mean are clamped at >= 1e-4 after every step, as boxmot does.
-
-The acceleration adds (``sigma_a = config.std_weight_acceleration``, default 1/640, provenance in
-:class:`SocialTrackConfig`):
-
-* process noise ``Q_aa = (sigma_a * r)^2`` per frame step (``* dt`` with an explicit ``dt``: a random walk
-  of the acceleration, entering the acceleration state only, after Eq. 3's decay). ``r`` is the box scale
-  *along the heading*: ``h`` for xyah, ``sqrt((w u_x)^2 + (h u_y)^2)`` for xywh (``sqrt((w^2+h^2)/2)`` when
-  the box stands still), so one step of acceleration noise moves the velocity by as much as the host's own
-  velocity noise along the heading. ``noise_config.process_velocity_scale`` applies to it (boxmot counts all
-  derivative states as "velocity").
-* initial std ``ACC_INIT_FACTOR * sigma_a * r`` (= one step of process noise): a new track starts as a
-  constant-velocity track and earns an acceleration from the data.
-
-Constant noise (``fixed_noise=(p0, q, r)``): P0, Q and R of the 8 host states are the given diagonals,
-whatever the box size; the acceleration keeps its own noise above (``sigma_a * r``, the state is VACKF's, not
-the host's). Used for roboflow ``trackers``' ``ByteTrackTracker``, whose filter runs
-on corners ``[x1, y1, x2, y2]`` with R = 0.1 I, Q = 0.01 I and P0 = I: the change of coordinates
-``T: (x1, y1, x2, y2) -> (cx, cy, w, h)`` is linear and commutes with the constant-velocity transition, so that
-filter *is* the xywh filter with ``T R T^T`` = diag(0.05, 0.05, 0.2, 0.2) and ``T Q T^T``, ``T P0 T^T`` alike
-(the adapter's ``TRACKERS_BYTETRACK_NOISE``; tests/motion/test_vackf_trackers_equivalence.py checks it against the
-host's own estimator).
-
-``adaptive=False`` drops the acceleration from f (A keeps it constant, b = 0) and sets ``Q_aa = 0``; the
-cubature rule is exact for this linear f, and the first 8 states then reproduce the host filter (the tests
-check every method against boxmot and ultralytics to 1e-8, through both the closed form and the literal
-18 points).
-
-The instance is hashable by identity (boxmot groups tracks by their filter object).
+API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=None)``; ``initiate(z)``,
+``predict(mean, cov, dt=None)``, ``multi_predict(means, covs, dt=None)``, ``project(mean, cov, confidence)``,
+``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
+(the GMCS / STMP pseudo-update), ``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by
+filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
 """
 from __future__ import annotations
 
@@ -203,9 +110,6 @@ class VACKF:
     std_weight_position, std_weight_velocity, heading, acc_moments : deprecated overrides of the config fields
         ``std_weight_position``, ``std_weight_velocity``, ``vackf_heading``, ``vackf_acc_moments``; pass
         ``config=SocialTrackConfig(...)`` instead.
-    fixed_noise : ``None`` (the scale-aware host noise) or ``(initial, process, measurement)``: constant
-        variances of the 8 host states (P0, Q per frame) and of the 4 measured ones (R) in this face's
-        coordinates, for hosts whose filter does not scale its noise with the box (module docstring, "Noise").
     """
 
     ndim = 4
@@ -225,7 +129,6 @@ class VACKF:
         std_weight_velocity: float | None = None,
         heading: str | None = None,
         acc_moments: str | None = None,
-        fixed_noise: Any = None,
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
@@ -278,12 +181,6 @@ class VACKF:
             self._qc_h = np.array([0, sp2, 0, sp2, 0, sv2, 0, sv2, 0.0])
             self._qc_0 = np.zeros(9)
         self._diag9 = np.arange(9)
-        self.fixed_noise = None if fixed_noise is None else _check_fixed_noise(fixed_noise)
-        if self.fixed_noise is not None:
-            p0, q, r = self.fixed_noise
-            self._fixed_q9 = np.append(q, 0.0)  # + the acceleration's (sigma_a r)^2 when adaptive
-            self._fixed_p0 = p0
-            self._fixed_r = r
 
     # identity hash / equality (boxmot groups tracks by their filter object)
     __hash__ = object.__hash__
@@ -374,11 +271,6 @@ class VACKF:
 
     def _base_process_var(self, means: np.ndarray) -> np.ndarray:
         """Unscaled per-frame process variances (N, 9) of the host (+ acceleration)."""
-        if self.fixed_noise is not None:
-            q = np.tile(self._fixed_q9, (means.shape[0], 1))
-            if self.adaptive:
-                q[:, 8] = (self._std_weight_acceleration * self._acc_scale(means)) ** 2
-            return q
         if self._xyah:  # (the acceleration's h^2 coefficient is in _qc_h when adaptive)
             h2 = means[:, 3] * means[:, 3]
             q = h2[:, None] * self._qc_h
@@ -398,9 +290,7 @@ class VACKF:
         sx, sy = self._scales(means)
         sp = self._std_weight_position
         r = np.empty((means.shape[0], 4))
-        if self.fixed_noise is not None:
-            r[:] = self._fixed_r
-        elif self._xyah:
+        if self._xyah:
             r[:, 0] = r[:, 1] = r[:, 3] = (sp * sy) ** 2
             r[:, 2] = _XYAH_MEAS_CONST**2
         else:
@@ -592,9 +482,7 @@ class VACKF:
         mean[:4] = z
         np.maximum(mean[2:4], MIN_SIZE, out=mean[2:4])
         sp, sv = self._std_weight_position, self._std_weight_velocity
-        if self.fixed_noise is not None:
-            std = []
-        elif self._xyah:
+        if self._xyah:
             h = z[3]
             std = [2 * sp * h, 2 * sp * h, _XYAH_POS_CONST, 2 * sp * h,
                    10 * sv * h, 10 * sv * h, _XYAH_VEL_CONST, 10 * sv * h]
@@ -603,8 +491,6 @@ class VACKF:
             std = [2 * sp * w, 2 * sp * h, 2 * sp * w, 2 * sp * h,
                    10 * sv * w, 10 * sv * h, 10 * sv * w, 10 * sv * h]
         acc_std = ACC_INIT_FACTOR * self._std_weight_acceleration * float(self._acc_scale(mean[None])[0])
-        if self.fixed_noise is not None:
-            return mean, np.diag(np.append(self._fixed_p0, acc_std**2) * self._p0)
         var = np.square(np.array(std + [acc_std])) * self._p0
         return mean, np.diag(var)
 
@@ -658,9 +544,7 @@ class VACKF:
             f = (1.0 - c) ** 2 * self._r_scale
         sp = self._std_weight_position
         S = cov[:4, :4].copy()
-        if self.fixed_noise is not None:
-            S[range(4), range(4)] += self._fixed_r * f
-        elif self._xyah:
+        if self._xyah:
             rp = (sp * h) ** 2 * f
             S[0, 0] += rp
             S[1, 1] += rp
@@ -778,18 +662,6 @@ class VACKF:
         L = robust_cholesky(S)
         y = np.linalg.solve(L, d.T)  # (LAPACK gesv; scipy's solve_triangular stalls under a loaded BLAS pool)
         return np.sum(y * y, axis=0)
-
-
-def _check_fixed_noise(fixed: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(initial (8,), process (8,), measurement (4,))`` finite positive variances, as float arrays."""
-    try:
-        p0, q, r = (np.asarray(x, dtype=np.float64) for x in fixed)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"fixed_noise must be (initial (8,), process (8,), measurement (4,)) variances: {exc}") from exc
-    for name, x, n in (("initial", p0, 8), ("process", q, 8), ("measurement", r, 4)):
-        if x.shape != (n,) or not np.isfinite(x).all() or not (x > 0).all():
-            raise ValueError(f"fixed_noise {name} must be {n} finite variances > 0; got {x!r}")
-    return p0, q, r
 
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
