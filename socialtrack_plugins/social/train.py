@@ -15,21 +15,14 @@ target); MSE loss (Eq. 10), Adam with initial learning rate 0.01, cosine anneali
   epoch (the weights written are those after the last epoch).
 * cosine annealing steps once per epoch (``CosineAnnealingLR(T_max=epochs)``, eta_min 0).
 
-Our additions and deviations (each recorded in the card; figures from the MOT17 val half, 18-frame windows,
-mean centre error; the shipped runs' own figures are in benchmarks/results/stmp.md):
+Our additions and deviations (each recorded in the card; why each was chosen, with the measurements and
+training times: docs/stmp.md):
 
-* ``--augment mirror`` (default): a random half of every batch is mirrored left-right. Without it the MOT17 model
-  overfitted (final train / held-out loss 0.00016 / 0.00027, vs 0.00023 / 0.00024 with it) and was ~3 % worse at 1
-  and 10 steps (1.070 vs 1.037 px 1-step on 9-frame windows; 12.48 vs 12.09 px at 10 steps).
-* residual output (``--no-residual`` turns it off): see ``stmp.py``; ~no effect (12.27 vs 12.09 px at 10 steps).
-* the paper gives no batch size: 256 for MOT17 (50k windows, ~200 steps / epoch; 100 epochs took 199 s on the 2-core
-  machine at load ~5, 938 s at load ~9). Batch 1024 plus ``--window-stride 4`` (every 4th window of a track; the
-  windows of a track overlap by 8 of 9 frames) for UAVDT: its 411k windows need ~15 min at batch 256 on an idle
-  core (22 us per window per epoch, measured), and a first attempt at batch 1024 with every window ran at 32 s per
-  epoch (~54 min) at the machine's load of ~8; with stride 4 the shipped run took 23 min (load ~9). On MOT17 the same reduction
-  (stride 4, batch 1024) gave 1.035 vs 1.037 px at 1 step and 12.78 vs 12.09 px (+6 %) at 10 steps.
-* ``--loss euclidean`` (not the default): mean Euclidean error instead of Eq. 10's MSE, for the robustness study in
-  benchmarks/results/stmp.md; MSE is dominated by rare large jumps of the ground truth.
+* ``--augment mirror`` (default): a random half of every batch is mirrored left-right.
+* residual output (``--no-residual`` turns it off): see ``stmp.py``.
+* batch size (the paper gives none): 256 for MOT17; 1024 plus ``--window-stride 4`` (every 4th window of a track)
+  for UAVDT.
+* ``--loss euclidean`` (not the default): mean Euclidean error instead of Eq. 10's MSE.
 
 Writes ``--out`` (a ``.pt``, loadable with ``torch.load(weights_only=True)``) and the model card next to it (same
 path, ``.json``): data, split, windows, epochs, final train and validation loss, sha256, date, command.
