@@ -518,8 +518,12 @@ def is_patched(tracker: Any) -> bool:
 
 
 def _install_cmc(tracker: Any, cmc: Any) -> None:
+    """``tracker.cmc = cmc`` (under the 9-state wrapper when the tracker runs VACKF) and ``enable_cmc = True``."""
+    state = get_state(tracker)
     if isinstance(tracker.__dict__.get("cmc"), _CMCSeam):
         tracker.cmc.inner = cmc
+    elif state is not None and state.kf is not None:
+        tracker.cmc = _CMCSeam(cmc, tracker)
     else:
         tracker.cmc = cmc
     tracker.enable_cmc = True

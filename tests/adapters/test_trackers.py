@@ -153,6 +153,12 @@ def test_botsort_camera_motion_reaches_patched_tracks():
     t = _make("botsort", seq, adaptive=False, vackf=False, gmcs=False, stmp=False)
     assert isinstance(t.cmc, ad._CMCSeam) and isinstance(t.cmc.inner, ad.FileCMC)
     assert t.cmc.estimate(IMG) is None and t.cmc.inner.index == 1
+    # installed after patch: wrapped as well, and the same output as installing it before
+    late = ad.patch(BoTSORTTracker(**ad.official_host_kwargs("botsort", seq)), vackf=False, gmcs=False, stmp=False,
+                    adaptive=False)
+    ad.apply_protocol(late, camera_motion=_seq(seq).warps)
+    assert isinstance(late.cmc, ad._CMCSeam)
+    _assert_same(with_cmc, _run(late, frames))
 
 
 @pytest.mark.parametrize("host", HOSTS)
