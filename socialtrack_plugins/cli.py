@@ -14,6 +14,7 @@ from typing import Sequence
 # missing dependency raises
 _COMMAND_MODULES = (
     "socialtrack_plugins.evaluation.commands",  # ablation, speed
+    "socialtrack_plugins.evaluation.tune_command",  # tune
     "socialtrack_plugins.social.train",  # train-stmp
     "socialtrack_plugins.detector.commands",  # detector train / export
 )
@@ -22,7 +23,7 @@ _COMMAND_MODULES = (
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="socialtrack",
-        description="SocialTrack plug-ins: MOT17 ablation, speed benchmark, STMP training, SOFEPNet detector.",
+        description="SocialTrack plug-ins: MOT17 ablation, speed benchmark, tuning, STMP training, SOFEPNet detector.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _COMMAND_MODULES:

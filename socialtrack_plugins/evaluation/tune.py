@@ -547,16 +547,20 @@ def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
         fig.savefig(paths["history"], dpi=110)
         plt.close(fig)
     try:
+        import warnings
+
         import optuna
 
-        imp = optuna.importance.get_param_importances(study)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "some regimes have less than 2 trials" on short studies
+            imp = optuna.importance.get_param_importances(study)
     except Exception:  # noqa: BLE001 - needs >= 2 complete trials with varied parameters
         imp = {}
     if imp:
         fig, ax = plt.subplots(figsize=(6, 0.4 * len(imp) + 1.2))
         names = list(imp)[::-1]
         ax.barh(names, [imp[n] for n in names])
-        ax.set_xlabel("importance (fANOVA)")
+        ax.set_xlabel("importance (Optuna get_param_importances)")
         ax.set_title(f"{result.study_name}: parameter importances")
         fig.tight_layout()
         paths["importances"] = out_dir / "importances.png"

@@ -1,0 +1,193 @@
+"""The ``socialtrack tune`` sub-command: arguments, datasets, run folder, outputs (the study loop is :mod:`.tune`).
+
+Datasets (``--dataset``, repeatable; the objective is their mean):
+
+* ``mot17``: the bundled MOT17 half of ``--split`` (YOLOX-X ablation detections, BoT-SORT camera-motion files).
+* ``uavdt``: the bundled UAVDT subset with simulated detections (train split for ``train-half``, test for
+  ``val-half``), the paper's UAVDT protocol, the UAVDT STMP weights.
+* ``dancetrack``: the bundled DanceTrack train subset with simulated detections (preset "dancetrack"), no camera
+  motion; refused with ``--split val-half`` (the bundle has no DanceTrack validation data).
+* ``mot``: any MOTChallenge folder (``--data ROOT``; ``--dets``, ``--gmc``, ``--simulate-dets``), taken as it is:
+  which split it is, is the user's statement (``--split``).
+
+``--split train-half`` (the default) selects every dataset's training data; ``--split val-half`` is refused unless
+``--allow-val`` is given, and then every output says "tuned on the val half".
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+from .cli_args import _csv
+
+DATASETS = ("mot17", "uavdt", "dancetrack", "mot")
+SPLITS = ("train-half", "val-half")
+
+
+def register(subparsers) -> None:
+    t = subparsers.add_parser(
+        "tune", help="choose SocialTrackConfig values on training data with Optuna (TPE)",
+        description="Tune SocialTrackConfig fields on training data (Optuna TPE); writes DIR/best.yaml, tune.md, plots.")
+    t.add_argument("--dataset", action="append", choices=DATASETS, default=None,
+                   help="dataset(s) of the objective (repeat for several; their mean is optimised; default mot17)")
+    t.add_argument("--split", choices=SPLITS, default="train-half",
+                   help="train-half: every dataset's training data (default); val-half needs --allow-val")
+    t.add_argument("--allow-val", action="store_true", help="allow --split val-half (outputs are stamped so)")
+    t.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack")
+    t.add_argument("--host", choices=("boxmot", "ultralytics"), default="boxmot")
+    t.add_argument("--trials", type=int, default=20, help="trials to add to the study (default 20)")
+    t.add_argument("--storage", default=None,
+                   help="Optuna storage: an SQLAlchemy URL (sqlite:///study.db, postgresql://...) or journal:PATH "
+                        "(default: sqlite file DIR/study.db)")
+    t.add_argument("--study", default=None, help="study name (default: derived from datasets, tracker and host)")
+    t.add_argument("--out", default=None, help="output folder DIR (default: a fresh runs/tune/expN)")
+    t.add_argument("--exist-ok", action="store_true", help="write into an existing --out that holds other files")
+    t.add_argument("--frames", type=int, default=None, help="only the first N frames of each sequence")
+    t.add_argument("--sequences", default=None, help="comma list of sequence names (one dataset only)")
+    t.add_argument("--workers", type=int, default=1, help="trials run in this many parallel processes (default 1)")
+    t.add_argument("--objective", default="HOTA", help="metric to optimise: HOTA (default), IDF1, MOTA, AssA, DetA, "
+                                                       "IDSW (minimised)")
+    t.add_argument("--space", default=None, help="search-space YAML (default: the shipped tune_space.yaml)")
+    t.add_argument("--config", default=None, help="base config (a preset name or YAML; default: the defaults)")
+    t.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
+    t.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated detections (default 0)")
+    t.add_argument("--data", default=None, help="--dataset mot: the MOTChallenge folder")
+    t.add_argument("--dets", default=None, help="--dataset mot: per-sequence detection files DIR/<seq>.txt")
+    t.add_argument("--gmc", default=None, help="--dataset mot: BoT-SORT camera-motion files DIR/GMC-<seq>.txt")
+    t.add_argument("--simulate-dets", action="store_true", help="--dataset mot: simulate detections from the GT")
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(func=cmd_tune)
+
+
+def fresh_run_dir(base: Path, name: str = "exp") -> Path:
+    """``base/exp``, else ``base/exp2``, ``exp3``, ... (the first that does not exist), created."""
+    base.mkdir(parents=True, exist_ok=True)
+    i = 1
+    while True:
+        path = base / (name if i == 1 else f"{name}{i}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            i += 1
+
+
+def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, workdir: Path) -> list:
+    """``TuneDataset`` objects for the named datasets (see the module docstring)."""
+    from socialtrack_plugins.data.bundled import dancetrack_root
+
+    from .datasets import load_mot17, load_mot_folder, slice_sequence
+    from .protocols import PROTOCOLS, uavdt_protocol
+    from .simulator import SimulatorParams
+    from .tune import TuneDataset
+
+    base = PROTOCOLS[tracker]
+    sequences = _csv(getattr(args, "sequences", None))
+    if sequences and len(names) > 1:
+        raise ValueError("--sequences names sequences of one dataset; give one --dataset with it")
+    out = []
+    for name in names:
+        simulated, overrides = False, {}
+        protocol = base
+        if name == "mot17":
+            seqs = load_mot17(sequences=sequences, split=split)
+        elif name == "uavdt":
+            from .uavdt import load_uavdt_simulated
+
+            params = SimulatorParams(seed=args.sim_seed)
+            seqs = load_uavdt_simulated(None, workdir / "uavdt_gt", params=params, sequences=sequences,
+                                        split="train" if split == "train-half" else "test")
+            protocol, overrides, simulated = uavdt_protocol(base), {"stmp_weights": "uavdt"}, True
+        elif name == "dancetrack":
+            if split != "train-half":
+                raise ValueError("--dataset dancetrack has only training data here (the bundled train subset)")
+            seqs = load_mot_folder(dancetrack_root() / "train", sequences=sequences,
+                                   simulate=SimulatorParams.preset("dancetrack", seed=args.sim_seed))
+            protocol, simulated = dataclasses.replace(base, camera_motion=False), True
+        elif name == "mot":
+            if not args.data:
+                raise ValueError("--dataset mot needs --data ROOT (a MOTChallenge-layout folder)")
+            sim = SimulatorParams.preset("uavdt", seed=args.sim_seed) if args.simulate_dets else None
+            seqs = load_mot_folder(args.data, dets=args.dets, gmc=args.gmc, sequences=sequences, simulate=sim)
+            protocol = dataclasses.replace(base, camera_motion=base.camera_motion and args.gmc is not None)
+            simulated = sim is not None
+        else:
+            raise ValueError(f"unknown dataset {name!r}; known: {list(DATASETS)}")
+        if args.frames:
+            seqs = [slice_sequence(s, min(args.frames, s.length), workdir / f"{name}_slices") for s in seqs]
+        out.append(TuneDataset(name=name, sequences=seqs, protocol=protocol, overrides=overrides,
+                               simulated=simulated))
+    return out
+
+
+def cmd_tune(args) -> int:
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    from . import tune as T
+    from .ablation import provenance
+
+    if args.trials < 1:
+        raise ValueError(f"--trials must be >= 1; got {args.trials}")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {args.workers}")
+    if args.frames is not None and args.frames < 1:
+        raise ValueError(f"--frames must be >= 1; got {args.frames}")
+    if args.objective not in T.OBJECTIVES:
+        raise ValueError(f"--objective must be one of {list(T.OBJECTIVES)}; got {args.objective!r}")
+    if args.split == "val-half" and not args.allow_val:
+        raise ValueError("--split val-half is for reporting, not for choosing settings; pass --allow-val to tune on "
+                         "it anyway (every output is then stamped 'tuned on the val half')")
+    names = list(dict.fromkeys(args.dataset or ["mot17"]))
+    base = SocialTrackConfig.coerce(args.config)
+    space = T.SearchSpace.from_yaml(args.space or T.default_space_path(), base=base)
+    # output folder: fresh by default; an existing one only when resuming its study or with --exist-ok
+    if args.out:
+        out_dir = Path(args.out)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ValueError(f"--out {out_dir}: exists and is not a folder")
+        resuming = (out_dir / "study.db").is_file()
+        if out_dir.is_dir() and any(out_dir.iterdir()) and not (resuming or args.exist_ok):
+            raise ValueError(f"--out {out_dir} exists and holds files; pass --exist-ok to write there, or give its "
+                             "--storage/--study to resume")
+        out_dir.mkdir(parents=True, exist_ok=True)
+    else:
+        out_dir = fresh_run_dir(Path("runs") / "tune")
+    storage = T.resolve_storage(args.storage, out_dir)
+    study_name = args.study or "-".join(["+".join(names), args.split, args.tracker, args.host])
+    workdir = Path(tempfile.mkdtemp(prefix="socialtrack-tune-"))
+    try:
+        datasets = build_datasets(names, args.split, args.tracker, args, workdir)
+        evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs")
+        meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
+        stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"
+        header = {
+            "dataset": " + ".join(f"{d.name} ({len(d.sequences)} seqs{', simulated detections' if d.simulated else ''})"
+                                  for d in datasets),
+            "split": args.split, "host": f"{args.host} {args.tracker}", "note": stamp,
+            "frames": args.frames or "all", "commit": meta.get("commit"), "command": meta.get("command"),
+        }
+        print(f"study {study_name!r} on {header['dataset']}, {args.split} ({stamp}); {args.trials} trial(s), "
+              f"{args.workers} worker(s); output {out_dir}", flush=True)
+        result = T.run_study(storage=storage, study_name=study_name, objective=args.objective, seed=args.seed,
+                             space=space, base=base, evaluate=evaluate, n_trials=args.trials, workers=args.workers,
+                             progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names})
+        import optuna
+
+        study = optuna.load_study(study_name=study_name, storage=storage)
+        if result.best is None:
+            print("socialtrack tune: no trial finished; nothing written", file=sys.stderr)
+            return 130 if result.interrupted else 1
+        paths = T.write_outputs(result, out_dir, header=header, study=study)
+    finally:
+        import shutil
+
+        shutil.rmtree(workdir, ignore_errors=True)
+    best = result.best
+    print(f"best trial {best['number']}: {args.objective} {best['value']:.3f} "
+          + (f"(base config {result.base['value']:.3f}) " if result.base else "")
+          + f"-> {paths['best']}" + (" [interrupted: finished trials kept]" if result.interrupted else ""))
+    return 130 if result.interrupted else 0

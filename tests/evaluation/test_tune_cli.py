@@ -1,0 +1,54 @@
+"""``socialtrack tune`` end to end on bundled real data (a few frames of one MOT17 train-half sequence)."""
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("optuna")
+pytest.importorskip("boxmot")
+pytest.importorskip("trackeval")
+
+from socialtrack_plugins.cli import main
+from socialtrack_plugins.config import SocialTrackConfig
+
+QUICK = ["tune", "--dataset", "mot17", "--sequences", "MOT17-09-FRCNN", "--frames", "30", "--no-progress"]
+
+
+def test_two_trials_then_two_more_on_the_same_storage(tmp_path):
+    out = tmp_path / "study"
+    assert main([*QUICK, "--trials", "2", "--out", str(out)]) == 0
+    cfg = SocialTrackConfig.from_yaml(out / "best.yaml")
+    assert isinstance(cfg, SocialTrackConfig)
+    text = (out / "best.yaml").read_text()
+    assert "# split: train-half" in text and "# note: tuned on training data only" in text
+    assert main([*QUICK, "--trials", "2", "--out", str(out)]) == 0
+    import optuna
+
+    study = optuna.load_study(study_name="mot17-train-half-bytetrack-boxmot", storage=f"sqlite:///{out / 'study.db'}")
+    assert len(study.trials) == 4
+    assert "| 3 | COMPLETE |" in (out / "tune.md").read_text()
+    # the best config runs through the ablation
+    res = tmp_path / "abl"
+    assert main(["ablation", "--config", str(out / "best.yaml"), "--sequences", "MOT17-09-FRCNN", "--frames", "20",
+                 "--trackers", "bytetrack", "--rows", "baseline,full", "--workers", "1", "--no-progress",
+                 "--no-idsw-analysis", "--out", str(res)]) == 0
+
+
+def test_invalid_space_fails_before_any_trial_naming_the_field(tmp_path):
+    space = tmp_path / "space.yaml"
+    space.write_text("params:\n  gmcs_noise_scal: {type: float, low: 1, high: 2}\n")
+    with pytest.raises(ValueError, match="gmcs_noise_scal"):
+        main([*QUICK, "--trials", "1", "--out", str(tmp_path / "o"), "--space", str(space)])
+    assert not (tmp_path / "o" / "study.db").exists()
+
+
+def test_val_half_needs_allow_val(tmp_path):
+    with pytest.raises(ValueError, match="--allow-val"):
+        main([*QUICK, "--split", "val-half", "--trials", "1", "--out", str(tmp_path / "o")])
+
+
+def test_existing_out_folder_is_not_written_without_exist_ok(tmp_path):
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "other.txt").write_text("keep me")
+    with pytest.raises(ValueError, match="--exist-ok"):
+        main([*QUICK, "--trials", "1", "--out", str(tmp_path / "o")])
+    assert (tmp_path / "o" / "other.txt").read_text() == "keep me"
