@@ -16,7 +16,7 @@ def _load(args, workdir: Path):
     """The MOT17 sequences the arguments name (``--data``, ``--sequences``, ``--frames``)."""
     from .datasets import load_mot17, slice_sequence
 
-    seqs = load_mot17(args.data, _csv(args.sequences))
+    seqs = load_mot17(args.data, _csv(args.sequences), split=getattr(args, "split", "val-half"))
     if args.frames:
         seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
     return seqs

@@ -48,7 +48,29 @@ def register(subparsers) -> None:
     a = subparsers.add_parser("ablation", help="MOT17 ablation (paper Tables 3/4) or the UAVDT variant",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_common(a)
-    a.add_argument("--dataset", choices=("mot17", "uavdt"), default="mot17")
+    a.add_argument("--dataset", choices=("mot17", "uavdt", "dancetrack", "mot"), default="mot17",
+                   help="mot17 (bundled halves), uavdt (bundled subset, simulated detections), dancetrack (bundled "
+                        "train subset, simulated detections), mot (any MOTChallenge folder: --data ROOT)")
+    a.add_argument("--split", choices=("val-half", "train-half"), default="val-half",
+                   help="MOT17 half (default val-half, the only split for reported tables; train-half is for "
+                        "choosing settings)")
+    a.add_argument("--dets", default=None, help="--dataset mot: per-sequence detection files DIR/<seq>.txt "
+                                                "(default: <seq>/det/det.txt)")
+    a.add_argument("--gmc", default=None, help="--dataset mot: BoT-SORT camera-motion files DIR/GMC-<seq>.txt "
+                                               "(default: none, BoT-SORT runs without file camera motion)")
+    a.add_argument("--simulate-dets", action="store_true",
+                   help="--dataset mot: simulate detections from the GT (seeded; labelled simulated)")
+    a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
+                   help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
+    a.add_argument("--sim-seed", type=int, default=0, help="seed of simulated detections (default 0)")
+    for flag, field, kind in (("--track-high-thresh", "track_high_thresh", float),
+                              ("--track-low-thresh", "track_low_thresh", float),
+                              ("--new-track-thresh", "new_track_thresh", float),
+                              ("--match-thresh", "match_thresh", float),
+                              ("--track-buffer", "track_buffer", int),
+                              ("--min-box-area", "min_box_area", float)):
+        a.add_argument(flag, dest=f"proto_{field}", type=kind, default=None,
+                       help=f"protocol {field} (default: the official MOT17 value of each tracker)")
     a.add_argument("--workers", type=int, default=2, help="worker processes over (row, sequence) jobs (default 2)")
     a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default benchmarks/results)")
     a.add_argument("--name", default=None, help="file stem (default mot17_ablation / uavdt_ablation; with "
@@ -59,7 +81,7 @@ def register(subparsers) -> None:
     a.add_argument("--check-baselines", action="store_true",
                    help="also run the unpatched hosts under the other emulation settings and compare with the "
                         "anchors' measured rows (MOT17 only; about 30 more jobs)")
-    a.add_argument("--uavdt-root", default=None, help="UAVDT folder (default ../shared/data/UAVDT)")
+    a.add_argument("--uavdt-root", default=None, help="full UAVDT folder (default: the bundled subset, frames 1..300)")
     a.add_argument("--uavdt-frames", type=int, default=None,
                    help="UAVDT: frames per test sequence (default: the simulator's documented default)")
     a.add_argument("--uavdt-seed", type=int, default=0)
@@ -112,11 +134,53 @@ def cmd_ablation(args) -> int:
             base_cfg = SocialTrackConfig.from_yaml(args.config).replace(stmp_weights="uavdt")
         extra_meta["simulator"] = params.to_dict()
         stem = args.name or "uavdt_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
+    elif args.dataset in ("dancetrack", "mot"):
+        import dataclasses
+
+        from socialtrack_plugins.data.bundled import dancetrack_root
+
+        from .datasets import load_mot_folder, slice_sequence
+        from .simulator import SimulatorParams
+
+        dance = args.dataset == "dancetrack"
+        simulate = None
+        if dance or args.simulate_dets:
+            simulate = SimulatorParams.preset(args.sim_preset or ("dancetrack" if dance else "uavdt"),
+                                              seed=args.sim_seed)
+        root = (Path(args.data) if args.data else dancetrack_root() / "train") if dance else args.data
+        if root is None:
+            raise ValueError("--dataset mot needs --data ROOT (a MOTChallenge folder: <seq>/{seqinfo.ini,gt/gt.txt,"
+                             "det/det.txt})")
+        seqs = load_mot_folder(root, dets=args.dets, gmc=args.gmc, sequences=_csv(args.sequences), simulate=simulate)
+        if args.frames:
+            seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
+        has_gmc = all(s.warps is not None for s in seqs)
+        protocols = {t: dataclasses.replace(PROTOCOLS[t], camera_motion=PROTOCOLS[t].camera_motion and has_gmc)
+                     for t in trackers}
+        base_cfg = args.config
+        extra_meta["data"] = "bundled DanceTrack train subset" if dance and not args.data else str(root)
+        if simulate is not None:
+            extra_meta["simulator"] = simulate.to_dict()
+        if not has_gmc:
+            extra_meta["camera_motion"] = "no camera-motion files: BoT-SORT runs without file camera motion"
+        stem = args.name or f"{args.dataset}_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
     else:
         seqs = _load(args, workdir)
         protocols = {t: PROTOCOLS[t] for t in trackers}
         base_cfg = args.config
-        stem = args.name or "mot17_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
+        extra_meta["split"] = args.split
+        if args.split == "train-half":
+            extra_meta["split_note"] = ("MOT17 train half: the YOLOX-X ablation detector was trained on these "
+                                        "frames, so its detections are cleaner than on unseen data; for choosing "
+                                        "settings, not for reporting")
+        stem = args.name or ("mot17_ablation" + ("_trainhalf" if args.split == "train-half" else "")
+                             + ("" if args.host == "boxmot" else f"_{args.host}"))
+    overrides = {k[len("proto_"):]: v for k, v in vars(args).items() if k.startswith("proto_") and v is not None}
+    if overrides:
+        import dataclasses
+
+        protocols = {t: dataclasses.replace(p, **overrides) for t, p in protocols.items()}
+        extra_meta["protocol_overrides"] = overrides
 
     jobs = []
     for t in trackers:
@@ -124,7 +188,10 @@ def cmd_ablation(args) -> int:
                           config_for=lambda r: A.row_config(r, base_cfg) if r.patched else None,
                           keep_tracks=False)
     checks = []
-    if args.check_baselines and not uavdt:
+    if args.check_baselines and (args.dataset != "mot17" or args.split != "val-half"):
+        raise ValueError("--check-baselines compares with the anchors' MOT17 val-half rows: use it with the default "
+                         "--dataset mot17 --split val-half")
+    if args.check_baselines:
         for i, (h, t, emu, label, anchor) in enumerate(A.BASELINE_CHECKS):
             row = A.RowSpec(f"check{i}", label, patched=False)
             checks.append((row, h, t, label, anchor))
@@ -170,7 +237,8 @@ def cmd_ablation(args) -> int:
 
     from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
 
-    complete = (not uavdt and not args.frames and sorted(s.name for s in seqs) == sorted(MOT17_VAL_SEQUENCES))
+    complete = (args.dataset == "mot17" and args.split == "val-half" and not args.frames
+                and sorted(s.name for s in seqs) == sorted(MOT17_VAL_SEQUENCES))
     write_ablation_report(out_dir, stem, tables, host=args.host, protocols=protocols, emulation=emulation,
                           config=cfg_record, meta=meta, idsw=idsw, uavdt=uavdt, complete=complete)
     print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)

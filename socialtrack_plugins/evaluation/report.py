@@ -179,6 +179,20 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
               "`socialtrack_plugins/evaluation/uavdt.py` (parameters below): no public UAVDT detections exist here. "
               "The paper's Table 2 used the authors' own SOFEPNet detector; its figures are printed for orientation "
               "only and are *not* comparable.", ""]
+    elif meta.get("dataset", "mot17") != "mot17" or meta.get("split", "val-half") != "val-half":
+        ds = meta.get("dataset", "mot17")
+        what = {"mot17": f"MOT17 {meta.get('split')} (YOLOX-X ablation detections)",
+                "dancetrack": "DanceTrack train subset, SIMULATED detections",
+                "mot": f"MOTChallenge folder {meta.get('data')}"}.get(ds, ds)
+        L += [f"# Ablation on {what}", "",
+              "Not the paper's setting: the paper's figures are not shown. TrackEval 1.3.0 (HOTA, CLEAR, Identity).", ""]
+        L += [f"- {meta[k]}" for k in ("split_note", "camera_motion") if meta.get(k)]
+        if meta.get("simulator"):
+            L += ["- **detections simulated** from the ground truth by the seeded simulator "
+                  "(`socialtrack_plugins/evaluation/simulator.py`, parameters at the end)"]
+        if meta.get("protocol_overrides"):
+            L += [f"- protocol settings changed by flags: {meta['protocol_overrides']}"]
+        L += [""]
     else:
         L += ["# MOT17 ablation (paper Tables 3 and 4)", "",
               "YOLOX-X ablation detections (ByteTrack's `bytetrack_ablation` model), MOT17 half-val (second half of the "
@@ -218,9 +232,9 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     if uavdt:
         L += ["Paper Table 2 (SOFEPNet detections, *not comparable*): " + "; ".join(
             f"{k}: " + ", ".join(f"{c} {v}" for c, v in row.items()) for k, row in A.PAPER_UAVDT.items()), ""]
-        sim = meta.get("simulator")
-        if sim:
-            L += ["## Simulator parameters", "", "```", json.dumps(sim, indent=1), "```", ""]
+    sim = meta.get("simulator")
+    if sim:
+        L += ["## Simulator parameters", "", "```", json.dumps(sim, indent=1), "```", ""]
     checks = meta.get("baseline_checks")
     if checks:
         L += ["## Baseline checks (unpatched hosts, other emulation settings, same run)", "",

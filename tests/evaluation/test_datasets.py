@@ -41,10 +41,11 @@ def _motchallenge_copy(tmp_path, seq="MOT17-09-FRCNN", split="val_half"):
     root = tmp_path / "mot"
     shutil.copytree(src / split / seq, root / seq)
     det_sub = {"val_half": "yolox_x_ablation_valhalf", "train_half": "yolox_x_ablation_trainhalf"}[split]
-    rows = np.loadtxt(src / "detections" / det_sub / f"{seq[:8]}.txt", delimiter=",", ndmin=2)
-    rows[:, 1] = -1
+    lines = (src / "detections" / det_sub / f"{seq[:8]}.txt").read_text().splitlines()
     (root / seq / "det").mkdir()
-    np.savetxt(root / seq / "det" / "det.txt", rows, fmt="%d,%d,%.2f,%.2f,%.2f,%.2f,%.2f,%d,%d,%d")
+    # MOTChallenge det.txt: the same rows with -1 in the id column
+    (root / seq / "det" / "det.txt").write_text(
+        "".join(",".join([p[0], "-1", *p[2:]]) + "\n" for p in (ln.split(",") for ln in lines if ln)))
     gmc = tmp_path / "gmc"
     gmc.mkdir()
     gmc_sub = {"val_half": "MOT17_ablation", "train_half": "MOT17_trainhalf"}[split]
@@ -58,7 +59,7 @@ def test_a_motchallenge_folder_gives_the_same_sequence_as_the_mot17_path(tmp_pat
     (seq,) = load_mot_folder(root, gmc=gmc)
     assert (seq.name, seq.length, seq.frame_rate, seq.width, seq.height) == (
         ref.name, ref.length, ref.frame_rate, ref.width, ref.height)
-    np.testing.assert_allclose(seq.detections[:, [0, 2, 3, 4, 5, 6]], ref.detections[:, [0, 2, 3, 4, 5, 6]], atol=0.006)
+    np.testing.assert_array_equal(seq.detections[:, [0, 2, 3, 4, 5, 6]], ref.detections[:, [0, 2, 3, 4, 5, 6]])
     np.testing.assert_array_equal(seq.warps, ref.warps)
     (no_cmc,) = load_mot_folder(root)
     assert no_cmc.warps is None
@@ -124,3 +125,27 @@ def test_dancetrack_bundle_seqinfo_matches_its_frames():
         info = read_seqinfo(seq)
         gt = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",", ndmin=2)
         assert gt[:, 0].max() <= info.length
+
+
+def test_ablation_on_a_motchallenge_folder_matches_the_mot17_path_digit_for_digit(tmp_path):
+    pytest.importorskip("boxmot")
+    pytest.importorskip("trackeval")
+    import json
+
+    from socialtrack_plugins.cli import main
+
+    root, gmc = _motchallenge_copy(tmp_path)
+    common = ["ablation", "--sequences", "MOT17-09-FRCNN", "--frames", "60", "--rows", "baseline,full",
+              "--workers", "1", "--no-progress", "--no-idsw-analysis"]
+    assert main([*common, "--out", str(tmp_path / "a"), "--name", "ref"]) == 0
+    assert main([*common, "--dataset", "mot", "--data", str(root), "--gmc", str(gmc), "--out", str(tmp_path / "b"),
+                 "--name", "mot"]) == 0
+    ref = json.loads((tmp_path / "a" / "ref.json").read_text())
+    got = json.loads((tmp_path / "b" / "mot.json").read_text())
+
+    def metrics(doc):
+        return {(t, r["row"]["key"] if isinstance(r["row"], dict) else r["row"]): r["summary"]
+                for t, rows in doc["trackers"].items() for r in rows}
+
+    assert metrics(got) == metrics(ref)
+    assert len(metrics(ref)) == 4
