@@ -25,6 +25,15 @@ acceleration adds ``Q_aa = (sigma_a r)^2`` per step and starts with std ``ACC_IN
 (``sigma_a = config.std_weight_acceleration``, ``r`` the box scale along the heading). ``adaptive=False`` drops
 the acceleration (b = 0, ``Q_aa = 0``): the first 8 states then reproduce the host filter.
 
+Constant noise (``fixed_noise=(p0, q, r)``): P0, Q and R of the 8 host states are the given diagonals,
+whatever the box size; the acceleration keeps its own noise above (``sigma_a * r``, the state is VACKF's, not
+the host's). Used for roboflow ``trackers``' ``ByteTrackTracker``, whose filter runs
+on corners ``[x1, y1, x2, y2]`` with R = 0.1 I, Q = 0.01 I and P0 = I: the change of coordinates
+``T: (x1, y1, x2, y2) -> (cx, cy, w, h)`` is linear and commutes with the constant-velocity transition, so that
+filter *is* the xywh filter with ``T R T^T`` = diag(0.05, 0.05, 0.2, 0.2) and ``T Q T^T``, ``T P0 T^T`` alike
+(the adapter's ``TRACKERS_BYTETRACK_NOISE``; tests/motion/test_vackf_trackers_equivalence.py checks it against the
+host's own estimator).
+
 API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=None)``; ``initiate(z)``,
 ``predict(mean, cov, dt=None)``, ``multi_predict(means, covs, dt=None)``, ``project(mean, cov, confidence)``,
 ``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
@@ -110,6 +119,9 @@ class VACKF:
     std_weight_position, std_weight_velocity, heading, acc_moments : deprecated overrides of the config fields
         ``std_weight_position``, ``std_weight_velocity``, ``vackf_heading``, ``vackf_acc_moments``; pass
         ``config=SocialTrackConfig(...)`` instead.
+    fixed_noise : ``None`` (the scale-aware host noise) or ``(initial, process, measurement)``: constant
+        variances of the 8 host states (P0, Q per frame) and of the 4 measured ones (R) in this face's
+        coordinates, for hosts whose filter does not scale its noise with the box (module docstring, "Noise").
     """
 
     ndim = 4
@@ -129,6 +141,7 @@ class VACKF:
         std_weight_velocity: float | None = None,
         heading: str | None = None,
         acc_moments: str | None = None,
+        fixed_noise: Any = None,
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
@@ -181,6 +194,12 @@ class VACKF:
             self._qc_h = np.array([0, sp2, 0, sp2, 0, sv2, 0, sv2, 0.0])
             self._qc_0 = np.zeros(9)
         self._diag9 = np.arange(9)
+        self.fixed_noise = None if fixed_noise is None else _check_fixed_noise(fixed_noise)
+        if self.fixed_noise is not None:
+            p0, q, r = self.fixed_noise
+            self._fixed_q9 = np.append(q, 0.0)  # + the acceleration's (sigma_a r)^2 when adaptive
+            self._fixed_p0 = p0
+            self._fixed_r = r
 
     # identity hash / equality (boxmot groups tracks by their filter object)
     __hash__ = object.__hash__
@@ -271,6 +290,11 @@ class VACKF:
 
     def _base_process_var(self, means: np.ndarray) -> np.ndarray:
         """Unscaled per-frame process variances (N, 9) of the host (+ acceleration)."""
+        if self.fixed_noise is not None:
+            q = np.tile(self._fixed_q9, (means.shape[0], 1))
+            if self.adaptive:
+                q[:, 8] = (self._std_weight_acceleration * self._acc_scale(means)) ** 2
+            return q
         if self._xyah:  # (the acceleration's h^2 coefficient is in _qc_h when adaptive)
             h2 = means[:, 3] * means[:, 3]
             q = h2[:, None] * self._qc_h
@@ -290,7 +314,9 @@ class VACKF:
         sx, sy = self._scales(means)
         sp = self._std_weight_position
         r = np.empty((means.shape[0], 4))
-        if self._xyah:
+        if self.fixed_noise is not None:
+            r[:] = self._fixed_r
+        elif self._xyah:
             r[:, 0] = r[:, 1] = r[:, 3] = (sp * sy) ** 2
             r[:, 2] = _XYAH_MEAS_CONST**2
         else:
@@ -482,7 +508,9 @@ class VACKF:
         mean[:4] = z
         np.maximum(mean[2:4], MIN_SIZE, out=mean[2:4])
         sp, sv = self._std_weight_position, self._std_weight_velocity
-        if self._xyah:
+        if self.fixed_noise is not None:
+            std = []
+        elif self._xyah:
             h = z[3]
             std = [2 * sp * h, 2 * sp * h, _XYAH_POS_CONST, 2 * sp * h,
                    10 * sv * h, 10 * sv * h, _XYAH_VEL_CONST, 10 * sv * h]
@@ -491,6 +519,8 @@ class VACKF:
             std = [2 * sp * w, 2 * sp * h, 2 * sp * w, 2 * sp * h,
                    10 * sv * w, 10 * sv * h, 10 * sv * w, 10 * sv * h]
         acc_std = ACC_INIT_FACTOR * self._std_weight_acceleration * float(self._acc_scale(mean[None])[0])
+        if self.fixed_noise is not None:
+            return mean, np.diag(np.append(self._fixed_p0, acc_std**2) * self._p0)
         var = np.square(np.array(std + [acc_std])) * self._p0
         return mean, np.diag(var)
 
@@ -544,7 +574,9 @@ class VACKF:
             f = (1.0 - c) ** 2 * self._r_scale
         sp = self._std_weight_position
         S = cov[:4, :4].copy()
-        if self._xyah:
+        if self.fixed_noise is not None:
+            S[range(4), range(4)] += self._fixed_r * f
+        elif self._xyah:
             rp = (sp * h) ** 2 * f
             S[0, 0] += rp
             S[1, 1] += rp
@@ -662,6 +694,18 @@ class VACKF:
         L = robust_cholesky(S)
         y = np.linalg.solve(L, d.T)  # (LAPACK gesv; scipy's solve_triangular stalls under a loaded BLAS pool)
         return np.sum(y * y, axis=0)
+
+
+def _check_fixed_noise(fixed: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(initial (8,), process (8,), measurement (4,))`` finite positive variances, as float arrays."""
+    try:
+        p0, q, r = (np.asarray(x, dtype=np.float64) for x in fixed)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"fixed_noise must be (initial (8,), process (8,), measurement (4,)) variances: {exc}") from exc
+    for name, x, n in (("initial", p0, 8), ("process", q, 8), ("measurement", r, 4)):
+        if x.shape != (n,) or not np.isfinite(x).all() or not (x > 0).all():
+            raise ValueError(f"fixed_noise {name} must be {n} finite variances > 0; got {x!r}")
+    return p0, q, r
 
 
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
