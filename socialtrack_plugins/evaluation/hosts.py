@@ -65,7 +65,7 @@ class Emulation:
     iou: str = "host"
     unconfirmed: str = "host"
     """BoT-SORT on boxmot: "official" also outputs the tracks started this frame (not yet activated), as the
-    official BoT-SORT does (its output is every tracked track, ``bot_sort.py:429-430``); "host" outputs activated
+    official BoT-SORT does (its ``BoTSORT.update`` outputs every tracked track); "host" outputs activated
     tracks only."""
 
     def __post_init__(self):
