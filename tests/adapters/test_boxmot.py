@@ -1,7 +1,7 @@
 """boxmot 25.0.0 adapter: equivalence with the host, seams, isolation, registration, errors.
 
 Reference for "identical" is always the *unpatched* boxmot tracker run on the same real detections (MOT17 val half,
-YOLOX-X ablation detections from ../shared/data) — an independent implementation of the same maths.
+YOLOX-X ablation detections, the bundled benchmarks/data) — an independent implementation of the same maths.
 """
 from __future__ import annotations
 
@@ -28,15 +28,15 @@ from socialtrack_plugins.data import (  # noqa: E402
     read_detections,
     read_gmc,
     read_seqinfo,
-    split_half,
     to_tracker_input,
     val_half_offset,
 )
+from socialtrack_plugins.data.bundled import mot17_split  # noqa: E402
 from socialtrack_plugins.motion import VACKF  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared" / "data" / "MOT17"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data not present")
+VAL = mot17_split("val-half")  # the bundled MOT17 val half (benchmarks/data, package data)
+FIXTURES = Path(__file__).resolve().parents[1] / "data" / "fixtures"
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -45,13 +45,12 @@ needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data no
 @lru_cache(maxsize=None)
 def _frames(seq: str, n: int) -> tuple:
     """First ``n`` val-half frames of ``seq`` as boxmot input arrays (N, 6) float32."""
-    length = read_seqinfo(SHARED / "train" / seq).length
-    dets = split_half(read_detections(SHARED / "detections" / "yolox_x_ablation" / f"{seq[:8]}.txt"), length, "val_half")
+    dets = read_detections(VAL.detections / f"{seq[:8]}.txt")
     return tuple(to_tracker_input(rows).astype(np.float32) for _, rows in iter_frames(dets, n))
 
 
 def _gmc(seq: str) -> Path:
-    return SHARED / "gmc" / "MOT17_ablation" / f"GMC-{seq[:8]}.txt"
+    return VAL.gmc / f"GMC-{seq[:8]}.txt"
 
 
 def _run(tracker, frames) -> list[np.ndarray]:
@@ -119,7 +118,6 @@ HOSTS = ["bytetrack", "botsort"]
 # ---------------------------------------------------------------------------------------------------------------
 # equivalence with the host
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_all_modules_off_equals_unpatched(host):
     frames = _frames("MOT17-09-FRCNN", 100)
@@ -132,7 +130,6 @@ def test_all_modules_off_equals_unpatched(host):
     assert sum(len(o) for o in ref) > 500  # the slice really tracks people
 
 
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_linear_vackf_equals_unpatched(host):
     """VACKF with adaptive=False (9 states, cubature rule, boxmot CMC on 9 states) reproduces the host."""
@@ -146,7 +143,6 @@ def test_linear_vackf_equals_unpatched(host):
     _assert_same(ref, out, atol=1e-3)  # outputs are float32 pixels
 
 
-@needs_shared
 def test_file_cmc_changes_botsort_and_is_indexed_per_update():
     frames = _frames("MOT17-13-FRCNN", 60)  # MOT17-13: moving camera
     with_cmc = _host("botsort", "MOT17-13-FRCNN")
@@ -161,7 +157,6 @@ def test_file_cmc_changes_botsort_and_is_indexed_per_update():
 # ---------------------------------------------------------------------------------------------------------------
 # camera motion on 9-state means
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 def test_aabb_camera_motion_matches_boxmot_transform():
     from boxmot.trackers.common.geometry import xywh2xyxy, xyxy2xywh
     from boxmot.trackers.common.geometry.obb import transform_aabb_kalman_state
@@ -227,7 +222,6 @@ def _official_multi_gmc(tracks, warp):
         tr.mean, tr.covariance = m, M @ tr.covariance @ M.T
 
 
-@needs_shared
 def test_cmc_official_formula_matches_botsort_reference():
     import types
 
@@ -251,16 +245,15 @@ def test_cmc_official_formula_matches_botsort_reference():
     assert not ad.is_patched(ref_t) and type(ref_t) is BotSort
 
 
-@needs_shared
 def test_file_cmc_indexing_follows_official_applyfile():
     path = _gmc("MOT17-04-FRCNN")
     warps = read_gmc(path)
     cmc = ad.FileCMC(path)
-    assert len(cmc) == 524 == read_seqinfo(SHARED / "val_half" / "MOT17-04-FRCNN").length
+    assert len(cmc) == 524 == read_seqinfo(VAL.gt / "MOT17-04-FRCNN").length
     np.testing.assert_array_equal(cmc.apply(None), np.eye(2, 3))  # first update -> line 0 (identity)
     np.testing.assert_array_equal(cmc.apply(None), warps[1])
     # line k of the ablation file = 0-based val frame k = line k + N//2 + 1 of the full-sequence file
-    full = read_gmc(SHARED / "gmc" / "MOTChallenge" / "GMC-MOT17-04.txt")
+    full = read_gmc(FIXTURES / "GMC-MOT17-04.txt")
     off = val_half_offset(1050)
     np.testing.assert_allclose(cmc.apply(None), full[2 + off], atol=1e-6)
     cmc.seek(523)
@@ -272,13 +265,12 @@ def test_file_cmc_indexing_follows_official_applyfile():
     with pytest.raises(ValueError, match=r"\(F, 2, 3\)"):
         ad.FileCMC(np.zeros((3, 3, 3)))
     with pytest.raises(FileNotFoundError):
-        ad.FileCMC(SHARED / "gmc" / "nope.txt")
+        ad.FileCMC(VAL.gmc / "nope.txt")
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # modules on: valid outputs on every val-half sequence, seams fed correctly
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_modules_on_valid_on_all_val_sequences(host):
     total = {"gmcs": 0, "stmp": 0}
@@ -342,7 +334,6 @@ class _Spy:
         return self.h.record(tracks, frame_id, observed)
 
 
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 @pytest.mark.parametrize("ordering", ["before_second", "after_second"])
 def test_seam_inputs_and_record(host, ordering):
@@ -360,7 +351,6 @@ def test_seam_inputs_and_record(host, ordering):
         assert spy.warps == []
 
 
-@needs_shared
 def test_per_class_vackf_only_equals_host():
     """per_class=True: VACKF alone is supported (one shared filter, class-local collections); linear = host."""
     frames = [f.copy() for f in _frames("MOT17-09-FRCNN", 40)]
@@ -376,7 +366,6 @@ def test_per_class_vackf_only_equals_host():
 # ---------------------------------------------------------------------------------------------------------------
 # isolation, unpatch, reset
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_two_patched_and_one_unpatched_do_not_interfere(host):
     frames = _frames("MOT17-02-FRCNN", 30)
@@ -403,7 +392,6 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
     assert not ad.is_patched(trio[2]) and "reset" not in trio[2].__dict__
 
 
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_unpatch_restores_host_behaviour(host):
     frames = _frames("MOT17-10-FRCNN", 40)
@@ -423,7 +411,6 @@ def test_unpatch_restores_host_behaviour(host):
         ad.unpatch(t)
 
 
-@needs_shared
 @pytest.mark.parametrize("host", HOSTS)
 def test_reset_keeps_patch(host):
     frames = _frames("MOT17-11-FRCNN", 30)
@@ -505,8 +492,6 @@ _REPLAY_SEQS = ("MOT17-09-FRCNN", "MOT17-02-FRCNN")
 
 @pytest.fixture(scope="module")
 def cached_build(tmp_path_factory):
-    if not SHARED.is_dir():
-        pytest.skip("../shared/data not present")
     return _cached_build(tmp_path_factory.mktemp("builds"), _REPLAY_SEQS, 20)
 
 
@@ -514,7 +499,6 @@ def _read_results(folder: Path) -> dict[str, np.ndarray]:
     return {seq: np.loadtxt(folder / f"{seq}.txt", delimiter=",", ndmin=2) for seq in _REPLAY_SEQS}
 
 
-@needs_shared
 def test_boxmot_replay_with_injected_patched_tracker(cached_build, tmp_path):
     """boxmot's own cached replay (serial injected-tracker path, reset() between sequences) runs the patched
     tracker; its result files equal a fresh patched tracker run per sequence."""

@@ -26,17 +26,15 @@ from socialtrack_plugins.data import (
     iter_frames,
     read_detections,
     read_seqinfo,
-    split_half,
     to_tracker_input,
-    val_half_offset,
 )
+from socialtrack_plugins.data.bundled import mot17_split
 from socialtrack_plugins.motion import VACKF
 
 HERE = Path(__file__).resolve().parent
 STANDIN = HERE / "official_standin"
 REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared" / "data" / "MOT17"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data not present")
+VAL = mot17_split("val-half")  # the bundled MOT17 val half (benchmarks/data, package data)
 _STANDIN_MODULES = ("standin_core", "yolox", "tracker")
 
 
@@ -67,13 +65,11 @@ def hosts():
 @lru_cache(maxsize=None)
 def _seq(seq: str, n: int | None = None) -> tuple:
     """(per-frame (N,5) [x1,y1,x2,y2,score] arrays, (h, w), GMC file) for the first n val-half frames."""
-    info = read_seqinfo(SHARED / "train" / seq)
-    dets = split_half(read_detections(SHARED / "detections" / "yolox_x_ablation" / f"{seq[:8]}.txt"),
-                      info.length, "val_half")
-    n_val = info.length - val_half_offset(info.length)
-    n = n_val if n is None else min(n, n_val)
+    info = read_seqinfo(VAL.gt / seq)
+    dets = read_detections(VAL.detections / f"{seq[:8]}.txt")
+    n = info.length if n is None else min(n, info.length)
     frames = tuple(to_tracker_input(rows)[:, :5] for _, rows in iter_frames(dets, n))
-    return frames, (info.height, info.width), str(SHARED / "gmc" / "MOT17_ablation" / f"GMC-{seq[:8]}.txt")
+    return frames, (info.height, info.width), str(VAL.gmc / f"GMC-{seq[:8]}.txt")
 
 
 def _byte_args(**kw):
@@ -180,7 +176,6 @@ def test_standin_kalman_filters_match_ultralytics_filters(hosts):
 # ---------------------------------------------------------------------------------------------------------------
 # equivalence with the host
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_modules_off_output_identical_to_host(hosts, flavour):
     seq = "MOT17-02-FRCNN"
@@ -192,7 +187,6 @@ def test_modules_off_output_identical_to_host(hosts, flavour):
     _equal(ref, out)
 
 
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_linear_vackf_reproduces_host_through_every_seam(hosts, flavour):
     """adaptive=False VACKF via the multi_predict dispatcher (+ multi_gmc dispatcher with BoT-SORT's real GMC
@@ -205,7 +199,6 @@ def test_linear_vackf_reproduces_host_through_every_seam(hosts, flavour):
     _equal(ref, out, atol=1e-6)
 
 
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_patch_module_is_behaviour_neutral_for_unpatched_trackers(hosts, flavour):
     seq = "MOT17-05-FRCNN"
@@ -222,7 +215,6 @@ def test_patch_module_is_behaviour_neutral_for_unpatched_trackers(hosts, flavour
 # ---------------------------------------------------------------------------------------------------------------
 # modules on
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_modules_on_valid_on_all_val_half_sequences(hosts, flavour):
     totals = {"gmcs": 0, "stmp": 0}
@@ -242,7 +234,6 @@ def test_modules_on_valid_on_all_val_half_sequences(hosts, flavour):
     assert totals["gmcs"] > 0 and totals["stmp"] > 0, totals
 
 
-@needs_shared
 @pytest.mark.parametrize("ordering,position", [("before_second", 1), ("after_second", 2)])
 def test_seam_position_in_the_official_call_order(hosts, monkeypatch, ordering, position):
     """handler.step runs between the 1st and 2nd association (or the 2nd and unconfirmed one), with 'high' tracks
@@ -273,7 +264,6 @@ def test_seam_position_in_the_official_call_order(hosts, monkeypatch, ordering, 
     assert steps > 10
 
 
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_two_patched_and_one_unpatched_do_not_interfere(hosts, flavour):
     seq = "MOT17-09-FRCNN"
@@ -301,7 +291,6 @@ def test_two_patched_and_one_unpatched_do_not_interfere(hosts, flavour):
     assert module.STrack.shared_kalman is shared_kf and not isinstance(shared_kf, VACKF)
 
 
-@needs_shared
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_unpatch_restores_host_behaviour(hosts, flavour):
     seq = "MOT17-10-FRCNN"
@@ -376,7 +365,6 @@ def test_config_from_yaml_and_top_level_dispatch(hosts, tmp_path):
     assert t2.socialtrack.host == "official.BYTETracker" and t2.kalman_filter.__class__.__name__ == "KalmanFilter"
 
 
-@needs_shared
 def test_handler_history_follows_the_camera_warp_once_per_frame(hosts):
     seq = "MOT17-02-FRCNN"
     tracker = ad.patch(_make(hosts, "botsort", seq), stmp_model=_stmp_model())

@@ -1,7 +1,7 @@
 """ultralytics adapter: equivalence with the host, seams, isolation, registration, model.track, errors.
 
 The reference for "identical" is always the unpatched ultralytics tracker (BYTETracker / BOTSORT 8.4) run on the
-same real detections (MOT17 val half, YOLOX-X ablation detections from ../shared/data) fed as ultralytics
+same real detections (MOT17 val half, YOLOX-X ablation detections, the bundled benchmarks/data) fed as ultralytics
 ``Boxes``; BOTSORT's camera motion is driven by BoT-SORT's precomputed GMC warps of the same frames.
 """
 from __future__ import annotations
@@ -32,15 +32,13 @@ from socialtrack_plugins.data import (  # noqa: E402
     read_detections,
     read_gmc,
     read_seqinfo,
-    split_half,
     to_tracker_input,
-    val_half_offset,
 )
+from socialtrack_plugins.data.bundled import mot17_split  # noqa: E402
 from socialtrack_plugins.motion import VACKF  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-SHARED = REPO.parent / "shared" / "data" / "MOT17"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data not present")
+VAL = mot17_split("val-half")  # the bundled MOT17 val half (benchmarks/data, package data)
 
 # MOT17 half-val host settings in the spirit of the ByteTrack protocol (high 0.6, new 0.7)
 HOST_KEYS = dict(
@@ -59,13 +57,11 @@ def _args(**extra) -> IterableSimpleNamespace:
 @lru_cache(maxsize=None)
 def _seq(seq: str, n: int | None = None) -> tuple:
     """(Boxes per val-half frame, GMC warps per val-half frame) for the first ``n`` frames of ``seq``."""
-    info = read_seqinfo(SHARED / "train" / seq)
-    dets = split_half(read_detections(SHARED / "detections" / "yolox_x_ablation" / f"{seq[:8]}.txt"),
-                      info.length, "val_half")
-    n_val = info.length - val_half_offset(info.length)
-    n = n_val if n is None else min(n, n_val)
+    info = read_seqinfo(VAL.gt / seq)
+    dets = read_detections(VAL.detections / f"{seq[:8]}.txt")
+    n = info.length if n is None else min(n, info.length)
     boxes = tuple(Boxes(to_tracker_input(rows), (info.height, info.width)) for _, rows in iter_frames(dets, n))
-    warps = read_gmc(SHARED / "gmc" / "MOT17_ablation" / f"GMC-{seq[:8]}.txt")
+    warps = read_gmc(VAL.gmc / f"GMC-{seq[:8]}.txt")
     return boxes, warps[:n]
 
 
@@ -126,7 +122,6 @@ def _assert_valid(frames: list[np.ndarray]) -> None:
 # ---------------------------------------------------------------------------------------------------------------
 # equivalence with the host
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", [BYTETracker, BOTSORT])
 def test_modules_off_output_identical_to_host_frame_by_frame(host):
     boxes, warps = _seq("MOT17-02-FRCNN")
@@ -140,7 +135,6 @@ def test_modules_off_output_identical_to_host_frame_by_frame(host):
         assert np.array_equal(a, b), f"frame {k + 1} differs"
 
 
-@needs_shared
 @pytest.mark.parametrize("host", [BYTETracker, BOTSORT])
 def test_linear_vackf_reproduces_host_including_camera_motion(host):
     """VACKF with adaptive=False (9-state layout, host noise) through every seam == the host's linear KF.
@@ -164,7 +158,6 @@ def test_linear_vackf_reproduces_host_including_camera_motion(host):
 # ---------------------------------------------------------------------------------------------------------------
 # modules on: valid output on all 7 val-half sequences, seams fire
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", [BYTETracker, BOTSORT])
 def test_modules_on_valid_on_all_val_half_sequences(host):
     totals = {"gmcs": 0, "stmp": 0, "none": 0}
@@ -183,7 +176,6 @@ def test_modules_on_valid_on_all_val_half_sequences(host):
     assert totals["gmcs"] > 0 and totals["stmp"] > 0, totals
 
 
-@needs_shared
 def test_seam_sees_first_stage_state():
     """At _post_first_association, 'high' tracks carry this frame's detection update and 'low' ones do not."""
     boxes, _ = _seq("MOT17-04-FRCNN", 30)
@@ -206,7 +198,6 @@ def test_seam_sees_first_stage_state():
 # ---------------------------------------------------------------------------------------------------------------
 # isolation, unpatch, reset
 # ---------------------------------------------------------------------------------------------------------------
-@needs_shared
 @pytest.mark.parametrize("host", [BYTETracker, BOTSORT])
 def test_two_patched_and_one_unpatched_do_not_interfere(host):
     boxes, warps = _seq("MOT17-09-FRCNN", 80)
@@ -235,7 +226,6 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
     assert type(STrack.shared_kalman).__name__ == "KalmanFilterXYAH"
 
 
-@needs_shared
 def test_unpatch_and_fresh_instance_restore_host_behaviour():
     boxes, _ = _seq("MOT17-10-FRCNN", 60)
     ref = _run(BYTETracker(_args()), boxes)
@@ -251,7 +241,6 @@ def test_unpatch_and_fresh_instance_restore_host_behaviour():
         assert np.array_equal(a, b)
 
 
-@needs_shared
 def test_reset_keeps_vackf_and_clears_history():
     boxes, _ = _seq("MOT17-11-FRCNN", 40)
     tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model())
@@ -472,7 +461,6 @@ def test_host_contract_second_association_ids_idx_and_degenerate_boxes(cls):
     assert sorted(int(i) for i in out2[:, 4]) == sorted(ids1.values())
 
 
-@needs_shared
 def test_handler_history_follows_the_camera_warp_once_per_frame():
     boxes, warps = _seq("MOT17-02-FRCNN", 20)
     tracker = ad.patch(BOTSORT(_args()), stmp_model=_stmp_model())

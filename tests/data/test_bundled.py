@@ -30,8 +30,8 @@ from socialtrack_plugins.data.bundled import (
 ROOT = Path(__file__).resolve().parents[2]
 SHARED = ROOT.parent / "shared" / "data"
 extra_needs_shared = pytest.mark.skipif(
-    not SHARED.is_dir(), reason="extra check against the full data in ../shared/data (not present); the bundle itself "
-    "is checked by the other tests")
+    not SHARED.is_dir(), reason="extra: needs the full ../shared data (not present); the bundle itself is checked by "
+    "the other tests")
 # Official MOTChallenge MOT17 train sequence lengths (motchallenge.net; also the seqinfo.ini of the full data)
 MOT17_LENGTHS = {"02": 600, "04": 1050, "05": 837, "09": 525, "10": 654, "11": 900, "13": 750}
 IDENTITY = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0]

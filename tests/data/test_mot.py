@@ -1,4 +1,5 @@
-"""MOTChallenge I/O against the staged, independently verified data in ../shared/data."""
+"""MOTChallenge I/O against real data the repository ships: the bundled MOT17 halves (``benchmarks/data``) and the
+full-sequence BoT-SORT camera-motion file of MOT17-04 (``tests/data/fixtures``, see its README)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,30 +17,37 @@ from socialtrack_plugins.data import (
     to_tracker_input,
     val_half_offset,
 )
+from socialtrack_plugins.data.bundled import mot17_split
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "MOT17"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data not present")
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+VAL, TRAIN = mot17_split("val-half"), mot17_split("train-half")
 
 
-@needs_shared
+def _order(a: np.ndarray) -> np.ndarray:
+    return a[np.lexsort((a[:, 1], a[:, 0]))][:, :8]
+
+
 @pytest.mark.parametrize("seq", ["MOT17-05-FRCNN", "MOT17-09-FRCNN"])
-def test_split_half_reproduces_the_published_val_half_gt(seq):
-    full = read_gt(SHARED / "train" / seq / "gt" / "gt.txt")
-    n = read_seqinfo(SHARED / "train" / seq).length
-    ours = split_half(full, n, "val_half")
-    ref = read_gt(SHARED / "val_half" / seq / "gt" / "gt.txt")
-    key = lambda a: a[np.lexsort((a[:, 1], a[:, 0]))][:, :8]  # noqa: E731
-    np.testing.assert_allclose(key(ours), key(ref))
-    assert read_seqinfo(SHARED / "val_half" / seq).length == n - val_half_offset(n)
+def test_split_half_reproduces_the_published_halves(seq):
+    """The bundled train half (frames 1..h, unchanged) and the published val half (frames h+1..N renumbered from 1,
+    a separate source: the ByteTrack ``gt_val_half`` convention) joined back into the full sequence; split_half of
+    that full GT must give each half again, and the half point must be val_half_offset(N)."""
+    train, val = read_gt(TRAIN.gt / seq / "gt" / "gt.txt"), read_gt(VAL.gt / seq / "gt" / "gt.txt")
+    h, n_val = read_seqinfo(TRAIN.gt / seq).length, read_seqinfo(VAL.gt / seq).length
+    n = h + n_val
+    assert val_half_offset(n) == h
+    full = np.concatenate([train, val + np.r_[h, np.zeros(val.shape[1] - 1)]])
+    np.testing.assert_allclose(_order(split_half(full, n, "val_half")), _order(val))
+    np.testing.assert_allclose(_order(split_half(full, n, "train_half")), _order(train))
 
 
-@needs_shared
 def test_gmc_ablation_file_is_the_val_half_of_the_full_file():
-    full = read_gmc(SHARED / "gmc" / "MOTChallenge" / "GMC-MOT17-04.txt")
-    val = read_gmc(SHARED / "gmc" / "MOT17_ablation" / "GMC-MOT17-04.txt")
+    full = read_gmc(FIXTURES / "GMC-MOT17-04.txt")
+    val = read_gmc(VAL.gmc / "GMC-MOT17-04.txt")
     off = val_half_offset(1050)
     np.testing.assert_allclose(val[1:], full[1 + off : off + len(val)], atol=1e-6)
     np.testing.assert_allclose(val[0], np.eye(2, 3))
+    np.testing.assert_allclose(read_gmc(TRAIN.gmc / "GMC-MOT17-04.txt"), full[:off], atol=1e-6)  # train half: verbatim
 
 
 def test_iter_frames_yields_every_frame_including_empty_ones():

@@ -1,5 +1,5 @@
 """Official protocol settings, the output filter, FileCMC, the batched official camera motion and +1-pixel IoU,
-and the bundled data (against ../shared where it is present)."""
+and the bundled data (also against the full ../shared data, an extra check, where it is present)."""
 from __future__ import annotations
 
 import hashlib
@@ -114,7 +114,8 @@ def test_bundle_loads_and_keeps_every_used_detection():
         assert set(np.unique(s.detections[:, 0]).astype(int)) == set(range(1, s.length + 1))
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/data is not present")
+@pytest.mark.skipif(not SHARED.is_dir(), reason="extra: needs the full ../shared data (the full-sequence "
+                    "detections, to check the bundle was cut from them)")
 def test_bundle_equals_split_of_full_detections():
     """The bundled val-half detections = the full-sequence file split with the half rule, score >= 0.1."""
     for name in MOT17_VAL_SEQUENCES:

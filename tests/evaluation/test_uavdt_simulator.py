@@ -1,15 +1,10 @@
 """The UAVDT detection simulator: seeded, size-dependent misses, jitter, false positives, score range."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from socialtrack_plugins.evaluation.uavdt import SimulatorParams, load_uavdt_simulated, simulate
-
-UAVDT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "UAVDT"
-
 
 def _tracks(n_ids=200, frames=50, size=20.0, seed=1):
     rng = np.random.default_rng(seed)
@@ -66,8 +61,8 @@ def test_false_positive_rate_and_scores():
     assert np.median(d[:, 6]) < 0.4  # false positives mostly score low
 
 
-@pytest.mark.skipif(not (UAVDT / "test.txt").is_file(), reason="../shared/data/UAVDT is not present")
 def test_loader_on_real_gt(tmp_path):
+    """The bundled UAVDT subset (real UAVDT-M GT, frames 1..300) through the loader and the simulator."""
     seqs = load_uavdt_simulated(None, tmp_path, params=SimulatorParams(max_frames=30), sequences=["M0203"])
     s = seqs[0]
     assert s.length == 30 and (tmp_path / "M0203" / "gt" / "gt.txt").is_file()

@@ -20,7 +20,6 @@ from socialtrack_plugins.social.stmp import (
 from socialtrack_plugins.social import train as train_mod
 
 ROOT = Path(__file__).resolve().parents[2]
-SHARED = ROOT / ".." / "shared"
 
 
 def _histories(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -181,11 +180,17 @@ def test_shipped_weights_never_saw_evaluation_data():
     mot = json.loads((WEIGHTS_DIR / "stmp_mot17.json").read_text())
     assert mot["data"]["split"] == "train_half"  # the val half is what benchmarks/stmp_eval.py scores
     uav = json.loads((WEIGHTS_DIR / "stmp_uavdt.json").read_text())
-    lists = SHARED / "data" / "UAVDT"
-    if not (lists / "test.txt").is_file():
-        pytest.skip("../shared/data/UAVDT split lists not present")
-    test = set((lists / "test.txt").read_text().split())
-    train = set((lists / "train.txt").read_text().split())
+    import csv
+
+    from socialtrack_plugins.data.bundled import uavdt_root
+
+    # the split of all 50 UAVDT-M sequences, as the bundle records it (sequences.csv, copied from the full data)
+    with open(uavdt_root() / "sequences.csv", newline="") as fh:
+        split = {r["sequence"]: r["split"] for r in csv.DictReader(fh)}
+    test = {s for s, k in split.items() if k == "test"}
+    train = {s for s, k in split.items() if k == "train"}
+    assert len(test) == 20 and len(train) == 30
+    assert test == set((uavdt_root() / "test.txt").read_text().split())
     assert set(uav["data"]["sequences"]) == train and not set(uav["data"]["sequences"]) & test
 
 
