@@ -3,12 +3,19 @@
 Each sub-command lives beside the code it drives and exposes ``register(subparsers)``, which adds its parser and
 sets ``func`` (called with the parsed namespace, returns an exit code). This file only dispatches, so importing it
 stays cheap: torch, boxmot and TrackEval are imported by the sub-command that needs them, when it runs.
+
+A user error (a bad argument, path, name or range: argparse's own errors and every ``cmdline.UsageError``) is printed
+as one line, ``socialtrack: error: ...``, with exit status 2 and no traceback; Ctrl-C ends with status 130 and one
+line. Any other exception is a bug and keeps its traceback.
 """
 from __future__ import annotations
 
 import argparse
+import sys
 from importlib import import_module
 from typing import Sequence
+
+from .cmdline import ArgumentParser, UsageError
 
 # modules whose register(subparsers) adds sub-commands; a module of ours that is absent is skipped, any other
 # missing dependency raises
@@ -21,7 +28,7 @@ _COMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="socialtrack",
         description="SocialTrack plug-ins: MOT17 ablation, speed benchmark, tuning, STMP training, SOFEPNet detector.",
     )
@@ -43,7 +50,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"socialtrack: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("socialtrack: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

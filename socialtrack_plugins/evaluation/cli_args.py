@@ -3,9 +3,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-RESULTS = REPO_ROOT / "benchmarks" / "results"
-
 
 def _csv(s: str | None) -> list[str] | None:
     """``"a, b,,c"`` -> ``["a", "b", "c"]``; ``None`` / empty -> ``None``."""

@@ -1,20 +1,36 @@
 """``socialtrack ablation`` and ``socialtrack speed`` (registered by ``socialtrack_plugins/cli.py``).
 
-    socialtrack ablation                      # MOT17 Tables 3/4 on boxmot, 2 workers -> benchmarks/results/mot17_ablation.*
+    socialtrack ablation                      # MOT17 Tables 3/4, boxmot, 2 workers -> runs/ablation/expN/mot17_ablation.*
     socialtrack ablation --host ultralytics   # the same rows on ultralytics' BYTETracker / BOTSORT
-    socialtrack ablation --dataset uavdt      # simulated-detection UAVDT variant -> benchmarks/results/uavdt_ablation.md
-    socialtrack speed                         # tracker-only FPS per row vs the unpatched host -> benchmarks/results/speed.md
+    socialtrack ablation --dataset uavdt      # UAVDT, simulated detections -> runs/ablation/expN/uavdt_ablation.*
+    socialtrack speed                         # tracker-only FPS per row vs the unpatched host -> runs/speed/expN/speed.md
+    socialtrack ablation --out benchmarks/results --exist-ok   # regenerate the committed tables
+
+Results go to a fresh run folder under the current directory (``runs/<task>/exp``, ``exp2``, ...) unless ``--out``
+names one; results already in an ``--out`` folder are replaced only with ``--exist-ok``. The output location, the
+names (rows, trackers, sequences) and the data are checked before any job runs. The main table is printed at the end.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from .cli_args import REPO_ROOT, RESULTS, _csv, _load  # noqa: F401  (shared with speed.py)
+from socialtrack_plugins.cmdline import (
+    UsageError,
+    check_out_dir,
+    non_negative_float,
+    out_dir_or_fresh,
+    positive_int,
+    unit_float,
+    user_input,
+)
+
+from .cli_args import _csv, _load
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -27,7 +43,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="comma list of rows (baseline,vackf,vackf_gmcs,full,gmcs,stmp); default: all")
     p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")
     p.add_argument("--sequences", default=None, help="comma list of sequence names (default: all 7)")
-    p.add_argument("--frames", type=int, default=None, help="only the first N frames of each sequence (quick runs)")
+    p.add_argument("--frames", type=positive_int, default=None,
+                   help="only the first N frames of each sequence (quick runs; N >= 1)")
     p.add_argument("--config", default=None, help="SocialTrackConfig YAML for the patched rows (default: defaults)")
     p.add_argument("--new-tracks", choices=("official", "host"), default="official",
                    help="boxmot ByteTrack: start tracks at track_thresh+0.1 as the official code (default) or at "
@@ -63,62 +80,158 @@ def register(subparsers) -> None:
     a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
                    help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
     a.add_argument("--sim-seed", type=int, default=0, help="seed of simulated detections (default 0)")
-    for flag, field, kind in (("--track-high-thresh", "track_high_thresh", float),
-                              ("--track-low-thresh", "track_low_thresh", float),
-                              ("--new-track-thresh", "new_track_thresh", float),
-                              ("--match-thresh", "match_thresh", float),
-                              ("--track-buffer", "track_buffer", int),
-                              ("--min-box-area", "min_box_area", float)):
+    for flag, field, kind in (("--track-high-thresh", "track_high_thresh", unit_float),
+                              ("--track-low-thresh", "track_low_thresh", unit_float),
+                              ("--new-track-thresh", "new_track_thresh", unit_float),
+                              ("--match-thresh", "match_thresh", unit_float),
+                              ("--track-buffer", "track_buffer", positive_int),
+                              ("--min-box-area", "min_box_area", non_negative_float)):
         a.add_argument(flag, dest=f"proto_{field}", type=kind, default=None,
                        help=f"protocol {field} (default: the official MOT17 value of each tracker)")
-    a.add_argument("--workers", type=int, default=2, help="worker processes over (row, sequence) jobs (default 2)")
-    a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default benchmarks/results)")
+    a.add_argument("--workers", type=positive_int, default=2,
+                   help="worker processes over (row, sequence) jobs (default 2)")
+    a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default: a fresh runs/ablation/expN "
+                                               "under the current directory)")
+    a.add_argument("--exist-ok", action="store_true",
+                   help="replace results of the same name already in --out (e.g. the committed benchmarks/results)")
     a.add_argument("--name", default=None, help="file stem (default mot17_ablation / uavdt_ablation; with "
                                                 "--host ultralytics: mot17_ablation_ultralytics)")
-    a.add_argument("--work-dir", default=None, help="where result .txt files go (default: a temporary folder)")
+    a.add_argument("--work-dir", default=None, help="where result .txt files go, kept afterwards (default: a "
+                                                    "temporary folder, removed at the end)")
     a.add_argument("--no-idsw-analysis", action="store_true",
                    help="skip the identity-switch comparison of the full row against the baseline")
     a.add_argument("--check-baselines", action="store_true",
                    help="also run the unpatched hosts under the other emulation settings and compare with the "
                         "anchors' measured rows (MOT17 only; about 30 more jobs)")
     a.add_argument("--uavdt-root", default=None, help="full UAVDT folder (default: the bundled subset, frames 1..300)")
-    a.add_argument("--uavdt-frames", type=int, default=None,
+    a.add_argument("--uavdt-frames", type=positive_int, default=None,
                    help="UAVDT: frames per test sequence (default: the simulator's documented default)")
     a.add_argument("--uavdt-seed", type=int, default=0)
     a.set_defaults(func=cmd_ablation)
 
     s = subparsers.add_parser("speed", help="tracker-only FPS of each row vs the unpatched host")
     _add_common(s)
-    s.add_argument("--repeats", type=int, default=1, help="passes over the sequences (best pass is reported)")
+    s.add_argument("--repeats", type=positive_int, default=1,
+                   help="passes over the sequences (best pass is reported; >= 1)")
     s.add_argument("--profile", default=None, help="row key to profile with cProfile (prints the top functions)")
-    s.add_argument("--out", default=None, help="markdown file (default benchmarks/results/speed.md)")
+    s.add_argument("--out", default=None, help="markdown file (default: speed.md in a fresh runs/speed/expN under "
+                                               "the current directory)")
+    s.add_argument("--exist-ok", action="store_true", help="replace an existing --out file")
     s.set_defaults(func=cmd_speed)
 
 
 # ------------------------------------------------------------------------------------------------------------------
+def _ablation_stem(args) -> str:
+    """File stem of the outputs: ``--name``, else ``<dataset>_ablation[_trainhalf][_<host>]``."""
+    if args.name:
+        if Path(args.name).name != args.name or args.name in (".", ".."):
+            raise UsageError(f"--name {args.name!r}: a file stem, not a path")
+        return args.name
+    host = "" if args.host == "boxmot" else f"_{args.host}"
+    if args.dataset == "mot17":
+        return "mot17_ablation" + ("_trainhalf" if args.split == "train-half" else "") + host
+    return f"{args.dataset}_ablation{host}"
+
+
 def cmd_ablation(args) -> int:
     import torch
 
     from . import ablation as A
     from .hosts import Emulation
-    from .protocols import PROTOCOLS, uavdt_protocol
-    from .runner import aggregate, make_jobs, run_jobs
+    from .protocols import PROTOCOLS
+    from .runner import aggregate, run_jobs
 
     torch.set_num_threads(1)
     t_start = time.perf_counter()
     argv = sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None
-    trackers = _csv(args.trackers) or (["bytetrack"] if args.dataset == "uavdt" else ["bytetrack", "botsort"])
-    for t in trackers:
-        if t not in PROTOCOLS:
-            raise ValueError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
-    rows = A.select_rows(_csv(args.rows))
+    with user_input():  # everything the user named is checked before any job runs
+        trackers = _csv(args.trackers) or (["bytetrack"] if args.dataset == "uavdt" else ["bytetrack", "botsort"])
+        for t in trackers:
+            if t not in PROTOCOLS:
+                raise UsageError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
+        rows = A.select_rows(_csv(args.rows))
+        if args.check_baselines and (args.dataset != "mot17" or args.split != "val-half"):
+            raise UsageError("--check-baselines compares with the anchors' MOT17 val-half rows: use it with the "
+                             "default --dataset mot17 --split val-half")
+        stem = _ablation_stem(args)
+        out_checked = check_out_dir(args.out, [f"{stem}{s}" for s in (".md", ".json", ".png")],
+                                    exist_ok=args.exist_ok, task="ablation")
+        if args.work_dir and Path(args.work_dir).exists() and not Path(args.work_dir).is_dir():
+            raise UsageError(f"--work-dir {args.work_dir}: is a file, not a folder")
     emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
-    workdir = Path(args.work_dir) if args.work_dir else Path(tempfile.mkdtemp(prefix="socialtrack-ablation-"))
-    workdir.mkdir(parents=True, exist_ok=True)
-    out_dir = Path(args.out) if args.out else RESULTS
-    uavdt = args.dataset == "uavdt"
+    own_workdir = not args.work_dir
+    workdir = Path(tempfile.mkdtemp(prefix="socialtrack-ablation-")) if own_workdir else Path(args.work_dir)
+    try:
+        with user_input():
+            workdir.mkdir(parents=True, exist_ok=True)
+            seqs, protocols, base_cfg, extra_meta = _ablation_data(args, trackers, workdir)
+            jobs, checks = _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir)
+        print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences"
+              + (f" + {len(checks)} baseline checks" if checks else "") + "), "
+              f"{args.workers} worker(s); result files under "
+              + (f"{workdir} (temporary)" if own_workdir else str(workdir)), flush=True)
+        results = run_jobs(jobs, workers=args.workers, progress=not args.no_progress)
+        tables = []
+        for t in trackers:
+            rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
+            tables.append(A.TrackerTable(t, aggregate(rs, rows)))
+        baseline_checks = []
+        for row, h, t, label, anchor in checks:
+            rs = [r for r in results if r.tracker_name == f"check-{h}-{t}-{row.key}"]
+            agg = aggregate(rs, [row])[0]
+            baseline_checks.append({"label": label, "host": h, "tracker": t, "summary": agg.summary,
+                                    "anchor": anchor, "anchor_row": A.ANCHOR_ROWS.get(anchor) if anchor else None})
+        results = [r for r in results if not r.tracker_name.startswith("check-")]
+        idsw = None
+        if not args.no_idsw_analysis:
+            from .idsw import compare_rows
+
+            idsw = {}
+            for t in trackers:
+                pre = f"{args.host}-{t}-"
+                by_row = {}
+                for r in results:
+                    if r.tracker_name.startswith(pre):
+                        by_row.setdefault(r.row_key, []).append(r)
+                if "baseline" in by_row:
+                    idsw[t] = {k: compare_rows(by_row["baseline"], v) for k, v in by_row.items() if k != "baseline"}
+        runtime = time.perf_counter() - t_start
+        meta = A.provenance(argv)
+        meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
+                     "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs},
+                     "sliced": bool(args.frames), **extra_meta})
+        if baseline_checks:
+            meta["baseline_checks"] = baseline_checks
+        cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
+        meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
+        from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
+
+        from .report import write_ablation_report
+
+        complete = (args.dataset == "mot17" and args.split == "val-half" and not args.frames
+                    and sorted(s.name for s in seqs) == sorted(MOT17_VAL_SEQUENCES))
+        out_dir = out_dir_or_fresh(out_checked, "ablation")  # created only now: an interrupted run leaves none
+        main_table = write_ablation_report(out_dir, stem, tables, host=args.host, protocols=protocols,
+                                           emulation=emulation, config=cfg_record, meta=meta, idsw=idsw,
+                                           uavdt=args.dataset == "uavdt", complete=complete)
+    finally:
+        if own_workdir:
+            shutil.rmtree(workdir, ignore_errors=True)
+    print("\n" + main_table.rstrip() + "\n", flush=True)
+    print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
+    return 0
+
+
+def _ablation_data(args, trackers: list[str], workdir: Path):
+    """``(sequences, protocols, base config, extra provenance)`` of the dataset the arguments name."""
+    import dataclasses
+
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    from .protocols import PROTOCOLS, uavdt_protocol
+
     extra_meta: dict = {}
-    if uavdt:
+    if args.dataset == "uavdt":
         from .uavdt import SimulatorParams, load_uavdt_simulated
 
         params = SimulatorParams(seed=args.uavdt_seed)
@@ -127,16 +240,9 @@ def cmd_ablation(args) -> int:
         seqs = load_uavdt_simulated(args.uavdt_root, workdir / "uavdt_gt", params=params,
                                     sequences=_csv(args.sequences))
         protocols = {t: uavdt_protocol(PROTOCOLS[t]) for t in trackers}
-        base_cfg = {"stmp_weights": "uavdt"}
-        if args.config:
-            from socialtrack_plugins.config import SocialTrackConfig
-
-            base_cfg = SocialTrackConfig.from_yaml(args.config).replace(stmp_weights="uavdt")
+        base_cfg = SocialTrackConfig.coerce(args.config).replace(stmp_weights="uavdt")
         extra_meta["simulator"] = params.to_dict()
-        stem = args.name or "uavdt_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
     elif args.dataset in ("dancetrack", "mot"):
-        import dataclasses
-
         from socialtrack_plugins.data.bundled import dancetrack_root
 
         from .datasets import load_mot_folder, slice_sequence
@@ -149,7 +255,7 @@ def cmd_ablation(args) -> int:
                                               seed=args.sim_seed)
         root = (Path(args.data) if args.data else dancetrack_root() / "train") if dance else args.data
         if root is None:
-            raise ValueError("--dataset mot needs --data ROOT (a MOTChallenge folder: <seq>/{seqinfo.ini,gt/gt.txt,"
+            raise UsageError("--dataset mot needs --data ROOT (a MOTChallenge folder: <seq>/{seqinfo.ini,gt/gt.txt,"
                              "det/det.txt})")
         seqs = load_mot_folder(root, dets=args.dets, gmc=args.gmc, sequences=_csv(args.sequences), simulate=simulate)
         if args.frames:
@@ -157,30 +263,36 @@ def cmd_ablation(args) -> int:
         has_gmc = all(s.warps is not None for s in seqs)
         protocols = {t: dataclasses.replace(PROTOCOLS[t], camera_motion=PROTOCOLS[t].camera_motion and has_gmc)
                      for t in trackers}
-        base_cfg = args.config
+        base_cfg = SocialTrackConfig.coerce(args.config)
         extra_meta["data"] = "bundled DanceTrack train subset" if dance and not args.data else str(root)
         if simulate is not None:
             extra_meta["simulator"] = simulate.to_dict()
         if not has_gmc:
             extra_meta["camera_motion"] = "no camera-motion files: BoT-SORT runs without file camera motion"
-        stem = args.name or f"{args.dataset}_ablation" + ("" if args.host == "boxmot" else f"_{args.host}")
     else:
         seqs = _load(args, workdir)
         protocols = {t: PROTOCOLS[t] for t in trackers}
-        base_cfg = args.config
+        base_cfg = SocialTrackConfig.coerce(args.config)
         extra_meta["split"] = args.split
         if args.split == "train-half":
             extra_meta["split_note"] = ("MOT17 train half: the YOLOX-X ablation detector was trained on these "
                                         "frames, so its detections are cleaner than on unseen data; for choosing "
                                         "settings, not for reporting")
-        stem = args.name or ("mot17_ablation" + ("_trainhalf" if args.split == "train-half" else "")
-                             + ("" if args.host == "boxmot" else f"_{args.host}"))
+    if not seqs:
+        raise UsageError("no sequence selected (--sequences)")
     overrides = {k[len("proto_"):]: v for k, v in vars(args).items() if k.startswith("proto_") and v is not None}
     if overrides:
-        import dataclasses
-
         protocols = {t: dataclasses.replace(p, **overrides) for t, p in protocols.items()}
         extra_meta["protocol_overrides"] = overrides
+    return seqs, protocols, base_cfg, extra_meta
+
+
+def _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir: Path):
+    """The (row, sequence) jobs of every tracker, plus the baseline-check jobs of ``--check-baselines``."""
+    from . import ablation as A
+    from .hosts import Emulation
+    from .protocols import PROTOCOLS
+    from .runner import make_jobs
 
     jobs = []
     for t in trackers:
@@ -188,68 +300,21 @@ def cmd_ablation(args) -> int:
                           config_for=lambda r: A.row_config(r, base_cfg) if r.patched else None,
                           keep_tracks=False)
     checks = []
-    if args.check_baselines and (args.dataset != "mot17" or args.split != "val-half"):
-        raise ValueError("--check-baselines compares with the anchors' MOT17 val-half rows: use it with the default "
-                         "--dataset mot17 --split val-half")
     if args.check_baselines:
         for i, (h, t, emu, label, anchor) in enumerate(A.BASELINE_CHECKS):
             row = A.RowSpec(f"check{i}", label, patched=False)
             checks.append((row, h, t, label, anchor))
             jobs += make_jobs(h, PROTOCOLS[t], [row], seqs, workdir, emulation=Emulation(**emu), prefix="check-")
-    print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences"
-          + (f" + {len(checks)} baseline checks" if checks else "") + "), "
-          f"{args.workers} worker(s); result files under {workdir}", flush=True)
-    results = run_jobs(jobs, workers=args.workers, progress=not args.no_progress)
-    tables = []
-    for t in trackers:
-        rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
-        tables.append(A.TrackerTable(t, aggregate(rs, rows)))
-    baseline_checks = []
-    for row, h, t, label, anchor in checks:
-        rs = [r for r in results if r.tracker_name == f"check-{h}-{t}-{row.key}"]
-        agg = aggregate(rs, [row])[0]
-        baseline_checks.append({"label": label, "host": h, "tracker": t, "summary": agg.summary,
-                                "anchor": anchor, "anchor_row": A.ANCHOR_ROWS.get(anchor) if anchor else None})
-    results = [r for r in results if not r.tracker_name.startswith("check-")]
-    idsw = None
-    if not args.no_idsw_analysis:
-        from .idsw import compare_rows
-
-        idsw = {}
-        for t in trackers:
-            pre = f"{args.host}-{t}-"
-            by_row = {}
-            for r in results:
-                if r.tracker_name.startswith(pre):
-                    by_row.setdefault(r.row_key, []).append(r)
-            if "baseline" in by_row:
-                idsw[t] = {k: compare_rows(by_row["baseline"], v) for k, v in by_row.items() if k != "baseline"}
-    runtime = time.perf_counter() - t_start
-    meta = A.provenance(argv)
-    meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
-                 "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs},
-                 "sliced": bool(args.frames), **extra_meta})
-    if baseline_checks:
-        meta["baseline_checks"] = baseline_checks
-    cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
-    meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
-    from .report import write_ablation_report
-
-    from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
-
-    complete = (args.dataset == "mot17" and args.split == "val-half" and not args.frames
-                and sorted(s.name for s in seqs) == sorted(MOT17_VAL_SEQUENCES))
-    write_ablation_report(out_dir, stem, tables, host=args.host, protocols=protocols, emulation=emulation,
-                          config=cfg_record, meta=meta, idsw=idsw, uavdt=uavdt, complete=complete)
-    print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
-    return 0
+    return jobs, checks
 
 
 def _weights_card(name: str | None) -> dict | None:
     """sha256 / name / date of the STMP weights a run used (from their model card), for the provenance record."""
     if not name:
         return None
-    pt = Path(name) if name.endswith(".pt") else REPO_ROOT / "socialtrack_plugins" / "weights" / f"stmp_{name}.pt"
+    from socialtrack_plugins.social.stmp import WEIGHTS_DIR
+
+    pt = Path(name) if name.endswith(".pt") else WEIGHTS_DIR / f"stmp_{name}.pt"
     card = pt.with_suffix(".json")
     if not card.is_file():
         return {"name": name, "card": None}

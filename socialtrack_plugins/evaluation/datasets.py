@@ -71,6 +71,9 @@ def load_mot17(data: str | Path | None = None, sequences: Sequence[str] | None =
         raise ValueError(f"unknown MOT17 split {split!r}; known: {list(MOT17_SPLITS)}")
     gt_sub, det_sub, gmc_sub, _ = MOT17_SPLITS[split]
     root = Path(data) if data is not None else mot17_root()
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: {'is a file, not a folder' if root.exists() else 'no such folder'} "
+                                "(expected the MOT17 half layout, see benchmarks/data)")
     if not (root / gt_sub).is_dir():
         raise FileNotFoundError(f"{root}: no {gt_sub}/ folder (expected the MOT17 half layout, see benchmarks/data)")
     names = list(sequences) if sequences else list(MOT17_VAL_SEQUENCES)

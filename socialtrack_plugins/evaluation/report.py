@@ -160,9 +160,10 @@ def _idsw_lines(idsw: dict | None, tables: Sequence[A.TrackerTable]) -> list[str
 
 def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTable], *, host: str,
                           protocols: dict[str, Protocol], emulation: Emulation, config: dict, meta: dict,
-                          idsw: dict | None = None, uavdt: bool = False, complete: bool = True) -> None:
-    """``complete``: the run covered the whole MOT17 half-val (all 7 sequences, every frame); the paper's figures are
-    printed beside ours only then."""
+                          idsw: dict | None = None, uavdt: bool = False, complete: bool = True) -> str:
+    """Writes ``out_dir/<stem>.{json,png,md}``; returns the main table(s) of the report (its markdown, one section
+    per tracker), which the command prints. ``complete``: the run covered the whole MOT17 half-val (all 7 sequences,
+    every frame); the paper's figures are printed beside ours only then."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paper = A.PAPER_MOT17 if (complete and not uavdt) else None
@@ -220,15 +221,18 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
           + (" with `stmp_weights=\"uavdt\"`" if uavdt else "") + ", **none tuned on the MOT17 val half** "
           "(each field's docstring in `socialtrack_plugins/config.py` says how it was chosen):", "",
           "```", json.dumps(config), "```", ""]
+    main: list[str] = []
     for t in tables:
         label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
         if uavdt:
-            L += [f"## {label} on UAVDT test (simulated detections)", "",
-                  A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")), ""]
+            main += [f"## {label} on UAVDT test (simulated detections)", "",
+                     A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")),
+                     ""]
         else:
             num = {"bytetrack": "Table 3", "botsort": "Table 4"}.get(t.tracker, "")
-            L += [f"## {num}: {label} ({host})", "", A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)),
-                  ""]
+            main += [f"## {num}: {label} ({host})", "",
+                     A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)), ""]
+    L += main
     if uavdt:
         L += ["Paper Table 2 (SOFEPNet detections, *not comparable*): " + "; ".join(
             f"{k}: " + ", ".join(f"{c} {v}" for c, v in row.items()) for k, row in A.PAPER_UAVDT.items()), ""]
@@ -261,6 +265,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]
     L += [f"Plot of the per-row deltas: `{stem}.png`; every number above is in `{stem}.json`.", ""]
     (out_dir / f"{stem}.md").write_text("\n".join(L))
+    return "\n".join(main)
 
 
 def rebuild_report(json_path: str | Path, out_dir: str | Path | None = None, stem: str | None = None) -> Path:

@@ -162,11 +162,30 @@ def _default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
+def _terminate_pool(pool: ProcessPoolExecutor, timeout: float = 1.0) -> None:
+    """Cancel the pending jobs and end the worker processes at once (SIGTERM, then SIGKILL after ``timeout`` s).
+
+    ``ProcessPoolExecutor.shutdown`` alone waits for the running jobs to finish, and a worker that gets the
+    terminal's SIGINT only abandons its current job and takes the next one."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's worker processes
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + timeout
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(timeout)
+
+
 def run_jobs(jobs: Sequence[Job], *, workers: int | None = None, progress: bool = True,
              desc: str = "ablation") -> list[JobResult]:
     """Run jobs, in a process pool when ``workers > 1``; results in the jobs' order.
 
-    The longest jobs are submitted first (by detection count) so the pool drains evenly.
+    The longest jobs are submitted first (by detection count) so the pool drains evenly. An exception in the
+    parent (Ctrl-C) or in a job ends the worker processes at once and is re-raised.
     """
     workers = _default_workers() if workers is None else int(workers)
     if workers < 1:
@@ -189,7 +208,8 @@ def run_jobs(jobs: Sequence[Job], *, workers: int | None = None, progress: bool 
             import multiprocessing as mp
 
             ctx = mp.get_context("spawn")  # no fork of a parent holding torch threads
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            try:
                 futs = {pool.submit(run_job, jobs[i]): i for i in order}
                 for fut in as_completed(futs):
                     i = futs[fut]
@@ -197,6 +217,10 @@ def run_jobs(jobs: Sequence[Job], *, workers: int | None = None, progress: bool 
                     if bar is not None:
                         bar.set_postfix_str(f"{jobs[i].tracker_name} {jobs[i].seq.name}", refresh=False)
                         bar.update()
+            except BaseException:  # Ctrl-C or a failed job: stop the workers now, not after their current jobs
+                _terminate_pool(pool)
+                raise
+            pool.shutdown(wait=True)
     finally:
         if bar is not None:
             bar.close()

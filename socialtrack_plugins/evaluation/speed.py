@@ -80,23 +80,44 @@ def _relative_paths(text: str) -> str:
 
 
 def run_speed(args) -> int:
-    import sys
+    """``socialtrack speed``: arguments and output checked first, the temporary folder removed at the end."""
+    import shutil
+    import tempfile
 
     import torch
 
-    from .cli_args import RESULTS, _csv, _load
+    from socialtrack_plugins.cmdline import UsageError, check_out_file, user_input
+
+    from .cli_args import _csv, _load
 
     torch.set_num_threads(1)
+    with user_input():
+        trackers = _csv(args.trackers) or ["bytetrack", "botsort"]
+        unknown = [t for t in trackers if t not in PROTOCOLS]
+        if unknown:
+            raise UsageError(f"unknown tracker(s) {unknown}; known: {list(PROTOCOLS)}")
+        rows = A.select_rows(_csv(args.rows))
+        if args.profile:
+            A.select_rows([args.profile])
+        out = check_out_file(args.out, ".md", exist_ok=args.exist_ok) if args.out else None
+    work = Path(tempfile.mkdtemp(prefix="socialtrack-speed-"))
+    try:
+        with user_input():
+            seqs = _load(args, work)
+        return _run_speed(args, trackers, rows, seqs, out, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _run_speed(args, trackers, rows, seqs, out: Path | None, work: Path) -> int:
+    import sys
+
+    from socialtrack_plugins.cmdline import fresh_run_dir
+
     t0 = time.perf_counter()
-    trackers = _csv(args.trackers) or ["bytetrack", "botsort"]
-    rows = A.select_rows(_csv(args.rows))
     if rows[0].key != "baseline":
         rows = [A.ROWS[0]] + [r for r in rows if r.key != "baseline"]
     emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
-    import tempfile
-
-    work = Path(tempfile.mkdtemp(prefix="socialtrack-speed-"))
-    seqs = _load(args, work)
     results = {}
     extra: dict[str, dict] = {}
     for t in trackers:
@@ -121,7 +142,6 @@ def run_speed(args) -> int:
     argv = sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None
     meta = A.provenance(argv)
     meta["runtime_seconds"] = time.perf_counter() - t0
-    out = Path(args.out) if args.out else RESULTS / ("speed.md" if args.host == "boxmot" else f"speed_{args.host}.md")
     L = ["# Tracker-only speed: every ablation row against the unpatched host", "",
          f"- command: `{meta.get('command') or 'socialtrack speed'}`",
          f"- commit {meta['commit']}{' (dirty tree)' if meta['dirty'] else ''}, {meta['date_utc']} UTC, "
@@ -158,6 +178,8 @@ def run_speed(args) -> int:
         for t, p in prof.items():
             L += [f"`{args.profile}` row on {A.TRACKER_LABELS[t]} (cProfile, sorted by own time):", "", "```",
                   p.strip(), "```", ""]
+    if out is None:  # a fresh run folder, created only now (an interrupted run leaves none)
+        out = fresh_run_dir(Path("runs") / "speed") / ("speed.md" if args.host == "boxmot" else f"speed_{args.host}.md")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(L) + "\n")
     print(f"wrote {out}")

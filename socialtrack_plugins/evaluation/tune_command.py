@@ -22,7 +22,11 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
+from socialtrack_plugins.cmdline import UsageError, fresh_run_dir, positive_int, user_input
+
 from .cli_args import _csv
+
+__all__ = ["register", "cmd_tune", "build_datasets", "fresh_run_dir"]
 
 DATASETS = ("mot17", "uavdt", "dancetrack", "mot")
 SPLITS = ("train-half", "val-half")
@@ -39,16 +43,16 @@ def register(subparsers) -> None:
     t.add_argument("--allow-val", action="store_true", help="allow --split val-half (outputs are stamped so)")
     t.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack")
     t.add_argument("--host", choices=("boxmot", "ultralytics"), default="boxmot")
-    t.add_argument("--trials", type=int, default=20, help="trials to add to the study (default 20)")
+    t.add_argument("--trials", type=positive_int, default=20, help="trials to add to the study (default 20)")
     t.add_argument("--storage", default=None,
                    help="Optuna storage: an SQLAlchemy URL (sqlite:///study.db, postgresql://...) or journal:PATH "
                         "(default: sqlite file DIR/study.db)")
     t.add_argument("--study", default=None, help="study name (default: derived from datasets, tracker and host)")
     t.add_argument("--out", default=None, help="output folder DIR (default: a fresh runs/tune/expN)")
     t.add_argument("--exist-ok", action="store_true", help="write into an existing --out that holds other files")
-    t.add_argument("--frames", type=int, default=None, help="only the first N frames of each sequence")
+    t.add_argument("--frames", type=positive_int, default=None, help="only the first N frames of each sequence")
     t.add_argument("--sequences", default=None, help="comma list of sequence names (one dataset only)")
-    t.add_argument("--workers", type=int, default=1, help="trials run in this many parallel processes (default 1)")
+    t.add_argument("--workers", type=positive_int, default=1, help="trials run in this many parallel processes (default 1)")
     t.add_argument("--objective", default="HOTA", help="metric to optimise: HOTA (default), IDF1, MOTA, AssA, DetA, "
                                                        "IDSW (minimised)")
     t.add_argument("--space", default=None, help="search-space YAML (default: the shipped tune_space.yaml)")
@@ -61,19 +65,6 @@ def register(subparsers) -> None:
     t.add_argument("--simulate-dets", action="store_true", help="--dataset mot: simulate detections from the GT")
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(func=cmd_tune)
-
-
-def fresh_run_dir(base: Path, name: str = "exp") -> Path:
-    """``base/exp``, else ``base/exp2``, ``exp3``, ... (the first that does not exist), created."""
-    base.mkdir(parents=True, exist_ok=True)
-    i = 1
-    while True:
-        path = base / (name if i == 1 else f"{name}{i}")
-        try:
-            path.mkdir()
-            return path
-        except FileExistsError:
-            i += 1
 
 
 def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, workdir: Path) -> list:
@@ -130,37 +121,41 @@ def cmd_tune(args) -> int:
     from . import tune as T
     from .ablation import provenance
 
-    if args.trials < 1:
-        raise ValueError(f"--trials must be >= 1; got {args.trials}")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1; got {args.workers}")
-    if args.frames is not None and args.frames < 1:
-        raise ValueError(f"--frames must be >= 1; got {args.frames}")
-    if args.objective not in T.OBJECTIVES:
-        raise ValueError(f"--objective must be one of {list(T.OBJECTIVES)}; got {args.objective!r}")
-    if args.split == "val-half" and not args.allow_val:
-        raise ValueError("--split val-half is for reporting, not for choosing settings; pass --allow-val to tune on "
-                         "it anyway (every output is then stamped 'tuned on the val half')")
-    names = list(dict.fromkeys(args.dataset or ["mot17"]))
-    base = SocialTrackConfig.coerce(args.config)
-    space = T.SearchSpace.from_yaml(args.space or T.default_space_path(), base=base)
-    # output folder: fresh by default; an existing one only when resuming its study or with --exist-ok
-    if args.out:
-        out_dir = Path(args.out)
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ValueError(f"--out {out_dir}: exists and is not a folder")
-        resuming = (out_dir / "study.db").is_file()
-        if out_dir.is_dir() and any(out_dir.iterdir()) and not (resuming or args.exist_ok):
-            raise ValueError(f"--out {out_dir} exists and holds files; pass --exist-ok to write there, or give its "
-                             "--storage/--study to resume")
-        out_dir.mkdir(parents=True, exist_ok=True)
-    else:
-        out_dir = fresh_run_dir(Path("runs") / "tune")
-    storage = T.resolve_storage(args.storage, out_dir)
+    with user_input():  # arguments, config, search space and output folder, before any trial
+        if args.trials < 1:
+            raise ValueError(f"--trials must be >= 1; got {args.trials}")
+        if args.workers < 1:
+            raise ValueError(f"--workers must be >= 1; got {args.workers}")
+        if args.frames is not None and args.frames < 1:
+            raise ValueError(f"--frames must be >= 1; got {args.frames}")
+        if args.objective not in T.OBJECTIVES:
+            raise ValueError(f"--objective must be one of {list(T.OBJECTIVES)}; got {args.objective!r}")
+        if args.split == "val-half" and not args.allow_val:
+            raise ValueError("--split val-half is for reporting, not for choosing settings; pass --allow-val to tune "
+                             "on it anyway (every output is then stamped 'tuned on the val half')")
+        names = list(dict.fromkeys(args.dataset or ["mot17"]))
+        base = SocialTrackConfig.coerce(args.config)
+        space = T.SearchSpace.from_yaml(args.space or T.default_space_path(), base=base)
+        # output folder: fresh by default; an existing one only when resuming its study or with --exist-ok
+        out_dir = None
+        if args.out:
+            out_dir = Path(args.out)
+            if out_dir.exists() and not out_dir.is_dir():
+                raise ValueError(f"--out {out_dir}: exists and is not a folder")
+            resuming = (out_dir / "study.db").is_file()
+            if out_dir.is_dir() and any(out_dir.iterdir()) and not (resuming or args.exist_ok):
+                raise ValueError(f"--out {out_dir} exists and holds files; pass --exist-ok to write there, or give "
+                                 "its --storage/--study to resume")
     study_name = args.study or "-".join(["+".join(names), args.split, args.tracker, args.host])
     workdir = Path(tempfile.mkdtemp(prefix="socialtrack-tune-"))
     try:
-        datasets = build_datasets(names, args.split, args.tracker, args, workdir)
+        with user_input():
+            datasets = build_datasets(names, args.split, args.tracker, args, workdir)
+            if out_dir is None:  # created once the inputs are known to be good
+                out_dir = fresh_run_dir(Path("runs") / "tune")
+            else:
+                out_dir.mkdir(parents=True, exist_ok=True)
+            storage = T.resolve_storage(args.storage, out_dir)
         evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs")
         meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
         stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"

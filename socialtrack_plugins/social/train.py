@@ -24,8 +24,10 @@ training times: docs/stmp.md):
   for UAVDT.
 * ``--loss euclidean`` (not the default): mean Euclidean error instead of Eq. 10's MSE.
 
-Writes ``--out`` (a ``.pt``, loadable with ``torch.load(weights_only=True)``) and the model card next to it (same
-path, ``.json``): data, split, windows, epochs, final train and validation loss, sha256, date, command.
+Writes ``--out`` (a ``.pt``, loadable with ``torch.load(weights_only=True)``; default ``stmp_<format>.pt`` in a fresh
+``runs/train-stmp/expN`` under the current directory) and the model card next to it (same path, ``.json``): data,
+split, windows, epochs, final train and validation loss, sha256, date, command. Existing weights or card are replaced
+only with ``--exist-ok``; the output path and the ground truth are checked before training starts.
 """
 from __future__ import annotations
 
@@ -41,6 +43,14 @@ from typing import Sequence
 
 import numpy as np
 
+from socialtrack_plugins.cmdline import (
+    RUNS,
+    check_out_file,
+    fresh_run_dir,
+    non_negative_int,
+    positive_int,
+    user_input,
+)
 from socialtrack_plugins.data.mot import read_gt, read_seqinfo, split_half
 
 from .stmp import (
@@ -231,21 +241,22 @@ def train(args: argparse.Namespace) -> dict:
     import torch
     from tqdm import tqdm
 
-    if args.epochs < 1 or args.batch_size < 1 or not args.lr > 0 or args.hidden < 1:
-        raise ValueError("epochs, batch-size and hidden must be >= 1 and lr > 0")
-    out = Path(args.out)
-    if out.suffix != ".pt":
-        raise ValueError(f"--out must end in .pt; got {out}")
+    with user_input():  # arguments and training data, before any training
+        if args.epochs < 1 or args.batch_size < 1 or not args.lr > 0 or args.hidden < 1:
+            raise ValueError("epochs, batch-size and hidden must be >= 1 and lr > 0")
+        out = Path(args.out)
+        if out.suffix != ".pt":
+            raise ValueError(f"--out must end in .pt; got {out}")
+        w = load_windows(args.gt, args.format, args.split, args.sequences, stride=args.window_stride)
+        if args.max_windows and len(w) > args.max_windows:  # for quick tests: a seeded subset
+            pick = np.sort(np.random.default_rng(args.seed).choice(len(w), args.max_windows, replace=False))
+            w = w.subset(pick)
+        tr_mask, va_mask = split_by_track(w, args.val_fraction, args.seed)
     torch.set_num_threads(int(args.threads))
     torch.manual_seed(args.seed)
     t_start = time.perf_counter()
     commit = _git_commit()  # at the start, so a later commit during a long run is not recorded
 
-    w = load_windows(args.gt, args.format, args.split, args.sequences, stride=args.window_stride)
-    if args.max_windows and len(w) > args.max_windows:  # for quick tests: a seeded subset
-        pick = np.sort(np.random.default_rng(args.seed).choice(len(w), args.max_windows, replace=False))
-        w = w.subset(pick)
-    tr_mask, va_mask = split_by_track(w, args.val_fraction, args.seed)
     x_all, y_all = to_training_arrays(w)
     xt = torch.as_tensor(x_all[tr_mask], dtype=torch.float32)
     yt = torch.as_tensor(y_all[tr_mask], dtype=torch.float32)
@@ -386,7 +397,20 @@ def train(args: argparse.Namespace) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
-    card = train(args)
+    fresh = None
+    with user_input():
+        if args.out is not None:
+            check_out_file(args.out, ".pt", companions=(".json",), exist_ok=args.exist_ok)
+        sequence_files(args.gt, args.format, args.sequences)  # the ground truth exists, before the run folder
+    if args.out is None:
+        fresh = fresh_run_dir(RUNS / "train-stmp")
+        args.out = str(fresh / f"stmp_{args.format}.pt")
+    try:
+        card = train(args)
+    except BaseException:
+        if fresh is not None and not any(fresh.iterdir()):  # an interrupted or refused run leaves no empty folder
+            fresh.rmdir()
+        raise
     r = card["results"]
     print(
         f"wrote {args.out} ({card['size_bytes']} bytes) and {Path(args.out).with_suffix('.json')}: "
@@ -410,20 +434,22 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="train_half: frames 1..N//2+1 of each sequence; all: every frame (default)")
     p.add_argument("--sequences", default=None,
                    help="a file with one sequence name per line, or a comma list (required for uavdt)")
-    p.add_argument("--out", required=True, help="weights path (.pt); the card is written next to it (.json)")
-    p.add_argument("--epochs", type=int, default=100, help="paper: 100")
+    p.add_argument("--out", default=None, help="weights path (.pt); the card is written next to it (.json) "
+                                               "(default: stmp_<format>.pt in a fresh runs/train-stmp/expN)")
+    p.add_argument("--exist-ok", action="store_true", help="replace existing --out weights and card")
+    p.add_argument("--epochs", type=positive_int, default=100, help="paper: 100")
     p.add_argument("--lr", type=float, default=0.01, help="Adam initial learning rate; paper: 0.01")
-    p.add_argument("--batch-size", type=int, default=256, help="not given by the paper (default 256)")
-    p.add_argument("--hidden", type=int, default=32, help="LSTM / FC width (default 32)")
+    p.add_argument("--batch-size", type=positive_int, default=256, help="not given by the paper (default 256)")
+    p.add_argument("--hidden", type=positive_int, default=32, help="LSTM / FC width (default 32)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--val-fraction", type=float, default=0.1, help="windows held out by whole tracks (default 0.1)")
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--threads", type=positive_int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--no-residual", action="store_true", help="predict the offset directly, not a correction to constant velocity")
     p.add_argument("--augment", default="mirror", choices=("mirror", "none"), help="training augmentation (default mirror)")
     p.add_argument("--loss", default="mse", choices=("mse", "euclidean"), help="mse = Eq. 10 (default)")
-    p.add_argument("--window-stride", type=int, default=1,
+    p.add_argument("--window-stride", type=positive_int, default=1,
                    help="keep every n-th 9-frame window of each track (default 1 = all, the paper's recipe)")
-    p.add_argument("--max-windows", type=int, default=0, help="train on a seeded subset of this many windows (tests)")
+    p.add_argument("--max-windows", type=non_negative_int, default=0, help="train on a seeded subset of this many windows (tests)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
     return p

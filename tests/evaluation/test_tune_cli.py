@@ -33,22 +33,27 @@ def test_two_trials_then_two_more_on_the_same_storage(tmp_path):
                  "--no-idsw-analysis", "--out", str(res)]) == 0
 
 
-def test_invalid_space_fails_before_any_trial_naming_the_field(tmp_path):
+def _user_error(capsys, argv, needle):
+    """The command refuses ``argv`` as a user error: exit status 2, one line naming ``needle``."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("socialtrack: error: ") and needle in err and "\n" not in err, err
+
+
+def test_invalid_space_fails_before_any_trial_naming_the_field(tmp_path, capsys):
     space = tmp_path / "space.yaml"
     space.write_text("params:\n  gmcs_noise_scal: {type: float, low: 1, high: 2}\n")
-    with pytest.raises(ValueError, match="gmcs_noise_scal"):
-        main([*QUICK, "--trials", "1", "--out", str(tmp_path / "o"), "--space", str(space)])
+    _user_error(capsys, [*QUICK, "--trials", "1", "--out", str(tmp_path / "o"), "--space", str(space)],
+                "gmcs_noise_scal")
     assert not (tmp_path / "o" / "study.db").exists()
 
 
-def test_val_half_needs_allow_val(tmp_path):
-    with pytest.raises(ValueError, match="--allow-val"):
-        main([*QUICK, "--split", "val-half", "--trials", "1", "--out", str(tmp_path / "o")])
+def test_val_half_needs_allow_val(tmp_path, capsys):
+    _user_error(capsys, [*QUICK, "--split", "val-half", "--trials", "1", "--out", str(tmp_path / "o")], "--allow-val")
 
 
-def test_existing_out_folder_is_not_written_without_exist_ok(tmp_path):
+def test_existing_out_folder_is_not_written_without_exist_ok(tmp_path, capsys):
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "other.txt").write_text("keep me")
-    with pytest.raises(ValueError, match="--exist-ok"):
-        main([*QUICK, "--trials", "1", "--out", str(tmp_path / "o")])
+    _user_error(capsys, [*QUICK, "--trials", "1", "--out", str(tmp_path / "o")], "--exist-ok")
     assert (tmp_path / "o" / "other.txt").read_text() == "keep me"

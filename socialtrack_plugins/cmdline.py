@@ -1,0 +1,182 @@
+"""What the ``socialtrack`` sub-commands share: user errors, argument types, output locations.
+
+* :class:`UsageError`: an error in what the user gave (an argument, a path, a name, a range). ``socialtrack`` prints
+  it as one line, ``socialtrack: error: ...``, and exits with status 2, without a traceback; any other exception keeps
+  its traceback. :func:`user_input` turns the ``ValueError`` / ``OSError`` / YAML errors raised while a command checks
+  its arguments and loads its data (before any job runs) into ``UsageError``.
+* argparse types: :func:`positive_int`, :func:`non_negative_int`, :func:`unit_float`, :func:`non_negative_float`.
+* output locations. By default every command that writes results writes them into a fresh run folder under the
+  current directory, ``runs/<task>/exp``, ``exp2``, ... (ultralytics' convention, :func:`fresh_run_dir`). An
+  explicit ``--out`` is checked before any work starts (:func:`check_out_dir`, :func:`check_out_file`): it must be
+  of the right kind (a folder, or a file with the right suffix), its parent must be a writable folder, and results
+  already there are replaced only with ``--exist-ok``.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+from pathlib import Path
+from typing import Iterator, Sequence
+
+__all__ = [
+    "UsageError",
+    "user_input",
+    "ArgumentParser",
+    "positive_int",
+    "non_negative_int",
+    "unit_float",
+    "non_negative_float",
+    "fresh_run_dir",
+    "check_out_dir",
+    "check_out_file",
+    "out_dir_or_fresh",
+]
+
+RUNS = Path("runs")
+"""Run folders go under ``./runs`` (relative to the current directory)."""
+
+
+class UsageError(ValueError):
+    """Bad user input to a ``socialtrack`` command; printed as ``socialtrack: error: <message>``, exit status 2."""
+
+
+def _user_error_types() -> tuple[type[BaseException], ...]:
+    types: list[type[BaseException]] = [ValueError, OSError]
+    try:
+        import yaml
+    except ImportError:  # pragma: no cover - pyyaml is a dependency
+        pass
+    else:
+        types.append(yaml.YAMLError)
+    return tuple(types)
+
+
+@contextlib.contextmanager
+def user_input() -> Iterator[None]:
+    """Inside this block (argument checks, data and config loading: nothing has run yet) a ``ValueError``,
+    ``OSError`` (file not found, not a folder, permission) or YAML error is the user's input being wrong: it is
+    re-raised as :class:`UsageError` with the same message."""
+    try:
+        yield
+    except UsageError:
+        raise
+    except _user_error_types() as exc:
+        raise UsageError(" ".join(str(exc).split()) or type(exc).__name__) from exc
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with errors as one line, ``socialtrack: error: <message> (see '<prog> --help')``, exit status 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse's hook
+        self.exit(2, f"socialtrack: error: {message} (see '{self.prog} --help')\n")
+
+
+# ---- argparse types ------------------------------------------------------------------------------------------------
+def _number(text: str, kind: type, low: float, high: float | None = None):
+    """``kind(text)``, finite and in ``[low, high]``, else argparse's ``ArgumentTypeError`` saying why."""
+    try:
+        v = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected {'an integer' if kind is int else 'a number'}; got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number; got {text!r}")
+    if v < low or (high is not None and v > high):
+        raise argparse.ArgumentTypeError(f"must be {f'in [{low:g}, {high:g}]' if high is not None else f'>= {low:g}'}"
+                                         f"; got {v:g}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (counts: frames, workers, repeats, trials, epochs)."""
+    return _number(text, int, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0 (0 meaning "none" or "all", as the option's help says)."""
+    return _number(text, int, 0)
+
+
+def unit_float(text: str) -> float:
+    """A finite number in [0, 1] (score and IoU thresholds)."""
+    return _number(text, float, 0.0, 1.0)
+
+
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0 (areas, rates)."""
+    return _number(text, float, 0.0)
+
+
+# ---- output locations ----------------------------------------------------------------------------------------------
+def fresh_run_dir(base: str | Path, name: str = "exp") -> Path:
+    """``base/exp``, else ``base/exp2``, ``exp3``, ... (the first that does not exist), created."""
+    base = Path(base)
+    base.mkdir(parents=True, exist_ok=True)
+    i = 1
+    while True:
+        path = base / (name if i == 1 else f"{name}{i}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            i += 1
+
+
+def _check_parent(path: Path, flag: str) -> None:
+    """The nearest existing ancestor of ``path`` is a folder this process can write into."""
+    anc = path.absolute().parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise UsageError(f"{flag} {path}: {anc} is a file, not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise UsageError(f"{flag} {path}: cannot write into {anc}")
+
+
+def check_out_dir(out: str | Path | None, files: Sequence[str] = (), *, exist_ok: bool = False,
+                  flag: str = "--out", task: str | None = None) -> Path | None:
+    """Check an output *folder* before any work: ``None`` (the default: a fresh run folder later) passes; a path must
+    not be an existing file, its parent must be writable, and none of ``files`` may exist in it unless ``exist_ok``.
+    Returns the path (not created)."""
+    if out is None:
+        return None
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{flag} {path}: is a file; {flag} names a folder")
+    _check_parent(path, flag)
+    if path.is_dir() and not exist_ok:
+        present = [f for f in files if (path / f).exists()]
+        if present:
+            fresh = f", or leave {flag} out to write a fresh {RUNS / task}/expN" if task else ""
+            raise UsageError(f"{flag} {path} already holds {', '.join(present)}: pass --exist-ok to replace "
+                             f"them{fresh}")
+    return path
+
+
+def check_out_file(out: str | Path, suffix: str, *, companions: Sequence[str] = (), exist_ok: bool = False,
+                   flag: str = "--out") -> Path:
+    """Check an output *file* before any work: it must end in ``suffix``, not be a folder, have a writable parent,
+    and neither it nor its ``companions`` (the same path with these suffixes, e.g. a model card ``.json``) may exist
+    unless ``exist_ok``. Returns the path (nothing created)."""
+    path = Path(out)
+    if path.is_dir():
+        raise UsageError(f"{flag} {path}: is a folder; {flag} names a {suffix} file")
+    if path.suffix != suffix:
+        raise UsageError(f"{flag} {path}: must end in {suffix}")
+    _check_parent(path, flag)
+    if not exist_ok:
+        present = [p for p in [path, *(path.with_suffix(s) for s in companions)] if p.exists()]
+        if present:
+            raise UsageError(f"{flag} {path}: {', '.join(str(p) for p in present)} already exist(s); pass --exist-ok "
+                             "to replace")
+    return path
+
+
+def out_dir_or_fresh(checked: Path | None, task: str) -> Path:
+    """The folder to write into: ``checked`` (from :func:`check_out_dir`), created, or a fresh ``runs/<task>/expN``."""
+    if checked is None:
+        return fresh_run_dir(RUNS / task)
+    checked.mkdir(parents=True, exist_ok=True)
+    return checked
