@@ -8,29 +8,44 @@ Stable API (other adapters import these names; signatures do not change without 
     config's toggle; ``None`` keeps it. Anything else -> ``TypeError``; bad keys / values -> ``ValueError``
     (raised by ``SocialTrackConfig``).
 
-``kf_mode(config, adaptive=None) -> "host" | "linear" | "adaptive"``
-    Which motion filter a patched tracker runs. ``"host"``: all three modules off and ``adaptive`` not given ->
-    the host's own filter is left in place (output identical to unpatched). ``"adaptive"``: VACKF with its
-    acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with ``adaptive=False`` (numerically the host's
-    linear KF, 9-state layout) — used when GMCS / STMP are on but VACKF is off, because the pseudo-updates need
-    ``VACKF.update_position``. ``adaptive`` (True / False) forces the VACKF kind regardless of ``config.vackf``.
+``kf_mode(config, adaptive=None, *, host_cmc=False) -> "host" | "linear" | "adaptive"``
+    Which motion filter a patched tracker runs. ``"host"``: every module off (``needs_handler`` False, VACKF off)
+    and ``adaptive`` not given -> the host's own filter is left in place (output identical to unpatched).
+    ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
+    ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
+    VACKF is off, because the pseudo-updates need ``VACKF.update_position``, and for VACKF on a host that
+    compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
+    False) forces the VACKF kind regardless of the config.
+
+``camera_aware(config, host_cmc) -> SocialTrackConfig``
+    The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
+    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``lost_velocity_decay`` times
+    ``lost_velocity_decay_with_cmc``. Without ``host_cmc`` the config itself. ``kf_mode`` applies
+    ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
+``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
+    lost_velocity_decay != 1, on the config after ``camera_aware``).
+``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` ("reupdate",
+    "lost_buffer_scale") that are on although this host's adapter does not implement them.
 
 ``build_kf(measurement, config, mode, *, noise_config=None) -> VACKF``
     ``measurement`` is "xyah" (ByteTrack layouts) or "xywh" (BoT-SORT layouts). ``mode`` from ``kf_mode`` (not
     "host"). ``noise_config``: boxmot ``KalmanNoiseConfig`` (or None) passed through to VACKF.
 
 ``build_handler(kf, config, stmp=None) -> LowQualityHandler | None``
-    ``None`` when both GMCS and STMP are off.
+    ``None`` when ``needs_handler(config)`` is False.
 
 ``SocialTrackState``  — the object stored as ``tracker.socialtrack`` (attribute name ``STATE_ATTR``), typed:
     ``.config`` (SocialTrackConfig), ``.kf`` (VACKF or None), ``.handler`` (LowQualityHandler or None),
     ``.mode`` (kf_mode), ``.host`` (str, e.g. "boxmot.ByteTrack"), ``.key`` (settings fingerprint),
     ``.host_class`` (the tracker's class before ``patch``; ``unpatch`` restores it), ``.host_kf`` (the host's
-    filter before ``patch``), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
+    filter before ``patch``), ``.host_max_time_lost`` (boxmot ``lost_buffer_scale``: the buffer ``unpatch``
+    restores, else None), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
     ``.frames`` (frames seen by ``record`` since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats``
     — cumulative over resets: "gmcs", "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or
     zero counters without a handler; plus "frames_recorded" = ``.frames``),
-    ``.step(low, high, frame_id, id_attr=...)`` -> HandlerStepResult | None  (wraps tracks in ``TrackView``),
+    ``.step(low, high, frame_id, id_attr=..., innovations=None)`` -> HandlerStepResult | None  (wraps tracks in
+    ``TrackView``; ``innovations`` (len(high), 2) for ``config.group_comp``, e.g. ``seam.innovations(high)``),
+    ``.reupdate(tracks, frame_id, measurements, id_attr=...)`` (``config.reupdate``; before ``record``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
     ``.reset()`` (clears the handler's history; call from the host's ``reset()``),
     ``.apply_camera_motion(warp)`` (hosts with global camera-motion compensation: once per frame, with the (2, 3)
@@ -104,6 +119,9 @@ __all__ = [
     "attach_state",
     "build_handler",
     "build_kf",
+    "camera_aware",
+    "needs_handler",
+    "refuse_options",
     "check_repatch",
     "detach_state",
     "get_state",
@@ -142,17 +160,48 @@ def resolve_config(
     return cfg.replace(**changes) if changes else cfg
 
 
-def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None) -> str:
+def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc: bool = False) -> str:
     """Which filter a patched tracker runs ("host", "linear" or "adaptive"); see the module docstring."""
     if adaptive is not None:
         if not isinstance(adaptive, (bool, np.bool_)):
             raise TypeError(f"adaptive must be True, False or None; got {adaptive!r}")
         return "adaptive" if adaptive else "linear"
     if config.vackf:
-        return "adaptive"
-    if config.gmcs or config.stmp:
+        return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
+    if needs_handler(config):
         return "linear"
     return "host"
+
+
+def needs_handler(config: SocialTrackConfig) -> bool:
+    """Whether a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate, lost_velocity_decay)."""
+    return bool(config.gmcs or config.stmp or config.group_comp or config.reupdate
+                or config.lost_velocity_decay != 1.0)
+
+
+def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig:
+    """The config a patch runs with on a host that does (``host_cmc``) or does not compensate camera motion."""
+    if not host_cmc:
+        return config
+    changes: dict[str, Any] = {}
+    if config.stmp and not config.stmp_with_cmc:
+        changes["stmp"] = False
+    if config.lost_velocity_decay_with_cmc != 1.0:
+        changes["lost_velocity_decay"] = config.lost_velocity_decay * config.lost_velocity_decay_with_cmc
+        changes["lost_velocity_decay_with_cmc"] = 1.0
+    return config.replace(**changes) if changes else config
+
+
+_DEFAULTS = SocialTrackConfig()
+
+
+def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
+    """``ValueError`` naming the options in ``names`` that differ from their defaults (this host's adapter does
+    not implement them)."""
+    bad = [n for n in names if getattr(config, n) != getattr(_DEFAULTS, n)]
+    if bad:
+        raise ValueError(f"{host}: SocialTrackConfig option(s) {bad} are not implemented for this host (boxmot "
+                         "only); leave them at their defaults")
 
 
 def settings_key(config: SocialTrackConfig, mode: str) -> tuple:
@@ -174,8 +223,8 @@ def build_kf(measurement: str, config: SocialTrackConfig, mode: str, *, noise_co
 
 
 def build_handler(kf: Any, config: SocialTrackConfig, stmp: Any = None):
-    """The GMCS / STMP handler for ``kf`` (``None`` when both modules are off)."""
-    if not (config.gmcs or config.stmp):
+    """The GMCS / STMP (and SocialTrack+) handler for ``kf`` (``None`` when ``needs_handler`` is False)."""
+    if not needs_handler(config):
         return None
     if kf is None:
         raise ValueError("GMCS / STMP need a VACKF (its update_position); got kf=None")
@@ -305,7 +354,9 @@ class StageSeam:
     """Per-frame bookkeeping of a host whose seam is a sequence of calls inside one ``update`` (``clear()`` at the
     start of every frame): ``stage`` (how far the frame got), ``pool`` (the first association's tracks), ``low`` /
     ``high`` (unmatched / matched after the first association), ``depth`` (nesting guard), ``warped`` (the
-    handler's history already followed this frame's camera motion)."""
+    handler's history already followed this frame's camera motion), and for ``config.group_comp``
+    ``predicted`` (id(track) -> its predicted centre before the first association) and ``detected`` (detection
+    key -> its centre) filled by ``capture`` at the first association, read by ``innovations``."""
 
     stage: int = 0
     pool: list = field(default_factory=list)
@@ -313,10 +364,33 @@ class StageSeam:
     high: list = field(default_factory=list)
     depth: int = 0
     warped: bool = False
+    predicted: dict = field(default_factory=dict)
+    detected: dict = field(default_factory=dict)
 
     def clear(self) -> None:
         self.stage, self.depth, self.warped = 0, 0, False
         self.pool, self.low, self.high = [], [], []
+        self.predicted, self.detected = {}, {}
+
+    def capture(self, tracks: Sequence[Any], centres: Any, keys: Iterable[Any] = (), det_centres: Any = ()) -> None:
+        """At the first association: ``tracks`` with their predicted centres (N, 2) (after predict and camera
+        motion, before any update) and the detections' ``keys`` (whatever identifies a matched track's
+        detection afterwards, e.g. its index) with their centres (M, 2); pixels."""
+        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+        self.predicted = {id(t): c for t, c in zip(tracks, centres)}
+        self.detected = dict(zip(keys, np.asarray(det_centres, dtype=np.float64).reshape(-1, 2)))
+
+    def innovations(self, high: Sequence[Any], det_key: Any) -> np.ndarray | None:
+        """(len(high), 2) detection centre minus predicted centre of each matched track (``det_key(track)``: its
+        detection's key), or None when a track or detection was not captured (the frame is skipped)."""
+        out = np.zeros((len(high), 2))
+        for i, t in enumerate(high):
+            p = self.predicted.get(id(t))
+            z = self.detected.get(det_key(t))
+            if p is None or z is None:
+                return None
+            out[i] = z - p
+        return out
 
 
 def _rebuild_subclass(adapter: str, host_class: type) -> Any:
@@ -375,6 +449,7 @@ class SocialTrackState:
     host_class: type | None = None
     host_kf: Any = None
     seam: StageSeam = field(default_factory=StageSeam)
+    host_max_time_lost: int | None = None  # the host's lost-track buffer before ``lost_buffer_scale`` (boxmot)
 
     @property
     def key(self) -> tuple:
@@ -391,13 +466,25 @@ class SocialTrackState:
         out.setdefault("frames", self.frames)
         return out
 
-    def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id"):
-        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched).
+    def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id",
+             innovations: Any = None):
+        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched;
+        ``innovations``: (len(high), 2) detection centre minus predicted centre of each, or None).
 
         Called every frame (also with an empty ``low``) so that ``handler.stats["steps"]`` counts frames."""
         if self.handler is None:
             return None
-        return self.handler.step(make_views(low, id_attr), make_views(high, id_attr), int(frame_id))
+        views = make_views(low, id_attr), make_views(high, id_attr), int(frame_id)
+        if innovations is None:  # handlers without the SocialTrack+ keyword keep working
+            return self.handler.step(*views)
+        return self.handler.step(*views, innovations=innovations)
+
+    def reupdate(self, tracks: Sequence[Any], frame_id: int, measurements: Any, id_attr: str = "track_id") -> int:
+        """``handler.reupdate`` on host tracks updated with a real detection this frame (``config.reupdate``);
+        ``measurements`` (N, 4) in the filter's measurement space. Call before ``record``."""
+        if self.handler is None or not self.config.reupdate or not len(tracks):
+            return 0
+        return self.handler.reupdate(make_views(tracks, id_attr), int(frame_id), measurements)
 
     def record(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str = "track_id") -> None:
         """Feed the handler's history once per frame with every live track (Tracked and Lost)."""

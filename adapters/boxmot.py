@@ -29,6 +29,16 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   the handler runs there (``ordering="before_second"``) or at the third call for the tracks the second stage left
   too (``"after_second"``). After each frame ``handler.record`` gets every live track (``active_tracks +
   lost_stracks``) with ``observed = track.frame_id == tracker.frame_count``.
+* **SocialTrack+ group compensation** (``config.group_comp``, docs/plus.md): at the first association's cost
+  call (ByteTrack: the first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's
+  predict and camera-motion step) the seam captures the pool's predicted centres ``mean[:2]`` and the
+  detections' centres keyed by ``det_ind``; at the handler's seam each matched track's innovation is its
+  detection's centre (the track carries the ``det_ind`` of the detection it was updated with) minus its
+  predicted centre. Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``,
+  ``lost_velocity_decay_with_cmc``) count a BotSort as compensating camera motion when it has a ``cmc`` (its
+  own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
+  time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
+  detection rows (``dets[det_ind]``). ``lost_buffer_scale`` scales ``max_time_lost`` (restored by ``unpatch``).
 * **Camera motion (BotSort)**: ``_apply_aabb_camera_motion_compensation`` applies the formula of the ``cmc``
   option to 9-state (and, with ``cmc="official"``, 8-state) means, and warps the handler's history with the same
   matrix (the host's ``STrack.multi_gmc`` raises for 9 states). ``cmc="host"`` (default) is boxmot's own semantics
@@ -84,12 +94,14 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
+    camera_aware,
     check_repatch,
     detach_state,
     get_options,
     get_state,
     iou_plus_one,
     kf_mode,
+    needs_handler,
     observed_mask,
     resolve_config,
     set_options,
@@ -139,7 +151,7 @@ _ENV_CONFIG = "SOCIALTRACK_CONFIG"
 CMC_FORMULAS = ("host", "official")
 #: host methods the generated subclasses override (an instance attribute of the same name would shadow them)
 _OVERRIDES = ("reset", "_track_detections", "_fused_association_cost", "association_distance",
-              "_second_association", "_apply_aabb_camera_motion_compensation")
+              "_second_association", "_apply_aabb_camera_motion_compensation", "_first_association_cost")
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -169,8 +181,35 @@ class _BoxmotMixin(ConstructorPatchMixin):
         out = super()._track_detections(dets, img, embs, masks)
         state.seam.clear()  # drop this frame's track references
         live = list(self.active_tracks) + list(self.lost_stracks)
-        state.record(live, self.frame_count, observed_mask(live, self.frame_count), id_attr="id")
+        observed = observed_mask(live, self.frame_count)
+        if state.config.reupdate and observed.any() and len(dets):
+            seen = [t for t, o in zip(live, observed) if o]
+            rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4]
+            state.reupdate(seen, self.frame_count, _xyxy_to_measurement(rows, state.kf.measurement), id_attr="id")
+        state.record(live, self.frame_count, observed, id_attr="id")
         return out
+
+    def _capture_first(self, state: SocialTrackState, tracks, detections) -> None:
+        """group_comp: the first association's predicted centres and detection centres (see the module doc)."""
+        if state.config.group_comp:
+            state.seam.capture(tracks, [t.mean[:2] for t in tracks], [float(d.det_ind) for d in detections],
+                               [d.xywh[:2] for d in detections])
+
+    @staticmethod
+    def _innovations(state: SocialTrackState, high):
+        return state.seam.innovations(high, _det_key) if state.config.group_comp else None
+
+
+def _det_key(track: Any) -> float:
+    return float(track.det_ind)
+
+
+def _xyxy_to_measurement(xyxy: np.ndarray, measurement: str) -> np.ndarray:
+    """(N, 4) ``x1, y1, x2, y2`` -> the filter's measurement space: xyah (centre, w / h, h) or xywh (centre, w, h)."""
+    w, h = xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]
+    cx, cy = xyxy[:, 0] + w / 2, xyxy[:, 1] + h / 2
+    size = w / np.where(h > 0, h, 1.0) if measurement == "xyah" else w
+    return np.stack([cx, cy, size, h], axis=1)
 
 
 def _handler_state(tracker: Any) -> SocialTrackState | None:
@@ -189,11 +228,13 @@ class _ByteTrackMixin(_BoxmotMixin):
         if seam.depth == 0:
             if seam.stage == 0:  # first association: the pool, before any update of this frame
                 seam.pool, seam.stage = list(tracks), 1
+                self._capture_first(state, tracks, detections)
             elif seam.stage == 2:  # unconfirmed stage: the second stage's updates and mark_lost are done
                 if state.config.ordering == "after_second":
                     frame = self.frame_count
                     still = [t for t in seam.low if t.frame_id != frame]
-                    state.step(still, seam.high, frame, id_attr="id")
+                    state.step(still, seam.high, frame, id_attr="id",
+                               innovations=self._innovations(state, seam.high))
                 seam.stage = 3
         seam.depth += 1
         try:
@@ -209,13 +250,19 @@ class _ByteTrackMixin(_BoxmotMixin):
             seam.high = [t for t in seam.pool if t.frame_id == frame]
             seam.low = [t for t in seam.pool if t.frame_id != frame]
             if state.config.ordering == "before_second":
-                state.step(seam.low, seam.high, frame, id_attr="id")
+                state.step(seam.low, seam.high, frame, id_attr="id", innovations=self._innovations(state, seam.high))
             seam.stage = 2
         return super().association_distance(atracks, btracks)
 
 
 class _BotSortMixin(_BoxmotMixin):
     """BotSort's seams: ``_second_association`` and the camera-motion step (see the module docstring)."""
+
+    def _first_association_cost(self, tracks, detections):
+        state = _handler_state(self)
+        if state is not None:  # called after the host's predict and camera-motion step
+            self._capture_first(state, tracks, detections)
+        return super()._first_association_cost(tracks, detections)
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
@@ -225,15 +272,16 @@ class _BotSortMixin(_BoxmotMixin):
             return super()._second_association(*args)
         low = [strack_pool[i] for i in u_track_first]
         high = list(activated_stracks) + list(refind_stracks)  # = the first-stage matches, updated
+        innovations = self._innovations(state, high)
         if state.config.ordering == "before_second":
-            state.step(low, high, self.frame_count, id_attr="id")
+            state.step(low, high, self.frame_count, id_attr="id", innovations=innovations)
             return super()._second_association(*args)
         r_tracked = [t for t in low if t.state == _BSTrackState.Tracked]
         out = super()._second_association(*args)
         matches = out[0]
         matched = {id(r_tracked[i]) for i in np.asarray(matches).reshape(-1, 2)[:, 0]}
         still_low = [t for t in low if id(t) not in matched]
-        state.step(still_low, high, self.frame_count, id_attr="id")
+        state.step(still_low, high, self.frame_count, id_attr="id", innovations=innovations)
         return out
 
     def _apply_aabb_camera_motion_compensation(self, dets, img, strack_pool, unconfirmed):
@@ -278,6 +326,13 @@ def social_class_for(cls: type) -> type:
     mixin = _BotSortMixin if issubclass(cls, HostBotSort) else _ByteTrackMixin
     return type(f"Social{cls.__name__}", (mixin, cls), {"__module__": __name__, "_st_base": cls,
                                                         "__doc__": cls.__doc__})
+
+
+def _warp_states(means: np.ndarray, covs: np.ndarray, warp: np.ndarray, *, official: bool = False):
+    """(N, 9) means and covariances through the camera-motion formula of the ``cmc`` option (reupdate snapshots)."""
+    from socialtrack_plugins.motion.cmc import camera_motion
+
+    return camera_motion(means, covs, warp) if official else aabb_camera_motion(means, covs, warp)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -405,8 +460,10 @@ def patch(
     """
     host = _host_name(tracker)
     check_host_option_names(host_options)
-    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
-    mode = kf_mode(cfg, adaptive)
+    host_cmc = host == "boxmot.BotSort" and (getattr(tracker, "cmc", None) is not None
+                                             or host_options.get("camera_motion") is not None)
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if host_options.get("cmc") is not None and host_options["cmc"] not in CMC_FORMULAS:
         raise ValueError(f"cmc must be one of {CMC_FORMULAS}; got {host_options['cmc']!r}")
     if check_repatch(tracker, settings_key(cfg, mode)):
@@ -415,12 +472,12 @@ def patch(
         return tracker
     if getattr(tracker, "is_obb", False):
         raise ValueError("socialtrack_plugins does not support OBB trackers (is_obb=True): VACKF is an AABB model")
-    if (cfg.gmcs or cfg.stmp) and getattr(tracker, "variable_dt", False):
+    if needs_handler(cfg) and getattr(tracker, "variable_dt", False):
         raise ValueError(
             "GMCS / STMP are not supported with variable_dt=True (their speeds and histories are per frame); "
             "use the fixed frame step, or VACKF alone (gmcs=False, stmp=False)"
         )
-    if (cfg.gmcs or cfg.stmp) and getattr(tracker, "per_class", False):
+    if needs_handler(cfg) and getattr(tracker, "per_class", False):
         raise ValueError(
             "GMCS / STMP need one tracker pass per frame and are not supported with per_class=True; "
             "use per_class=False, or VACKF alone (gmcs=False, stmp=False)"
@@ -444,6 +501,12 @@ def patch(
             noise_config=getattr(tracker, "kalman_noise_config", None),
         )
         state.handler = build_handler(state.kf, cfg, stmp=stmp_model)
+        if state.handler is not None and host == "boxmot.BotSort":  # reupdate snapshots follow the camera motion
+            state.handler.state_warp = functools.partial(
+                _warp_states, official=(host_options.get("cmc") or get_options(tracker).cmc) == "official")
+    if cfg.lost_buffer_scale != 1.0:
+        state.host_max_time_lost = tracker.max_time_lost
+        tracker.max_time_lost = max(1, int(round(tracker.max_time_lost * cfg.lost_buffer_scale)))
     if host_options:
         apply_protocol(tracker, **host_options)
     attach_state(tracker, state)
@@ -460,6 +523,8 @@ def unpatch(tracker: Any) -> Any:
     filter cannot continue). ``ValueError`` if the tracker is not patched.
     """
     state = detach_state(tracker)
+    if state.host_max_time_lost is not None:
+        tracker.max_time_lost = state.host_max_time_lost
     if get_options(tracker).cmc != "official":
         tracker.__class__ = state.host_class
     if state.kf is not None:

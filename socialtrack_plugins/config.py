@@ -21,11 +21,28 @@ _ORDERINGS = ("before_second", "after_second")
 
 #: named presets: field overrides of the defaults. "paper" = the defaults, which reproduce the paper's Tables 3/4
 #: (benchmarks/results/mot17_ablation.md).
-PRESETS: dict[str, dict[str, Any]] = {"paper": {}}
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    # SocialTrack+ (docs/plus.md). Provenance: research screens on training data only (MOT17 train half with
+    # ByteTrack and BoT-SORT, UAVDT train split and DanceTrack train split with simulated detections; never the
+    # val half), run on base commit a1143e1 and re-implemented on this layout; the recommended candidate
+    # "plusD" of docs/plus.md. A `socialtrack tune` study's best.yaml may replace it (with its own header).
+    "plus": {
+        "vackf": True, "gmcs": False, "stmp": True,
+        "group_comp": True, "group_comp_neighbours": "all", "group_comp_coherence": 1.0,
+        "group_comp_significance": 3.0, "group_comp_min_neighbours": 5,
+        "vackf_accel_with_cmc": False, "stmp_with_cmc": False,
+    },
+}
 
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
-                 "gmcs_min_distance", "stmp_noise_scale")
+                 "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
+                 "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
+                 "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate")
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate")
+#: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
+_GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 
 
 @dataclass(frozen=True)
@@ -93,11 +110,69 @@ class SocialTrackConfig:
     """Covariance after a GMCS / STMP pseudo-update: "keep" (the predicted covariance; default, the
     pseudo-measurement is not independent of the prior) or "kalman" (the Kalman posterior). docs/config.md."""
 
+    # ---- SocialTrack+ (beyond the paper; docs/plus.md). Every default is off / neutral, so the paper's reading and
+    # its figures are unchanged; the "plus" preset sets the chosen values. "Chosen" below: on the MOT17 train half /
+    # UAVDT train / DanceTrack train screens, see docs/plus.md.
+    group_comp: bool = False
+    """Robust group compensation at the seam after the first association: each low-quality track (Tracked and
+    Lost) is shifted by the weighted median of the matched tracks' innovations (detection centre minus predicted
+    centre, after predict / camera motion, before the first association's update), where the gates below pass;
+    position only, before the second association and before GMCS / STMP (social/group_comp.py). "plus": True."""
+    group_comp_neighbours: str = "all"
+    """Which matched tracks vote: "all", "knn" (the ``group_comp_k`` nearest centres) or "similarity" (Eq. 7-8's
+    S > ``gmcs_similarity_threshold``, weighted by S). Chosen: "all" (knn 8 and similarity were worse)."""
+    group_comp_k: int = 8
+    """k of ``group_comp_neighbours="knn"``. Unit: tracks. Not used by "plus"."""
+    group_comp_distance_scale: float = 0.0
+    """Neighbour weight exp(-d / (scale * h)): d the centre distance, h the low track's height; unit: box heights;
+    0 = uniform weights. Chosen: 0 (3 h was no better)."""
+    group_comp_min_neighbours: int = 3
+    """Apply the shift only with at least this many voting neighbours. Unit: tracks. "plus": 5 (UAVDT train)."""
+    group_comp_coherence: float = 0.0
+    """Coherence gate: apply only when the voters' robust spread (1.4826 x weighted MAD, norm; pixels) is at most
+    this times the norm of their weighted median. Unitless; 0 = gate off. "plus": 1.0 (0.5, 1.5, 2.0 worse)."""
+    group_comp_max_spread: float = 0.0
+    """Spread gate: apply only when the robust spread is at most this times the low track's height. Unit: box
+    heights; 0 = gate off. Not used by "plus" (0.1 h was worse than the significance gate on UAVDT train)."""
+    group_comp_significance: float = 0.0
+    """Significance gate: apply only when the weighted median's norm is at least this many standard errors
+    (1.2533 x spread / sqrt(voters)) from zero. Unit: standard errors; 0 = gate off. "plus": 3 (UAVDT train)."""
+    group_comp_velocity: float = 0.0
+    """Fraction of the shift also added to the centre velocity (unit: 1 / frame; 0 = position only). Chosen: 0
+    (0.5 and 1.0 over-corrected on the MOT17 train half)."""
+    vackf_accel_with_cmc: bool = True
+    """False: on a host that compensates camera motion itself (BoT-SORT with a CMC source), VACKF runs without its
+    acceleration law (``adaptive=False``, the 9-state linear filter), since its gain elsewhere is camera motion
+    absorbed by the acceleration state. Decided at patch time. True: the paper. "plus": False."""
+    stmp_with_cmc: bool = True
+    """False: on a host that compensates camera motion itself, STMP is off (it cost BoT-SORT about 0.2 IDF1 on the
+    MOT17 train half). Decided at patch time. True: the paper. "plus": False."""
+    reupdate: bool = False
+    """Observation-centric re-update (OC-SORT's ORU): a track matched to a real detection after missed frames is
+    rebuilt from its state at its last real detection, through the same filter, along boxes linearly
+    interpolated to the new detection. boxmot adapter only. Chosen: off (-0.4 HOTA on top of group_comp)."""
+    reupdate_max_gap: int = 0
+    """Re-update only gaps of at most this many frames. Unit: frames; 0 = any gap."""
+    lost_velocity_decay: float = 1.0
+    """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
+    GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Chosen: 1 (0.9 helped BoT-SORT, hurt
+    ByteTrack and UAVDT train)."""
+    lost_velocity_decay_with_cmc: float = 1.0
+    """Extra factor multiplying ``lost_velocity_decay`` on hosts that compensate camera motion only (decided at
+    patch time), so that a study can decay lost velocities on BoT-SORT alone. Unitless, in (0, 1]; 1 = none."""
+    lost_buffer_scale: float = 1.0
+    """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
+    (1.5 and 2 gave more false re-finds)."""
+    pseudo_gate: float = 0.0
+    """Drop a GMCS / STMP pseudo-measurement whose squared Mahalanobis distance to the track's predicted centre
+    (predicted position covariance + the pseudo-measurement's R; 2 dof) exceeds this. Unit: chi-square(2) value;
+    0 = gate off. Chosen: off (9.21 never bound on STMP; neutral on GMCS)."""
+
     def __post_init__(self) -> None:
         import math
         from numbers import Real
 
-        for name in ("vackf", "gmcs", "stmp"):
+        for name in _BOOL_FIELDS:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False; got {getattr(self, name)!r}")
         for name in _FLOAT_FIELDS:
@@ -125,14 +200,30 @@ class SocialTrackConfig:
         for name in ("accel_threshold", "accel_decay_rate", "std_weight_acceleration", "gmcs_min_speed"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
-        for name in ("std_weight_position", "std_weight_velocity", "gmcs_noise_scale", "stmp_noise_scale"):
+        for name in ("std_weight_position", "std_weight_velocity", "gmcs_noise_scale", "stmp_noise_scale",
+                     "lost_buffer_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
+        if self.group_comp_neighbours not in _GROUP_NEIGHBOURS:
+            raise ValueError(f"group_comp_neighbours must be one of {_GROUP_NEIGHBOURS}; "
+                             f"got {self.group_comp_neighbours!r}")
+        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"{name} must be an int >= 0; got {v!r}")
+        for name in ("group_comp_distance_scale", "group_comp_coherence", "group_comp_max_spread",
+                     "group_comp_significance", "group_comp_velocity", "pseudo_gate"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
+        for name in ("lost_velocity_decay", "lost_velocity_decay_with_cmc"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in (0, 1] (a per-frame factor; 1 = off); got {getattr(self, name)!r}")
 
     # ---- presets and (de)serialisation -----------------------------------------------------------
     @classmethod
     def preset(cls, name: str) -> "SocialTrackConfig":
-        """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4)."""
+        """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4) or ``"plus"``
+        (SocialTrack+, docs/plus.md)."""
         if name not in PRESETS:
             raise ValueError(f"unknown SocialTrackConfig preset {name!r}; known presets: {sorted(PRESETS)}")
         return cls(**PRESETS[name])

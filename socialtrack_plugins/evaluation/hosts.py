@@ -248,8 +248,8 @@ class TrackerRunner:
         inner = handler.step
         trace = self._trace
 
-        def step(low, high, frame_id):
-            res = inner(low, high, frame_id)
+        def step(low, high, frame_id, **kwargs):
+            res = inner(low, high, frame_id, **kwargs)
             if res is not None:
                 if len(res.gmcs_ids):
                     trace["gmcs"].append((self._frame, np.asarray(res.gmcs_ids, dtype=np.int64)))

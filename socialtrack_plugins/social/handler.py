@@ -55,6 +55,22 @@ association) GMCS itself barely changed how often a track is re-found after an o
 point either way), and no choice here changed that by more, except ``gmcs_velocity="group"``, which hurt
 static-camera sequences and helped moving-camera ones; see ``benchmarks/results/gmcs_occlusion*.md``.
 
+SocialTrack+ options (``SocialTrackConfig`` fields, all off by default, so the paper's reading is unchanged;
+docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
+
+* ``group_comp``: ``step(..., innovations=)`` carries each ``high`` track's innovation (its detection centre minus
+  its predicted centre at the first association, pixels); every low track is shifted (centre only, and
+  ``group_comp_velocity`` times the shift on its centre velocity) by the weighted median of its neighbours'
+  innovations where the gates pass (``social.group_comp.group_shift``). Without ``innovations`` (None) the
+  shift is skipped.
+* ``lost_velocity_decay`` (the adapter folds in ``lost_velocity_decay_with_cmc`` on camera-motion hosts): the
+  centre velocity of a low track missing its second or later frame in a row is multiplied by it.
+* ``pseudo_gate``: a GMCS / STMP pseudo-measurement c with (c - p)^T (P_xy + R)^-1 (c - p) > ``pseudo_gate``
+  (p, P_xy: the track's current centre and its position covariance; R: the pseudo-update's noise) is dropped.
+* ``reupdate`` (``reupdate(tracks, frame_id, measurements)``, called by the adapter for the tracks updated with a
+  real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
+  the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
+
 Camera motion: hosts that warp their tracks each frame (BoT-SORT's global motion compensation) must also call
 ``apply_camera_motion(warp)`` before ``step``, so the history (GMCS's previous-frame states, STMP's windows) is in
 the current frame's coordinates.
@@ -71,6 +87,7 @@ import numpy as np
 
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.gmcs import group_motion_compensation
+from socialtrack_plugins.social.group_comp import group_shift
 from socialtrack_plugins.social.history import TrackHistory
 
 __all__ = ["LowQualityHandler", "TrackView", "HandlerStepResult", "box_geometry"]
@@ -185,7 +202,14 @@ class LowQualityHandler:
         self.measurement = measurement
         self._stmp = stmp
         self.history = TrackHistory(capacity=history_capacity)
-        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0}
+        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
+                                      "group_comp": 0, "gated": 0, "reupdate": 0}
+        self._snapshots: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
+        """``config.reupdate``: track id -> (frame, mean, covariance) right after its last real detection update."""
+        self.state_warp: Any = None
+        """Set by the adapter of a camera-motion host: ``(means (N, 9), covs (N, 9, 9), warp (2, 3)) -> (means,
+        covs)``, the host's camera-motion map of full states, applied to the ``reupdate`` snapshots in
+        ``apply_camera_motion`` (without it a non-identity warp drops the snapshots)."""
 
     # ---- STMP ----------------------------------------------------------------------------------
     @staticmethod
@@ -220,10 +244,21 @@ class LowQualityHandler:
         they apply to the track states, before ``step``; see ``TrackHistory.apply_camera_motion``.
         """
         self.history.apply_camera_motion(warp)
+        if not self._snapshots:
+            return
+        if self.state_warp is None:
+            self._snapshots.clear()
+            return
+        keys = list(self._snapshots)
+        means, covs = self.state_warp(np.stack([self._snapshots[k][1] for k in keys]),
+                                      np.stack([self._snapshots[k][2] for k in keys]), warp)
+        for k, m, c in zip(keys, np.asarray(means, float), np.asarray(covs, float)):
+            self._snapshots[k] = (self._snapshots[k][0], m, c)
 
     def reset(self) -> None:
         """Forget all history (call from the host tracker's ``reset()``); ``stats`` are kept."""
         self.history.reset()
+        self._snapshots.clear()
 
     def record(self, tracks: Sequence[TrackView], frame_id: int, observed) -> None:
         """Append this frame's centre, size and velocity of every live track to its history.
@@ -231,17 +266,61 @@ class LowQualityHandler:
         ``observed[i]``: track i was updated with a real detection this frame (False: predicted or
         pseudo-updated). Call once per frame after the host's update.
         """
-        ids, means, _ = _gather(tracks, "record")
+        ids, means, covs = _gather(tracks, "record")
         observed = np.asarray(observed, dtype=bool).reshape(-1)
         if observed.shape != (ids.size,):
             raise ValueError(f"observed must have one flag per track ({ids.size}); got shape {observed.shape}")
         centres, sizes, vels = box_geometry(means, self.measurement) if ids.size else (np.zeros((0, 2)),) * 3
         self.history.record(ids, frame_id, centres, sizes, vels, observed)
         self.stats["frames"] += 1
+        if self.config.reupdate:
+            live = set(ids.tolist())
+            for k in [k for k in self._snapshots if k not in live]:
+                del self._snapshots[k]
+            for i in np.flatnonzero(observed).tolist():
+                self._snapshots[int(ids[i])] = (int(frame_id), means[i].copy(), covs[i].copy())
+
+    # ---- observation-centric re-update ---------------------------------------------------------------
+    def reupdate(self, tracks: Sequence[TrackView], frame_id: int, measurements) -> int:
+        """OC-SORT's re-update (``config.reupdate``) of tracks updated with a real detection in ``frame_id``.
+
+        ``measurements`` (N, 4): each track's detection in the filter's measurement space (xyah / xywh). A track
+        whose last real detection (its snapshot from ``record``) is ``gap`` >= 2 frames old (and, with
+        ``reupdate_max_gap`` > 0, at most that) is rebuilt from the snapshot: ``gap`` times ``predict`` then
+        ``update``, with the box linearly interpolated between the snapshot's box and the detection, the last
+        update with the detection itself. Call before ``record``. Returns how many tracks were rebuilt.
+        """
+        cfg = self.config
+        if not cfg.reupdate or not len(tracks):
+            return 0
+        z1s = np.asarray(measurements, dtype=np.float64)
+        if z1s.shape != (len(tracks), 4) or not np.isfinite(z1s).all():
+            raise ValueError(f"measurements must be finite with shape ({len(tracks)}, 4); got {z1s.shape}")
+        done = 0
+        for t, z1 in zip(tracks, z1s):
+            snap = self._snapshots.get(int(t.track_id))
+            if snap is None:
+                continue
+            f0, m, P = snap
+            gap = int(frame_id) - f0
+            if gap < 2 or (cfg.reupdate_max_gap and gap > cfg.reupdate_max_gap):
+                continue
+            z0 = m[:4].copy()
+            for k in range(1, gap + 1):
+                m, P = self.kf.predict(m, P)
+                m, P = self.kf.update(m, P, z1 if k == gap else z0 + (z1 - z0) * (k / gap))
+            t.mean, t.covariance = m, P
+            done += 1
+        self.stats["reupdate"] += done
+        return done
 
     # ---- the frame step ------------------------------------------------------------------------
-    def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int) -> HandlerStepResult:
-        """Compensate the low-quality tracks of frame ``frame_id`` (see the module docstring)."""
+    def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int,
+             innovations: Any = None) -> HandlerStepResult:
+        """Compensate the low-quality tracks of frame ``frame_id`` (see the module docstring).
+
+        ``innovations``: (len(high), 2) each matched track's detection centre minus its predicted centre at the
+        first association (pixels), for ``config.group_comp``; None skips the group compensation."""
         if isinstance(frame_id, (bool, np.bool_)) or not isinstance(frame_id, (int, np.integer)):
             raise ValueError(f"frame_id must be an int; got {frame_id!r}")
         frame_id = int(frame_id)
@@ -255,6 +334,16 @@ class LowQualityHandler:
         empty = np.zeros(0, np.int64)
         if n == 0:
             return HandlerStepResult(frame_id, empty, empty, empty, np.zeros((0, 2)), np.zeros((0, 2)))
+
+        if cfg.group_comp and innovations is not None and high_ids.size:
+            low_means = self._group_comp(low, low_means, high_means, innovations)
+        if cfg.lost_velocity_decay != 1.0:
+            stale = self.history.missed(low_ids, frame_id) >= 2
+            if stale.any():
+                low_means = low_means.copy()
+                low_means[stale, 4:6] *= cfg.lost_velocity_decay
+                for i in np.flatnonzero(stale).tolist():
+                    low[i].mean = low_means[i].copy()
 
         pos, size, vel = box_geometry(low_means, self.measurement)
         eligible = np.ones(n, bool)
@@ -309,6 +398,12 @@ class LowQualityHandler:
                     use_stmp[sel[finite]] = True
                     stmp_centres = out[finite]
 
+        if cfg.pseudo_gate > 0:
+            use_gmcs, gmcs_centres, group_vel = self._gate(use_gmcs, gmcs_centres, group_vel, pos, low_means,
+                                                           low_covs, cfg.gmcs_noise_scale)
+            use_stmp, stmp_centres, _ = self._gate(use_stmp, stmp_centres, None, pos, low_means, low_covs,
+                                                   cfg.stmp_noise_scale)
+
         # ---- one batched pseudo-update (position only) ----
         g_idx = np.flatnonzero(use_gmcs)
         s_idx = np.flatnonzero(use_stmp)
@@ -336,3 +431,51 @@ class LowQualityHandler:
         return HandlerStepResult(
             frame_id, low_ids[g_idx], low_ids[s_idx], low_ids[none_mask], gmcs_centres, stmp_centres
         )
+
+    # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------
+    def _group_comp(self, low: Sequence[TrackView], low_means: np.ndarray, high_means: np.ndarray,
+                    innovations: Any) -> np.ndarray:
+        """Shift the low tracks by the gated median innovation (``group_comp``); returns the new low means."""
+        cfg = self.config
+        innov = np.asarray(innovations, dtype=np.float64)
+        if innov.shape != (len(high_means), 2) or not np.isfinite(innov).all():
+            raise ValueError(f"innovations must be finite with shape ({len(high_means)}, 2) (one row per high "
+                             f"track); got shape {innov.shape}")
+        l_pos, l_size, l_vel = box_geometry(low_means, self.measurement)
+        h_pos, _, h_vel = box_geometry(high_means, self.measurement)
+        gs = group_shift(
+            l_pos, l_vel, l_size, h_pos, h_vel, innov, neighbours=cfg.group_comp_neighbours, k=cfg.group_comp_k,
+            distance_scale=cfg.group_comp_distance_scale, min_neighbours=cfg.group_comp_min_neighbours,
+            coherence=cfg.group_comp_coherence, max_spread=cfg.group_comp_max_spread,
+            significance=cfg.group_comp_significance, similarity_threshold=cfg.gmcs_similarity_threshold,
+            min_speed=cfg.gmcs_min_speed, min_distance=cfg.gmcs_min_distance,
+        )
+        if not gs.applied.any():
+            return low_means
+        low_means = low_means.copy()
+        low_means[:, 0:2] += gs.shift
+        if cfg.group_comp_velocity:
+            low_means[:, 4:6] += cfg.group_comp_velocity * gs.shift
+        for i in np.flatnonzero(gs.applied).tolist():
+            low[i].mean = low_means[i].copy()
+        self.stats["group_comp"] += int(gs.applied.sum())
+        return low_means
+
+    def _gate(self, mask: np.ndarray, centres: np.ndarray, extra: np.ndarray | None, pos: np.ndarray,
+              means: np.ndarray, covs: np.ndarray, noise_scale: float):
+        """``pseudo_gate``: drop the pseudo-measurements of ``mask`` farther than the gate (squared Mahalanobis
+        distance, 2 dof) from the track's centre; returns (mask, centres, extra) with the dropped rows removed."""
+        idx = np.flatnonzero(mask)
+        if not idx.size:
+            return mask, centres, extra
+        r = self.kf._meas_var(means[idx], 0.0)[:, :2] * float(noise_scale) ** 2
+        S = covs[idx][:, :2, :2] + r[:, :, None] * np.eye(2)
+        e = centres - pos[idx]
+        d2 = np.einsum("ni,ni->n", e, np.linalg.solve(S, e[..., None])[..., 0])
+        keep = d2 <= self.config.pseudo_gate
+        self.stats["gated"] += int((~keep).sum())
+        mask = mask.copy()
+        mask[idx[~keep]] = False
+        if extra is not None and len(extra) == len(keep):
+            extra = extra[keep]
+        return mask, centres[keep], extra
