@@ -33,6 +33,16 @@ ROWS: tuple[RowSpec, ...] = (
     RowSpec("stmp", "{host}+STMP", stmp=True, patched=True),
 )
 ROW_KEYS = tuple(r.key for r in ROWS)
+#: SocialTrack+ rows (docs/plus.md): ``SocialTrackConfig.preset("plus")`` (or ``--plus-config``), then with each part
+#: removed. Not in the default ``--rows``; select them with e.g. ``--rows baseline,plus,plus_no_group``.
+PLUS_ROWS: tuple[RowSpec, ...] = (
+    RowSpec("plus", "{host}+plus", patched=True, preset="plus"),
+    RowSpec("plus_no_group", "{host}+plus-group_comp", patched=True, preset="plus",
+            overrides=(("group_comp", False),)),
+    RowSpec("plus_no_vackf", "{host}+plus-VACKF", patched=True, preset="plus", overrides=(("vackf", False),)),
+    RowSpec("plus_no_stmp", "{host}+plus-STMP", patched=True, preset="plus", overrides=(("stmp", False),)),
+)
+PLUS_ROW_KEYS = tuple(r.key for r in PLUS_ROWS)
 TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}
 
 TABLE_COLUMNS = ("HOTA", "MOTA", "IDF1", "IDR", "IDP", "IDSW")  # the paper's Tables 3/4
@@ -85,20 +95,30 @@ BASELINE_CHECKS = (
 
 
 def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
+    """The rows named by ``keys`` in table order (paper rows, then plus rows); ``None`` / empty: the paper rows."""
     if not keys:
         return list(ROWS)
-    unknown = [k for k in keys if k not in ROW_KEYS]
+    known = ROW_KEYS + PLUS_ROW_KEYS
+    unknown = [k for k in keys if k not in known]
     if unknown:
-        raise ValueError(f"unknown row(s) {unknown}; known: {list(ROW_KEYS)}")
-    return [r for r in ROWS if r.key in keys]
+        raise ValueError(f"unknown row(s) {unknown}; known: {list(known)}")
+    return [r for r in (*ROWS, *PLUS_ROWS) if r.key in keys]
 
 
-def row_config(row: RowSpec, base: Any = None):
-    """The ``SocialTrackConfig`` of a row: ``base`` (config / dict / YAML path / None) with the row's toggles."""
+def row_config(row: RowSpec, base: Any = None, plus: Any = None):
+    """The ``SocialTrackConfig`` of a row. Paper rows: ``base`` (config / dict / YAML path / None) with the row's
+    toggles. Preset rows: ``plus`` (config / YAML path; e.g. ``--plus-config``) if given, else the row's preset
+    with ``base``'s ``stmp_weights`` (so a UAVDT run keeps its STMP weights), then the row's overrides."""
     from socialtrack_plugins.config import SocialTrackConfig
 
     cfg = SocialTrackConfig.coerce(base)
-    return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
+    if row.preset is None:
+        return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
+    if plus is not None:
+        out = SocialTrackConfig.coerce(plus)
+    else:
+        out = SocialTrackConfig.preset(row.preset).replace(stmp_weights=cfg.stmp_weights)
+    return out.replace(**dict(row.overrides)) if row.overrides else out
 
 
 # ------------------------------------------------------------------------------------------------------------------

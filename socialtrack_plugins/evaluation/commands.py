@@ -40,12 +40,17 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trackers", default=None,
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,
-                   help="comma list of rows (baseline,vackf,vackf_gmcs,full,gmcs,stmp); default: all")
+                   help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp (the default) "
+                        "and SocialTrack+ plus,plus_no_group,plus_no_vackf,plus_no_stmp (docs/plus.md), e.g. "
+                        "--rows baseline,plus,plus_no_group,plus_no_vackf,plus_no_stmp")
     p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")
     p.add_argument("--sequences", default=None, help="comma list of sequence names (default: all 7)")
     p.add_argument("--frames", type=positive_int, default=None,
                    help="only the first N frames of each sequence (quick runs; N >= 1)")
     p.add_argument("--config", default=None, help="SocialTrackConfig YAML for the patched rows (default: defaults)")
+    p.add_argument("--plus-config", default=None,
+                   help="SocialTrackConfig YAML (or preset name) for the plus rows (default: preset 'plus' with the "
+                        "dataset's STMP weights); --config does not apply to them")
     p.add_argument("--new-tracks", choices=("official", "host"), default="official",
                    help="boxmot ByteTrack: start tracks at track_thresh+0.1 as the official code (default) or at "
                         "boxmot's track_thresh")
@@ -204,6 +209,9 @@ def cmd_ablation(args) -> int:
             meta["baseline_checks"] = baseline_checks
         cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
         meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
+        plus_rows = [r for r in rows if r.preset is not None]
+        if plus_rows:  # recorded only when plus rows ran, so paper-only reports are unchanged
+            meta["plus_config"] = A.row_config(A.PLUS_ROWS[0], base_cfg, args.plus_config).to_dict()
         from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
 
         from .report import write_ablation_report
@@ -297,7 +305,7 @@ def _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, w
     jobs = []
     for t in trackers:
         jobs += make_jobs(args.host, protocols[t], rows, seqs, workdir, emulation=emulation,
-                          config_for=lambda r: A.row_config(r, base_cfg) if r.patched else None,
+                          config_for=lambda r: A.row_config(r, base_cfg, args.plus_config) if r.patched else None,
                           keep_tracks=False)
     checks = []
     if args.check_baselines:

@@ -95,7 +95,9 @@ class Emulation:
 
 @dataclass
 class RowSpec:
-    """One ablation row: which modules are on (all False and ``patched=False`` = the unpatched host)."""
+    """One ablation row: which modules are on (all False and ``patched=False`` = the unpatched host), or, with
+    ``preset`` (e.g. "plus"), that ``SocialTrackConfig`` preset with the field ``overrides`` ((name, value) pairs;
+    the toggles are then ignored). See ``ablation.row_config``."""
 
     key: str
     label: str
@@ -103,10 +105,15 @@ class RowSpec:
     gmcs: bool = False
     stmp: bool = False
     patched: bool = False
+    preset: str | None = None
+    overrides: tuple = ()
 
     def to_dict(self) -> dict:
-        return {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
-                "patched": self.patched}
+        out = {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
+               "patched": self.patched}
+        if self.preset is not None:  # paper rows keep their record unchanged
+            out.update(preset=self.preset, overrides=dict(self.overrides))
+        return out
 
 
 def official_camera_motion(tracks, warp: np.ndarray) -> None:
@@ -227,7 +234,8 @@ class TrackerRunner:
         adapter = _adapter(host)
         options = emulation.host_options(host, protocol, self.cmc)
         if row.patched:
-            tracker = adapter.patch(tracker, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp, config=config, **options)
+            toggles = {} if row.preset is not None else dict(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
+            tracker = adapter.patch(tracker, config=config, **toggles, **options)
         elif options:
             tracker = adapter.apply_protocol(tracker, **options)
         self.tracker = tracker

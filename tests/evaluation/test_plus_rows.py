@@ -1,0 +1,37 @@
+"""Ablation rows of SocialTrack+ (``plus`` and ``plus`` with each part removed) next to the paper's rows."""
+from __future__ import annotations
+
+import pytest
+
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.evaluation import ablation as A
+
+
+def test_default_rows_are_the_paper_rows_and_plus_rows_are_selectable():
+    assert [r.key for r in A.select_rows(None)] == list(A.ROW_KEYS)
+    assert "plus" not in A.ROW_KEYS
+    rows = A.select_rows(["plus_no_stmp", "baseline", "plus"])
+    assert [r.key for r in rows] == ["baseline", "plus", "plus_no_stmp"]
+    with pytest.raises(ValueError, match="plus_nope"):
+        A.select_rows(["plus_nope"])
+
+
+def test_paper_rows_keep_their_config_and_record():
+    base = SocialTrackConfig(gmcs_noise_scale=4.0)
+    for row in A.ROWS:
+        assert A.row_config(row, base, plus="plus") == base.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
+        assert set(row.to_dict()) == {"key", "label", "vackf", "gmcs", "stmp", "patched"}
+
+
+def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
+    plus = SocialTrackConfig.preset("plus")
+    base = SocialTrackConfig(stmp_weights="uavdt", gmcs_noise_scale=4.0)  # --config does not reach plus rows
+    cfg = {r.key: A.row_config(r, base) for r in A.PLUS_ROWS}
+    assert cfg["plus"] == plus.replace(stmp_weights="uavdt")
+    assert cfg["plus_no_group"] == cfg["plus"].replace(group_comp=False)
+    assert cfg["plus_no_vackf"] == cfg["plus"].replace(vackf=False)
+    assert cfg["plus_no_stmp"] == cfg["plus"].replace(stmp=False)
+    path = tmp_path / "best.yaml"
+    plus.replace(group_comp_significance=5.0).to_yaml(path)
+    row = A.select_rows(["plus_no_stmp"])[0]
+    assert A.row_config(row, base, plus=str(path)) == plus.replace(group_comp_significance=5.0, stmp=False)
