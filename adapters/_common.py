@@ -24,8 +24,9 @@ Stable API (other adapters import these names; signatures do not change without 
     ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
-``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` ("reupdate",
-    "lost_buffer_scale") that are on although this host's adapter does not implement them.
+``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
+    their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
+    SocialTrack+ options that need adapter wiring (boxmot wires them all; the other adapters refuse them for now).
 
 ``build_kf(measurement, config, mode, *, noise_config=None) -> VACKF``
     ``measurement`` is "xyah" (ByteTrack layouts) or "xywh" (BoT-SORT layouts). ``mode`` from ``kf_mode`` (not
@@ -102,6 +103,7 @@ from socialtrack_plugins.motion.cmc import normalise_warp
 
 __all__ = [
     "OPTIONS_ATTR",
+    "PLUS_ADAPTER_OPTIONS",
     "STATE_ATTR",
     "HostOptions",
     "StageSeam",
@@ -193,6 +195,10 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig
 
 
 _DEFAULTS = SocialTrackConfig()
+#: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
+#: camera-motion decision); an adapter that does not wire them refuses them with ``refuse_options``
+PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
+                        "lost_velocity_decay_with_cmc")
 
 
 def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
@@ -200,8 +206,8 @@ def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -
     not implement them)."""
     bad = [n for n in names if getattr(config, n) != getattr(_DEFAULTS, n)]
     if bad:
-        raise ValueError(f"{host}: SocialTrackConfig option(s) {bad} are not implemented for this host (boxmot "
-                         "only); leave them at their defaults")
+        raise ValueError(f"{host}: SocialTrackConfig option(s) {bad} are not wired into this host's adapter yet "
+                         "(boxmot has them); leave them at their defaults here")
 
 
 def settings_key(config: SocialTrackConfig, mode: str) -> tuple:

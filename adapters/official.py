@@ -65,6 +65,7 @@ from typing import Any, Callable
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
+    PLUS_ADAPTER_OPTIONS,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -78,6 +79,7 @@ from socialtrack_plugins.adapters._common import (
     get_state,
     kf_mode,
     observed_mask,
+    refuse_options,
     resolve_config,
     settings_key,
 )
@@ -444,6 +446,7 @@ def patch(
     check_host_option_names(host_options)
     apply_protocol(tracker, **host_options)
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    refuse_options(cfg, "official", PLUS_ADAPTER_OPTIONS)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
         return tracker

@@ -92,6 +92,7 @@ from trackers.utils.converters import xywh_to_xyxy, xyxy_to_xywh
 from trackers.utils.state_representations import BaseStateEstimator, XCYCWHStateEstimator, XYXYStateEstimator
 
 from socialtrack_plugins.adapters._common import (
+    PLUS_ADAPTER_OPTIONS,
     SocialTrackState,
     SubclassPickleMixin,
     UnsupportedHostError,
@@ -102,6 +103,7 @@ from socialtrack_plugins.adapters._common import (
     detach_state,
     get_state,
     kf_mode,
+    refuse_options,
     resolve_config,
     settings_key,
 )
@@ -590,6 +592,7 @@ def patch(
     base = _host_base(tracker)
     check_host_option_names(host_options)
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    refuse_options(cfg, "trackers", PLUS_ADAPTER_OPTIONS)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
+    PLUS_ADAPTER_OPTIONS,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -62,6 +63,7 @@ from socialtrack_plugins.adapters._common import (
     get_state,
     kf_mode,
     observed_mask,
+    refuse_options,
     resolve_config,
     settings_key,
 )
@@ -129,6 +131,7 @@ class _SocialMixin(SubclassPickleMixin):
         if config is None:
             config = type(self)._socialtrack_default_config
         cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+        refuse_options(cfg, "ultralytics", PLUS_ADAPTER_OPTIONS)
         state = _new_state(cfg, kf_mode(cfg, adaptive), self._st_measurement, self._st_host_class, stmp_model)
         state.host_class = self._st_host_class
         attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
@@ -368,6 +371,7 @@ def patch(
     if config is None and get_state(tracker) is None:
         config = getattr(getattr(tracker, "args", None), "socialtrack", None)
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    refuse_options(cfg, "ultralytics", PLUS_ADAPTER_OPTIONS)
     mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:

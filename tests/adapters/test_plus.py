@@ -195,3 +195,39 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     for other in (b, c):
         again = run(other, frames[100:])
         assert all(np.array_equal(x, y) for x, y in zip(rest, again))
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# adapters that do not wire SocialTrack+ yet refuse its adapter-level options (instead of silently ignoring them)
+# ------------------------------------------------------------------------------------------------------------------
+def _ultralytics_bytetracker():
+    pytest.importorskip("ultralytics")
+    from ultralytics.trackers.byte_tracker import BYTETracker
+    from ultralytics.utils import IterableSimpleNamespace
+
+    from socialtrack_plugins.adapters import ultralytics as ad
+
+    args = IterableSimpleNamespace(track_high_thresh=0.6, track_low_thresh=0.1, new_track_thresh=0.7,
+                                   track_buffer=30, match_thresh=0.8, fuse_score=True)
+    return ad, BYTETracker(args)
+
+
+def _trackers_bytetrack():
+    pytest.importorskip("trackers")
+    from trackers import ByteTrackTracker
+
+    from socialtrack_plugins.adapters import trackers as ad
+
+    return ad, ByteTrackTracker()
+
+
+@pytest.mark.parametrize("make", [_ultralytics_bytetracker, _trackers_bytetrack])
+def test_unwired_adapters_refuse_the_plus_options_and_keep_the_handler_ones(make):
+    ad, tracker = make()
+    with pytest.raises(ValueError, match="group_comp"):
+        ad.patch(tracker, config="plus")
+    assert not ad.is_patched(tracker)
+    ad, tracker = make()
+    ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
+                                               pseudo_gate=9.21))
+    assert tracker.socialtrack.handler is not None and tracker.socialtrack.mode == "linear"
