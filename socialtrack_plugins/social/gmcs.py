@@ -63,24 +63,38 @@ def _vec(name: str, a, n: int | None, cols: int | None = 2) -> np.ndarray:
     if arr.ndim != want_ndim or (cols is not None and arr.shape[1] != cols) or (n is not None and arr.shape[0] != n):
         shape = f"({'N' if n is None else n},{'' if cols is None else f' {cols}'})"
         raise ValueError(f"{name} must have shape {shape}; got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite; got non-finite values")
     return arr
+
+
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Row norms of (K, 2) vectors: ``sqrt(x^2 + y^2)``, the value ``np.linalg.norm(v, axis=1)`` computes."""
+    x, y = v[:, 0], v[:, 1]
+    return np.sqrt(x * x + y * y)
+
+
+def _standing(norm: np.ndarray, min_speed: float) -> np.ndarray:
+    st = norm < min_speed
+    st |= norm == 0
+    return st
 
 
 def cosine_with_standing(a: np.ndarray, b: np.ndarray, min_speed: float) -> np.ndarray:
     """Pairwise cosine of velocities a (N,2) and b (M,2) -> (N,M), with the standing rule of the module
     docstring: both speeds < ``min_speed`` -> 1, exactly one -> 0. With ``min_speed = 0`` a zero vector still
     counts as standing (its direction is undefined)."""
-    na = np.linalg.norm(a, axis=1)
-    nb = np.linalg.norm(b, axis=1)
-    sa = (na < min_speed) | (na == 0)
-    sb = (nb < min_speed) | (nb == 0)
+    na, nb = _norms(a), _norms(b)
+    sa, sb = _standing(na, min_speed), _standing(nb, min_speed)
     denom = np.where(sa, 1.0, na)[:, None] * np.where(sb, 1.0, nb)[None, :]
-    cos = np.clip((a @ b.T) / denom, -1.0, 1.0)
-    both = sa[:, None] & sb[None, :]
+    cos = a @ b.T
+    cos /= denom
+    np.maximum(cos, -1.0, out=cos)
+    np.minimum(cos, 1.0, out=cos)
     one = sa[:, None] ^ sb[None, :]
-    return np.where(both, 1.0, np.where(one, 0.0, cos))
+    cos[one] = 0.0
+    cos[sa[:, None] & sb[None, :]] = 1.0
+    return cos
 
 
 def group_motion_compensation(
@@ -138,7 +152,7 @@ def group_motion_compensation(
     m = high_pos.shape[0]
     high_vel = _vec("high_vel", high_vel, m)
     high_prev_vel = _vec("high_prev_vel", high_prev_vel, m)
-    if np.any(low_width <= 0):
+    if not (low_width > 0).all():
         raise ValueError(f"low_width must be > 0 pixels; got {low_width[low_width <= 0][:5].tolist()}")
 
     if n == 0 or m == 0:
@@ -146,21 +160,30 @@ def group_motion_compensation(
             np.full((n, 2), np.nan), np.zeros(n, bool), np.full((n, m), -np.inf), np.zeros((n, m), bool)
         )
 
-    # Eq. 7
-    d_sim = np.linalg.norm(low_pos[:, None, :] - high_pos[None, :, :], axis=2) / low_width[:, None]
-    d_sim = np.maximum(d_sim, min_distance)
+    # Eq. 7 (per-axis arithmetic: the same values as the norm of the (N, M, 2) difference array)
+    dx = low_pos[:, 0, None] - high_pos[None, :, 0]
+    dy = low_pos[:, 1, None] - high_pos[None, :, 1]
+    dx *= dx
+    dy *= dy
+    dx += dy
+    d_sim = np.sqrt(dx, out=dx)
+    d_sim /= low_width[:, None]
+    np.maximum(d_sim, min_distance, out=d_sim)
     v_sim = 2.0 - cosine_with_standing(low_vel, high_vel, min_speed)
     # Eq. 8
+    d_sim *= v_sim
     with np.errstate(divide="ignore"):
-        s = np.where(v_sim < 2.0, 1.0 / (d_sim * v_sim), -np.inf)
+        s = np.divide(1.0, d_sim, out=d_sim)
+    s[v_sim >= 2.0] = -np.inf
     neighbours = s > threshold
     has = neighbours.any(axis=1)
-    # Eq. 9
-    t_pi = low_prev_pos[:, None, :] + (low_prev_vel[:, None, :] - high_prev_vel[None, :, :]) + high_vel[None, :, :]
-    weights = np.where(neighbours, s, 0.0)
-    total = weights.sum(axis=1)
     centres = np.full((n, 2), np.nan)
-    centres[has] = (weights[has, :, None] * t_pi[has]).sum(axis=1) / total[has, None]
+    if has.any():
+        # Eq. 9, for the tracks with neighbours only
+        rows = np.flatnonzero(has)
+        t_pi = low_prev_pos[rows, None, :] + (low_prev_vel[rows, None, :] - high_prev_vel[None, :, :]) + high_vel[None]
+        weights = np.where(neighbours[rows], s[rows], 0.0)
+        centres[rows] = (weights[:, :, None] * t_pi).sum(axis=1) / weights.sum(axis=1)[:, None]
     return GMCSResult(centres, has, s, neighbours)
 
 

@@ -58,6 +58,8 @@ class Window(NamedTuple):
 
 
 def _as_ids(ids) -> np.ndarray:
+    if type(ids) is np.ndarray and ids.dtype == np.int64 and ids.ndim == 1:
+        return ids  # the handler's own id arrays: nothing to convert
     arr = np.asarray(ids)
     if arr.ndim != 1:
         raise ValueError(f"track ids must be a 1-d sequence; got shape {arr.shape}")
@@ -70,9 +72,17 @@ def _as_ids(ids) -> np.ndarray:
 
 
 def _as_frame(frame) -> int:
+    if type(frame) is int:
+        return frame
     if isinstance(frame, (bool, np.bool_)) or not isinstance(frame, (int, np.integer)):
         raise ValueError(f"frame must be an int; got {frame!r}")
     return int(frame)
+
+
+_FREE = -NEVER
+"""``_last_frame`` of a free slot (far above any real frame, so a free slot is never stale)."""
+_MEMO_SIZE = 8
+"""Id arrays whose slots are remembered between two changes of the id set (a frame's queries share them)."""
 
 
 class TrackHistory:
@@ -96,24 +106,30 @@ class TrackHistory:
             raise ValueError(f"prune_after must be an int >= 1 frame; got {prune_after!r}")
         self.capacity = int(capacity)
         self.prune_after = int(prune_after)
+        self._aranges: dict[int, np.ndarray] = {}
         self.reset()
 
     # ---- storage -------------------------------------------------------------------------------
+    # One slot per held track id. ``_data[slot, frame % capacity]`` = [cx, cy, w, h, vx, vy] (one array, so a
+    # frame is written and read with one scatter / gather), ``_frames`` the frame each entry belongs to.
     def reset(self, slots: int = 64) -> None:
         """Forget every track."""
         c = self.capacity
         self._ids = np.zeros(slots, np.int64)
         self._used = np.zeros(slots, bool)
         self._frames = np.full((slots, c), NEVER, np.int64)
-        self._centres = np.zeros((slots, c, 2))
-        self._sizes = np.zeros((slots, c, 2))
-        self._vels = np.zeros((slots, c, 2))
+        self._data = np.zeros((slots, c, 6))
         self._observed = np.zeros((slots, c), bool)
-        self._last_frame = np.full(slots, NEVER, np.int64)
+        self._last_frame = np.full(slots, _FREE, np.int64)
         self._last_observed = np.full(slots, NEVER, np.int64)
         self._run = np.zeros(slots, np.int64)
         self._segment_start = np.full(slots, NEVER, np.int64)
+        self._invalidate()
+
+    def _invalidate(self) -> None:
+        """The set of held ids changed: rebuild the sorted id index on the next lookup."""
         self._lookup_cache = None
+        self._memo: dict[bytes, np.ndarray] = {}
 
     def _grow(self, need: int) -> None:
         old = self._ids.size
@@ -127,31 +143,36 @@ class TrackHistory:
         self._ids = ext(self._ids, 0)
         self._used = ext(self._used, False)
         self._frames = ext(self._frames, NEVER)
-        self._centres = ext(self._centres, 0.0)
-        self._sizes = ext(self._sizes, 0.0)
-        self._vels = ext(self._vels, 0.0)
+        self._data = ext(self._data, 0.0)
         self._observed = ext(self._observed, False)
-        self._last_frame = ext(self._last_frame, NEVER)
+        self._last_frame = ext(self._last_frame, _FREE)
         self._last_observed = ext(self._last_observed, NEVER)
         self._run = ext(self._run, 0)
         self._segment_start = ext(self._segment_start, NEVER)
-        self._lookup_cache = None
+        self._invalidate()
 
     def _lookup(self, ids: np.ndarray) -> np.ndarray:
-        """Slot of each id, -1 where the id is unknown (vectorised: one sort + one searchsorted)."""
+        """Slot of each id, -1 where the id is unknown (vectorised: one sort per id-set change + one
+        searchsorted per distinct query). The result is shared between queries: do not modify it."""
+        key = ids.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         if self._lookup_cache is None:
             used = np.flatnonzero(self._used)
             keys = self._ids[used]
             order = np.argsort(keys, kind="stable")
             self._lookup_cache = (keys[order], used[order])
         keys, slots = self._lookup_cache
-        out = np.full(ids.shape, -1, np.int64)
         if keys.size == 0 or ids.size == 0:
-            return out
-        pos = np.searchsorted(keys, ids)
-        pos_c = np.minimum(pos, keys.size - 1)
-        hit = keys[pos_c] == ids
-        out[hit] = slots[pos_c[hit]]
+            out = np.full(ids.shape, -1, np.int64)
+        else:
+            pos = np.searchsorted(keys, ids)
+            np.minimum(pos, keys.size - 1, out=pos)
+            out = np.where(keys[pos] == ids, slots[pos], -1)
+        if len(self._memo) >= _MEMO_SIZE:
+            self._memo.clear()
+        self._memo[key] = out
         return out
 
     def __len__(self) -> int:
@@ -176,26 +197,33 @@ class TrackHistory:
         frame = _as_frame(frame)
         ids = _as_ids(ids)
         n = ids.size
-        centres = np.asarray(centres, float).reshape(-1, 2) if n else np.zeros((0, 2))
-        sizes = np.asarray(sizes, float).reshape(-1, 2) if n else np.zeros((0, 2))
-        velocities = np.asarray(velocities, float).reshape(-1, 2) if n else np.zeros((0, 2))
-        observed = np.asarray(observed, bool).reshape(-1) if n else np.zeros(0, bool)
+        parts = []
         for name, arr in (("centres", centres), ("sizes", sizes), ("velocities", velocities)):
+            arr = np.asarray(arr, float).reshape(-1, 2) if n else np.zeros((0, 2))
             if arr.shape != (n, 2):
                 raise ValueError(f"{name} must be ({n}, 2) for {n} track ids; got {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} must be finite; got non-finite values for ids {ids[~np.isfinite(arr).all(1)].tolist()}")
+            parts.append(arr)
+        values = np.concatenate(parts, axis=1)  # (N, 6): the entry layout of _data
+        if not np.isfinite(values).all():
+            for name, arr in zip(("centres", "sizes", "velocities"), parts):
+                bad = ~np.isfinite(arr).all(1)
+                if bad.any():
+                    raise ValueError(f"{name} must be finite; got non-finite values for ids {ids[bad].tolist()}")
+        observed = np.asarray(observed, bool).reshape(-1) if n else np.zeros(0, bool)
         if observed.shape != (n,):
             raise ValueError(f"observed must be ({n},) for {n} track ids; got {observed.shape}")
-        if np.unique(ids).size != n:
-            raise ValueError(f"track ids recorded twice in one frame: {ids.tolist()}")
+        if n > 1:
+            srt = np.sort(ids)
+            if (srt[1:] == srt[:-1]).any():
+                raise ValueError(f"track ids recorded twice in one frame: {ids.tolist()}")
 
         self._prune(frame)
         slots = self._lookup(ids)
         known = slots >= 0
-        if np.any(self._last_frame[slots[known]] >= frame):
-            bad = ids[known][self._last_frame[slots[known]] >= frame]
-            raise ValueError(f"frame {frame} is not after the last recorded frame of track ids {bad.tolist()}")
+        late = self._last_frame[slots] >= frame  # a free slot's _last_frame is _FREE: masked by `known`
+        late &= known
+        if late.any():
+            raise ValueError(f"frame {frame} is not after the last recorded frame of track ids {ids[late].tolist()}")
         new = np.flatnonzero(~known)
         if new.size:
             free = np.flatnonzero(~self._used)
@@ -210,8 +238,9 @@ class TrackHistory:
             self._last_observed[s] = NEVER
             self._run[s] = 0
             self._segment_start[s] = NEVER
+            slots = slots.copy()
             slots[new] = s
-            self._lookup_cache = None
+            self._invalidate()
         if n == 0:
             return
 
@@ -225,16 +254,18 @@ class TrackHistory:
 
         pos = frame % self.capacity
         self._frames[slots, pos] = frame
-        self._centres[slots, pos] = centres
-        self._sizes[slots, pos] = sizes
-        self._vels[slots, pos] = velocities
+        self._data[slots, pos] = values
         self._observed[slots, pos] = observed
 
     def _prune(self, frame: int) -> None:
-        stale = self._used & (self._last_frame < frame - self.prune_after)
-        if np.any(stale):
-            self._used[stale] = False
-            self._lookup_cache = None
+        stale = self._last_frame < frame - self.prune_after  # free slots hold _FREE, never stale
+        if stale.any():
+            self._free(stale)
+
+    def _free(self, slots) -> None:
+        self._used[slots] = False
+        self._last_frame[slots] = _FREE
+        self._invalidate()
 
     def apply_camera_motion(self, warp) -> None:
         """Map every stored entry into the current frame's image coordinates (global camera motion).
@@ -250,16 +281,18 @@ class TrackHistory:
             raise ValueError(f"warp must be a finite (2, 3) affine matrix [A | t]; got shape {w.shape}")
         A, t = w[:, :2], w[:, 2]
         used = self._used
-        self._centres[used] = self._centres[used] @ A.T + t
-        self._vels[used] = self._vels[used] @ A.T
+        held = self._data[used]  # (K, capacity, 6)
+        # contiguous (K, capacity, 2) operands, so the products are the ones of separate centre / velocity arrays
+        held[..., 0:2] = np.ascontiguousarray(held[..., 0:2]) @ A.T + t
+        held[..., 4:6] = np.ascontiguousarray(held[..., 4:6]) @ A.T
+        self._data[used] = held
 
     def drop(self, ids) -> None:
         """Forget these track ids now (unknown ids are ignored)."""
         slots = self._lookup(_as_ids(ids))
         slots = slots[slots >= 0]
         if slots.size:
-            self._used[slots] = False
-            self._lookup_cache = None
+            self._free(slots)
 
     # ---- reading -------------------------------------------------------------------------------
     def at(self, ids, frame: int) -> Entries:
@@ -269,16 +302,11 @@ class TrackHistory:
         slots = self._lookup(ids)
         pos = frame % self.capacity
         s = np.maximum(slots, 0)
-        valid = (slots >= 0) & (self._frames[s, pos] == frame)
-        z = ~valid
-        centres = self._centres[s, pos].copy()
-        sizes = self._sizes[s, pos].copy()
-        vels = self._vels[s, pos].copy()
-        obs = self._observed[s, pos] & valid
-        centres[z] = np.nan
-        sizes[z] = np.nan
-        vels[z] = np.nan
-        return Entries(centres, sizes, vels, obs, valid)
+        valid = self._frames[s, pos] == frame
+        valid &= slots >= 0
+        e = self._data[s, pos]  # (N, 6) copy
+        e[~valid] = np.nan
+        return Entries(e[:, 0:2], e[:, 2:4], e[:, 4:6], self._observed[s, pos] & valid, valid)
 
     def window(self, ids, frame: int, length: int = 8) -> Window:
         """The entries at frames ``frame - length .. frame - 1`` (oldest first) of each track.
@@ -291,14 +319,16 @@ class TrackHistory:
         ids = _as_ids(ids)
         slots = self._lookup(ids)
         s = np.maximum(slots, 0)[:, None]
-        want = frame - length + np.arange(length)
+        steps = self._aranges.get(length)
+        if steps is None:
+            steps = self._aranges[length] = np.arange(length)
+        want = steps + (frame - length)
         pos = want % self.capacity
-        present = (slots[:, None] >= 0) & (self._frames[s, pos] == want[None, :])
-        centres = self._centres[s, pos].copy()
-        sizes = self._sizes[s, pos].copy()
-        centres[~present] = np.nan
-        sizes[~present] = np.nan
-        return Window(centres, sizes, self._observed[s, pos] & present, present, present.all(axis=1))
+        present = self._frames[s, pos] == want
+        present &= slots[:, None] >= 0
+        e = self._data[s, pos]  # (N, length, 6) copy
+        e[~present] = np.nan
+        return Window(e[..., 0:2], e[..., 2:4], self._observed[s, pos] & present, present, present.all(axis=1))
 
     def missed(self, ids, frame: int) -> np.ndarray:
         """Frames since the last real detection, counting ``frame`` itself (a track seen at ``frame - 1``

@@ -171,8 +171,10 @@ class STMP:
         f32 = np.float32
         # torch's gate order is (i, f, g, o); reorder to (i, f, o, g) so the three sigmoid gates are one contiguous
         # block, and pre-scale their rows by 1/2: sigmoid(z) = 0.5 * tanh(z / 2) + 0.5, so one tanh over all four
-        # gates serves every gate non-linearity of a step. States are kept transposed, (H, B), so that each gate
-        # block is a contiguous row range (strided column slices cost several times more in numpy).
+        # gates serves every gate non-linearity of a step. Each stage keeps one matrix [W_hh | W_ih | b]
+        # (4H, H + n_in + 1): a step is one product with the column [h_{t-1}; x_t; 1], whose h part the previous
+        # step writes in place. States are kept transposed, (features, B), so that each gate block is a contiguous
+        # row range (strided column slices cost several times more in numpy).
         perm = np.r_[0:H, H : 2 * H, 3 * H : 4 * H, 2 * H : 3 * H]
         scale = np.r_[np.full(3 * H, 0.5), np.ones(H)]
         self._stages = []
@@ -190,13 +192,7 @@ class STMP:
                     f"lstm{k} weights have shapes {w_ih.shape}, {w_hh.shape}, {b.shape}; expected "
                     f"{(4 * H, n_in)}, {(4 * H, H)}, {(4 * H,)} for hidden={H}"
                 )
-            self._stages.append(
-                (
-                    np.ascontiguousarray(w_ih[perm] * scale[:, None], dtype=f32),
-                    np.ascontiguousarray(w_hh[perm] * scale[:, None], dtype=f32),
-                    np.ascontiguousarray((b[perm] * scale)[:, None], dtype=f32),
-                )
-            )
+            self._stages.append(np.ascontiguousarray(np.hstack([w_hh, w_ih, b[:, None]])[perm] * scale[:, None], dtype=f32))
         try:
             self._fc1_w = np.ascontiguousarray(params["fc1.weight"], dtype=f32)
             self._fc1_b = np.ascontiguousarray(np.asarray(params["fc1.bias"])[:, None], dtype=f32)
@@ -278,34 +274,34 @@ class STMP:
 
     # ---- inference -----------------------------------------------------------------------------------------
     def _lstm(self, k: int, x: np.ndarray) -> np.ndarray:
-        """One LSTM stage over x (T, n_in, B) float32; returns all hidden states (T, H, B)."""
-        wx, wh, b = self._stages[k]
-        T, _, B = x.shape
+        """One LSTM stage over x (T, n_in, B) float32; returns all hidden states (T, H, B) (a view)."""
+        w = self._stages[k]
+        T, n_in, B = x.shape
         H = self.hidden
-        gx = np.matmul(wx, x)  # (T, 4H, B): input projections of every step at once
-        gx += b
-        out = np.empty((T, H, B), dtype=np.float32)
+        # col[t] = [h_{t-1}; x_t; 1]: step t writes h_t into col[t + 1]
+        col = np.empty((T + 1, H + n_in + 1, B), dtype=np.float32)
+        col[0, :H] = 0.0
+        col[:T, H : H + n_in] = x
+        col[:, H + n_in] = 1.0
+        z = np.empty((4 * H, B), dtype=np.float32)
+        sig, g = z[: 3 * H], z[3 * H :]
+        i, f, o = z[:H], z[H : 2 * H], z[2 * H : 3 * H]
+        c = np.empty((H, B), dtype=np.float32)
         tmp = np.empty((H, B), dtype=np.float32)
-        z = np.tanh(gx[0], out=gx[0])
-        sig = z[: 3 * H]
-        sig *= 0.5
-        sig += 0.5  # i, f, o are sigmoids now
-        c = z[:H] * z[3 * H :]  # c_0 = 0, so f * c vanishes at the first step
-        np.tanh(c, out=tmp)
-        np.multiply(z[2 * H : 3 * H], tmp, out=out[0])
-        for t in range(1, T):
-            z = gx[t]
-            z += wh @ out[t - 1]
+        for t in range(T):
+            np.matmul(w, col[t], out=z)
             np.tanh(z, out=z)
-            sig = z[: 3 * H]
             sig *= 0.5
-            sig += 0.5
-            c *= z[H : 2 * H]
-            np.multiply(z[:H], z[3 * H :], out=tmp)
-            c += tmp
+            sig += 0.5  # i, f, o are sigmoids now
+            if t:
+                c *= f
+                np.multiply(i, g, out=tmp)
+                c += tmp
+            else:  # c_{-1} = 0
+                np.multiply(i, g, out=c)
             np.tanh(c, out=tmp)
-            np.multiply(z[2 * H : 3 * H], tmp, out=out[t])
-        return out
+            np.multiply(o, tmp, out=col[t + 1, :H])
+        return col[1:, :H]
 
     def predict_normalised(self, feats: np.ndarray) -> np.ndarray:
         """(B, 8, 4) normalised features -> (B, 2) normalised next offsets (the trained network, in numpy float32)."""
