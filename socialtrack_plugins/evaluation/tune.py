@@ -254,25 +254,43 @@ def _parse_param(where: str, name: str, spec: Any, types: Mapping[str, type]) ->
 # storage and study
 # ------------------------------------------------------------------------------------------------------------------
 def resolve_storage(storage: str | None, out_dir: Path):
-    """``None`` -> SQLite file ``out_dir/study.db``; ``journal:PATH`` -> an Optuna journal file; else a URL."""
+    """``None`` -> SQLite file ``out_dir/study.db``; ``journal:PATH`` -> an Optuna journal file (:class:`JournalPath`);
+    else an SQLAlchemy URL. The result is picklable (worker processes open it with :func:`optuna_storage`)."""
     import optuna
 
     if storage is None:
         return f"sqlite:///{(Path(out_dir) / 'study.db').resolve()}"
     if storage.startswith("journal:"):
-        from optuna.storages.journal import JournalFileBackend
-
         path = Path(storage[len("journal:"):]).expanduser()
         path.parent.mkdir(parents=True, exist_ok=True)
-        return optuna.storages.JournalStorage(JournalFileBackend(str(path)))
+        return JournalPath(str(path.resolve()))
     if "://" not in storage:
         raise ValueError(f"--storage must be an SQLAlchemy URL (sqlite:///study.db, postgresql://...) or journal:PATH; "
                          f"got {storage!r}")
     return storage
 
 
+@dataclass(frozen=True)
+class JournalPath:
+    """An Optuna journal file as a storage spec (picklable, so worker processes open it themselves)."""
+
+    path: str
+
+
+def optuna_storage(spec):
+    """The Optuna storage of a spec from :func:`resolve_storage` (a URL string, or a :class:`JournalPath`)."""
+    if isinstance(spec, JournalPath):
+        import optuna
+        from optuna.storages.journal import JournalFileBackend
+
+        return optuna.storages.JournalStorage(JournalFileBackend(spec.path))
+    return spec
+
+
 def open_study(storage, study_name: str, objective: str, seed: int):
     import optuna
+
+    storage = optuna_storage(storage)
 
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
@@ -400,8 +418,6 @@ def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n
                   done_before) -> None:
     import multiprocessing as mp
 
-    if not isinstance(storage, str):
-        raise ValueError("--workers > 1 needs a storage URL or journal:PATH that other processes can open")
     ctx = mp.get_context("spawn")
     shares = [n_trials // workers + (1 if i < n_trials % workers else 0) for i in range(workers)]
     procs = [ctx.Process(target=_worker_main,

@@ -172,7 +172,7 @@ def cmd_tune(args) -> int:
                              progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names})
         import optuna
 
-        study = optuna.load_study(study_name=study_name, storage=storage)
+        study = optuna.load_study(study_name=study_name, storage=T.optuna_storage(storage))
         if result.best is None:
             print("socialtrack tune: no trial finished; nothing written", file=sys.stderr)
             return 130 if result.interrupted else 1

@@ -77,7 +77,7 @@ def test_study_resumes_and_writes_a_loadable_best_yaml(tmp_path):
     assert len(r2.trials) == 4
     assert r2.best["value"] == max(t["value"] for t in r2.trials)
     paths = T.write_outputs(r2, tmp_path / "out", header={"dataset": "a+b", "split": "train-half"},
-                            study=optuna.load_study(study_name="s", storage=storage))
+                            study=optuna.load_study(study_name="s", storage=T.optuna_storage(storage)))
     cfg = SocialTrackConfig.from_yaml(paths["best"])
     assert cfg.gmcs_noise_scale == pytest.approx(r2.best["params"]["gmcs_noise_scale"])
     text = paths["best"].read_text()
@@ -114,3 +114,16 @@ def test_journal_storage_and_minimised_idsw(tmp_path):
 def test_bad_storage_string_is_refused(tmp_path):
     with pytest.raises(ValueError, match="SQLAlchemy URL"):
         T.resolve_storage("study.db", tmp_path)
+
+
+def _evaluate_top_level(cfg):
+    return _evaluate(cfg)
+
+
+def test_parallel_workers_share_a_journal_study(tmp_path):
+    space = _space({"gmcs_noise_scale": {"type": "float", "low": 0.5, "high": 6.0}})
+    storage = T.resolve_storage(f"journal:{tmp_path / 'j.log'}", tmp_path)
+    r = T.run_study(storage=storage, study_name="p", objective="HOTA", seed=0, space=space, base=SocialTrackConfig(),
+                    evaluate=_evaluate_top_level, n_trials=4, workers=2, progress=False)
+    assert sorted(t["state"] for t in r.trials) == ["COMPLETE"] * 4
+    assert r.base is not None and r.base["number"] == 0
