@@ -105,6 +105,21 @@ def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
     return [r for r in (*ROWS, *PLUS_ROWS) if r.key in keys]
 
 
+OFFLINE_SOURCES = ("baseline", "full", "plus")
+"""Rows that ``--postprocess`` repeats with offline interpolation."""
+
+
+def offline_rows(rows: Sequence[RowSpec], method: str) -> list[RowSpec]:
+    """Offline copies (key ``<key>_<method>``, label marked "offline") of the selected rows among
+    ``OFFLINE_SOURCES``: the same tracker output, interpolated before scoring."""
+    import dataclasses
+
+    if method not in ("linear", "gsi"):
+        raise ValueError(f"postprocess must be 'linear' or 'gsi'; got {method!r}")
+    return [dataclasses.replace(r, key=f"{r.key}_{method}", label=f"{r.label} + {method.upper()} (offline)",
+                                postprocess=method) for r in rows if r.key in OFFLINE_SOURCES]
+
+
 def row_config(row: RowSpec, base: Any = None, plus: Any = None):
     """The ``SocialTrackConfig`` of a row. Paper rows: ``base`` (config / dict / YAML path / None) with the row's
     toggles. Preset rows: ``plus`` (config / YAML path; e.g. ``--plus-config``) if given, else the row's preset

@@ -73,6 +73,9 @@ def register(subparsers) -> None:
     a.add_argument("--dataset", choices=("mot17", "uavdt", "dancetrack", "mot"), default="mot17",
                    help="mot17 (bundled halves), uavdt (bundled subset, simulated detections), dancetrack (bundled "
                         "train subset, simulated detections), mot (any MOTChallenge folder: --data ROOT)")
+    a.add_argument("--postprocess", choices=("linear", "gsi"), default=None,
+                   help="also score the baseline, full and plus rows after offline interpolation of gaps of at most "
+                        "20 frames (rows marked 'offline'; not comparable with online rows)")
     a.add_argument("--split", choices=("val-half", "train-half"), default="val-half",
                    help="MOT17 half (default val-half, the only split for reported tables; train-half is for "
                         "choosing settings)")
@@ -155,6 +158,8 @@ def cmd_ablation(args) -> int:
             if t not in PROTOCOLS:
                 raise UsageError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
         rows = A.select_rows(_csv(args.rows))
+        if args.postprocess:
+            rows += A.offline_rows(rows, args.postprocess)
         if args.check_baselines and (args.dataset != "mot17" or args.split != "val-half"):
             raise UsageError("--check-baselines compares with the anchors' MOT17 val-half rows: use it with the "
                              "default --dataset mot17 --split val-half")

@@ -107,12 +107,17 @@ class RowSpec:
     patched: bool = False
     preset: str | None = None
     overrides: tuple = ()
+    postprocess: str | None = None
+    """Offline post-processing of the row's result tracks before scoring: "linear" or "gsi"
+    (``socialtrack_plugins.postprocess.interpolate``, gaps of at most 20 frames); None = online output."""
 
     def to_dict(self) -> dict:
         out = {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
                "patched": self.patched}
         if self.preset is not None:  # paper rows keep their record unchanged
             out.update(preset=self.preset, overrides=dict(self.overrides))
+        if self.postprocess is not None:
+            out["postprocess"] = self.postprocess
         return out
 
 

@@ -126,9 +126,17 @@ def _track_sequence(job: Job) -> tuple[np.ndarray, TrackerRunner, int]:
     return out, runner, seq.length
 
 
+OFFLINE_MAX_GAP = 20
+"""Frames: gaps of at most this many missing frames are filled in offline rows (ByteTrack's MOT17 setting)."""
+
+
 def run_job(job: Job) -> JobResult:
     t0 = time.perf_counter()
     rows, runner, frames = track_sequence(job)
+    if job.row.postprocess is not None:
+        from socialtrack_plugins.postprocess import interpolate
+
+        rows = interpolate(rows, max_gap=OFFLINE_MAX_GAP, method=job.row.postprocess) if len(rows) else rows
     res_file = Path(job.out_dir) / job.tracker_name / "data" / f"{job.seq.name}.txt"
     write_results(res_file, rows)
     metrics = switches = None
