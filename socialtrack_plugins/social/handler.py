@@ -147,22 +147,26 @@ def box_geometry(means: np.ndarray, measurement: str) -> tuple[np.ndarray, np.nd
     return means[:, 0:2].copy(), np.stack([w, h], axis=1), means[:, 4:6].copy()
 
 
-def _gather(tracks: Sequence[Any], what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _gather(tracks: Sequence[Any], what: str, covariances: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Ids (N,), means (N, 9) and (with ``covariances``) covariances (N, 9, 9) of track views, checked once."""
     n = len(tracks)
     if n == 0:
-        return np.zeros(0, np.int64), np.zeros((0, 9)), np.zeros((0, 9, 9))
+        return np.zeros(0, np.int64), np.zeros((0, 9)), (np.zeros((0, 9, 9)) if covariances else None)
     try:
-        ids = np.fromiter((int(t.track_id) for t in tracks), np.int64, count=n)
-        means = np.stack([np.asarray(t.mean, float) for t in tracks])
-        covs = np.stack([np.asarray(t.covariance, float) for t in tracks])
+        ids = np.array([int(t.track_id) for t in tracks], np.int64)
+        means = np.array([t.mean for t in tracks], dtype=np.float64)
+        covs = np.array([t.covariance for t in tracks], dtype=np.float64) if covariances else None
     except (AttributeError, ValueError, TypeError) as exc:
         raise ValueError(
             f"{what} tracks must have int track_id, mean (9,) and covariance (9, 9) of one shape: {exc}"
         ) from exc
-    if means.shape != (n, 9) or covs.shape != (n, 9, 9):
-        raise ValueError(f"{what} tracks must have mean (9,) and covariance (9, 9); got {means.shape[1:]} and {covs.shape[1:]}")
-    if np.unique(ids).size != n:
-        raise ValueError(f"{what} track ids must be unique; got {ids.tolist()}")
+    if means.shape != (n, 9) or (covs is not None and covs.shape != (n, 9, 9)):
+        got = means.shape[1:], None if covs is None else covs.shape[1:]
+        raise ValueError(f"{what} tracks must have mean (9,) and covariance (9, 9); got {got[0]} and {got[1]}")
+    if n > 1:
+        srt = np.sort(ids)
+        if (srt[1:] == srt[:-1]).any():
+            raise ValueError(f"{what} track ids must be unique; got {ids.tolist()}")
     return ids, means, covs
 
 
@@ -266,7 +270,7 @@ class LowQualityHandler:
         ``observed[i]``: track i was updated with a real detection this frame (False: predicted or
         pseudo-updated). Call once per frame after the host's update.
         """
-        ids, means, covs = _gather(tracks, "record")
+        ids, means, covs = _gather(tracks, "record", covariances=self.config.reupdate)
         observed = np.asarray(observed, dtype=bool).reshape(-1)
         if observed.shape != (ids.size,):
             raise ValueError(f"observed must have one flag per track ({ids.size}); got shape {observed.shape}")
@@ -326,14 +330,17 @@ class LowQualityHandler:
         frame_id = int(frame_id)
         cfg = self.config
         low_ids, low_means, low_covs = _gather(low, "low")
-        high_ids, high_means, _ = _gather(high, "high")
-        if np.intersect1d(low_ids, high_ids).size:
-            raise ValueError(f"a track cannot be both low and high quality: ids {np.intersect1d(low_ids, high_ids).tolist()}")
         n = low_ids.size
         self.stats["steps"] += 1
         empty = np.zeros(0, np.int64)
-        if n == 0:
+        if n == 0:  # nothing to compensate: the high tracks are not even read
             return HandlerStepResult(frame_id, empty, empty, empty, np.zeros((0, 2)), np.zeros((0, 2)))
+        high_ids, high_means, _ = _gather(high, "high", covariances=False)
+        if high_ids.size:
+            both = np.sort(np.concatenate([low_ids, high_ids]))
+            shared = both[1:][both[1:] == both[:-1]]  # each list is unique, so a repeat is in both
+            if shared.size:
+                raise ValueError(f"a track cannot be both low and high quality: ids {np.unique(shared).tolist()}")
 
         if cfg.group_comp and innovations is not None and high_ids.size:
             low_means = self._group_comp(low, low_means, high_means, innovations)
