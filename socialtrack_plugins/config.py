@@ -23,14 +23,16 @@ _ORDERINGS = ("before_second", "after_second")
 #: (benchmarks/results/mot17_ablation.md).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    # SocialTrack+ (docs/plus.md). Provenance: research screens on training data only (MOT17 train half with
-    # ByteTrack and BoT-SORT, UAVDT train split and DanceTrack train split with simulated detections; never the
-    # val half), run on base commit a1143e1 and re-implemented on this layout; the recommended candidate
-    # "plusD" of docs/plus.md. A `socialtrack tune` study's best.yaml may replace it (with its own header).
+    # SocialTrack+ (docs/plus.md): the structure found by research screens on training data (MOT17 train half,
+    # UAVDT and DanceTrack train splits with simulated detections; never the val half), its continuous settings
+    # chosen by the study `socialtrack tune --dataset mot17 --dataset uavdt --dataset dancetrack --tracker bytetrack
+    # --config plus --space socialtrack_plugins/configs/tune_space_plus.yaml --trials 16` (study plus-bytetrack,
+    # best trial 4 of 16, objective mean train HOTA, commit bb3f1bd; benchmarks/results/tune_plus/).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": True,
-        "group_comp": True, "group_comp_neighbours": "all", "group_comp_coherence": 1.0,
-        "group_comp_significance": 3.0, "group_comp_min_neighbours": 5,
+        "group_comp": True, "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
+        "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6, "group_comp_distance_scale": 2.515167086419769,
+        "stmp_noise_scale": 3.878238429938152, "lost_velocity_decay": 0.8806678374597277, "std_weight_acceleration": 0.004164648756296491,
         "vackf_accel_with_cmc": False, "stmp_with_cmc": False,
     },
 }
