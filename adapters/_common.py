@@ -26,7 +26,13 @@ Stable API (other adapters import these names; signatures do not change without 
     lost_velocity_decay != 1, on the config after ``camera_aware``).
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
-    SocialTrack+ options that need adapter wiring (boxmot wires them all; the other adapters refuse them for now).
+    SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
+    wires (``reupdate``, ``lost_buffer_scale``; the ultralytics, official and trackers adapters refuse them).
+``pair_innovations(predicted, detected, pairs) -> (K, 2)``  — detection centre minus predicted centre of the
+    matched ``(track row, detection row)`` pairs of an association (adapters that see the matches as index pairs).
+``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
+    score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
+    counts and warns about the rows it rejects; every adapter calls it at its ``update`` entry.
 
 ``build_kf(measurement, config, mode, *, noise_config=None) -> VACKF``
     ``measurement`` is "xyah" (ByteTrack layouts) or "xywh" (BoT-SORT layouts). ``mode`` from ``kf_mode`` (not
@@ -43,7 +49,9 @@ Stable API (other adapters import these names; signatures do not change without 
     restores, else None), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
     ``.frames`` (frames seen by ``record`` since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats``
     — cumulative over resets: "gmcs", "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or
-    zero counters without a handler; plus "frames_recorded" = ``.frames``),
+    zero counters without a handler; plus "frames_recorded" = ``.frames`` and "dropped_detections" (rows refused by
+    ``.screen_detections``, cumulative)), ``.screen_detections(xyxy, scores)`` (None if every row is valid, else
+    the keep mask; counts the rest and warns once per tracker),
     ``.step(low, high, frame_id, id_attr=..., innovations=None)`` -> HandlerStepResult | None  (wraps tracks in
     ``TrackView``; ``innovations`` (len(high), 2) for ``config.group_comp``, e.g. ``seam.innovations(high)``),
     ``.reupdate(tracks, frame_id, measurements, id_attr=...)`` (``config.reupdate``; before ``record``),
@@ -93,6 +101,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -103,6 +112,7 @@ from socialtrack_plugins.motion.cmc import normalise_warp
 
 __all__ = [
     "OPTIONS_ATTR",
+    "BOXMOT_ONLY_OPTIONS",
     "PLUS_ADAPTER_OPTIONS",
     "STATE_ATTR",
     "HostOptions",
@@ -118,6 +128,8 @@ __all__ = [
     "MEASUREMENTS",
     "SocialTrackState",
     "TrackView",
+    "valid_detection_mask",
+    "pair_innovations",
     "attach_state",
     "build_handler",
     "build_kf",
@@ -196,9 +208,11 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig
 
 _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
-#: camera-motion decision); an adapter that does not wire them refuses them with ``refuse_options``
+#: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc")
+#: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
+BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale")
 
 
 def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
@@ -237,6 +251,21 @@ def build_handler(kf: Any, config: SocialTrackConfig, stmp: Any = None):
     from socialtrack_plugins.social.handler import LowQualityHandler
 
     return LowQualityHandler(kf, config, stmp=stmp)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# detections at the boundary
+# ---------------------------------------------------------------------------------------------------------------
+def valid_detection_mask(xyxy: Any, scores: Any = None) -> np.ndarray:
+    """(N,) bool: row ``i`` of the (N, 4) ``x1, y1, x2, y2`` boxes is finite with ``x2 > x1`` and ``y2 > y1``, and
+    its ``scores`` entry (an (N,) array or (N, k) columns, e.g. score and class) is finite."""
+    boxes = np.asarray(xyxy, dtype=np.float64).reshape(-1, 4)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(boxes).all(axis=1) & (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+    if scores is not None:
+        extra = np.asarray(scores, dtype=np.float64).reshape(len(boxes), -1)
+        ok &= np.isfinite(extra).all(axis=1)
+    return ok
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -362,7 +391,8 @@ class StageSeam:
     ``high`` (unmatched / matched after the first association), ``depth`` (nesting guard), ``warped`` (the
     handler's history already followed this frame's camera motion), and for ``config.group_comp``
     ``predicted`` (id(track) -> its predicted centre before the first association) and ``detected`` (detection
-    key -> its centre) filled by ``capture`` at the first association, read by ``innovations``."""
+    key -> its centre) filled by ``capture`` at the first association, read by ``innovations``; ``innov``: the
+    (len(high), 2) innovations once computed, for a later handler call in the same frame."""
 
     stage: int = 0
     pool: list = field(default_factory=list)
@@ -372,11 +402,12 @@ class StageSeam:
     warped: bool = False
     predicted: dict = field(default_factory=dict)
     detected: dict = field(default_factory=dict)
+    innov: Any = None
 
     def clear(self) -> None:
         self.stage, self.depth, self.warped = 0, 0, False
         self.pool, self.low, self.high = [], [], []
-        self.predicted, self.detected = {}, {}
+        self.predicted, self.detected, self.innov = {}, {}, None
 
     def capture(self, tracks: Sequence[Any], centres: Any, keys: Iterable[Any] = (), det_centres: Any = ()) -> None:
         """At the first association: ``tracks`` with their predicted centres (N, 2) (after predict and camera
@@ -384,6 +415,11 @@ class StageSeam:
         detection afterwards, e.g. its index) with their centres (M, 2); pixels."""
         centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
         self.predicted = {id(t): c for t, c in zip(tracks, centres)}
+        self.capture_detections(keys, det_centres)
+
+    def capture_detections(self, keys: Iterable[Any], det_centres: Any) -> None:
+        """The detections' half of :meth:`capture`, for hosts whose seam sees the detections later than the
+        predicted tracks."""
         self.detected = dict(zip(keys, np.asarray(det_centres, dtype=np.float64).reshape(-1, 2)))
 
     def innovations(self, high: Sequence[Any], det_key: Any) -> np.ndarray | None:
@@ -397,6 +433,17 @@ class StageSeam:
                 return None
             out[i] = z - p
         return out
+
+
+def pair_innovations(predicted: Any, detected: Any, pairs: Any) -> np.ndarray:
+    """(K, 2) ``detected[j] - predicted[i]`` for the K matched ``(i, j)`` rows of ``pairs`` (track row in the
+    (N, 2) predicted centres, detection row in the (M, 2) detection centres), in the order of ``pairs``."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if not len(pairs):
+        return np.zeros((0, 2))
+    p = np.asarray(predicted, dtype=np.float64).reshape(-1, 2)
+    z = np.asarray(detected, dtype=np.float64).reshape(-1, 2)
+    return z[pairs[:, 1]] - p[pairs[:, 0]]
 
 
 def _rebuild_subclass(adapter: str, host_class: type) -> Any:
@@ -456,6 +503,8 @@ class SocialTrackState:
     host_kf: Any = None
     seam: StageSeam = field(default_factory=StageSeam)
     host_max_time_lost: int | None = None  # the host's lost-track buffer before ``lost_buffer_scale`` (boxmot)
+    dropped_detections: int = 0  # detection rows refused by ``screen_detections`` (cumulative over resets)
+    warned_dropped: bool = False
 
     @property
     def key(self) -> tuple:
@@ -470,7 +519,24 @@ class SocialTrackState:
             out = {"gmcs": 0, "stmp": 0, "none": 0}
         out["frames_recorded"] = self.frames
         out.setdefault("frames", self.frames)
+        out["dropped_detections"] = self.dropped_detections
         return out
+
+    def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:
+        """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the
+        rejected rows are counted in ``stats["dropped_detections"]`` and the first time they occur in this tracker
+        a ``RuntimeWarning`` names how many and why."""
+        keep = valid_detection_mask(xyxy, scores)
+        if keep.all():
+            return None
+        bad = int((~keep).sum())
+        self.dropped_detections += bad
+        if not self.warned_dropped:
+            self.warned_dropped = True
+            warnings.warn(f"{self.host}: dropped {bad} detection(s) with a non-finite value or a zero / negative "
+                          "width or height before the tracker (counted in tracker.socialtrack.stats"
+                          "['dropped_detections']; warned once per tracker)", RuntimeWarning, stacklevel=3)
+        return keep
 
     def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id",
              innovations: Any = None):

@@ -39,6 +39,10 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
   time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
   detection rows (``dets[det_ind]``). ``lost_buffer_scale`` scales ``max_time_lost`` (restored by ``unpatch``).
+* **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
+  (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
+  once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
+  modules off included.
 * **Camera motion (BotSort)**: ``_apply_aabb_camera_motion_compensation`` applies the formula of the ``cmc``
   option to 9-state (and, with ``cmc="official"``, 8-state) means, and warps the handler's history with the same
   matrix (the host's ``STrack.multi_gmc`` raises for 9 states). ``cmc="host"`` (default) is boxmot's own semantics
@@ -150,7 +154,7 @@ _ENV_CONFIG = "SOCIALTRACK_CONFIG"
 #: the camera-motion formulas of the ``cmc`` host option
 CMC_FORMULAS = ("host", "official")
 #: host methods the generated subclasses override (an instance attribute of the same name would shadow them)
-_OVERRIDES = ("reset", "_track_detections", "_fused_association_cost", "association_distance",
+_OVERRIDES = ("update", "reset", "_track_detections", "_fused_association_cost", "association_distance",
               "_second_association", "_apply_aabb_camera_motion_compensation", "_first_association_cost")
 
 
@@ -162,6 +166,22 @@ class _BoxmotMixin(ConstructorPatchMixin):
     ``ConstructorPatchMixin``'s (host keywords plus ``socialtrack=`` / toggles)."""
 
     _st_adapter = __name__
+
+    def update(self, detections, frame=None, **kwargs):
+        """NumPy rows with a non-finite value or without area are dropped before the host (which would refuse the
+        whole frame); the output's ``det_ind`` column still indexes the caller's rows."""
+        state = get_state(self)
+        keep = None
+        if state is not None and type(detections) is np.ndarray and detections.ndim == 2 and len(detections) \
+                and detections.shape[1] >= 5:
+            keep = state.screen_detections(detections[:, :4], detections[:, 4:])
+        if keep is None:
+            return super().update(detections, frame, **kwargs)
+        out = super().update(detections[keep], frame, **kwargs)
+        if len(out):
+            out = np.array(out, copy=True)
+            out[:, -1] = np.flatnonzero(keep)[out[:, -1].astype(np.int64)]
+        return out
 
     def reset(self) -> None:
         super().reset()  # the host rebuilds its linear filter: put the VACKF back

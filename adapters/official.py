@@ -46,6 +46,14 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    host's call order differs it raises ``RuntimeError`` instead of patching the wrong place. After the host's
    update it records every live track for STMP's history.
 
+   SocialTrack+ ``group_comp``: at the 1st ``iou_distance`` call (after ``multi_predict`` and, on BoT-SORT,
+   ``multi_gmc``) the session keeps the pool's predicted centres ``mean[:2]`` and the detections' centres (from
+   ``tlwh``); the 1st ``linear_assignment``'s ``matches`` give each first-stage match's innovation (detection
+   centre minus predicted centre, in the order of ``high``), passed to the handler step. Camera-aware switches:
+   a BoT-SORT whose ``gmc.method`` is not "none" counts as compensating camera motion (decided at patch time).
+   ``reupdate`` / ``lost_buffer_scale`` are boxmot-only and refused. Before the host's ``update``, rows of
+   ``output_results`` with a non-finite value or no area are dropped (``SocialTrackState.screen_detections``).
+
 Known host traits that stay as they are: ``BaseTrack._count`` is a process-global id counter (BoT-SORT clears it
 in every ``BoTSORT.__init__``), the official trackers have no ``reset()`` (the official evaluators build a new
 tracker per sequence — patch each new one), and both repositories use ``np.float``, removed in NumPy >= 1.24
@@ -65,7 +73,7 @@ from typing import Any, Callable
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
-    PLUS_ADAPTER_OPTIONS,
+    BOXMOT_ONLY_OPTIONS,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -74,11 +82,13 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
+    camera_aware,
     check_repatch,
     detach_state,
     get_state,
     kf_mode,
     observed_mask,
+    pair_innovations,
     refuse_options,
     resolve_config,
     settings_key,
@@ -289,7 +299,7 @@ class _MatchingProxy:
     def iou_distance(self, atracks, btracks):
         session = _SESSION.get()
         if session is not None and session.record is self._record:
-            session.before_iou(atracks)
+            session.before_iou(atracks, btracks)
         return self._real.iou_distance(atracks, btracks)
 
     def linear_assignment(self, cost_matrix, thresh):
@@ -312,10 +322,17 @@ class _UpdateSession:
         self.low: list = []
         self.high: list = []
         self.warped = False
+        self.predicted: Any = None  # group_comp: (len(pool), 2) predicted centres, (M, 2) detection centres
+        self.detected: Any = None
+        self.innovations: Any = None  # (len(high), 2), in the order of ``high``
 
-    def before_iou(self, atracks) -> None:
+    def before_iou(self, atracks, btracks=()) -> None:
         if self.stage == 0:  # first association: iou_distance(strack_pool, detections)
             self.pool = list(atracks)
+            if self.state.config.group_comp and self.state.handler is not None:
+                # after multi_predict and (BoT-SORT) multi_gmc, before any update of this frame
+                self.predicted = np.array([t.mean[:2] for t in self.pool], dtype=np.float64).reshape(-1, 2)
+                self.detected = np.array([_tlwh_centre(d.tlwh) for d in btracks], dtype=np.float64).reshape(-1, 2)
             self.stage = 1
         elif self.stage == 2:  # second association: iou_distance(r_tracked_stracks, detections_second)
             low_ids = {id(t) for t in self.low}
@@ -326,13 +343,13 @@ class _UpdateSession:
                     "the socialtrack adapter relies on"
                 )
             if self.state.config.ordering == "before_second":
-                self.state.step(self.low, self.high, self.tracker.frame_id)
+                self.state.step(self.low, self.high, self.tracker.frame_id, innovations=self.innovations)
             self.stage = 3
         elif self.stage == 4:  # unconfirmed tracks: iou_distance(unconfirmed, detections)
             if self.state.config.ordering == "after_second":
                 frame = self.tracker.frame_id
                 still = [t for t in self.low if t.frame_id != frame]  # frame_id stamped by update / re_activate
-                self.state.step(still, self.high, frame)
+                self.state.step(still, self.high, frame, innovations=self.innovations)
             self.stage = 5
 
     def after_assignment(self, result) -> None:
@@ -340,6 +357,8 @@ class _UpdateSession:
             matches, u_track = np.asarray(result[0]).reshape(-1, 2), np.asarray(result[1], dtype=np.int64)
             self.low = [self.pool[i] for i in u_track.tolist()]
             self.high = [self.pool[i] for i in matches[:, 0].astype(np.int64).tolist()]
+            if self.predicted is not None:
+                self.innovations = pair_innovations(self.predicted, self.detected, matches)
             self.stage = 2
         elif self.stage == 3:
             self.stage = 4
@@ -377,23 +396,40 @@ class _OfficialMixin(ConstructorPatchMixin):
 
     _st_adapter = __name__
 
-    def update(self, *args, **kwargs):
+    def update(self, output_results, *args, **kwargs):
         state = get_state(self)
         if state is None:
-            return super().update(*args, **kwargs)
+            return super().update(output_results, *args, **kwargs)
+        output_results = _screen(state, output_results)
         module, _ = _host_module(self)
         record = patch_module(module)  # idempotent; a tracker unpickled in a fresh process needs it too
         record.trackers.add(self)
         session = _UpdateSession(self, state, record)
         token = _SESSION.set(session)
         try:
-            out = super().update(*args, **kwargs)
+            out = super().update(output_results, *args, **kwargs)
         finally:
             _SESSION.reset(token)
         session.finish()
         live = list(self.tracked_stracks) + list(self.lost_stracks)
         state.record(live, self.frame_id, observed_mask(live, self.frame_id))
         return out
+
+
+def _tlwh_centre(tlwh: Any) -> np.ndarray:
+    b = np.asarray(tlwh, dtype=np.float64)
+    return b[:2] + b[2:4] / 2
+
+
+def _screen(state: SocialTrackState, output_results: Any) -> Any:
+    """``output_results`` without the rows that ``state.screen_detections`` refuses (columns 0-3 ``x1, y1, x2,
+    y2``, the rest scores); unchanged when every row is valid or the input is not a 2-D array / tensor."""
+    rows = output_results.detach().cpu().numpy() if hasattr(output_results, "detach") else output_results
+    rows = np.asarray(rows)
+    if rows.ndim != 2 or rows.shape[1] < 5 or not len(rows):
+        return output_results
+    keep = state.screen_detections(rows[:, :4], rows[:, 4:])
+    return output_results if keep is None else output_results[keep]
 
 
 @functools.lru_cache(maxsize=None)
@@ -445,9 +481,11 @@ def patch(
     module, flavour = _host_module(tracker)
     check_host_option_names(host_options)
     apply_protocol(tracker, **host_options)
-    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
-    refuse_options(cfg, "official", PLUS_ADAPTER_OPTIONS)
-    mode = kf_mode(cfg, adaptive)
+    host_cmc = flavour.has_multi_gmc and getattr(getattr(tracker, "gmc", None), "method", None) not in (
+        None, "none", "None")
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    refuse_options(cfg, "official", BOXMOT_ONLY_OPTIONS)
+    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):
         return tracker
     if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks:

@@ -52,10 +52,18 @@ second association's IoU                    ``ordering="before_second"`` (defaul
                                             acceleration is scaled by ``|R u|``) and moves the GMCS / STMP history
                                             with it, then returns ``None`` so the host's own ``apply_batch`` is a
                                             no-op.
-``update`` / ``reset``                      ``update`` records every live track for STMP's history after the host
-                                            update (``observed`` = ``time_since_update == 0``); ``reset`` clears
-                                            that history.
+``update`` / ``reset``                      ``update`` drops detection rows with a non-finite box or confidence or
+                                            no area (``SocialTrackState.screen_detections``) and records every
+                                            live track for STMP's history after the host update (``observed`` =
+                                            ``time_since_update == 0``); ``reset`` clears that history.
 ==========================================  ======================================================================
+
+SocialTrack+ ``group_comp``: the first association's detection centres are taken from its IoU call (ByteTrack:
+the first ``tracker.iou.compute``; BoT-SORT: the first ``_get_iou_matrix``, after the CMC step), the pool's
+predicted centres ``mean[:2]`` at the first ``_get_associated_indices`` (predicted, camera-compensated, not yet
+updated), whose matched ``(row, col)`` pairs give the innovations passed to the handler step. Camera-aware
+switches: a BoT-SORT with ``enable_cmc`` and a ``cmc`` (or a ``camera_motion`` source) counts as compensating
+camera motion (decided at patch time). ``reupdate`` / ``lost_buffer_scale`` are boxmot-only and refused.
 
 Track identity for GMCS / STMP: the host's ``tracker_id`` is -1 for every unconfirmed track, so the handler keys
 its history on a serial number of the estimator (``VACKFStateEstimator.key``), which survives ``deepcopy`` and
@@ -92,17 +100,19 @@ from trackers.utils.converters import xywh_to_xyxy, xyxy_to_xywh
 from trackers.utils.state_representations import BaseStateEstimator, XCYCWHStateEstimator, XYXYStateEstimator
 
 from socialtrack_plugins.adapters._common import (
-    PLUS_ADAPTER_OPTIONS,
+    BOXMOT_ONLY_OPTIONS,
     SocialTrackState,
     SubclassPickleMixin,
     UnsupportedHostError,
     attach_state,
     build_handler,
+    camera_aware,
     check_host_option_names,
     check_repatch,
     detach_state,
     get_state,
     kf_mode,
+    pair_innovations,
     refuse_options,
     resolve_config,
     settings_key,
@@ -298,8 +308,15 @@ def _before_second(state: SocialTrackState) -> list:
     if state.config.ordering != "before_second" or state.handler is None:
         return []
     low = [e for e in seam.low]
-    state.step(low, seam.high, _frame(state), id_attr="key")
+    state.step(low, seam.high, _frame(state), id_attr="key", innovations=seam.innov)
     return low
+
+
+def _capture_detections(state: SocialTrackState, det_xyxy: np.ndarray) -> None:
+    """group_comp: the first association's detection centres (rows of its similarity matrix's columns)."""
+    if state.config.group_comp:
+        b = np.asarray(det_xyxy, dtype=np.float64).reshape(-1, 4)
+        state.seam.capture_detections(range(len(b)), (b[:, :2] + b[:, 2:]) / 2)
 
 
 def _record_first(state: SocialTrackState, pool: list, result) -> None:
@@ -308,6 +325,10 @@ def _record_first(state: SocialTrackState, pool: list, result) -> None:
     seam.pool = pool
     seam.low = [pool[i].state_estimator for i in unmatched]
     seam.high = [pool[r].state_estimator for r, _ in matched]
+    if state.config.group_comp:  # the pool is predicted (and camera-compensated), not yet updated
+        predicted = np.array([t.state_estimator.mean[:2] for t in pool], dtype=np.float64).reshape(-1, 2)
+        detected = np.array(list(seam.detected.values()), dtype=np.float64).reshape(-1, 2)
+        seam.innov = pair_innovations(predicted, detected, [(int(r), int(c)) for r, c in matched])
     seam.stage = 1
 
 
@@ -322,7 +343,9 @@ class _SeamIoU:
 
     def compute(self, boxes_1: np.ndarray, boxes_2: np.ndarray) -> np.ndarray:
         state = self.state
-        if state.seam.stage == 1:
+        if state.seam.stage == 0:  # the first association (all tracks x high-score detections)
+            _capture_detections(state, boxes_2)
+        elif state.seam.stage == 1:
             moved = _before_second(state)
             if moved:
                 if len(moved) != len(boxes_1):
@@ -397,6 +420,11 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             raise ValueError("GMCS / STMP need one update per frame: call update() without timestamp, or use VACKF "
                              "alone (gmcs=False, stmp=False)")
         state.seam.clear()
+        if len(detections):
+            conf = detections.confidence
+            keep = state.screen_detections(detections.xyxy, None if conf is None else conf)
+            if keep is not None:  # bad rows dropped before the filter (the output rows are input rows)
+                detections = detections[keep]
         out = super().update(detections, frame, timestamp)
         state.seam.clear()
         if state.kf is None:
@@ -445,7 +473,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             if state.config.ordering == "after_second":
                 pool = {id(t.state_estimator): t for t in state.seam.pool}
                 still = [e for e in state.seam.low if pool[id(e)].time_since_update != 0]
-                state.step(still, state.seam.high, _frame(state), id_attr="key")
+                state.step(still, state.seam.high, _frame(state), id_attr="key", innovations=state.seam.innov)
             state.seam.stage = 3
         return super()._spawn_new_tracks(*args, **kwargs)
 
@@ -462,6 +490,7 @@ class _BoTSORTMixin(_TrackersMixin):
             seam = state.seam
             if seam.stage == 0:
                 seam.pool = list(tracklets)  # strack_pool = confirmed + lost
+                _capture_detections(state, detections)  # after the camera-motion step
             elif seam.stage == 1:
                 moved = _before_second(state)
                 if moved:
@@ -591,9 +620,11 @@ def patch(
     """
     base = _host_base(tracker)
     check_host_option_names(host_options)
-    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
-    refuse_options(cfg, "trackers", PLUS_ADAPTER_OPTIONS)
-    mode = kf_mode(cfg, adaptive)
+    host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
+                                           or (bool(tracker.enable_cmc) and tracker.cmc is not None))
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS)
+    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:
             apply_protocol(tracker, **host_options)

@@ -21,11 +21,25 @@ host seam (``byte_tracker.py``)    what the subclass does
 ``_post_first_association``       the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
                                    before the second association (``config.ordering == "before_second"``).
+                                   SocialTrack+ ``group_comp``: ``_pre_first_associate`` (after predict and,
+                                   on BOTSORT, the camera-motion step) captures the pool's predicted centres
+                                   ``mean[:2]``; here each first-stage match's innovation is its detection's
+                                   centre (``xywh[:2]``, keyed by the ``idx`` that ``update`` /
+                                   ``re_activate`` copy onto the track) minus that prediction, passed to
+                                   the handler step.
 ``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
                                    the tracks the second association did not match either.
-``update`` / ``reset``             ``update`` refuses OBB input and, after the host's update, records every live
-                                   track's state for STMP's history; ``reset`` clears that history.
+``update`` / ``reset``             ``update`` refuses OBB input, drops detection rows with a non-finite value
+                                   or no area (``SocialTrackState.screen_detections``; the output's ``idx``
+                                   column still indexes the caller's rows) and, after the host's update,
+                                   records every live track's state for STMP's history; ``reset`` clears that
+                                   history.
 =================================  ===========================================================================
+
+Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``, ``lost_velocity_decay_with_cmc``): a BOTSORT
+counts as compensating camera motion when its GMC has a method (``args.gmc_method`` not "none" / None, or a
+``camera_motion`` source), decided at patch / construction time. ``reupdate`` and ``lost_buffer_scale`` are
+boxmot-only and refused here.
 
 State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for
 ``BOTSORT``), acceleration at index 8, so every host index (``mean[:4]``, ``mean[6]``, ``mean[7]``,
@@ -49,7 +63,7 @@ from typing import Any
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
-    PLUS_ADAPTER_OPTIONS,
+    BOXMOT_ONLY_OPTIONS,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -58,6 +72,7 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
+    camera_aware,
     check_repatch,
     detach_state,
     get_state,
@@ -130,9 +145,11 @@ class _SocialMixin(SubclassPickleMixin):
             config = getattr(args, "socialtrack", None)
         if config is None:
             config = type(self)._socialtrack_default_config
-        cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
-        refuse_options(cfg, "ultralytics", PLUS_ADAPTER_OPTIONS)
-        state = _new_state(cfg, kf_mode(cfg, adaptive), self._st_measurement, self._st_host_class, stmp_model)
+        host_cmc = self._st_host_class is BOTSORT and _gmc_method_on(getattr(args, "gmc_method", None))
+        cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+        refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
+        state = _new_state(cfg, kf_mode(cfg, adaptive, host_cmc=host_cmc), self._st_measurement,
+                           self._st_host_class, stmp_model)
         state.host_class = self._st_host_class
         attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
         super().__init__(args)
@@ -163,6 +180,16 @@ class _SocialMixin(SubclassPickleMixin):
             t.mean, t.covariance = m, c
         return None
 
+    def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
+        super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        self._st_capture_predicted(strack_pool)
+
+    def _st_capture_predicted(self, strack_pool) -> None:
+        """group_comp: the pool's predicted centres ``mean[:2]``, after predict and camera motion."""
+        state = get_state(self)
+        if state is not None and state.handler is not None and state.config.group_comp:
+            state.seam.capture(strack_pool, [t.mean[:2] for t in strack_pool])
+
     def _post_first_association(self, strack_pool, detections, u_track, u_detection, activated, refind):
         u_track, u_detection = super()._post_first_association(
             strack_pool, detections, u_track, u_detection, activated, refind
@@ -172,18 +199,23 @@ class _SocialMixin(SubclassPickleMixin):
             low = [strack_pool[i] for i in u_track]
             high = list(activated) + list(refind)  # only first-stage matches so far, already KF-updated
             state.seam.low, state.seam.high = low, high
+            innovations = None
+            if state.config.group_comp:  # a matched track carries its detection's idx (update / re_activate)
+                state.seam.capture_detections([float(d.idx) for d in detections], [d.xywh[:2] for d in detections])
+                innovations = state.seam.innovations(high, _det_key)
+                state.seam.innov = innovations
             if state.config.ordering == "before_second":
-                state.step(low, high, self.frame_id)
+                state.step(low, high, self.frame_id, innovations=innovations)
         return u_track, u_detection
 
     def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost):
         super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
         state = get_state(self)
         if state is not None and state.handler is not None and state.config.ordering == "after_second":
-            low, high = state.seam.low, state.seam.high
+            low, high, innovations = state.seam.low, state.seam.high, state.seam.innov
             state.seam.clear()
             still = [t for t in low if t.frame_id != self.frame_id]  # frame_id is stamped by update/re_activate
-            state.step(still, high, self.frame_id)
+            state.step(still, high, self.frame_id, innovations=innovations)
 
     def update(self, results, img=None, feats=None, **kwargs):
         if hasattr(results, "xywhr"):
@@ -191,12 +223,21 @@ class _SocialMixin(SubclassPickleMixin):
                 f"{type(self).__name__}: oriented boxes (OBB results with 'xywhr') are not supported by the "
                 "SocialTrack plug-ins (VACKF, GMCS and STMP model axis-aligned boxes); use the host tracker"
             )
-        out = super().update(results, img, feats, **kwargs)
         state = get_state(self)
+        keep = None if state is None or not len(results) else state.screen_detections(
+            _xywh_to_xyxy(results.xywh), np.column_stack([np.asarray(results.conf), np.asarray(results.cls)]))
+        if keep is not None:  # bad rows dropped before the filter; output idx stays in the caller's row space
+            results = results[keep]
+            if feats is not None and len(feats):
+                feats = feats[keep]
+        out = super().update(results, img, feats, **kwargs)
         if state is not None:
             state.seam.clear()
             live = list(self.tracked_stracks) + list(self.lost_stracks)
             state.record(live, self.frame_id, observed_mask(live, self.frame_id))
+        if keep is not None and len(out):
+            out = np.array(out, copy=True)
+            out[:, -1] = np.flatnonzero(keep)[out[:, -1].astype(np.int64)]
         return out
 
     def reset(self) -> None:
@@ -217,6 +258,7 @@ class _SocialBotMixin(_SocialMixin):
             return super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         gmc = getattr(self, "gmc", None)
         if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
+            self._st_capture_predicted(strack_pool)
             return None
         try:
             warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
@@ -232,6 +274,7 @@ class _SocialBotMixin(_SocialMixin):
                                  "patch() cannot be continued - patch a fresh tracker or call reset()")
             # ultralytics' STrack.multi_gmc maps extents with |R|: sizes="abs"
             warp_tracks(tracks, warp, "kron", sizes="abs")
+        self._st_capture_predicted(strack_pool)  # innovations after the camera motion
         return None
 
 
@@ -261,6 +304,22 @@ def _check_state_shape(means: np.ndarray, covs: np.ndarray, who: str) -> None:
             f"{who}: expected 9-state tracks (VACKF), got means {means.shape}; tracks created before patch() "
             "cannot be continued - patch a fresh tracker or call reset()"
         )
+
+
+def _gmc_method_on(method: Any) -> bool:
+    """Whether a BOTSORT with this ``gmc_method`` / ``gmc.method`` compensates camera motion (ultralytics' GMC
+    turns "none" / "None" / None into no method)."""
+    return method not in (None, "none", "None")
+
+
+def _det_key(track: Any) -> float:
+    return float(track.idx)
+
+
+def _xywh_to_xyxy(xywh: Any) -> np.ndarray:
+    b = np.asarray(xywh, dtype=np.float64).reshape(-1, 4)
+    return np.column_stack([b[:, 0] - b[:, 2] / 2, b[:, 1] - b[:, 3] / 2, b[:, 0] + b[:, 2] / 2,
+                            b[:, 1] + b[:, 3] / 2])
 
 
 def _new_state(cfg, mode: str, measurement: str, host_class: type, stmp_model: Any = None) -> SocialTrackState:
@@ -370,9 +429,11 @@ def patch(
     check_host_option_names(host_options)
     if config is None and get_state(tracker) is None:
         config = getattr(getattr(tracker, "args", None), "socialtrack", None)
-    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
-    refuse_options(cfg, "ultralytics", PLUS_ADAPTER_OPTIONS)
-    mode = kf_mode(cfg, adaptive)
+    host_cmc = base is BOTSORT and (host_options.get("camera_motion") is not None
+                                    or _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
+    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:
             apply_protocol(tracker, **host_options)

@@ -113,9 +113,9 @@ def test_boxmot_camera_aware_switches_decided_at_patch_time():
     bs_cmc = _boxmot_tracker_plain("botsort", plus, warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))
     assert bs_cmc.socialtrack.mode == "linear" and not bs_cmc.socialtrack.config.stmp
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
-    assert _boxmot_tracker_plain("bytetrack", decay).socialtrack.config.lost_velocity_decay == 1.0
+    assert _boxmot_tracker_plain("bytetrack", decay).socialtrack.config.lost_velocity_decay == plus.lost_velocity_decay
     cmc = _boxmot_tracker_plain("botsort", decay, warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))
-    assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
+    assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9 * plus.lost_velocity_decay)
 
 
 def _boxmot_tracker_plain(kind, config, warps=None):
@@ -198,7 +198,7 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
 
 
 # ------------------------------------------------------------------------------------------------------------------
-# adapters that do not wire SocialTrack+ yet refuse its adapter-level options (instead of silently ignoring them)
+# the other adapters wire the plus preset but refuse the boxmot-only options (instead of silently ignoring them)
 # ------------------------------------------------------------------------------------------------------------------
 def _ultralytics_bytetracker():
     pytest.importorskip("ultralytics")
@@ -222,11 +222,15 @@ def _trackers_bytetrack():
 
 
 @pytest.mark.parametrize("make", [_ultralytics_bytetracker, _trackers_bytetrack])
-def test_unwired_adapters_refuse_the_plus_options_and_keep_the_handler_ones(make):
+@pytest.mark.parametrize("option", [dict(reupdate=True), dict(lost_buffer_scale=2.0)])
+def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, option):
     ad, tracker = make()
-    with pytest.raises(ValueError, match="group_comp"):
-        ad.patch(tracker, config="plus")
+    name = next(iter(option))
+    with pytest.raises(ValueError, match=name):
+        ad.patch(tracker, config=SocialTrackConfig.preset("plus").replace(**option))
     assert not ad.is_patched(tracker)
+    ad.patch(tracker, config="plus")
+    assert tracker.socialtrack.config.group_comp and tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
                                                pseudo_gate=9.21))
