@@ -5,6 +5,19 @@ One frozen dataclass, validated once in ``__post_init__`` (every other module tr
 ``coerce(config)`` turns a config, a preset name, a dict or a YAML path into one. ``from_yaml`` / ``to_yaml`` /
 ``from_dict`` / ``to_dict`` round-trip it; unknown keys raise ``ValueError`` naming the key.
 
+Validation (``__post_init__``, every way of building one: the constructor, ``replace``, ``from_dict``, ``from_yaml``,
+``coerce``, an ultralytics tracker YAML's ``socialtrack:`` section, boxmot's ``SOCIALTRACK_CONFIG``): a ``ValueError``
+naming the field for a switch that is not a real ``bool`` (the string ``"false"`` is an error, not False), a number
+that is a bool, a string, NaN / inf or out of its range, an int field given a float, an unknown variant name, and
+``stmp_weights`` (when ``stmp`` is on) that is not a shipped name or an existing ``.pt`` file with a model card whose
+sha256 matches (``social/stmp_weights.verify``: hashed once per file version, no torch; the tensors themselves, NaN
+/ inf included, are checked when a patched tracker loads them at patch time).
+
+Numbers in YAML: PyYAML (YAML 1.1) reads ``1e-1`` (no decimal point) as the string ``"1e-1"``. ``from_dict`` (and so
+``from_yaml``, ``replace``, ``coerce`` of a dict) converts a string of a float field that is a plain decimal number
+(``_FLOAT_TEXT``: sign, digits, optional fraction and exponent; not ``nan`` / ``inf``) to that float; the constructor
+itself takes Python values only.
+
 Variant switches (kept readable in YAML; the defaults are the paper's): ``vackf_heading`` ("point" is biased),
 ``vackf_acc_moments``, ``gmcs_anchor`` (both values gave the same figures), ``gmcs_velocity``, ``ordering``,
 ``pseudo_update_covariance``, ``lowq_max_missed``. How each default was chosen, with the measurements: docs/config.md.
@@ -12,8 +25,11 @@ Variant switches (kept readable in YAML; the defaults are the paper's): ``vackf_
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
+import re
 from dataclasses import dataclass, fields
+from numbers import Real
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -43,8 +59,29 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate")
+_INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
+#: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
+#: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
+#: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
+_BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
+           "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
+           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0)}
+_BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
+                               "box sizes per frame; the host's are 1/20 and 1/160"),
+               **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
+               "lost_buffer_scale": "times the host's lost-track buffer",
+               "group_comp_velocity": "a fraction of the shift"}
+#: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
+_FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+
+
+def _finite(v: Real) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:  # an int beyond the float range
+        return False
 
 
 @dataclass(frozen=True)
@@ -171,16 +208,21 @@ class SocialTrackConfig:
     0 = gate off. Chosen: off (9.21 never bound on STMP; neutral on GMCS)."""
 
     def __post_init__(self) -> None:
-        import math
-        from numbers import Real
-
         for name in _BOOL_FIELDS:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False; got {getattr(self, name)!r}")
         for name in _FLOAT_FIELDS:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, Real) or not math.isfinite(float(v)):
+            if isinstance(v, bool) or not isinstance(v, Real) or not _finite(v):
                 raise ValueError(f"{name} must be a finite real number; got {v!r}")
+        for name in _INT_FIELDS:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f"{name} must be an int; got {v!r}")
+        for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
+                     "pseudo_update_covariance", "group_comp_neighbours"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
             raise ValueError(f"stmp_weights must be a weights name or a .pt path; got {self.stmp_weights!r}")
         if self.vackf_heading not in ("mean", "point"):
@@ -199,13 +241,17 @@ class SocialTrackConfig:
             raise ValueError(f"lowq_max_missed must be an int >= 0 frames (0 = no limit); got {self.lowq_max_missed!r}")
         if not (self.gmcs_min_distance > 0 and self.gmcs_min_distance < float("inf")):
             raise ValueError(f"gmcs_min_distance must be > 0 and finite; got {self.gmcs_min_distance!r}")
-        for name in ("accel_threshold", "accel_decay_rate", "std_weight_acceleration", "gmcs_min_speed"):
+        for name in ("accel_threshold", "accel_decay_rate", "gmcs_min_speed", "gmcs_similarity_threshold"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
-        for name in ("std_weight_position", "std_weight_velocity", "gmcs_noise_scale", "stmp_noise_scale",
-                     "lost_buffer_scale"):
+        # (a zero noise weight would leave a variance at 0 for ever: a covariance that is not positive definite)
+        for name in ("std_weight_position", "std_weight_velocity", "std_weight_acceleration", "gmcs_noise_scale",
+                     "stmp_noise_scale", "lost_buffer_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
+        for name, (low, top) in _BOUNDS.items():
+            if not low <= getattr(self, name) <= top:
+                raise ValueError(f"{name} must be in [{low:g}, {top:g}] ({_BOUNDS_WHY[name]}); got {getattr(self, name)!r}")
         if self.group_comp_neighbours not in _GROUP_NEIGHBOURS:
             raise ValueError(f"group_comp_neighbours must be one of {_GROUP_NEIGHBOURS}; "
                              f"got {self.group_comp_neighbours!r}")
@@ -220,6 +266,13 @@ class SocialTrackConfig:
         for name in ("lost_velocity_decay", "lost_velocity_decay_with_cmc"):
             if not 0 < getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in (0, 1] (a per-frame factor; 1 = off); got {getattr(self, name)!r}")
+        if self.stmp:  # last: the one check that reads files (once per file version)
+            from socialtrack_plugins.social.stmp_weights import verify
+
+            try:
+                verify(self.stmp_weights)
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"stmp_weights={self.stmp_weights!r}: {exc}") from exc
 
     # ---- presets and (de)serialisation -----------------------------------------------------------
     @classmethod
@@ -235,11 +288,19 @@ class SocialTrackConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None) -> "SocialTrackConfig":
+        """A config from a mapping of its keys (unknown keys: ``ValueError``); a float field's value written as a
+        decimal number in text (``"1e-1"``, what PyYAML leaves of ``1e-1``) is read as that number."""
+        if data is not None and not isinstance(data, Mapping):
+            raise TypeError(f"SocialTrackConfig.from_dict needs a mapping of its keys; got {type(data).__name__}")
         data = dict(data or {})
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(set(data) - known, key=str)
         if unknown:
             raise ValueError(f"unknown SocialTrackConfig key(s) {unknown}; known keys: {sorted(known)}")
+        for name in _FLOAT_FIELDS:
+            v = data.get(name)
+            if isinstance(v, str) and _FLOAT_TEXT.fullmatch(v.strip()):
+                data[name] = float(v)
         return cls(**data)
 
     @classmethod

@@ -4,6 +4,9 @@
 given), runs the model on BGR input scaled to [0, 1], keeps boxes whose class score >= ``conf``, applies
 class-aware NMS at IoU ``iou``, caps at ``max_det`` and returns boxes clipped to the image, in its pixels, sorted by
 score. The output is the detection array the patched trackers take (``x1, y1, x2, y2, score, cls``).
+
+``load_checkpoint`` reads a file written by ``save_checkpoint`` (``torch.load(weights_only=True)``); anything else
+(a junk file, a checkpoint of another program, weights with NaN / inf) is a ``ValueError`` of ours.
 """
 from __future__ import annotations
 
@@ -20,7 +23,9 @@ PAD_VALUE = 114
 
 def nms(boxes: torch.Tensor, scores: torch.Tensor, iou: float, max_keep: int | None = None) -> torch.Tensor:
     """Greedy NMS (our own): indices kept, by descending score; a box is dropped when its IoU with a kept,
-    higher-scored box exceeds ``iou``. Stops after ``max_keep`` boxes. O(N * kept) time, O(N) memory."""
+    higher-scored box exceeds ``iou``. Stops after ``max_keep`` (>= 1) boxes. O(N * kept) time, O(N) memory."""
+    if max_keep is not None:
+        max_keep = _check_count("max_keep", max_keep)
     n = int(boxes.shape[0])
     if n == 0:
         return torch.zeros(0, dtype=torch.long, device=boxes.device)
@@ -46,9 +51,18 @@ def nms(boxes: torch.Tensor, scores: torch.Tensor, iou: float, max_keep: int | N
     return torch.as_tensor(order[keep], dtype=torch.long, device=boxes.device)
 
 
+def _check_count(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be an int >= 1; got {value!r}")
+    return int(value)
+
+
 def postprocess(boxes: torch.Tensor, scores: torch.Tensor, conf: float = 0.25, iou: float = 0.6,
                 max_det: int = 300, max_candidates: int = 10000) -> torch.Tensor:
-    """One image: boxes (A, 4), scores (A, C) -> (N, 6) after thresholding (per class) and class-aware NMS."""
+    """One image: boxes (A, 4), scores (A, C) -> (N, 6) after thresholding (per class) and class-aware NMS;
+    ``max_det`` (>= 1) caps N."""
+    max_det = _check_count("max_det", max_det)
+    max_candidates = _check_count("max_candidates", max_candidates)
     idx, cls = torch.nonzero(scores >= conf, as_tuple=True)
     sc = scores[idx, cls]
     if sc.numel() > max_candidates:
@@ -66,16 +80,31 @@ def save_checkpoint(path: str | Path, model: SOFEPNet, extra: dict | None = None
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> SOFEPNet:
+    """The SOFEPNet of a ``save_checkpoint`` file, in eval mode on ``device``. ``FileNotFoundError`` for a missing
+    file; ``ValueError`` for one that is not such a checkpoint or holds non-finite weights."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"SOFEPNet weights not found: {path}")
-    ckpt = torch.load(str(path), map_location=device, weights_only=True)
-    if not isinstance(ckpt, dict) or "spec" not in ckpt or "state_dict" not in ckpt:
+    try:
+        ckpt = torch.load(str(path), map_location=device, weights_only=True)
+    except Exception as exc:  # torch raises several types (and advice to unpickle arbitrary code) for such files
+        raise ValueError(f"{path} is not a SOFEPNet checkpoint: torch.load(weights_only=True) cannot read it "
+                         f"({type(exc).__name__}); use a file written by 'socialtrack detector train'") from None
+    if not isinstance(ckpt, dict) or not isinstance(ckpt.get("spec"), dict) or not isinstance(ckpt.get("state_dict"), dict):
         raise ValueError(f"{path} is not a SOFEPNet checkpoint (needs 'spec' and 'state_dict')")
+    state = ckpt["state_dict"]
+    if not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise ValueError(f"{path} is not a SOFEPNet checkpoint: its state_dict holds non-tensors")
+    bad = sorted(k for k, v in state.items() if v.is_floating_point() and not torch.isfinite(v).all())
+    if bad:
+        raise ValueError(f"{path}: SOFEPNet weights contain NaN or inf in {bad[:5]}{' ...' if len(bad) > 5 else ''}")
     spec = dict(ckpt["spec"])
     spec["names"] = tuple(spec.get("names", ()))
-    model = SOFEPNet(ModelSpec(**spec))
-    model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in ckpt["state_dict"].items()})
+    try:
+        model = SOFEPNet(ModelSpec(**spec))
+        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.items()})
+    except (TypeError, ValueError, RuntimeError, KeyError) as exc:
+        raise ValueError(f"{path} is not a checkpoint of this SOFEPNet (spec {spec}): {exc}") from exc
     model.set_temperature(1.0)
     return model.to(device).eval()
 
@@ -94,6 +123,7 @@ class SOFEPNetDetector:
             raise ValueError(f"conf and iou must be in [0, 1], got conf={conf}, iou={iou}")
         if imgsz is not None and (imgsz <= 0 or imgsz % MAX_STRIDE):
             raise ValueError(f"imgsz must be a positive multiple of {MAX_STRIDE}, got {imgsz}")
+        max_det = _check_count("max_det", max_det)
         self.device = torch.device(device)
         if weights is None:
             self.model = SOFEPNet(ModelSpec(size, neck, num_classes)).to(self.device).eval()

@@ -39,6 +39,11 @@ API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=Non
 ``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
 (the GMCS / STMP pseudo-update), ``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by
 filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
+
+Inputs: every method refuses with a ``ValueError`` a mean or covariance with a NaN / inf, a mean with a size <= 0,
+and a covariance that is not symmetric (to ``PD_SYMMETRY_TOL`` of its largest variance) or not positive definite (a
+variance <= 0, or a failed Cholesky factorisation with a smallest eigenvalue below ``-PD_EIGEN_TOL`` times the
+largest); a batch names the offending track. ``adaptive`` must be a bool (``TypeError``).
 """
 from __future__ import annotations
 
@@ -48,6 +53,7 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
+from scipy.linalg.lapack import dpotrf as _dpotrf
 
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cmc import camera_motion  # noqa: F401  (old home of the name; lives in motion.cmc)
@@ -65,6 +71,12 @@ _XYAH_VEL_CONST = 1e-5  # (P0 / Q velocity entry)
 _XYAH_MEAS_CONST = 1e-1  # (R entry)
 
 _SQRT9 = 3.0
+
+#: a covariance is accepted when it is symmetric to this fraction of its largest variance ...
+PD_SYMMETRY_TOL = 1e-6
+#: ... and positive definite: its Cholesky factorisation succeeds, or else (a rounding-level loss of definiteness,
+#: which the filter's own factorisations repair) its smallest eigenvalue is at least -PD_EIGEN_TOL times its largest
+PD_EIGEN_TOL = 1e-9
 
 
 class _Noise:
@@ -145,6 +157,8 @@ class VACKF:
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
+        if not isinstance(adaptive, (bool, np.bool_)):
+            raise TypeError(f"adaptive must be True (VACKF) or False (the constant-velocity filter); got {adaptive!r}")
         config = SocialTrackConfig.coerce(config)
         overrides = {k: v for k, v in (("std_weight_position", std_weight_position),
                                        ("std_weight_velocity", std_weight_velocity),
@@ -245,6 +259,7 @@ class VACKF:
         if not (mean[2] > 0 and mean[3] > 0):
             a, b = self._size_names()
             raise ValueError(f"mean: {a} and {b} must be > 0; got {mean[2]!r}, {mean[3]!r}")
+        _check_pd1(cov)
         return mean, cov
 
     def _check_states(self, means: Any, covs: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -255,12 +270,14 @@ class VACKF:
         if covs.shape != (means.shape[0], 9, 9):
             raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
         if means.shape[0] and math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0:
+            _check_pd(covs)
             return means, covs  # fast path (a NaN / inf anywhere makes the sum non-finite)
         if not (np.isfinite(means).all() and np.isfinite(covs).all()):
             raise ValueError("means or covariances contain NaN or inf")
         if not ((means[:, 2] > 0).all() and (means[:, 3] > 0).all()):
             a, b = self._size_names()
             raise ValueError(f"means: {a} and {b} must be > 0")
+        _check_pd(covs)
         return means, covs
 
     @staticmethod
@@ -567,6 +584,8 @@ class VACKF:
             # slow path: name the problem (or, for values so large that the sum overflowed, proceed)
             mean, cov = self._check_state(mean, cov)
             z = self._check_z(z)
+        else:
+            _check_pd1(cov)
         if confidence is None or confidence == 0.0:
             f = self._r_scale
         else:
@@ -694,6 +713,58 @@ class VACKF:
         L = robust_cholesky(S)
         y = np.linalg.solve(L, d.T)  # (LAPACK gesv; scipy's solve_triangular stalls under a loaded BLAS pool)
         return np.sum(y * y, axis=0)
+
+
+def _not_pd(covs: np.ndarray, name: str) -> ValueError | None:
+    """Why the (N, n, n) finite ``covs`` are not accepted as covariances (see ``PD_SYMMETRY_TOL`` and
+    ``PD_EIGEN_TOL``), as a ``ValueError`` naming the first offending matrix; None when they all are."""
+    d = np.diagonal(covs, axis1=1, axis2=2)
+    for i in np.flatnonzero(~(d > 0).all(axis=1))[:1]:
+        return ValueError(f"{name} [{i}] is not positive definite: variance(s) <= 0 on its diagonal {d[i].tolist()}")
+    top = d.max(axis=1)
+    asym = np.abs(covs - np.swapaxes(covs, 1, 2)).max(axis=(1, 2))
+    for i in np.flatnonzero(asym > PD_SYMMETRY_TOL * top)[:1]:
+        return ValueError(f"{name} [{i}] is not symmetric: |P - P^T| reaches {asym[i]:.3g} with variances up to "
+                          f"{top[i]:.3g}")
+    try:
+        np.linalg.cholesky(covs)
+        return None
+    except np.linalg.LinAlgError:
+        pass
+    w = np.linalg.eigvalsh(covs)
+    for i in np.flatnonzero(w[:, 0] < -PD_EIGEN_TOL * np.abs(w).max(axis=1))[:1]:
+        return ValueError(f"{name} [{i}] is not positive definite: smallest eigenvalue {w[i, 0]:.3g}, largest "
+                          f"{w[i, -1]:.3g}")
+    return None
+
+
+def _check_pd(covs: np.ndarray, name: str = "covariance") -> None:
+    """``ValueError`` unless every finite (N, n, n) covariance is symmetric and positive definite (module
+    constants ``PD_SYMMETRY_TOL``, ``PD_EIGEN_TOL``). One batched Cholesky on the fast path."""
+    n = covs.shape[0]
+    if n == 0:
+        return
+    try:
+        np.linalg.cholesky(covs)  # reads the lower triangles only; then the symmetry of the whole batch at once
+        # (P - P^T is antisymmetric, so its max is its max |.|; a positive-definite matrix's largest entry is a
+        # variance)
+        if (covs - np.swapaxes(covs, 1, 2)).max() <= PD_SYMMETRY_TOL * covs.max(axis=(1, 2)).min():
+            return
+    except np.linalg.LinAlgError:
+        pass
+    err = _not_pd(covs, name)
+    if err is not None:
+        raise err
+
+
+def _check_pd1(cov: np.ndarray, name: str = "covariance") -> None:
+    """:func:`_check_pd` for one finite (n, n) covariance (one LAPACK ``dpotrf`` on the fast path)."""
+    _, info = _dpotrf(cov, lower=1, clean=0, overwrite_a=0)
+    if info == 0 and (cov - cov.T).max() <= PD_SYMMETRY_TOL * cov.max():  # (as in _check_pd)
+        return
+    err = _not_pd(cov[None], name)
+    if err is not None:
+        raise ValueError(str(err).replace(f"{name} [0]", name, 1))
 
 
 def _check_fixed_noise(fixed: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

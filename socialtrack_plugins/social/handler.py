@@ -184,8 +184,9 @@ class LowQualityHandler:
         calls ``step`` at the right seam).
     stmp:
         A predictor with ``.predict(centres (B, L, 2), sizes (B, 2)) -> (B, 2)`` and ``.history_length`` L, or
-        None: ``STMP.pretrained(config.stmp_weights)`` is loaded on first need when ``config.stmp`` is True
-        (never when it is False).
+        None: ``STMP.pretrained(config.stmp_weights)`` is loaded here, when the handler is built (at patch
+        time), if ``config.stmp`` is True (never when it is False), so that bad weights fail before the first frame.
+        A predictor's optional ``min_size`` (pixels): tracks with a smaller width or height are not sent to it.
     history_capacity:
         Frames kept per track (>= ``history_length`` + 1).
     """
@@ -208,6 +209,8 @@ class LowQualityHandler:
         self.history = TrackHistory(capacity=history_capacity)
         self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
                                       "group_comp": 0, "gated": 0, "reupdate": 0}
+        if self._stmp is None and config.stmp:
+            _ = self.stmp  # load (and verify) the weights now, not mid-sequence
         self._snapshots: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
         """``config.reupdate``: track id -> (frame, mean, covariance) right after its last real detection update."""
         self.state_warp: Any = None
@@ -227,7 +230,7 @@ class LowQualityHandler:
 
     @property
     def stmp(self) -> Any:
-        """The STMP predictor (loaded on first access if config.stmp and none was given)."""
+        """The STMP predictor (``config.stmp`` and none given: the one loaded when the handler was built)."""
         if self._stmp is None and self.config.stmp:
             from socialtrack_plugins.social.stmp import STMP
 
@@ -389,13 +392,14 @@ class LowQualityHandler:
         if cfg.stmp and cand.any():
             idx = np.flatnonzero(cand)
             run = self.history.observed_run(low_ids[idx], frame_id)
-            # the shipped predictor (L = 8) is loaded only once some track has a run of 8 observed frames
-            length = int(self._stmp.history_length) if self._stmp is not None else 8
+            pred = self.stmp
+            length = int(pred.history_length)
             if (run >= length).any():
-                pred = self.stmp
-                length = int(pred.history_length)
                 win = self.history.window(low_ids[idx], frame_id, length)
                 ready = (run >= length) & win.complete
+                min_size = getattr(pred, "min_size", None)
+                if min_size is not None:  # degenerate boxes: no STMP prediction (the predictor refuses them)
+                    ready &= (size[idx] >= min_size).all(axis=1)
                 if ready.any():
                     sel = idx[ready]
                     out = np.asarray(pred.predict(win.centres[ready], size[sel]), float)

@@ -39,17 +39,29 @@ direct ``torch.lstm`` calls ~225 us, this numpy forward ~150 us, because at thes
 torch wins only for large batches (~1 ms vs ~1.1 ms at 256), which the tracker never sends.
 
 Weights: ``STMP.pretrained("mot17" | "uavdt")`` loads ``socialtrack_plugins/weights/stmp_<name>.pt`` with
-``torch.load(weights_only=True)`` and checks its sha256 against the JSON model card next to it. A missing file raises
-``FileNotFoundError``; a corrupted file or a card that does not match raises ``STMPWeightsError``.
+``torch.load(weights_only=True)`` and checks its sha256 against the JSON model card next to it
+(``social/stmp_weights.py``). A missing file raises ``FileNotFoundError``; a corrupted file, a card that does not
+match, a file torch cannot read as plain tensors, or weights with a NaN / inf (even when the card matches) raise
+``STMPWeightsError``.
+
+Inputs: ``predict`` / ``rollout`` refuse non-finite centres or sizes and boxes smaller than ``MIN_SIZE`` (1e-3 px)
+in width or height (the features divide by the height; a smaller box is degenerate, not a person).
 """
 from __future__ import annotations
 
-import hashlib
-import json
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+
+from socialtrack_plugins.social.stmp_weights import (  # noqa: F401  (WEIGHTS_DIR, SHIPPED, sha256_file: public here)
+    SHIPPED,
+    WEIGHTS_DIR,
+    STMPWeightsError,
+    read_card,
+    resolve,
+    sha256_file,
+)
 
 HISTORY_LENGTH = 8
 STAGE_STEPS = (8, 4, 2)
@@ -57,12 +69,8 @@ IN_FEATURES = 4
 CHECKPOINT_FORMAT = "socialtrack-stmp"
 CHECKPOINT_VERSION = 1
 NORMALISER = "offset_from_last_centre/box_height"
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
-SHIPPED = ("mot17", "uavdt")
-
-
-class STMPWeightsError(ValueError):
-    """A weights file that cannot be trusted: corrupted, not an STMP checkpoint, or not the one its card describes."""
+#: smallest box width / height (pixels) ``predict`` accepts
+MIN_SIZE = 1e-3
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -79,8 +87,10 @@ def _check_inputs(centres: Any, sizes: Any) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError("centres contain NaN or inf")
     if not np.isfinite(s).all():
         raise ValueError("sizes contain NaN or inf")
-    if c.shape[0] and not (s[:, 1] > 0).all():
-        raise ValueError("sizes: every box height (sizes[:, 1]) must be > 0")
+    if c.shape[0] and not (s >= MIN_SIZE).all():
+        bad = int(np.flatnonzero((s < MIN_SIZE).any(axis=1))[0])
+        raise ValueError(f"sizes: every box width and height must be >= MIN_SIZE = {MIN_SIZE} px; row {bad} is "
+                         f"{s[bad].tolist()} [w, h]")
     return c, s
 
 
@@ -140,14 +150,6 @@ def checkpoint_dict(module) -> dict:
     }
 
 
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 # ---------------------------------------------------------------------------------------------------------------
 # the predictor
 # ---------------------------------------------------------------------------------------------------------------
@@ -160,6 +162,8 @@ class STMP:
 
     history_length = HISTORY_LENGTH
     stage_steps = STAGE_STEPS
+    min_size = MIN_SIZE
+    """Boxes narrower or lower than this (pixels) are refused by ``predict`` (the handler leaves them alone)."""
 
     def __init__(
         self, params: Mapping[str, np.ndarray], hidden: int, card: Mapping[str, Any] | None = None, residual: bool = True
@@ -202,6 +206,12 @@ class STMP:
             raise STMPWeightsError(f"STMP state_dict lacks {exc}") from exc
         if self._fc1_w.shape != (H, H) or self._fc2_w.shape != (2, H) or self._fc2_b.shape != (2, 1):
             raise STMPWeightsError(f"fc weights have shapes {self._fc1_w.shape}, {self._fc2_w.shape}; hidden={H}")
+        layers = {"lstm1": self._stages[0], "lstm2": self._stages[1], "lstm3": self._stages[2],
+                  "fc1": np.hstack([self._fc1_w, self._fc1_b]), "fc2": np.hstack([self._fc2_w, self._fc2_b])}
+        bad = [k for k, w in layers.items() if not np.isfinite(w).all()]
+        if bad:
+            raise STMPWeightsError(f"STMP weights contain NaN or inf (in float32) in {', '.join(bad)} (a diverged "
+                                   "training run?)")
 
     # ---- construction --------------------------------------------------------------------------------------
     @classmethod
@@ -220,39 +230,21 @@ class STMP:
         """Load shipped weights ("mot17", "uavdt") or a ``.pt`` path whose card is the same path with ``.json``."""
         if not isinstance(name, (str, Path)):
             raise ValueError(f"STMP weights name must be a string; got {type(name).__name__}")
-        if str(name) in SHIPPED:
-            pt = WEIGHTS_DIR / f"stmp_{name}.pt"
-        elif str(name).endswith(".pt"):
-            pt = Path(name)
-        else:
-            raise ValueError(f"unknown STMP weights {name!r}: use one of {SHIPPED} or a path to a .pt file")
-        return cls.load(pt, pt.with_suffix(".json"))
+        return cls.load(*resolve(name))
 
     @classmethod
     def load(cls, pt: str | Path, card_path: str | Path) -> "STMP":
         pt, card_path = Path(pt), Path(card_path)
-        if not pt.is_file():
-            raise FileNotFoundError(f"STMP weights file not found: {pt}")
-        if not card_path.is_file():
-            raise FileNotFoundError(f"STMP model card not found: {card_path} (expected next to {pt.name})")
-        try:
-            card = json.loads(card_path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise STMPWeightsError(f"STMP model card {card_path} is not valid JSON: {exc}") from exc
-        if not isinstance(card, dict) or "sha256" not in card:
-            raise STMPWeightsError(f"STMP model card {card_path} has no 'sha256' field")
-        digest = sha256_file(pt)
-        if digest != card["sha256"]:
-            raise STMPWeightsError(
-                f"STMP weights {pt} do not match their card {card_path.name}: sha256 {digest} != {card['sha256']} "
-                "(file corrupted, or card and weights from different runs)"
-            )
+        card = read_card(pt, card_path)
         import torch
 
         try:
             ckpt = torch.load(pt, map_location="cpu", weights_only=True)
         except Exception as exc:  # torch raises several types for a damaged archive
-            raise STMPWeightsError(f"STMP weights {pt} cannot be read by torch.load(weights_only=True): {exc}") from exc
+            raise STMPWeightsError(
+                f"STMP weights {pt} cannot be read by torch.load(weights_only=True) ({type(exc).__name__}): not an "
+                "STMP checkpoint written by socialtrack train-stmp, or a damaged one; retrain or restore the file"
+            ) from None
         if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
             raise STMPWeightsError(f"{pt} is not a {CHECKPOINT_FORMAT} checkpoint")
         if ckpt.get("version") != CHECKPOINT_VERSION:

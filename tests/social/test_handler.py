@@ -337,16 +337,18 @@ def _fake_stmp_module(monkeypatch, loads):
     monkeypatch.setitem(sys.modules, "socialtrack_plugins.social.stmp", mod)
 
 
-def test_stmp_weights_load_lazily_only_when_a_track_needs_them(monkeypatch):
+def test_stmp_weights_load_once_when_the_handler_is_built(monkeypatch):
+    """At patch time (the handler is built there), never mid-sequence (issue 11), and only once."""
     loads = []
     _fake_stmp_module(monkeypatch, loads)
     kf = make_kf()
     handler = LowQualityHandler(kf, SocialTrackConfig(stmp_weights="uavdt"))
+    assert loads == ["uavdt"]
     tr = {3: _track(kf, 3, 900, 600, 80, 0, -2)}
     _run_history(handler, tr, 5)  # too short for STMP
     _advance(tr.values())
     assert handler.step([tr[3]], [], 6).n_none == 1
-    assert loads == []
+    assert loads == ["uavdt"]
     handler.record([tr[3]], 6, [True])
     for f in range(7, 9):
         _advance(tr.values())
