@@ -87,7 +87,11 @@ def register(subparsers) -> None:
                    help="--dataset mot: simulate detections from the GT (seeded; labelled simulated)")
     a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
                    help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
-    a.add_argument("--sim-seed", type=int, default=0, help="seed of simulated detections (default 0)")
+    a.add_argument("--sim-seed", type=int, default=0, help="seed of simulated / degraded detections (default 0)")
+    a.add_argument("--degrade-dets", action="store_true",
+                   help="make real detections worse (drop 10 %%, jitter, false positives; evaluation.simulator."
+                        "DegradeParams) so the MOT17 train half stands in for unseen data; --split train-half or "
+                        "--dataset mot only")
     for flag, field, kind in (("--track-high-thresh", "track_high_thresh", unit_float),
                               ("--track-low-thresh", "track_low_thresh", unit_float),
                               ("--new-track-thresh", "new_track_thresh", unit_float),
@@ -139,6 +143,17 @@ def _ablation_stem(args) -> str:
     if args.dataset == "mot17":
         return "mot17_ablation" + ("_trainhalf" if args.split == "train-half" else "") + host
     return f"{args.dataset}_ablation{host}"
+
+
+def _degraded(seqs, seed: int, meta: dict) -> list:
+    """The sequences with their real detections degraded (:func:`simulator.degrade`); recorded in ``meta``."""
+    import dataclasses
+
+    from .simulator import DegradeParams, degrade
+
+    params = DegradeParams(seed=seed)
+    meta["degraded_detections"] = params.to_dict()
+    return [dataclasses.replace(s, detections=degrade(s.detections, params, s.name, s.width, s.height)) for s in seqs]
 
 
 def cmd_ablation(args) -> int:
@@ -271,6 +286,8 @@ def _ablation_data(args, trackers: list[str], workdir: Path):
             raise UsageError("--dataset mot needs --data ROOT (a MOTChallenge folder: <seq>/{seqinfo.ini,gt/gt.txt,"
                              "det/det.txt})")
         seqs = load_mot_folder(root, dets=args.dets, gmc=args.gmc, sequences=_csv(args.sequences), simulate=simulate)
+        if args.degrade_dets:
+            seqs = _degraded(seqs, args.sim_seed, extra_meta)
         if args.frames:
             seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
         has_gmc = all(s.warps is not None for s in seqs)
@@ -283,7 +300,12 @@ def _ablation_data(args, trackers: list[str], workdir: Path):
         if not has_gmc:
             extra_meta["camera_motion"] = "no camera-motion files: BoT-SORT runs without file camera motion"
     else:
+        if args.degrade_dets and args.split != "train-half":
+            raise UsageError("--degrade-dets is for choosing settings: use it with --split train-half (or --dataset "
+                             "mot); the val half is reported with its real detections")
         seqs = _load(args, workdir)
+        if args.degrade_dets:
+            seqs = _degraded(seqs, args.sim_seed, extra_meta)
         protocols = {t: PROTOCOLS[t] for t in trackers}
         base_cfg = SocialTrackConfig.coerce(args.config)
         extra_meta["split"] = args.split

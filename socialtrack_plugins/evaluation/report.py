@@ -191,6 +191,9 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         if meta.get("simulator"):
             L += ["- **detections simulated** from the ground truth by the seeded simulator "
                   "(`socialtrack_plugins/evaluation/simulator.py`, parameters at the end)"]
+        if meta.get("degraded_detections"):
+            L += [f"- **real detections degraded** (dropped, jittered, false positives added; seeded): "
+                  f"{meta['degraded_detections']}"]
         if meta.get("protocol_overrides"):
             L += [f"- protocol settings changed by flags: {meta['protocol_overrides']}"]
         L += [""]

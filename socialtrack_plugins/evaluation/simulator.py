@@ -175,3 +175,69 @@ SIMULATOR_PRESETS: dict[str, dict] = {
                        jitter_size=0.06, fp_rate=0.9, clutter_per_seq=1, clutter_prob=0.3),
 }
 """Simulator calibrations per dataset (overrides of the :class:`SimulatorParams` defaults, which are UAVDT's)."""
+
+
+@dataclass(frozen=True)
+class DegradeParams:
+    """How :func:`degrade` worsens real detections (``--degrade-dets``), so that the MOT17 train half, whose frames
+    the YOLOX-X ablation detector was trained on, is a closer stand-in for unseen data.
+
+    Defaults: the bundled halves' detection quality (benchmarks/data/README.md) is recall 0.922 / precision 0.974
+    on the train half and 0.832 / 0.939 on the val half, so ``drop`` = 1 - 0.832 / 0.922 = 0.10 and false positives
+    are added at ``fp_fraction`` = 0.04 of each frame's detections (precision 0.974 -> about 0.94); the jitter is a
+    small localisation error of the same form as the simulator's."""
+
+    seed: int = 0
+    drop: float = 0.10
+    """Probability that a detection is removed (independently)."""
+    jitter_centre: float = 0.02
+    """Centre noise std as a fraction of the box width / height."""
+    jitter_size: float = 0.03
+    """Log-size noise std."""
+    fp_fraction: float = 0.04
+    """Mean false positives per frame, as a fraction of that frame's detections (Poisson)."""
+    fp_score_mu: float = -0.8
+    score_sigma: float = 1.0
+
+    def __post_init__(self):
+        for name in ("drop", "jitter_centre", "jitter_size", "fp_fraction"):
+            v = getattr(self, name)
+            if not (0.0 <= v < 1.0):
+                raise ValueError(f"DegradeParams.{name} must be in [0, 1); got {v!r}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def degrade(dets: np.ndarray, params: DegradeParams, name: str, width: int, height: int) -> np.ndarray:
+    """Real detections ``frame, idx, x, y, w, h, score`` (M, 7) made worse: dropped, jittered, plus false positives
+    (seeded per sequence name). Frames keep their numbers; ``idx`` is renumbered per frame, scores sorted."""
+    dets = np.asarray(dets, dtype=np.float64)
+    if dets.ndim != 2 or dets.shape[1] < 7:
+        raise ValueError(f"detections must be (M, >=7) rows 'frame,idx,x,y,w,h,score'; got {dets.shape}")
+    rng = _rng(params.seed, f"degrade:{name}")
+    d = dets[rng.random(len(dets)) >= params.drop][:, :7].copy()
+    w, h = d[:, 4].copy(), d[:, 5].copy()
+    d[:, 2] += rng.normal(0.0, params.jitter_centre, len(d)) * w
+    d[:, 3] += rng.normal(0.0, params.jitter_centre, len(d)) * h
+    d[:, 4] = w * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
+    d[:, 5] = h * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
+    d[:, 2] += (w - d[:, 4]) / 2  # keep the jittered centre
+    d[:, 3] += (h - d[:, 5]) / 2
+    frames, counts = np.unique(dets[:, 0], return_counts=True)
+    k = rng.poisson(params.fp_fraction * counts)
+    parts = [d]
+    if k.sum() and len(dets):
+        f_fp = np.repeat(frames, k)
+        sizes = np.minimum(dets[rng.integers(0, len(dets), len(f_fp)), 4:6], [width, height])
+        x = rng.uniform(0, width - sizes[:, 0])
+        y = rng.uniform(0, height - sizes[:, 1])
+        sc = np.round(_sigmoid(rng.normal(params.fp_score_mu, params.score_sigma, len(f_fp))), 2)
+        parts.append(np.column_stack([f_fp, np.zeros(len(f_fp)), x, y, sizes, sc]))
+    out = np.concatenate(parts)
+    out = out[(out[:, 6] >= 0.1) & (out[:, 4] > 1) & (out[:, 5] > 1)]
+    out = out[np.lexsort((-out[:, 6], out[:, 0]))]
+    if len(out):
+        starts = np.r_[0, np.flatnonzero(np.diff(out[:, 0])) + 1]
+        out[:, 1] = np.arange(len(out)) - np.repeat(starts, np.diff(np.r_[starts, len(out)])) + 1
+    return out

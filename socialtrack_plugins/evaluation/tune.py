@@ -597,7 +597,8 @@ class TuneDataset:
     sequences: list
     protocol: Any
     overrides: Mapping[str, Any] = field(default_factory=dict)
-    simulated: bool = False
+    simulated: bool | str = False
+    """True: simulated detections; "degraded": real detections made worse (``--degrade-dets``)."""
 
 
 @dataclass

@@ -58,7 +58,10 @@ def register(subparsers) -> None:
     t.add_argument("--space", default=None, help="search-space YAML (default: the shipped tune_space.yaml)")
     t.add_argument("--config", default=None, help="base config (a preset name or YAML; default: the defaults)")
     t.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
-    t.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated detections (default 0)")
+    t.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated / degraded detections (default 0)")
+    t.add_argument("--degrade-dets", action="store_true",
+                   help="mot17 / mot: make the real detections worse (evaluation.simulator.DegradeParams), so the "
+                        "MOT17 train half stands in for unseen data")
     t.add_argument("--data", default=None, help="--dataset mot: the MOTChallenge folder")
     t.add_argument("--dets", default=None, help="--dataset mot: per-sequence detection files DIR/<seq>.txt")
     t.add_argument("--gmc", default=None, help="--dataset mot: BoT-SORT camera-motion files DIR/GMC-<seq>.txt")
@@ -108,6 +111,13 @@ def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, wo
             simulated = sim is not None
         else:
             raise ValueError(f"unknown dataset {name!r}; known: {list(DATASETS)}")
+        if getattr(args, "degrade_dets", False) and name in ("mot17", "mot"):
+            from .simulator import DegradeParams, degrade
+
+            dp = DegradeParams(seed=args.sim_seed)
+            seqs = [dataclasses.replace(s, detections=degrade(s.detections, dp, s.name, s.width, s.height))
+                    for s in seqs]
+            simulated = "degraded"
         if args.frames:
             seqs = [slice_sequence(s, min(args.frames, s.length), workdir / f"{name}_slices") for s in seqs]
         out.append(TuneDataset(name=name, sequences=seqs, protocol=protocol, overrides=overrides,
@@ -160,7 +170,9 @@ def cmd_tune(args) -> int:
         meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
         stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"
         header = {
-            "dataset": " + ".join(f"{d.name} ({len(d.sequences)} seqs{', simulated detections' if d.simulated else ''})"
+            "dataset": " + ".join(f"{d.name} ({len(d.sequences)} seqs"
+                                  + {True: ", simulated detections", "degraded": ", degraded detections"}.get(
+                                      d.simulated, "") + ")"
                                   for d in datasets),
             "split": args.split, "host": f"{args.host} {args.tracker}", "note": stamp,
             "frames": args.frames or "all", "commit": meta.get("commit"), "command": meta.get("command"),

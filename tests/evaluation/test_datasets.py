@@ -149,3 +149,31 @@ def test_ablation_on_a_motchallenge_folder_matches_the_mot17_path_digit_for_digi
 
     assert metrics(got) == metrics(ref)
     assert len(metrics(ref)) == 4
+
+
+def test_degrade_drops_jitters_and_adds_false_positives_seeded():
+    from socialtrack_plugins.evaluation.simulator import DegradeParams, degrade
+
+    (seq,) = load_mot17(sequences=["MOT17-09-FRCNN"], split="train-half")
+    p = DegradeParams(seed=3)
+    a = degrade(seq.detections, p, seq.name, seq.width, seq.height)
+    np.testing.assert_array_equal(a, degrade(seq.detections, p, seq.name, seq.width, seq.height))
+    n = len(seq.detections)
+    kept_share = (len(a) - 0) / n
+    # 10 % dropped, about 4 % added: between the two for any reasonable sample (n is several thousand)
+    assert 0.88 < kept_share < 0.99
+    assert a[:, 0].min() >= 1 and a[:, 0].max() <= seq.length and np.isfinite(a).all()
+    assert (a[:, 4] > 1).all() and (a[:, 5] > 1).all() and (a[:, 6] >= 0.1).all()
+    # nothing changes with every knob at zero
+    z = degrade(seq.detections, DegradeParams(drop=0, jitter_centre=0, jitter_size=0, fp_fraction=0),
+                seq.name, seq.width, seq.height)
+    np.testing.assert_allclose(z[:, 2:7], seq.detections[np.lexsort((-seq.detections[:, 6], seq.detections[:, 0]))][:, 2:7])
+    with pytest.raises(ValueError, match="drop must be in"):
+        DegradeParams(drop=1.5)
+
+
+def test_degrade_dets_is_refused_on_the_val_half(tmp_path):
+    from socialtrack_plugins.cli import main
+
+    assert main(["ablation", "--degrade-dets", "--frames", "5", "--sequences", "MOT17-09-FRCNN",
+                 "--out", str(tmp_path / "o")]) == 2
