@@ -146,14 +146,12 @@ def _ablation_stem(args) -> str:
 
 
 def _degraded(seqs, seed: int, meta: dict) -> list:
-    """The sequences with their real detections degraded (:func:`simulator.degrade`); recorded in ``meta``."""
-    import dataclasses
+    """The sequences with their real detections degraded (``datasets.degrade_sequences``); recorded in ``meta``."""
+    from .datasets import degrade_sequences
+    from .simulator import DegradeParams
 
-    from .simulator import DegradeParams, degrade
-
-    params = DegradeParams(seed=seed)
-    meta["degraded_detections"] = params.to_dict()
-    return [dataclasses.replace(s, detections=degrade(s.detections, params, s.name, s.width, s.height)) for s in seqs]
+    meta["degraded_detections"] = DegradeParams(seed=seed).to_dict()
+    return degrade_sequences(seqs, seed)
 
 
 def cmd_ablation(args) -> int:

@@ -242,3 +242,14 @@ def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: st
                                 height=info.height, detections=det_rows, gt_folder=root, warps=warps,
                                 benchmark=benchmark))
     return out
+
+
+def degrade_sequences(seqs: Sequence[SequenceData], seed: int = 0) -> list[SequenceData]:
+    """The sequences with their real detections made worse (``--degrade-dets``; :func:`.simulator.degrade` with
+    ``DegradeParams(seed=seed)``)."""
+    import dataclasses
+
+    from .simulator import DegradeParams, degrade
+
+    params = DegradeParams(seed=seed)
+    return [dataclasses.replace(s, detections=degrade(s.detections, params, s.name, s.width, s.height)) for s in seqs]

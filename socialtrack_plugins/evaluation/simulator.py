@@ -139,10 +139,7 @@ def simulate(gt: np.ndarray, attrs: np.ndarray | None, num_frames: int, params: 
         pool = gt[:, 4:6]
         sizes = pool[rng.integers(0, len(pool), len(f_fp))] if len(pool) else np.full((len(f_fp), 2), 20.0)
         sizes = np.minimum(sizes, [width, height])  # a GT box may be larger than the image (it is partly outside)
-        x = rng.uniform(0, width - sizes[:, 0])
-        y = rng.uniform(0, height - sizes[:, 1])
-        sc = _sigmoid(rng.normal(params.fp_score_mu, params.score_sigma, len(f_fp)))
-        det.append(np.column_stack([f_fp, x, y, sizes[:, 0], sizes[:, 1], sc]))
+        det.append(_scattered_boxes(rng, f_fp, sizes, width, height, params.fp_score_mu, params.score_sigma))
     # static clutter
     for _ in range(params.clutter_per_seq):
         if not len(gt):
@@ -154,15 +151,31 @@ def simulate(gt: np.ndarray, attrs: np.ndarray | None, num_frames: int, params: 
         jit = rng.normal(0.0, params.jitter_centre, (len(on), 2)) * wh
         det.append(np.column_stack([on, x0 + jit[:, 0], y0 + jit[:, 1], np.full(len(on), wh[0]),
                                     np.full(len(on), wh[1]), sc]))
-    d = np.concatenate(det)
+    return _detection_rows(np.concatenate(det), params.min_score)
+
+
+def _scattered_boxes(rng: np.random.Generator, frames: np.ndarray, sizes: np.ndarray, width: int, height: int,
+                     score_mu: float, score_sigma: float) -> np.ndarray:
+    """False positives ``frame, x, y, w, h, score`` at uniform positions inside the image (sizes already clipped to
+    it), scored ``sigmoid(N(score_mu, score_sigma))``."""
+    x = rng.uniform(0, width - sizes[:, 0])
+    y = rng.uniform(0, height - sizes[:, 1])
+    sc = _sigmoid(rng.normal(score_mu, score_sigma, len(frames)))
+    return np.column_stack([frames, x, y, sizes[:, 0], sizes[:, 1], sc])
+
+
+def _detection_rows(d: np.ndarray, min_score: float) -> np.ndarray:
+    """Rows ``frame, x, y, w, h, score`` -> detection rows ``frame, idx, x, y, w, h, score``: scores rounded to 0.01,
+    rows below ``min_score`` or at most 1 px wide / high dropped, sorted by frame then score, ``idx`` counted from 1
+    within each frame."""
+    d = np.array(d, dtype=np.float64)
     d[:, 5] = np.round(d[:, 5], 2)
-    d = d[(d[:, 5] >= params.min_score) & (d[:, 3] > 1) & (d[:, 4] > 1)]
+    d = d[(d[:, 5] >= min_score) & (d[:, 3] > 1) & (d[:, 4] > 1)]
     d = d[np.lexsort((-d[:, 5], d[:, 0]))]
     idx = np.zeros(len(d))
     if len(d):
         starts = np.r_[0, np.flatnonzero(np.diff(d[:, 0])) + 1]
-        counts = np.diff(np.r_[starts, len(d)])
-        idx = np.arange(len(d)) - np.repeat(starts, counts) + 1
+        idx = np.arange(len(d)) - np.repeat(starts, np.diff(np.r_[starts, len(d)])) + 1
     return np.column_stack([d[:, 0], idx, d[:, 1:6]])
 
 
@@ -216,28 +229,19 @@ def degrade(dets: np.ndarray, params: DegradeParams, name: str, width: int, heig
     if dets.ndim != 2 or dets.shape[1] < 7:
         raise ValueError(f"detections must be (M, >=7) rows 'frame,idx,x,y,w,h,score'; got {dets.shape}")
     rng = _rng(params.seed, f"degrade:{name}")
-    d = dets[rng.random(len(dets)) >= params.drop][:, :7].copy()
-    w, h = d[:, 4].copy(), d[:, 5].copy()
-    d[:, 2] += rng.normal(0.0, params.jitter_centre, len(d)) * w
-    d[:, 3] += rng.normal(0.0, params.jitter_centre, len(d)) * h
-    d[:, 4] = w * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
-    d[:, 5] = h * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
-    d[:, 2] += (w - d[:, 4]) / 2  # keep the jittered centre
-    d[:, 3] += (h - d[:, 5]) / 2
+    d = dets[rng.random(len(dets)) >= params.drop][:, [0, 2, 3, 4, 5, 6]].copy()  # frame, x, y, w, h, score
+    w, h = d[:, 3].copy(), d[:, 4].copy()
+    d[:, 1] += rng.normal(0.0, params.jitter_centre, len(d)) * w
+    d[:, 2] += rng.normal(0.0, params.jitter_centre, len(d)) * h
+    d[:, 3] = w * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
+    d[:, 4] = h * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
+    d[:, 1] += (w - d[:, 3]) / 2  # keep the jittered centre
+    d[:, 2] += (h - d[:, 4]) / 2
     frames, counts = np.unique(dets[:, 0], return_counts=True)
     k = rng.poisson(params.fp_fraction * counts)
     parts = [d]
     if k.sum() and len(dets):
         f_fp = np.repeat(frames, k)
         sizes = np.minimum(dets[rng.integers(0, len(dets), len(f_fp)), 4:6], [width, height])
-        x = rng.uniform(0, width - sizes[:, 0])
-        y = rng.uniform(0, height - sizes[:, 1])
-        sc = np.round(_sigmoid(rng.normal(params.fp_score_mu, params.score_sigma, len(f_fp))), 2)
-        parts.append(np.column_stack([f_fp, np.zeros(len(f_fp)), x, y, sizes, sc]))
-    out = np.concatenate(parts)
-    out = out[(out[:, 6] >= 0.1) & (out[:, 4] > 1) & (out[:, 5] > 1)]
-    out = out[np.lexsort((-out[:, 6], out[:, 0]))]
-    if len(out):
-        starts = np.r_[0, np.flatnonzero(np.diff(out[:, 0])) + 1]
-        out[:, 1] = np.arange(len(out)) - np.repeat(starts, np.diff(np.r_[starts, len(out)])) + 1
-    return out
+        parts.append(_scattered_boxes(rng, f_fp, sizes, width, height, params.fp_score_mu, params.score_sigma))
+    return _detection_rows(np.concatenate(parts), 0.1)

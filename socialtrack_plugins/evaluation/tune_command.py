@@ -112,11 +112,9 @@ def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, wo
         else:
             raise ValueError(f"unknown dataset {name!r}; known: {list(DATASETS)}")
         if getattr(args, "degrade_dets", False) and name in ("mot17", "mot"):
-            from .simulator import DegradeParams, degrade
+            from .datasets import degrade_sequences
 
-            dp = DegradeParams(seed=args.sim_seed)
-            seqs = [dataclasses.replace(s, detections=degrade(s.detections, dp, s.name, s.width, s.height))
-                    for s in seqs]
+            seqs = degrade_sequences(seqs, args.sim_seed)
             simulated = "degraded"
         if args.frames:
             seqs = [slice_sequence(s, min(args.frames, s.length), workdir / f"{name}_slices") for s in seqs]
