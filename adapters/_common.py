@@ -19,8 +19,8 @@ Stable API (other adapters import these names; signatures do not change without 
 
 ``camera_aware(config, host_cmc) -> SocialTrackConfig``
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
-    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``lost_velocity_decay`` times
-    ``lost_velocity_decay_with_cmc``. Without ``host_cmc`` the config itself. ``kf_mode`` applies
+    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``lost_velocity_decay`` replaced by
+    ``lost_velocity_decay_with_cmc`` when that is set (non-zero). Without ``host_cmc`` the config itself. ``kf_mode`` applies
     ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
@@ -200,9 +200,9 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig
     changes: dict[str, Any] = {}
     if config.stmp and not config.stmp_with_cmc:
         changes["stmp"] = False
-    if config.lost_velocity_decay_with_cmc != 1.0:
-        changes["lost_velocity_decay"] = config.lost_velocity_decay * config.lost_velocity_decay_with_cmc
-        changes["lost_velocity_decay_with_cmc"] = 1.0
+    if config.lost_velocity_decay_with_cmc:
+        changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
+        changes["lost_velocity_decay_with_cmc"] = 0.0
     return config.replace(**changes) if changes else config
 
 

@@ -196,9 +196,10 @@ class SocialTrackConfig:
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
     GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Chosen: 1 (0.9 helped BoT-SORT, hurt
     ByteTrack and UAVDT train)."""
-    lost_velocity_decay_with_cmc: float = 1.0
-    """Extra factor multiplying ``lost_velocity_decay`` on hosts that compensate camera motion only (decided at
-    patch time), so that a study can decay lost velocities on BoT-SORT alone. Unitless, in (0, 1]; 1 = none."""
+    lost_velocity_decay_with_cmc: float = 0.0
+    """The ``lost_velocity_decay`` of hosts that compensate camera motion (decided at patch time), so that a study
+    can set the decay of BoT-SORT with CMC apart from ByteTrack's. Unitless, in (0, 1]; 0 (default) = the same as
+    ``lost_velocity_decay``."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""
@@ -263,9 +264,12 @@ class SocialTrackConfig:
                      "group_comp_significance", "group_comp_velocity", "pseudo_gate"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
-        for name in ("lost_velocity_decay", "lost_velocity_decay_with_cmc"):
-            if not 0 < getattr(self, name) <= 1:
-                raise ValueError(f"{name} must be in (0, 1] (a per-frame factor; 1 = off); got {getattr(self, name)!r}")
+        if not 0 < self.lost_velocity_decay <= 1:
+            raise ValueError("lost_velocity_decay must be in (0, 1] (a per-frame factor; 1 = off); got "
+                             f"{self.lost_velocity_decay!r}")
+        if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
+            raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
+                             f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
         if self.stmp:  # last: the one check that reads files (once per file version)
             from socialtrack_plugins.social.stmp_weights import verify
 

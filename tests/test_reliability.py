@@ -124,6 +124,8 @@ def test_row4_the_constructor_takes_python_values_only():
     ({"group_comp_neighbours": "nearest"}, "group_comp_neighbours"),
     ({"pseudo_update_covariance": None}, "pseudo_update_covariance"),
     ({"lost_velocity_decay": 1.5}, "lost_velocity_decay"),
+    ({"lost_velocity_decay_with_cmc": 1.2}, "lost_velocity_decay_with_cmc"),
+    ({"lost_velocity_decay_with_cmc": -0.5}, "lost_velocity_decay_with_cmc"),
 ])
 def test_row5_out_of_range_and_wrongly_typed_values_are_refused(change, word):
     """Row 5: ``gmcs_similarity_threshold: nan`` or ``'high'``, a noise scale ``inf`` (and the other fields)."""

@@ -57,6 +57,6 @@ socialtrack:
   # reupdate:                     OC-SORT observation-centric re-update on re-association (boxmot only)
   # reupdate_max_gap:             longest gap re-updated, frames (0 = any)
   # lost_velocity_decay:          per-frame factor on a low track's velocity from its 2nd missed frame, (0, 1]
-  # lost_velocity_decay_with_cmc: extra factor on hosts that compensate camera motion, (0, 1]
+  # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)
   # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)

@@ -1,8 +1,10 @@
 """``socialtrack tune``: choose ``SocialTrackConfig`` values on training data with Optuna.
 
 A study samples configurations from a *search space* (a YAML over ``SocialTrackConfig`` fields), runs the patched
-host tracker on one or more datasets with each, scores the output with TrackEval and maximises the mean of one
-metric over the datasets (so a setting that only helps one dataset does not win).
+host tracker on one or more datasets with each, scores the output with TrackEval and optimises one metric
+aggregated over the datasets (``AGGREGATES``): ``mean``, the mean of the metric (so a setting that only helps one
+dataset does not win), or ``worst``, the worst dataset's change against the unpatched host (so a setting that
+loses on any dataset does not win either: the value is below zero as long as one dataset is below its baseline).
 
 Search-space YAML::
 
@@ -40,6 +42,7 @@ from typing import Any, Callable, Mapping, Sequence
 from socialtrack_plugins.config import SocialTrackConfig
 
 __all__ = [
+    "AGGREGATES",
     "OBJECTIVES",
     "ParamSpec",
     "SearchSpace",
@@ -53,6 +56,10 @@ __all__ = [
 
 OBJECTIVES = ("HOTA", "IDF1", "MOTA", "AssA", "DetA", "IDSW")
 """Metrics a study can optimise (``IDSW`` is minimised, every other one maximised)."""
+
+AGGREGATES = ("mean", "worst")
+"""How a trial's per-dataset metric becomes one value: ``mean`` over the datasets, or ``worst``: the least favourable
+per-dataset change against the unpatched host (``min`` of metric - baseline; for ``IDSW`` the ``max``)."""
 
 _TYPES = ("bool", "float", "int", "categorical")
 _SPEC_KEYS = {"type", "low", "high", "log", "step", "choices", "when", "unit", "note"}
@@ -287,13 +294,15 @@ def optuna_storage(spec):
     return spec
 
 
-def open_study(storage, study_name: str, objective: str, seed: int):
+def open_study(storage, study_name: str, objective: str, seed: int, aggregate: str = "mean"):
     import optuna
 
     storage = optuna_storage(storage)
 
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+    if aggregate not in AGGREGATES:
+        raise ValueError(f"aggregate must be one of {AGGREGATES}; got {aggregate!r}")
     direction = "minimize" if objective == "IDSW" else "maximize"
     sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5)
     study = optuna.create_study(storage=storage, study_name=study_name, sampler=sampler, direction=direction,
@@ -301,6 +310,10 @@ def open_study(storage, study_name: str, objective: str, seed: int):
     old = study.user_attrs.get("objective")
     if old is not None and old != objective:
         raise ValueError(f"study {study_name!r} optimises {old}; cannot resume it with objective {objective}")
+    old_agg = study.user_attrs.get("aggregate", "mean" if old is not None else None)
+    if old_agg is not None and old_agg != aggregate:
+        raise ValueError(f"study {study_name!r} aggregates its datasets by {old_agg}; cannot resume it with "
+                         f"aggregate {aggregate}")
     return study
 
 
@@ -316,6 +329,13 @@ class TuneResult:
     baseline: dict | None
     """Per-dataset metrics of the unpatched host (study attribute ``baseline``)."""
     interrupted: bool = False
+    aggregate: str = "mean"
+    """How the per-dataset metric became the trial value (:data:`AGGREGATES`)."""
+
+    @property
+    def value_label(self) -> str:
+        """What a trial's value is, e.g. ``HOTA`` (mean over datasets) or ``worst dHOTA``."""
+        return self.objective if self.aggregate == "mean" else f"worst d{self.objective}"
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -325,20 +345,33 @@ Evaluate = Callable[[SocialTrackConfig | None], Mapping[str, Mapping[str, float]
 """config -> {dataset: TrackEval summary (HOTA, IDF1, ...)}; ``None`` runs the unpatched host."""
 
 
-def objective_value(metrics: Mapping[str, Mapping[str, float]], objective: str) -> float:
+def objective_value(metrics: Mapping[str, Mapping[str, float]], objective: str, aggregate: str = "mean",
+                    baseline: Mapping[str, Mapping[str, float]] | None = None) -> float:
+    """One trial's value: ``objective`` aggregated over the datasets of ``metrics`` (see :data:`AGGREGATES`);
+    ``worst`` needs the unpatched host's ``baseline`` metrics of the same datasets."""
     vals = [float(m[objective]) for m in metrics.values()]
     if not vals or not all(math.isfinite(v) for v in vals):
         raise ValueError(f"objective {objective} is missing or not finite in {dict(metrics)}")
-    return sum(vals) / len(vals)
+    if aggregate == "mean":
+        return sum(vals) / len(vals)
+    if aggregate != "worst":
+        raise ValueError(f"aggregate must be one of {AGGREGATES}; got {aggregate!r}")
+    missing = [k for k in metrics if baseline is None or k not in baseline or objective not in baseline[k]]
+    if missing:
+        raise ValueError(f"aggregate 'worst' needs the unpatched host's {objective} on {missing}")
+    deltas = [float(m[objective]) - float(baseline[k][objective]) for k, m in metrics.items()]
+    return max(deltas) if objective == "IDSW" else min(deltas)
 
 
 def _optimise(storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
-              evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None) -> None:
+              evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None,
+              aggregate: str = "mean") -> None:
     """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = open_study(storage, study_name, objective, seed)
+    study = open_study(storage, study_name, objective, seed, aggregate)
+    baseline = study.user_attrs.get("baseline")
 
     def run_trial(trial) -> float:
         cfg = space.sample(trial, base)
@@ -347,7 +380,7 @@ def _optimise(storage, study_name: str, objective: str, seed: int, space: Search
         trial.set_user_attr("metrics", {k: dict(v) for k, v in metrics.items()})
         trial.set_user_attr("config", cfg.to_dict())
         trial.set_user_attr("seconds", time.perf_counter() - t0)
-        return objective_value(metrics, objective)
+        return objective_value(metrics, objective, aggregate, baseline)
 
     callbacks = [lambda st, tr: on_trial(tr)] if on_trial is not None else None
     study.optimize(run_trial, n_trials=n_trials, callbacks=callbacks, catch=())
@@ -363,7 +396,7 @@ def _worker_main(args: tuple) -> None:
 
 def run_study(*, storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, workers: int = 1, progress: bool = True,
-              study_attrs: Mapping[str, Any] | None = None) -> TuneResult:
+              study_attrs: Mapping[str, Any] | None = None, aggregate: str = "mean") -> TuneResult:
     """Add ``n_trials`` trials to the study (creating it, with the base configuration as trial 0, if new).
 
     ``workers > 1`` runs trials in that many spawned processes on the same storage (an SQLite file serialises
@@ -374,9 +407,10 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
         raise ValueError(f"trials must be >= 1; got {n_trials}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1; got {workers}")
-    study = open_study(storage, study_name, objective, seed)
+    study = open_study(storage, study_name, objective, seed, aggregate)
     if "objective" not in study.user_attrs:
         study.set_user_attr("objective", objective)
+        study.set_user_attr("aggregate", aggregate)
         for k, v in (study_attrs or {}).items():
             study.set_user_attr(k, v)
         study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
@@ -402,10 +436,10 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
     interrupted = False
     try:
         if workers == 1:
-            _optimise(storage, study_name, objective, seed, space, base, evaluate, n_trials, on_trial)
+            _optimise(storage, study_name, objective, seed, space, base, evaluate, n_trials, on_trial, aggregate)
         else:
             _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
-                          done_before)
+                          done_before, aggregate)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -415,13 +449,14 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
 
 
 def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
-                  done_before) -> None:
+                  done_before, aggregate="mean") -> None:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     shares = [n_trials // workers + (1 if i < n_trials % workers else 0) for i in range(workers)]
     procs = [ctx.Process(target=_worker_main,
-                         args=((storage, study_name, objective, seed + 1 + i, space, base, evaluate, n, None),))
+                         args=((storage, study_name, objective, seed + 1 + i, space, base, evaluate, n, None,
+                                aggregate),))
              for i, n in enumerate(shares) if n]
     for p in procs:
         p.start()
@@ -463,7 +498,8 @@ def _result(study, objective: str, interrupted: bool) -> TuneResult:
         key = (lambda r: r["value"]) if objective == "IDSW" else (lambda r: -r["value"])
         best = sorted(complete, key=lambda r: (key(r), r["number"]))[0]
     base = next((r for r in complete if r.get("role") == "base"), None)
-    return TuneResult(study.study_name, objective, recs, best, base, study.user_attrs.get("baseline"), interrupted)
+    return TuneResult(study.study_name, objective, recs, best, base, study.user_attrs.get("baseline"), interrupted,
+                      study.user_attrs.get("aggregate", "mean"))
 
 
 def _records(study) -> list[dict]:
@@ -489,7 +525,7 @@ def write_outputs(result: TuneResult, out_dir: Path, *, header: Mapping[str, Any
         raise ValueError(f"study {result.study_name!r} has no finished trial; nothing to write")
     best_cfg = SocialTrackConfig.from_dict(result.best["config"])
     head = {**header, "study": result.study_name, "trial": result.best["number"], "objective": result.objective,
-            "value": round(float(result.best["value"]), 4)}
+            "aggregate": result.aggregate, "value": round(float(result.best["value"]), 4)}
     lines = [f"# {k}: {v}" for k, v in head.items()]
     body = yaml.safe_dump(best_cfg.to_dict(), sort_keys=False)
     paths["best"] = out_dir / "best.yaml"
@@ -527,12 +563,15 @@ def _markdown(result: TuneResult, head: Mapping[str, Any]) -> str:
     out += ["", "## Best parameters", ""]
     out += [f"- `{k}`: {_fmt(v)}" for k, v in sorted(result.best["params"].items())]
     names = sorted({k for r in result.trials for k in r["params"]})
-    out += ["", "## Trials", "", "| # | state | " + result.objective + " | s | " + " | ".join(names) + " |",
-            "|---|---|---|---|" + "---|" * len(names)]
+    per_ds = [f"{result.objective} {ds}" for ds in datasets]
+    out += ["", "## Trials", "", "| # | state | " + result.value_label + " | " + " | ".join(per_ds + ["s"] + names)
+            + " |", "|---|---|---|" + "---|" * (len(per_ds) + 1 + len(names))]
     for r in result.trials:
         val = "" if r["value"] is None else f"{r['value']:.3f}"
         secs = "" if r["seconds"] is None else f"{r['seconds']:.0f}"
-        out.append(f"| {r['number']} | {r['state']} | {val} | {secs} | "
+        ms = r.get("metrics") or {}
+        dvals = [_fmt((ms.get(ds) or {}).get(result.objective, "")) for ds in datasets]
+        out.append(f"| {r['number']} | {r['state']} | {val} | " + " | ".join(dvals + [secs]) + " | "
                    + " | ".join(_fmt(r["params"].get(n, "")) for n in names) + " |")
     return "\n".join(out) + "\n"
 
@@ -555,7 +594,7 @@ def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
         ax.plot(xs, ys, "o", ms=4, label="trial")
         ax.step(xs, best, where="post", label="best so far")
         ax.set_xlabel("trial")
-        ax.set_ylabel(result.objective)
+        ax.set_ylabel(result.value_label)
         ax.set_title(f"{result.study_name}: optimisation history")
         ax.legend()
         fig.tight_layout()

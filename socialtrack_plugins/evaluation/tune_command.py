@@ -37,7 +37,7 @@ def register(subparsers) -> None:
         "tune", help="choose SocialTrackConfig values on training data with Optuna (TPE)",
         description="Tune SocialTrackConfig fields on training data (Optuna TPE); writes DIR/best.yaml, tune.md, plots.")
     t.add_argument("--dataset", action="append", choices=DATASETS, default=None,
-                   help="dataset(s) of the objective (repeat for several; their mean is optimised; default mot17)")
+                   help="dataset(s) of the objective (repeat for several; see --aggregate; default mot17)")
     t.add_argument("--split", choices=SPLITS, default="train-half",
                    help="train-half: every dataset's training data (default); val-half needs --allow-val")
     t.add_argument("--allow-val", action="store_true", help="allow --split val-half (outputs are stamped so)")
@@ -55,6 +55,9 @@ def register(subparsers) -> None:
     t.add_argument("--workers", type=positive_int, default=1, help="trials run in this many parallel processes (default 1)")
     t.add_argument("--objective", default="HOTA", help="metric to optimise: HOTA (default), IDF1, MOTA, AssA, DetA, "
                                                        "IDSW (minimised)")
+    t.add_argument("--aggregate", default="mean", choices=("mean", "worst"),
+                   help="over the datasets: mean of the objective (default), or worst: the least favourable "
+                        "dataset's change against the unpatched host (a setting that loses anywhere scores < 0)")
     t.add_argument("--space", default=None, help="search-space YAML (default: the shipped tune_space.yaml)")
     t.add_argument("--config", default=None, help="base config (a preset name or YAML; default: the defaults)")
     t.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
@@ -179,7 +182,8 @@ def cmd_tune(args) -> int:
               f"{args.workers} worker(s); output {out_dir}", flush=True)
         result = T.run_study(storage=storage, study_name=study_name, objective=args.objective, seed=args.seed,
                              space=space, base=base, evaluate=evaluate, n_trials=args.trials, workers=args.workers,
-                             progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names})
+                             progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names},
+                             aggregate=args.aggregate)
         import optuna
 
         study = optuna.load_study(study_name=study_name, storage=T.optuna_storage(storage))
@@ -192,7 +196,7 @@ def cmd_tune(args) -> int:
 
         shutil.rmtree(workdir, ignore_errors=True)
     best = result.best
-    print(f"best trial {best['number']}: {args.objective} {best['value']:.3f} "
+    print(f"best trial {best['number']}: {result.value_label} {best['value']:.3f} "
           + (f"(base config {result.base['value']:.3f}) " if result.base else "")
           + f"-> {paths['best']}" + (" [interrupted: finished trials kept]" if result.interrupted else ""))
     return 130 if result.interrupted else 0

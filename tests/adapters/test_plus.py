@@ -115,7 +115,7 @@ def test_boxmot_camera_aware_switches_decided_at_patch_time():
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
     assert _boxmot_tracker_plain("bytetrack", decay).socialtrack.config.lost_velocity_decay == plus.lost_velocity_decay
     cmc = _boxmot_tracker_plain("botsort", decay, warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))
-    assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9 * plus.lost_velocity_decay)
+    assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
 
 
 def _boxmot_tracker_plain(kind, config, warps=None):

@@ -226,8 +226,7 @@ def test_camera_aware_switches_decided_at_patch_time(driver):
     for source in (dict(cmc_on=True), dict(warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))):
         cmc = driver.build(plus, **source)
         assert cmc.socialtrack.mode == "linear" and not cmc.socialtrack.config.stmp, source
-        assert driver.build(decay, **source).socialtrack.config.lost_velocity_decay == pytest.approx(
-            0.9 * plus.lost_velocity_decay)
+        assert driver.build(decay, **source).socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
 
 
 def test_ultralytics_constructor_decides_the_camera_switches_from_gmc_method():

@@ -127,3 +127,40 @@ def test_parallel_workers_share_a_journal_study(tmp_path):
                     evaluate=_evaluate_top_level, n_trials=4, workers=2, progress=False)
     assert sorted(t["state"] for t in r.trials) == ["COMPLETE"] * 4
     assert r.base is not None and r.base["number"] == 0
+
+
+def _evaluate_tradeoff(cfg):
+    # dataset a gains x over the unpatched host, dataset b loses it: the mean is flat, the worst change peaks at x=3
+    if cfg is None:
+        return {"a": {"HOTA": 50.0, "IDSW": 100.0}, "b": {"HOTA": 50.0, "IDSW": 100.0}}
+    x = cfg.gmcs_noise_scale
+    return {"a": {"HOTA": 50.0 + x, "IDSW": 100.0 - x}, "b": {"HOTA": 56.0 - x, "IDSW": 94.0 + x}}
+
+
+def test_worst_aggregate_scores_the_least_favourable_dataset_against_the_unpatched_host(tmp_path):
+    space = _space({"gmcs_noise_scale": {"type": "float", "low": 0.5, "high": 6.0}})
+    storage = T.resolve_storage(None, tmp_path)
+    r = T.run_study(storage=storage, study_name="w", objective="HOTA", seed=0, space=space, base=SocialTrackConfig(),
+                    evaluate=_evaluate_tradeoff, n_trials=6, progress=False, aggregate="worst")
+    assert r.aggregate == "worst" and r.value_label == "worst dHOTA"
+    for t in r.trials:
+        x = t["config"]["gmcs_noise_scale"]
+        assert t["value"] == pytest.approx(min(x, 6.0 - x))  # the mean (53) would be the same for every trial
+    assert r.best["value"] == max(t["value"] for t in r.trials)
+    paths = T.write_outputs(r, tmp_path / "out", header={"dataset": "a+b"})
+    assert "# aggregate: worst" in paths["best"].read_text()
+    assert "worst dHOTA" in paths["md"].read_text()
+    with pytest.raises(ValueError, match="aggregates its datasets by worst"):
+        T.run_study(storage=storage, study_name="w", objective="HOTA", seed=0, space=space,
+                    base=SocialTrackConfig(), evaluate=_evaluate_tradeoff, n_trials=1, progress=False)
+
+
+def test_worst_aggregate_of_idsw_is_the_largest_increase_and_needs_a_baseline():
+    metrics = {"a": {"IDSW": 90.0}, "b": {"IDSW": 104.0}}
+    base = {"a": {"IDSW": 100.0}, "b": {"IDSW": 100.0}}
+    assert T.objective_value(metrics, "IDSW", "worst", base) == pytest.approx(4.0)
+    assert T.objective_value(metrics, "IDSW", "mean") == pytest.approx(97.0)
+    with pytest.raises(ValueError, match=r"unpatched host's IDSW on \['b'\]"):
+        T.objective_value(metrics, "IDSW", "worst", {"a": {"IDSW": 100.0}})
+    with pytest.raises(ValueError, match="aggregate must be one of"):
+        T.objective_value(metrics, "IDSW", "median", base)
