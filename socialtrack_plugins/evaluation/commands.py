@@ -30,7 +30,7 @@ from socialtrack_plugins.cmdline import (
     user_input,
 )
 
-from .cli_args import _csv, _load
+from .cli_args import _csv
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -76,8 +76,9 @@ def register(subparsers) -> None:
     a.add_argument("--postprocess", choices=("linear", "gsi"), default=None,
                    help="also score the baseline, full and plus rows after offline interpolation of gaps of at most "
                         "20 frames (rows marked 'offline'; not comparable with online rows)")
-    a.add_argument("--split", choices=("val-half", "train-half"), default="val-half",
-                   help="MOT17 half (default val-half, the only split for reported tables; train-half is for "
+    a.add_argument("--split", choices=("val-half", "train-half"), default=None,
+                   help="MOT17 half, or UAVDT test (val-half) / train (train-half) split (default val-half, the only "
+                        "split for reported tables; dancetrack: train-half, its only data; train-half is for "
                         "choosing settings)")
     a.add_argument("--dets", default=None, help="--dataset mot: per-sequence detection files DIR/<seq>.txt "
                                                 "(default: <seq>/det/det.txt)")
@@ -140,18 +141,8 @@ def _ablation_stem(args) -> str:
             raise UsageError(f"--name {args.name!r}: a file stem, not a path")
         return args.name
     host = "" if args.host == "boxmot" else f"_{args.host}"
-    if args.dataset == "mot17":
-        return "mot17_ablation" + ("_trainhalf" if args.split == "train-half" else "") + host
-    return f"{args.dataset}_ablation{host}"
-
-
-def _degraded(seqs, seed: int, meta: dict) -> list:
-    """The sequences with their real detections degraded (``datasets.degrade_sequences``); recorded in ``meta``."""
-    from .datasets import degrade_sequences
-    from .simulator import DegradeParams
-
-    meta["degraded_detections"] = DegradeParams(seed=seed).to_dict()
-    return degrade_sequences(seqs, seed)
+    train = {"mot17": "_trainhalf", "uavdt": "_train"}.get(args.dataset, "") if args.split == "train-half" else ""
+    return f"{args.dataset}_ablation{train}{host}"
 
 
 def cmd_ablation(args) -> int:
@@ -166,6 +157,10 @@ def cmd_ablation(args) -> int:
     t_start = time.perf_counter()
     argv = sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None
     with user_input():  # everything the user named is checked before any job runs
+        if args.split is None:
+            from .dataset_select import default_split
+
+            args.split = default_split(args.dataset)
         trackers = _csv(args.trackers) or (["bytetrack"] if args.dataset == "uavdt" else ["bytetrack", "botsort"])
         for t in trackers:
             if t not in PROTOCOLS:
@@ -249,70 +244,23 @@ def cmd_ablation(args) -> int:
 
 
 def _ablation_data(args, trackers: list[str], workdir: Path):
-    """``(sequences, protocols, base config, extra provenance)`` of the dataset the arguments name."""
+    """``(sequences, protocols, base config, extra provenance)`` of the dataset the arguments name
+    (``dataset_select.load_dataset``, shared with ``socialtrack tune``)."""
     import dataclasses
 
     from socialtrack_plugins.config import SocialTrackConfig
 
-    from .protocols import PROTOCOLS, uavdt_protocol
+    from .dataset_select import DataOptions, load_dataset
 
-    extra_meta: dict = {}
-    if args.dataset == "uavdt":
-        from .uavdt import SimulatorParams, load_uavdt_simulated
-
-        params = SimulatorParams(seed=args.uavdt_seed)
-        if args.uavdt_frames:
-            params = params.replace(max_frames=args.uavdt_frames)
-        seqs = load_uavdt_simulated(args.uavdt_root, workdir / "uavdt_gt", params=params,
-                                    sequences=_csv(args.sequences))
-        protocols = {t: uavdt_protocol(PROTOCOLS[t]) for t in trackers}
-        base_cfg = SocialTrackConfig.coerce(args.config).replace(stmp_weights="uavdt")
-        extra_meta["simulator"] = params.to_dict()
-    elif args.dataset in ("dancetrack", "mot"):
-        from socialtrack_plugins.data.bundled import dancetrack_root
-
-        from .datasets import load_mot_folder, slice_sequence
-        from .simulator import SimulatorParams
-
-        dance = args.dataset == "dancetrack"
-        simulate = None
-        if dance or args.simulate_dets:
-            simulate = SimulatorParams.preset(args.sim_preset or ("dancetrack" if dance else "uavdt"),
-                                              seed=args.sim_seed)
-        root = (Path(args.data) if args.data else dancetrack_root() / "train") if dance else args.data
-        if root is None:
-            raise UsageError("--dataset mot needs --data ROOT (a MOTChallenge folder: <seq>/{seqinfo.ini,gt/gt.txt,"
-                             "det/det.txt})")
-        seqs = load_mot_folder(root, dets=args.dets, gmc=args.gmc, sequences=_csv(args.sequences), simulate=simulate)
-        if args.degrade_dets:
-            seqs = _degraded(seqs, args.sim_seed, extra_meta)
-        if args.frames:
-            seqs = [slice_sequence(s, min(args.frames, s.length), workdir / "gt_slices") for s in seqs]
-        has_gmc = all(s.warps is not None for s in seqs)
-        protocols = {t: dataclasses.replace(PROTOCOLS[t], camera_motion=PROTOCOLS[t].camera_motion and has_gmc)
-                     for t in trackers}
-        base_cfg = SocialTrackConfig.coerce(args.config)
-        extra_meta["data"] = "bundled DanceTrack train subset" if dance and not args.data else str(root)
-        if simulate is not None:
-            extra_meta["simulator"] = simulate.to_dict()
-        if not has_gmc:
-            extra_meta["camera_motion"] = "no camera-motion files: BoT-SORT runs without file camera motion"
-    else:
-        if args.degrade_dets and args.split != "train-half":
-            raise UsageError("--degrade-dets is for choosing settings: use it with --split train-half (or --dataset "
-                             "mot); the val half is reported with its real detections")
-        seqs = _load(args, workdir)
-        if args.degrade_dets:
-            seqs = _degraded(seqs, args.sim_seed, extra_meta)
-        protocols = {t: PROTOCOLS[t] for t in trackers}
-        base_cfg = SocialTrackConfig.coerce(args.config)
-        extra_meta["split"] = args.split
-        if args.split == "train-half":
-            extra_meta["split_note"] = ("MOT17 train half: the YOLOX-X ablation detector was trained on these "
-                                        "frames, so its detections are cleaner than on unseen data; for choosing "
-                                        "settings, not for reporting")
-    if not seqs:
-        raise UsageError("no sequence selected (--sequences)")
+    opts = DataOptions(data=args.data, dets=args.dets, gmc=args.gmc, sequences=_csv(args.sequences),
+                       frames=args.frames, simulate_dets=args.simulate_dets, sim_preset=args.sim_preset,
+                       sim_seed=args.sim_seed, degrade_dets=args.degrade_dets, uavdt_root=args.uavdt_root,
+                       uavdt_frames=args.uavdt_frames, uavdt_seed=args.uavdt_seed)
+    ds = load_dataset(args.dataset, args.split, trackers, opts, workdir)
+    seqs, protocols, extra_meta = ds.sequences, ds.protocols, dict(ds.meta)
+    base_cfg = SocialTrackConfig.coerce(args.config)
+    if ds.config_overrides:
+        base_cfg = base_cfg.replace(**ds.config_overrides)
     overrides = {k[len("proto_"):]: v for k, v in vars(args).items() if k.startswith("proto_") and v is not None}
     if overrides:
         protocols = {t: dataclasses.replace(p, **overrides) for t, p in protocols.items()}

@@ -1,35 +1,26 @@
 """The ``socialtrack tune`` sub-command: arguments, datasets, run folder, outputs (the study loop is :mod:`.tune`).
 
-Datasets (``--dataset``, repeatable; the objective is their mean):
-
-* ``mot17``: the bundled MOT17 half of ``--split`` (YOLOX-X ablation detections, BoT-SORT camera-motion files).
-* ``uavdt``: the bundled UAVDT subset with simulated detections (train split for ``train-half``, test for
-  ``val-half``), the paper's UAVDT protocol, the UAVDT STMP weights.
-* ``dancetrack``: the bundled DanceTrack train subset with simulated detections (preset "dancetrack"), no camera
-  motion; refused with ``--split val-half`` (the bundle has no DanceTrack validation data).
-* ``mot``: any MOTChallenge folder (``--data ROOT``; ``--dets``, ``--gmc``, ``--simulate-dets``), taken as it is:
-  which split it is, is the user's statement (``--split``).
+Datasets (``--dataset``, repeatable; ``--aggregate`` makes their metrics one value): ``mot17``, ``uavdt``,
+``dancetrack`` and ``mot``, read by :func:`.dataset_select.load_dataset` as the ablation reads them (its docstring
+says what each is; ``--sim-seed`` seeds every simulator here).
 
 ``--split train-half`` (the default) selects every dataset's training data; ``--split val-half`` is refused unless
 ``--allow-val`` is given, and then every output says "tuned on the val half".
 """
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from socialtrack_plugins.cmdline import UsageError, fresh_run_dir, positive_int, user_input
+from socialtrack_plugins.cmdline import fresh_run_dir, positive_int, user_input
 
 from .cli_args import _csv
 
 __all__ = ["register", "cmd_tune", "build_datasets", "fresh_run_dir"]
 
-DATASETS = ("mot17", "uavdt", "dancetrack", "mot")
-SPLITS = ("train-half", "val-half")
+from .dataset_select import DATASETS, SPLITS
 
 
 def register(subparsers) -> None:
@@ -74,55 +65,22 @@ def register(subparsers) -> None:
 
 
 def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, workdir: Path) -> list:
-    """``TuneDataset`` objects for the named datasets (see the module docstring)."""
-    from socialtrack_plugins.data.bundled import dancetrack_root
-
-    from .datasets import load_mot17, load_mot_folder, slice_sequence
-    from .protocols import PROTOCOLS, uavdt_protocol
-    from .simulator import SimulatorParams
+    """``TuneDataset`` objects for the named datasets (``dataset_select.load_dataset``, shared with the ablation)."""
+    from .dataset_select import DataOptions, load_dataset
     from .tune import TuneDataset
 
-    base = PROTOCOLS[tracker]
     sequences = _csv(getattr(args, "sequences", None))
     if sequences and len(names) > 1:
         raise ValueError("--sequences names sequences of one dataset; give one --dataset with it")
     out = []
     for name in names:
-        simulated, overrides = False, {}
-        protocol = base
-        if name == "mot17":
-            seqs = load_mot17(sequences=sequences, split=split)
-        elif name == "uavdt":
-            from .uavdt import load_uavdt_simulated
-
-            params = SimulatorParams(seed=args.sim_seed)
-            seqs = load_uavdt_simulated(None, workdir / "uavdt_gt", params=params, sequences=sequences,
-                                        split="train" if split == "train-half" else "test")
-            protocol, overrides, simulated = uavdt_protocol(base), {"stmp_weights": "uavdt"}, True
-        elif name == "dancetrack":
-            if split != "train-half":
-                raise ValueError("--dataset dancetrack has only training data here (the bundled train subset)")
-            seqs = load_mot_folder(dancetrack_root() / "train", sequences=sequences,
-                                   simulate=SimulatorParams.preset("dancetrack", seed=args.sim_seed))
-            protocol, simulated = dataclasses.replace(base, camera_motion=False), True
-        elif name == "mot":
-            if not args.data:
-                raise ValueError("--dataset mot needs --data ROOT (a MOTChallenge-layout folder)")
-            sim = SimulatorParams.preset("uavdt", seed=args.sim_seed) if args.simulate_dets else None
-            seqs = load_mot_folder(args.data, dets=args.dets, gmc=args.gmc, sequences=sequences, simulate=sim)
-            protocol = dataclasses.replace(base, camera_motion=base.camera_motion and args.gmc is not None)
-            simulated = sim is not None
-        else:
-            raise ValueError(f"unknown dataset {name!r}; known: {list(DATASETS)}")
-        if getattr(args, "degrade_dets", False) and name in ("mot17", "mot"):
-            from .datasets import degrade_sequences
-
-            seqs = degrade_sequences(seqs, args.sim_seed)
-            simulated = "degraded"
-        if args.frames:
-            seqs = [slice_sequence(s, min(args.frames, s.length), workdir / f"{name}_slices") for s in seqs]
-        out.append(TuneDataset(name=name, sequences=seqs, protocol=protocol, overrides=overrides,
-                               simulated=simulated))
+        opts = DataOptions(data=args.data if name == "mot" else None, dets=args.dets, gmc=args.gmc,
+                           sequences=sequences, frames=args.frames, simulate_dets=args.simulate_dets,
+                           sim_seed=args.sim_seed, degrade_dets=getattr(args, "degrade_dets", False) and name in (
+                               "mot17", "mot"), uavdt_seed=args.sim_seed)
+        ds = load_dataset(name, split, [tracker], opts, workdir)
+        out.append(TuneDataset(name=name, sequences=ds.sequences, protocol=ds.protocols[tracker],
+                               overrides=ds.config_overrides, simulated=ds.simulated))
     return out
 
 

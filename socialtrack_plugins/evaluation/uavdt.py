@@ -47,11 +47,13 @@ def load_uavdt_simulated(root: str | Path | None, workdir: str | Path, *, params
     split_file = root / f"{split}.txt"
     if not split_file.is_file():
         raise FileNotFoundError(f"UAVDT split list not found: {split_file}")
-    names = list(sequences) if sequences else split_file.read_text().split()
-    unknown = [n for n in names if not (gt_dir / f"{n}_gt.txt").is_file()]
+    in_split = split_file.read_text().split()
+    names = list(sequences) if sequences else in_split
+    unknown = [n for n in names if n not in in_split or not (gt_dir / f"{n}_gt.txt").is_file()]
     if unknown:
         where = "the bundled subset" if bundled else str(root)
-        raise ValueError(f"unknown UAVDT sequence(s) {unknown} (no <name>_gt.txt in {where}); the {split} split here: "
+        raise ValueError(f"unknown UAVDT sequence(s) {unknown} (not in the {split} split, or no <name>_gt.txt in "
+                         f"{where}); the {split} split here: "
                          + " ".join(split_file.read_text().split()))
     workdir = Path(workdir)
     out = []
