@@ -52,8 +52,10 @@ Stable API (other adapters import these names; signatures do not change without 
     zero counters without a handler; plus "frames_recorded" = ``.frames`` and "dropped_detections" (rows refused by
     ``.screen_detections``, cumulative)), ``.screen_detections(xyxy, scores)`` (None if every row is valid, else
     the keep mask; counts the rest and warns once per tracker),
-    ``.step(low, high, frame_id, id_attr=..., innovations=None)`` -> HandlerStepResult | None  (wraps tracks in
-    ``TrackView``; ``innovations`` (len(high), 2) for ``config.group_comp``, e.g. ``seam.innovations(high)``),
+    ``.step(low, high, frame_id, id_attr=..., innovations=None)`` -> HandlerStepResult | None  (passes the host
+    tracks to a ``LowQualityHandler`` with their id attribute ``id_attr``, wraps them in ``TrackView`` for any
+    other handler object; ``innovations`` (len(high), 2) for ``config.group_comp``, e.g.
+    ``seam.innovations(high)``),
     ``.reupdate(tracks, frame_id, measurements, id_attr=...)`` (``config.reupdate``; before ``record``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
     ``.reset()`` (clears the handler's history; call from the host's ``reset()``),
@@ -313,6 +315,17 @@ def make_views(tracks: Iterable[Any], id_attr: str = "track_id") -> list[TrackVi
     return [TrackView(t, id_attr) for t in tracks]
 
 
+def _reads_host_tracks(handler: Any, method: str) -> bool:
+    """Whether ``handler.<method>`` reads host tracks directly (keyword ``id_attr``): ``LowQualityHandler``'s own
+    method, or a wrapper marked with the attribute ``reads_host_tracks = True`` that passes its keywords on. Any
+    other handler or wrapper (a subclass overriding it, a test spy) gets ``TrackView``s as before."""
+    from socialtrack_plugins.social.handler import LowQualityHandler  # (imported once a handler was built)
+
+    fn = getattr(handler, method, None)
+    return getattr(fn, "__func__", None) is getattr(LowQualityHandler, method) or \
+        getattr(fn, "reads_host_tracks", False) is True
+
+
 def observed_mask(tracks: Sequence[Any], frame_id: int, attr: str = "frame_id") -> np.ndarray:
     """Boolean array: was each track updated with a real detection in frame ``frame_id``? (see module doc)."""
     return np.fromiter((getattr(t, attr) == frame_id for t in tracks), dtype=bool, count=len(tracks))
@@ -546,6 +559,10 @@ class SocialTrackState:
         Called every frame (also with an empty ``low``) so that ``handler.stats["steps"]`` counts frames."""
         if self.handler is None:
             return None
+        if _reads_host_tracks(self.handler, "step"):  # the host tracks as they are, read through ``id_attr``
+            if innovations is None:
+                return self.handler.step(low, high, int(frame_id), id_attr=id_attr)
+            return self.handler.step(low, high, int(frame_id), innovations=innovations, id_attr=id_attr)
         views = make_views(low, id_attr), make_views(high, id_attr), int(frame_id)
         if innovations is None:  # handlers without the SocialTrack+ keyword keep working
             return self.handler.step(*views)
@@ -556,6 +573,8 @@ class SocialTrackState:
         ``measurements`` (N, 4) in the filter's measurement space. Call before ``record``."""
         if self.handler is None or not self.config.reupdate or not len(tracks):
             return 0
+        if _reads_host_tracks(self.handler, "reupdate"):
+            return self.handler.reupdate(tracks, int(frame_id), measurements, id_attr=id_attr)
         return self.handler.reupdate(make_views(tracks, id_attr), int(frame_id), measurements)
 
     def record(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str = "track_id") -> None:
@@ -566,7 +585,10 @@ class SocialTrackState:
         observed = np.asarray(observed, dtype=bool)
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
-        self.handler.record(make_views(tracks, id_attr), int(frame_id), observed)
+        if _reads_host_tracks(self.handler, "record"):
+            self.handler.record(tracks, int(frame_id), observed, id_attr=id_attr)
+        else:
+            self.handler.record(make_views(tracks, id_attr), int(frame_id), observed)
 
     def apply_camera_motion(self, warp: Any) -> None:
         """Move the handler's stored history into this frame's coordinates (BoT-SORT-style CMC hosts)."""

@@ -270,6 +270,7 @@ class TrackerRunner:
                     trace["stmp"].append((self._frame, np.asarray(res.stmp_ids, dtype=np.int64)))
             return res
 
+        step.reads_host_tracks = True  # keywords (id_attr) go through: the adapter passes host tracks as they are
         handler.step = step
 
     def trace(self) -> dict[str, tuple[np.ndarray, np.ndarray]] | None:

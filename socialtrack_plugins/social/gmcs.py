@@ -154,7 +154,16 @@ def group_motion_compensation(
     high_prev_vel = _vec("high_prev_vel", high_prev_vel, m)
     if not (low_width > 0).all():
         raise ValueError(f"low_width must be > 0 pixels; got {low_width[low_width <= 0][:5].tolist()}")
+    return compensate(low_pos, low_vel, low_width, low_prev_pos, low_prev_vel, high_pos, high_vel, high_prev_vel,
+                      threshold, min_speed, min_distance)
 
+
+def compensate(low_pos: np.ndarray, low_vel: np.ndarray, low_width: np.ndarray, low_prev_pos: np.ndarray,
+               low_prev_vel: np.ndarray, high_pos: np.ndarray, high_vel: np.ndarray, high_prev_vel: np.ndarray,
+               threshold: float, min_speed: float, min_distance: float) -> GMCSResult:
+    """:func:`group_motion_compensation` on input it has already checked (the handler checks its tracks once per
+    frame): finite float arrays of the documented shapes, ``low_width > 0`` and valid parameters."""
+    n, m = low_pos.shape[0], high_pos.shape[0]
     if n == 0 or m == 0:
         return GMCSResult(
             np.full((n, 2), np.nan), np.zeros(n, bool), np.full((n, m), -np.inf), np.zeros((n, m), bool)

@@ -80,13 +80,14 @@ substitutes listed in ``gmcs.GMCS``'s docstring.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.social.gmcs import group_motion_compensation
+from socialtrack_plugins.social.gmcs import compensate
 from socialtrack_plugins.social.group_comp import group_shift
 from socialtrack_plugins.social.history import TrackHistory
 
@@ -147,22 +148,55 @@ def box_geometry(means: np.ndarray, measurement: str) -> tuple[np.ndarray, np.nd
     return means[:, 0:2].copy(), np.stack([w, h], axis=1), means[:, 4:6].copy()
 
 
-def _gather(tracks: Sequence[Any], what: str, covariances: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Ids (N,), means (N, 9) and (with ``covariances``) covariances (N, 9, 9) of track views, checked once."""
+_EMPTY2 = np.zeros((0, 2))
+_EMPTY2.flags.writeable = False
+
+
+def _screened_predict(pred: Any) -> Any:
+    """``pred.predict``, or for the shipped ``STMP`` (its ``predict`` not overridden) its ``_predict_screened``,
+    the same computation without re-checking the input: the handler sends complete history windows (finite, the
+    history refuses non-finite entries) and sizes it screened against ``min_size`` and ``_gather`` found finite.
+    (``social.stmp`` is imported only when STMP runs.)"""
+    from socialtrack_plugins.social import stmp
+
+    shipped = getattr(getattr(stmp, "STMP", None), "predict", None)
+    return pred._predict_screened if shipped is not None and type(pred).predict is shipped else pred.predict
+
+
+def _frame(frame_id: Any) -> int:
+    if isinstance(frame_id, (bool, np.bool_)) or not isinstance(frame_id, (int, np.integer)):
+        raise ValueError(f"frame_id must be an int; got {frame_id!r}")
+    return int(frame_id)
+
+
+def _geometry(means: np.ndarray, measurement: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`box_geometry` of the handler's own (N, 9) float means, unchecked: centres and velocities are views."""
+    h = means[:, 3]
+    w = means[:, 2] * h if measurement == "xyah" else means[:, 2]
+    return means[:, 0:2], np.stack([w, h], axis=1), means[:, 4:6]
+
+
+def _gather(tracks: Sequence[Any], what: str, covariances: bool = True, id_attr: str = "track_id",
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Ids (N,), means (N, 9) and (with ``covariances``) covariances (N, 9, 9) of tracks, checked once: the id
+    is the attribute ``id_attr``, the means must be finite."""
     n = len(tracks)
     if n == 0:
         return np.zeros(0, np.int64), np.zeros((0, 9)), (np.zeros((0, 9, 9)) if covariances else None)
     try:
-        ids = np.array([int(t.track_id) for t in tracks], np.int64)
+        ids = np.array([int(getattr(t, id_attr)) for t in tracks], np.int64)
         means = np.array([t.mean for t in tracks], dtype=np.float64)
         covs = np.array([t.covariance for t in tracks], dtype=np.float64) if covariances else None
     except (AttributeError, ValueError, TypeError) as exc:
         raise ValueError(
-            f"{what} tracks must have int track_id, mean (9,) and covariance (9, 9) of one shape: {exc}"
+            f"{what} tracks must have int {id_attr}, mean (9,) and covariance (9, 9) of one shape: {exc}"
         ) from exc
     if means.shape != (n, 9) or (covs is not None and covs.shape != (n, 9, 9)):
         got = means.shape[1:], None if covs is None else covs.shape[1:]
         raise ValueError(f"{what} tracks must have mean (9,) and covariance (9, 9); got {got[0]} and {got[1]}")
+    if not math.isfinite(means.sum()) and not np.isfinite(means).all():  # (the sum can overflow: then look)
+        bad = ids[~np.isfinite(means).all(axis=1)]
+        raise ValueError(f"{what} tracks must have finite means; got NaN or inf for ids {bad.tolist()}")
     if n > 1:
         srt = np.sort(ids)
         if (srt[1:] == srt[:-1]).any():
@@ -267,18 +301,24 @@ class LowQualityHandler:
         self.history.reset()
         self._snapshots.clear()
 
-    def record(self, tracks: Sequence[TrackView], frame_id: int, observed) -> None:
+    def record(self, tracks: Sequence[TrackView], frame_id: int, observed, *, id_attr: str = "track_id") -> None:
         """Append this frame's centre, size and velocity of every live track to its history.
 
         ``observed[i]``: track i was updated with a real detection this frame (False: predicted or
-        pseudo-updated). Call once per frame after the host's update.
+        pseudo-updated). Call once per frame after the host's update. ``id_attr``: the tracks' id attribute
+        (adapters pass host tracks directly, e.g. boxmot's ``id``).
         """
-        ids, means, covs = _gather(tracks, "record", covariances=self.config.reupdate)
+        ids, means, covs = _gather(tracks, "record", covariances=self.config.reupdate, id_attr=id_attr)
         observed = np.asarray(observed, dtype=bool).reshape(-1)
         if observed.shape != (ids.size,):
             raise ValueError(f"observed must have one flag per track ({ids.size}); got shape {observed.shape}")
-        centres, sizes, vels = box_geometry(means, self.measurement) if ids.size else (np.zeros((0, 2)),) * 3
-        self.history.record(ids, frame_id, centres, sizes, vels, observed)
+        # the history's entry layout [cx, cy, w, h, vx, vy] is mean[0:6] with a -> w = a * h for xyah
+        values = means[:, 0:6].copy()
+        if self.measurement == "xyah":
+            values[:, 2] *= values[:, 3]
+            if not np.isfinite(values[:, 2]).all():  # (a * h can overflow)
+                raise ValueError(f"record: box widths a * h must be finite; got {values[:, 2].tolist()}")
+        self.history._record_rows(ids, _frame(frame_id), values, observed)
         self.stats["frames"] += 1
         if self.config.reupdate:
             live = set(ids.tolist())
@@ -288,7 +328,7 @@ class LowQualityHandler:
                 self._snapshots[int(ids[i])] = (int(frame_id), means[i].copy(), covs[i].copy())
 
     # ---- observation-centric re-update ---------------------------------------------------------------
-    def reupdate(self, tracks: Sequence[TrackView], frame_id: int, measurements) -> int:
+    def reupdate(self, tracks: Sequence[TrackView], frame_id: int, measurements, *, id_attr: str = "track_id") -> int:
         """OC-SORT's re-update (``config.reupdate``) of tracks updated with a real detection in ``frame_id``.
 
         ``measurements`` (N, 4): each track's detection in the filter's measurement space (xyah / xywh). A track
@@ -296,6 +336,7 @@ class LowQualityHandler:
         ``reupdate_max_gap`` > 0, at most that) is rebuilt from the snapshot: ``gap`` times ``predict`` then
         ``update``, with the box linearly interpolated between the snapshot's box and the detection, the last
         update with the detection itself. Call before ``record``. Returns how many tracks were rebuilt.
+        ``id_attr``: the tracks' id attribute.
         """
         cfg = self.config
         if not cfg.reupdate or not len(tracks):
@@ -305,7 +346,7 @@ class LowQualityHandler:
             raise ValueError(f"measurements must be finite with shape ({len(tracks)}, 4); got {z1s.shape}")
         done = 0
         for t, z1 in zip(tracks, z1s):
-            snap = self._snapshots.get(int(t.track_id))
+            snap = self._snapshots.get(int(getattr(t, id_attr)))
             if snap is None:
                 continue
             f0, m, P = snap
@@ -323,91 +364,104 @@ class LowQualityHandler:
 
     # ---- the frame step ------------------------------------------------------------------------
     def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int,
-             innovations: Any = None) -> HandlerStepResult:
+             innovations: Any = None, *, id_attr: str = "track_id") -> HandlerStepResult:
         """Compensate the low-quality tracks of frame ``frame_id`` (see the module docstring).
 
         ``innovations``: (len(high), 2) each matched track's detection centre minus its predicted centre at the
-        first association (pixels), for ``config.group_comp``; None skips the group compensation."""
-        if isinstance(frame_id, (bool, np.bool_)) or not isinstance(frame_id, (int, np.integer)):
-            raise ValueError(f"frame_id must be an int; got {frame_id!r}")
-        frame_id = int(frame_id)
+        first association (pixels), for ``config.group_comp``; None skips the group compensation. ``id_attr``: the
+        tracks' id attribute (adapters pass host tracks directly, e.g. boxmot's ``id``)."""
+        frame_id = _frame(frame_id)
         cfg = self.config
-        low_ids, low_means, low_covs = _gather(low, "low")
-        n = low_ids.size
-        self.stats["steps"] += 1
-        empty = np.zeros(0, np.int64)
-        if n == 0:  # nothing to compensate: the high tracks are not even read
+        if not len(low):  # nothing to compensate: the high tracks are not even read
+            self.stats["steps"] += 1
+            empty = np.zeros(0, np.int64)
             return HandlerStepResult(frame_id, empty, empty, empty, np.zeros((0, 2)), np.zeros((0, 2)))
-        high_ids, high_means, _ = _gather(high, "high", covariances=False)
-        if high_ids.size:
-            both = np.sort(np.concatenate([low_ids, high_ids]))
+        low_ids, low_means, low_covs = _gather(low, "low", id_attr=id_attr)
+        self.stats["steps"] += 1
+        n = low_ids.size
+        high_ids, high_means, _ = _gather(high, "high", covariances=False, id_attr=id_attr)
+        m = high_ids.size
+        if m:
+            both = np.concatenate([low_ids, high_ids])
+            both.sort()
             shared = both[1:][both[1:] == both[:-1]]  # each list is unique, so a repeat is in both
             if shared.size:
                 raise ValueError(f"a track cannot be both low and high quality: ids {np.unique(shared).tolist()}")
 
-        if cfg.group_comp and innovations is not None and high_ids.size:
+        if cfg.group_comp and innovations is not None and m:
             low_means = self._group_comp(low, low_means, high_means, innovations)
+        history = self.history
         if cfg.lost_velocity_decay != 1.0:
-            stale = self.history.missed(low_ids, frame_id) >= 2
+            stale = history.missed(low_ids, frame_id) >= 2
             if stale.any():
                 low_means = low_means.copy()
                 low_means[stale, 4:6] *= cfg.lost_velocity_decay
                 for i in np.flatnonzero(stale).tolist():
-                    low[i].mean = low_means[i].copy()
+                    low[i].mean = low_means[i]  # a row of this frame's array (the rows are never shared)
 
-        pos, size, vel = box_geometry(low_means, self.measurement)
-        eligible = np.ones(n, bool)
+        pos, size, vel = _geometry(low_means, self.measurement)
         if cfg.lowq_max_missed > 0:
-            eligible &= self.history.missed(low_ids, frame_id) <= cfg.lowq_max_missed
+            eligible = history.missed(low_ids, frame_id) <= cfg.lowq_max_missed
+            idx = np.flatnonzero(eligible)
+        else:
+            eligible = None  # every low track
+            idx = np.arange(n)
 
         # ---- GMCS (Eq. 7-9) ----
         use_gmcs = np.zeros(n, bool)
-        gmcs_centres = np.zeros((0, 2))
-        group_vel = np.zeros((0, 2))
-        if cfg.gmcs and high_ids.size and eligible.any():
-            idx = np.flatnonzero(eligible)
-            h_pos, _, h_vel = box_geometry(high_means, self.measurement)
-            h_prev = self.history.at(high_ids, frame_id - 1)
+        gmcs_centres = _EMPTY2
+        group_vel = _EMPTY2
+        if cfg.gmcs and m and idx.size:
+            h_pos = high_means[:, 0:2].copy()  # (contiguous operands, as the products were always given)
+            h_vel = high_means[:, 4:6].copy()
+            h_prev = history.at(high_ids, frame_id - 1)
             h_prev_vel = np.where(h_prev.valid[:, None], h_prev.velocities, h_vel)
-            l_prev = self.history.at(low_ids[idx], frame_id - 1)
-            ok = l_prev.valid[:, None] & (cfg.gmcs_anchor == "history")
-            l_prev_pos = np.where(ok, l_prev.centres, pos[idx] - vel[idx])
-            l_prev_vel = np.where(ok, l_prev.velocities, vel[idx])
-            res = group_motion_compensation(
-                pos[idx], vel[idx], size[idx, 0], l_prev_pos, l_prev_vel, h_pos, h_vel, h_prev_vel,
-                threshold=cfg.gmcs_similarity_threshold, min_speed=cfg.gmcs_min_speed,
-                min_distance=cfg.gmcs_min_distance,
-            )
-            use_gmcs[idx[res.has_neighbour]] = True
-            gmcs_centres = res.centres[res.has_neighbour]
-            if cfg.gmcs_velocity == "group":
-                w = np.where(res.neighbours, res.similarity, 0.0)[res.has_neighbour]
-                dv = h_vel - h_prev_vel
-                group_vel = l_prev_vel[res.has_neighbour] + (w @ dv) / w.sum(axis=1, keepdims=True)
+            l_pos, l_vel = pos[idx], vel[idx]
+            if cfg.gmcs_anchor == "history":
+                l_prev = history.at(low_ids[idx], frame_id - 1)
+                ok = l_prev.valid[:, None]
+                l_prev_pos = np.where(ok, l_prev.centres, l_pos - l_vel)
+                l_prev_vel = np.where(ok, l_prev.velocities, l_vel)
+            else:  # "prediction": T̄_p + T̄_v := T_p, T̄_v := T_v
+                l_prev_pos, l_prev_vel = l_pos - l_vel, l_vel
+            l_width = size[idx, 0]
+            if not (l_width > 0).all():
+                raise ValueError(f"low_width must be > 0 pixels; got {l_width[l_width <= 0][:5].tolist()}")
+            res = compensate(l_pos, l_vel, l_width, l_prev_pos, l_prev_vel, h_pos, h_vel, h_prev_vel,
+                             cfg.gmcs_similarity_threshold, cfg.gmcs_min_speed, cfg.gmcs_min_distance)
+            if res.has_neighbour.any():
+                use_gmcs[idx[res.has_neighbour]] = True
+                gmcs_centres = res.centres[res.has_neighbour]
+                if cfg.gmcs_velocity == "group":
+                    w = np.where(res.neighbours, res.similarity, 0.0)[res.has_neighbour]
+                    dv = h_vel - h_prev_vel
+                    group_vel = l_prev_vel[res.has_neighbour] + (w @ dv) / w.sum(axis=1, keepdims=True)
 
         # ---- STMP (§3.E) ----
         use_stmp = np.zeros(n, bool)
-        stmp_centres = np.zeros((0, 2))
-        cand = eligible & ~use_gmcs
-        if cfg.stmp and cand.any():
-            idx = np.flatnonzero(cand)
-            run = self.history.observed_run(low_ids[idx], frame_id)
-            pred = self.stmp
-            length = int(pred.history_length)
-            if (run >= length).any():
-                win = self.history.window(low_ids[idx], frame_id, length)
-                ready = (run >= length) & win.complete
-                min_size = getattr(pred, "min_size", None)
-                if min_size is not None:  # degenerate boxes: no STMP prediction (the predictor refuses them)
-                    ready &= (size[idx] >= min_size).all(axis=1)
-                if ready.any():
-                    sel = idx[ready]
-                    out = np.asarray(pred.predict(win.centres[ready], size[sel]), float)
-                    if out.shape != (sel.size, 2):
-                        raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
-                    finite = np.isfinite(out).all(axis=1)
-                    use_stmp[sel[finite]] = True
-                    stmp_centres = out[finite]
+        stmp_centres = _EMPTY2
+        if cfg.stmp:
+            cand = ~use_gmcs if eligible is None else eligible & ~use_gmcs
+            cidx = np.flatnonzero(cand)
+            if cidx.size:
+                run = history.observed_run(low_ids[cidx], frame_id)
+                pred = self.stmp
+                length = int(pred.history_length)
+                long_run = run >= length
+                if long_run.any():
+                    win = history.window(low_ids[cidx], frame_id, length)
+                    ready = long_run & win.complete
+                    min_size = getattr(pred, "min_size", None)
+                    if min_size is not None:  # degenerate boxes: no STMP prediction (the predictor refuses them)
+                        ready &= (size[cidx] >= min_size).all(axis=1)
+                    if ready.any():
+                        sel = cidx[ready]
+                        out = np.asarray(_screened_predict(pred)(win.centres[ready], size[sel]), float)
+                        if out.shape != (sel.size, 2):
+                            raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
+                        finite = np.isfinite(out).all(axis=1)
+                        use_stmp[sel[finite]] = True
+                        stmp_centres = out[finite]
 
         if cfg.pseudo_gate > 0:
             use_gmcs, gmcs_centres, group_vel = self._gate(use_gmcs, gmcs_centres, group_vel, pos, low_means,
@@ -418,30 +472,43 @@ class LowQualityHandler:
         # ---- one batched pseudo-update (position only) ----
         g_idx = np.flatnonzero(use_gmcs)
         s_idx = np.flatnonzero(use_stmp)
-        upd = np.concatenate([g_idx, s_idx])
-        if upd.size:
-            centres = np.concatenate([gmcs_centres, stmp_centres])
-            scales = np.concatenate(
-                [np.full(g_idx.size, float(cfg.gmcs_noise_scale)), np.full(s_idx.size, float(cfg.stmp_noise_scale))]
-            )
+        n_g, n_s = g_idx.size, s_idx.size
+        if n_g or n_s:
+            if not n_s:
+                upd, centres = g_idx, gmcs_centres
+                scales = float(cfg.gmcs_noise_scale)
+            elif not n_g:
+                upd, centres = s_idx, stmp_centres
+                scales = float(cfg.stmp_noise_scale)
+            else:
+                upd = np.concatenate([g_idx, s_idx])
+                centres = np.concatenate([gmcs_centres, stmp_centres])
+                scales = np.empty(upd.size)
+                scales[:n_g] = float(cfg.gmcs_noise_scale)
+                scales[n_g:] = float(cfg.stmp_noise_scale)
             new_means, new_covs = self.kf.update_position(low_means[upd], low_covs[upd], centres, scales)
             new_means = np.asarray(new_means, float)
-            new_covs = np.asarray(new_covs, float)
-            if cfg.gmcs_velocity == "group" and g_idx.size:
-                new_means[: g_idx.size, 4:6] = group_vel
+            if cfg.gmcs_velocity == "group" and n_g:
+                new_means[:n_g, 4:6] = group_vel
+            # attribute assignment only (the maths above is batched); the rows of this frame's arrays are never
+            # shared between tracks. "keep": the tracks keep their own predicted covariance objects.
             if cfg.pseudo_update_covariance == "keep":
-                new_covs = low_covs[upd]
-            for k, i in enumerate(upd.tolist()):  # attribute assignment only; the maths above is batched
-                low[i].mean = new_means[k].copy()
-                low[i].covariance = new_covs[k].copy()
+                for k, i in enumerate(upd.tolist()):
+                    low[i].mean = new_means[k]
+            else:
+                new_covs = np.asarray(new_covs, float)
+                for k, i in enumerate(upd.tolist()):
+                    t = low[i]
+                    t.mean = new_means[k]
+                    t.covariance = new_covs[k]
 
-        none_mask = ~(use_gmcs | use_stmp)
-        self.stats["gmcs"] += int(g_idx.size)
-        self.stats["stmp"] += int(s_idx.size)
-        self.stats["none"] += int(none_mask.sum())
-        return HandlerStepResult(
-            frame_id, low_ids[g_idx], low_ids[s_idx], low_ids[none_mask], gmcs_centres, stmp_centres
-        )
+        n_none = n - n_g - n_s
+        stats = self.stats
+        stats["gmcs"] += n_g
+        stats["stmp"] += n_s
+        stats["none"] += n_none
+        none_ids = low_ids if n_none == n else low_ids[~(use_gmcs | use_stmp)]
+        return HandlerStepResult(frame_id, low_ids[g_idx], low_ids[s_idx], none_ids, gmcs_centres, stmp_centres)
 
     # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------
     def _group_comp(self, low: Sequence[TrackView], low_means: np.ndarray, high_means: np.ndarray,
@@ -468,7 +535,7 @@ class LowQualityHandler:
         if cfg.group_comp_velocity:
             low_means[:, 4:6] += cfg.group_comp_velocity * gs.shift
         for i in np.flatnonzero(gs.applied).tolist():
-            low[i].mean = low_means[i].copy()
+            low[i].mean = low_means[i]  # a row of this frame's array (the rows are never shared)
         self.stats["group_comp"] += int(gs.applied.sum())
         return low_means
 

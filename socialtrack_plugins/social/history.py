@@ -216,7 +216,12 @@ class TrackHistory:
             srt = np.sort(ids)
             if (srt[1:] == srt[:-1]).any():
                 raise ValueError(f"track ids recorded twice in one frame: {ids.tolist()}")
+        self._record_rows(ids, frame, values, observed)
 
+    def _record_rows(self, ids: np.ndarray, frame: int, values: np.ndarray, observed: np.ndarray) -> None:
+        """:meth:`record` of already checked input: unique int64 ``ids`` (N,), an int ``frame``, finite float
+        ``values`` (N, 6) ``[cx, cy, w, h, vx, vy]`` (the entry layout) and bool ``observed`` (N,)."""
+        n = ids.size
         self._prune(frame)
         slots = self._lookup(ids)
         known = slots >= 0

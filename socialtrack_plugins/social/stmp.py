@@ -311,7 +311,11 @@ class STMP:
 
     def predict(self, centres: np.ndarray, sizes: np.ndarray) -> np.ndarray:
         """Next centres (B, 2) in pixels from the last 8 centres (B, 8, 2) and the latest sizes (B, 2) [w, h]."""
-        c, s = _check_inputs(centres, sizes)
+        return self._predict_screened(*_check_inputs(centres, sizes))
+
+    def _predict_screened(self, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """:meth:`predict` of input that passed its checks: float64 centres (B, 8, 2) and sizes (B, 2), finite,
+        sizes >= ``MIN_SIZE`` (the handler screens its windows and sizes itself)."""
         if c.shape[0] == 0:
             return np.zeros((0, 2))
         h = s[:, 1]

@@ -1,0 +1,167 @@
+"""The handler's fast paths give bit-identical results to the checked public paths they bypass.
+
+* host tracks read through ``id_attr`` (what the adapters pass) vs the same tracks wrapped in ``TrackView``s;
+* the shipped STMP's ``_predict_screened`` (no input re-check) vs its checked ``predict``;
+* ``gmcs.compensate`` (no input re-check) vs ``group_motion_compensation``;
+* ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
+  ``box_geometry``.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from socialtrack_plugins.adapters._common import SocialTrackState, make_views
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.motion import VACKF
+from socialtrack_plugins.social.gmcs import compensate, group_motion_compensation
+from socialtrack_plugins.social.handler import LowQualityHandler, box_geometry
+from socialtrack_plugins.social.history import TrackHistory
+from socialtrack_plugins.social.stmp import STMP
+
+
+class HostTrack:
+    """A host track whose id attribute is not ``track_id`` (boxmot's ``id``)."""
+
+    def __init__(self, tid, mean, cov):
+        self.id, self.mean, self.covariance = tid, mean, cov
+
+
+class CheckedSTMP(STMP):
+    """The shipped network with ``predict`` overridden, so the handler calls the checked ``predict``."""
+
+    def predict(self, centres, sizes):
+        return super().predict(centres, sizes)
+
+
+class ViewHandler(LowQualityHandler):
+    """Overrides step / record, so ``SocialTrackState`` hands it ``TrackView``s (the slow adapter path)."""
+
+    def step(self, low, high, frame_id, innovations=None):
+        assert all(type(t).__name__ == "TrackView" for t in list(low) + list(high))
+        return super().step(low, high, frame_id, innovations=innovations)
+
+    def record(self, tracks, frame_id, observed):
+        assert all(type(t).__name__ == "TrackView" for t in tracks)
+        return super().record(tracks, frame_id, observed)
+
+
+def _scene(kf, rng, n):
+    tracks = []
+    for i in range(n):
+        h = rng.uniform(50, 300)
+        z = np.array([rng.uniform(0, 1500), rng.uniform(0, 900), 0.41, h])
+        if kf.measurement == "xywh":
+            z[2] *= h
+        m, P = kf.initiate(z)
+        m[4:6] = rng.normal(0, 2, 2) if i % 3 else 0.0  # a third standing
+        tracks.append(HostTrack(100 + 7 * i, m, P))
+    return tracks
+
+
+def _drive(state: SocialTrackState, kf, tracks, rng, frames, ref_steps):
+    """Predict all, update 'high' ones with noisy boxes, handler step + record; returns every step's result."""
+    out = []
+    for f in range(1, frames + 1):
+        means, covs = kf.multi_predict(np.stack([t.mean for t in tracks]), np.stack([t.covariance for t in tracks]))
+        for t, m, P in zip(tracks, means, covs):
+            t.mean, t.covariance = m, P
+        low_mask = rng.random(len(tracks)) < (0.5 if f > 9 else 0.05)
+        high = [t for t, lo in zip(tracks, low_mask) if not lo]
+        low = [t for t, lo in zip(tracks, low_mask) if lo]
+        for t in high:
+            z = t.mean[:4] + rng.normal(0, 1, 4) * [1, 1, 0.001, 1]
+            t.mean, t.covariance = kf.update(t.mean, t.covariance, z)
+        out.append(state.step(low, high, f, id_attr="id"))
+        state.record(tracks, f, ~low_mask, id_attr="id")
+        ref_steps.append([(t.mean.copy(), t.covariance.copy()) for t in tracks])
+    return out
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("options", [{}, {"gmcs_anchor": "history", "gmcs_velocity": "group",
+                                         "pseudo_update_covariance": "kalman"}, {"lost_velocity_decay": 0.9}])
+def test_host_tracks_and_screened_stmp_equal_views_and_checked_stmp(measurement, options):
+    cfg = SocialTrackConfig(**options)
+    runs = []
+    for handler_cls, stmp in ((LowQualityHandler, STMP.pretrained("mot17")), (ViewHandler, None)):
+        kf = VACKF(measurement=measurement, adaptive=True)
+        if stmp is None:
+            stmp = CheckedSTMP.pretrained("mot17")
+        handler = handler_cls(kf, cfg, stmp=stmp)
+        state = SocialTrackState(config=cfg, mode="adaptive", host="test", kf=kf, handler=handler)
+        rng = np.random.default_rng(11)
+        tracks = _scene(kf, rng, 40)
+        states: list = []
+        results = _drive(state, kf, tracks, rng, 30, states)
+        runs.append((results, states, handler))
+    (res_a, st_a, h_a), (res_b, st_b, h_b) = runs
+    assert sum(r.n_stmp for r in res_a) > 20 and sum(r.n_gmcs for r in res_a) > 20  # both modules exercised
+    for ra, rb in zip(res_a, res_b):
+        for name in ("gmcs_ids", "stmp_ids", "none_ids", "gmcs_centres", "stmp_centres"):
+            np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))
+    for fa, fb in zip(st_a, st_b):
+        for (ma, Pa), (mb, Pb) in zip(fa, fb):
+            np.testing.assert_array_equal(ma, mb)
+            np.testing.assert_array_equal(Pa, Pb)
+    assert h_a.stats == h_b.stats
+    for name in ("_ids", "_used", "_frames", "_data", "_observed", "_last_frame", "_last_observed", "_run"):
+        np.testing.assert_array_equal(getattr(h_a.history, name), getattr(h_b.history, name))
+
+
+def test_screened_predict_equals_predict():
+    net = STMP.pretrained("mot17")
+    rng = np.random.default_rng(2)
+    for b in (1, 3, 17):
+        c = np.cumsum(rng.normal(0, 3, (b, 8, 2)), axis=1) + rng.uniform(0, 1000, (b, 1, 2))
+        s = rng.uniform(10, 300, (b, 2))
+        np.testing.assert_array_equal(net._predict_screened(c, s), net.predict(c, s))
+
+
+def test_compensate_equals_the_checked_function():
+    rng = np.random.default_rng(5)
+    for n, m in ((0, 4), (5, 0), (1, 1), (12, 30), (40, 25)):
+        args = [rng.uniform(0, 800, (n, 2)), rng.normal(0, 2, (n, 2)), rng.uniform(10, 90, n),
+                rng.uniform(0, 800, (n, 2)), rng.normal(0, 2, (n, 2)), rng.uniform(0, 800, (m, 2)),
+                rng.normal(0, 2, (m, 2)), rng.normal(0, 2, (m, 2))]
+        args[1][::4] = 0.0  # standing tracks
+        args[0][:2] = args[5][:1] if m and n else args[0][:2]  # co-located centres
+        fast = compensate(*args, 0.3, 0.5, 1e-2)
+        ref = group_motion_compensation(*args, threshold=0.3, min_speed=0.5, min_distance=1e-2)
+        for a, b in zip(fast, ref):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_handler_record_equals_the_public_history_record(measurement):
+    kf = VACKF(measurement=measurement)
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+    ref = TrackHistory(capacity=handler.history.capacity)
+    rng = np.random.default_rng(9)
+    tracks = _scene(kf, rng, 25)
+    alive = np.ones(len(tracks), bool)
+    for f in range(1, 60):
+        alive ^= rng.random(len(tracks)) < 0.05  # deaths and (re)births: slots freed, pruned and reused
+        live = [t for t, a in zip(tracks, alive) if a]
+        for t in live:
+            t.mean = t.mean.copy()
+            t.mean[0:2] += t.mean[4:6]
+        observed = rng.random(len(live)) < 0.7
+        handler.record(live, f, observed, id_attr="id")
+        means = np.stack([t.mean for t in live]) if live else np.zeros((0, 9))
+        ref.record([t.id for t in live], f, *box_geometry(means, measurement), observed)
+        for name in ("_ids", "_used", "_frames", "_data", "_observed", "_last_frame", "_last_observed", "_run",
+                     "_segment_start"):
+            np.testing.assert_array_equal(getattr(handler.history, name), getattr(ref, name), err_msg=name)
+
+
+def test_views_still_work_for_handlers_that_take_views():
+    # TrackView / make_views stay the protocol for any other handler object
+    t = HostTrack(3, np.arange(9.0), np.eye(9))
+    (v,) = make_views([t], "id")
+    assert v.track_id == 3 and v.mean is t.mean
+    v.mean = np.ones(9)
+    assert (t.mean == 1).all()
+    assert copy.copy(v).track is t
