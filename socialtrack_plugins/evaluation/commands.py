@@ -34,9 +34,10 @@ from .cli_args import _csv
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--host", choices=("boxmot", "ultralytics", "trackers"), default="boxmot",
+    p.add_argument("--host", choices=("boxmot", "ultralytics", "trackers", "official"), default="boxmot",
                    help="host implementation of ByteTrack / BoT-SORT (default: boxmot 25; trackers: roboflow "
-                        "trackers 2.6, settings mapped as in adapters.trackers.PROTOCOL_MAPPING)")
+                        "trackers 2.6, settings mapped as in adapters.trackers.PROTOCOL_MAPPING; official: the "
+                        "official code if importable, else the in-repo stand-in of its layout)")
     p.add_argument("--trackers", default=None,
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,

@@ -6,7 +6,7 @@ One :class:`TrackerRunner` per (row, sequence): ``step(dets)`` calls the host's 
 it only through the adapters' public functions: ``adapter.patch(tracker, ..., **host_options)`` for patched rows,
 ``adapter.apply_protocol(tracker, **host_options)`` for the unpatched baseline (the host options are
 :class:`Emulation` translated by :meth:`Emulation.host_options`), ``boxmot.unconfirmed_outputs`` for the official
-BoT-SORT output. It never sets a host attribute itself.
+BoT-SORT output. It never sets a host attribute itself, except the official BoT-SORT's ``gmc`` (below).
 
 Host-forced differences from the official protocols (all written into the results' ``notes``):
 
@@ -24,6 +24,11 @@ Host-forced differences from the official protocols (all written into the result
 * The official trackers compute IoU with the "+1 pixel" convention (cython_bbox); boxmot and ultralytics do not
   (host option ``iou="official"`` on boxmot).
 * Official BoT-SORT also outputs not-yet-activated tracks; boxmot and ultralytics output activated tracks only.
+* official ByteTrack / BoT-SORT code (``--host official``): the real repositories' modules when they are importable
+  (``yolox.tracker.byte_tracker``, ``tracker.bot_sort`` on ``sys.path``), else the in-repo stand-in of their layout
+  (``tests/adapters/official_standin``, a test fixture, so only in a checkout); results say which
+  (:func:`official_modules`). It is the official protocol itself (no emulation options). Its BoT-SORT gets the
+  sequence's warps as its ``gmc`` object (:class:`FileCMC`, what its ``GMC(method="file")`` reads).
 * roboflow ``trackers`` (``--host trackers``): settings mapped as in ``adapters.trackers.PROTOCOL_MAPPING`` (no score
   fusion and one IoU threshold for both stages in its ByteTrack; output = the matched detection boxes); the runner
   drops detections at or below the low threshold (its ByteTrack has no low floor) and passes a 1x1 dummy image so
@@ -33,7 +38,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +51,42 @@ from socialtrack_plugins.motion.cmc import warp_tracks
 
 from .datasets import SequenceData
 
-HOSTS = ("boxmot", "ultralytics", "trackers")
+HOSTS = ("boxmot", "ultralytics", "trackers", "official")
+
+OFFICIAL_STANDIN = Path(__file__).resolve().parents[2] / "tests" / "adapters" / "official_standin"
+"""The in-repo stand-in of the official ByteTrack / BoT-SORT module layouts (a test fixture; only in a checkout)."""
+OFFICIAL_STANDIN_LABEL = "in-repo stand-in of the official code (tests/adapters/official_standin)"
+
+
+def official_modules() -> tuple[Any, Any, str]:
+    """``(yolox.tracker.byte_tracker, tracker.bot_sort, source)`` for ``--host official``: the official code when
+    it is importable (its folders on ``sys.path``), else the in-repo stand-in (``OFFICIAL_STANDIN``, imported with
+    that folder on ``sys.path`` for the import only). ``source`` says which ("official code (<file>)" or
+    ``OFFICIAL_STANDIN_LABEL``). ``ValueError`` when neither is there."""
+    import importlib
+    import sys
+
+    try:
+        bt = importlib.import_module("yolox.tracker.byte_tracker")
+        bs = importlib.import_module("tracker.bot_sort")
+    except ImportError:
+        pass
+    else:
+        standin = str(OFFICIAL_STANDIN) in str(getattr(bt, "__file__", ""))
+        return bt, bs, OFFICIAL_STANDIN_LABEL if standin else f"official code ({Path(bt.__file__).name})"
+    if not OFFICIAL_STANDIN.is_dir():
+        raise ValueError("--host official needs the official ByteTrack / BoT-SORT code on sys.path "
+                         "(yolox.tracker.byte_tracker, tracker.bot_sort) or a repository checkout with "
+                         "tests/adapters/official_standin")
+    for name in [n for n in sys.modules if n in ("yolox", "tracker") or n.startswith(("yolox.", "tracker."))]:
+        del sys.modules[name]  # a half-imported other package of the same name
+    sys.path.insert(0, str(OFFICIAL_STANDIN))
+    try:
+        bt = importlib.import_module("yolox.tracker.byte_tracker")
+        bs = importlib.import_module("tracker.bot_sort")
+    finally:
+        sys.path.remove(str(OFFICIAL_STANDIN))
+    return bt, bs, OFFICIAL_STANDIN_LABEL
 
 
 @dataclass(frozen=True)
@@ -80,6 +122,8 @@ class Emulation:
     def host_options(self, host: str, protocol: Protocol, warps=None) -> dict:
         """The adapter host options (``patch(..., **options)`` / ``apply_protocol(tracker, **options)``) that
         realise this emulation for ``host`` under ``protocol``; ``warps``: the camera-motion source, if any."""
+        if host == "official":  # the official code is the protocol itself (its own GMC reads the warps)
+            return {}
         if host in ("ultralytics", "trackers"):
             return {} if warps is None else {"camera_motion": warps}
         if protocol.name == "bytetrack":
@@ -198,6 +242,26 @@ def _trackers_tracker(protocol: Protocol, seq: SequenceData):
     return BoTSORTTracker(**kwargs)
 
 
+def _official_tracker(protocol: Protocol, seq: SequenceData):
+    """Official ``BYTETracker(args)`` / ``BoTSORT(args)`` (``official_modules``) with the protocol's settings.
+    BoT-SORT is built with ``cmc_method="none"``; the runner then gives it the sequence's warps as its ``gmc``
+    (:class:`FileCMC`, the same file the official ``GMC(method="file")`` reads line by line)."""
+    bt, bs, _ = official_modules()
+    if protocol.name == "bytetrack":
+        return bt.BYTETracker(SimpleNamespace(track_thresh=protocol.track_high_thresh,
+                                              track_buffer=protocol.buffer_for(seq.name),
+                                              match_thresh=protocol.match_thresh, mot20=False),
+                              frame_rate=protocol.frame_rate)
+    if protocol.name == "botsort":
+        return bs.BoTSORT(SimpleNamespace(
+            track_high_thresh=protocol.track_high_thresh, track_low_thresh=protocol.track_low_thresh,
+            new_track_thresh=protocol.new_track_thresh, track_buffer=protocol.buffer_for(seq.name),
+            match_thresh=protocol.match_thresh, mot20=False, proximity_thresh=0.5, appearance_thresh=0.25,
+            with_reid=False, cmc_method="none", name=seq.name, ablation=True),
+            frame_rate=protocol.frame_rate)
+    raise ValueError(f"unknown protocol {protocol.name!r}")
+
+
 def _adapter(host: str):
     if host == "boxmot":
         from socialtrack_plugins.adapters import boxmot as adapter
@@ -205,6 +269,8 @@ def _adapter(host: str):
         from socialtrack_plugins.adapters import ultralytics as adapter
     elif host == "trackers":
         from socialtrack_plugins.adapters import trackers as adapter
+    elif host == "official":
+        from socialtrack_plugins.adapters import official as adapter
     else:
         raise ValueError(f"unknown host {host!r}; known: {HOSTS}")
     return adapter
@@ -229,6 +295,8 @@ class TrackerRunner:
             tracker = _boxmot_tracker(protocol, seq)
         elif host == "trackers":
             tracker = _trackers_tracker(protocol, seq)
+        elif host == "official":
+            tracker = _official_tracker(protocol, seq)
         else:
             tracker = _ultralytics_tracker(protocol, seq)
         self.cmc = None
@@ -236,6 +304,8 @@ class TrackerRunner:
             if seq.warps is None:
                 raise ValueError(f"{seq.name}: the {protocol.name} protocol needs camera-motion warps (GMC files)")
             self.cmc = FileCMC(seq.warps)  # installed by the adapter; the runner seeks it before each update
+            if host == "official":  # the official BoT-SORT's own GMC object, in file mode (before patch decides
+                tracker.gmc = self.cmc  # that the host compensates camera motion)
         adapter = _adapter(host)
         options = emulation.host_options(host, protocol, self.cmc)
         if row.patched:
@@ -298,6 +368,8 @@ class TrackerRunner:
             self.elapsed += time.perf_counter() - t0
         elif self.host == "trackers":
             out = self._step_trackers(dets)
+        elif self.host == "official":
+            out = self._step_official(dets)
         else:
             from ultralytics.engine.results import Boxes
 
@@ -314,6 +386,25 @@ class TrackerRunner:
                 out = np.concatenate([out, extra])
         tlwh = np.column_stack([out[:, 0], out[:, 1], out[:, 2] - out[:, 0], out[:, 3] - out[:, 1]])
         return tlwh, out[:, 4].astype(np.int64), out[:, 5]
+
+    def _step_official(self, dets: np.ndarray) -> np.ndarray:
+        """Official code: ``(N, 5) [x1, y1, x2, y2, score]`` in (ByteTrack: ``update(dets, img_info, img_size)``
+        with both the frame size, so no rescaling; BoT-SORT: ``update(dets, img)``, no image needed with file GMC);
+        every returned track out as ``[x1, y1, x2, y2, id, score, 0, -1]`` (the official evaluators write them all)."""
+        d = np.array(dets[:, :5], dtype=np.float64)
+        shape = (self.seq.height, self.seq.width)
+        t0 = time.perf_counter()
+        if self.protocol.name == "bytetrack":
+            res = self.tracker.update(d, shape, shape)
+        else:
+            res = self.tracker.update(d, None)
+        self.elapsed += time.perf_counter() - t0
+        if not res:
+            return np.zeros((0, 8))
+        tlwh = np.array([t.tlwh for t in res], dtype=np.float64).reshape(-1, 4)
+        n = len(res)
+        return np.column_stack([tlwh[:, :2], tlwh[:, :2] + tlwh[:, 2:], [t.track_id for t in res],
+                                [t.score for t in res], np.zeros(n), -np.ones(n)])
 
     def _step_trackers(self, dets: np.ndarray) -> np.ndarray:
         """roboflow ``trackers``: supervision ``Detections`` in (scores <= the protocol's low threshold dropped: the

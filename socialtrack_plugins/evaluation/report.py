@@ -34,6 +34,14 @@ HOST_NOTES = {
         "(FileCMC, with a 1x1 dummy image because BOTSORT only runs GMC when an image is passed).",
         "No +1-pixel IoU; outputs activated tracks only.",
     ],
+    "official": [
+        "The official ByteTrack / BoT-SORT code patched with `adapters.official`; when that code is not importable "
+        "(neither repository is installable), the in-repo stand-in of its module layout and `update()` call order "
+        "(`tests/adapters/official_standin`, written for the tests; its README says what it reproduces). The line "
+        "below names which ran.",
+        "BoT-SORT gets the precomputed MOT17_ablation warps as its `gmc` object (FileCMC, what its "
+        "`GMC(method=\"file\")` reads line by line); no ReID.",
+    ],
     "trackers": [
         "roboflow trackers 2.6: the official settings map as in `adapters.trackers.PROTOCOL_MAPPING` "
         "(first stage `score >= 0.6`, new tracks at `>= 0.7`, `minimum_consecutive_frames=2`, the per-sequence "
@@ -219,6 +227,10 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     L += ["## Protocol", ""] + _protocol_lines(protocols) + [""]
     if not uavdt:
         L += ["Where the host forces a difference from the official code:", ""] + [f"- {x}" for x in HOST_NOTES[host]]
+        if host == "official":
+            from .hosts import official_modules
+
+            L += [f"- This run: {official_modules()[2]}."]
         L += [""]
     L += ["SocialTrack settings (patched rows): the `SocialTrackConfig` defaults"
           + (" with `stmp_weights=\"uavdt\"`" if uavdt else "") + ", **none tuned on the MOT17 val half** "

@@ -79,6 +79,39 @@ def _relative_paths(text: str) -> str:
     return text.replace(root, "")
 
 
+PRESET_ROWS = (("full", "full (paper)"), ("plus", "plus"))
+"""The two presets of every speed table's summary: the paper's all-modules row and SocialTrack+."""
+
+
+def preset_table(results: dict, trackers, host: str) -> list[str]:
+    """Markdown lines: per tracker, the unpatched FPS and each preset's FPS and ratio over the whole val half and
+    per sequence (presets as columns; a preset whose row was not measured is left out)."""
+    out = []
+    for t in trackers:
+        res = results[t]
+        presets = [(k, lab) for k, lab in PRESET_ROWS if k in res]
+        if not presets:
+            continue
+        base = res["baseline"]
+        seqs = list(base["per_sequence"])
+        head = "| sequence | unpatched FPS | " + " | ".join(f"{lab} FPS | {lab} x" for _, lab in presets) + " |"
+        L = [f"## Presets against the unpatched {A.TRACKER_LABELS[t]} ({host})", "", head,
+             "|---|---:|" + "---:|---:|" * len(presets)]
+
+        def line(name, b, vals):
+            return f"| {name} | {b:.0f} | " + " | ".join(f"{v:.0f} | {v / b:.2f}" for v in vals) + " |"
+
+        L.append(line("**all sequences**", base["fps"], [res[k]["fps"] for k, _ in presets]))
+        for sq in seqs:
+            L.append(line(sq.replace("-FRCNN", ""), base["per_sequence"][sq],
+                          [res[k]["per_sequence"][sq] for k, _ in presets]))
+        worst = [min(res[k]["per_sequence"][sq] / base["per_sequence"][sq] for sq in seqs) for k, _ in presets]
+        L += ["", "Worst sequence: " + ", ".join(f"{lab} {w:.2f}" for (_, lab), w in zip(presets, worst))
+              + " (issue 10's targets: >= 0.80 over the val half, >= 0.75 on every sequence).", ""]
+        out += L
+    return out
+
+
 def run_speed(args) -> int:
     """``socialtrack speed``: arguments and output checked first, the temporary folder removed at the end."""
     import shutil
@@ -96,7 +129,8 @@ def run_speed(args) -> int:
         unknown = [t for t in trackers if t not in PROTOCOLS]
         if unknown:
             raise UsageError(f"unknown tracker(s) {unknown}; known: {list(PROTOCOLS)}")
-        rows = A.select_rows(_csv(args.rows))
+        # default: the paper's rows and the plus preset (so every speed table has both presets)
+        rows = A.select_rows(_csv(args.rows) or [*A.ROW_KEYS, "plus"])
         if args.profile:
             A.select_rows([args.profile])
         out = check_out_file(args.out, ".md", exist_ok=args.exist_ok) if args.out else None
@@ -142,16 +176,24 @@ def _run_speed(args, trackers, rows, seqs, out: Path | None, work: Path) -> int:
     argv = sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None
     meta = A.provenance(argv)
     meta["runtime_seconds"] = time.perf_counter() - t0
+    if args.host == "official":
+        from .hosts import official_modules
+
+        host_line = (f"- host **official**: {official_modules()[2]}, patched with `adapters.official`; the official "
+                     "protocol itself (no emulation options); MOT17 half-val, ")
+    else:
+        host_line = f"- host **{args.host}**, emulation {emulation.to_dict()}; MOT17 half-val, "
     L = ["# Tracker-only speed: every ablation row against the unpatched host", "",
          f"- command: `{meta.get('command') or 'socialtrack speed'}`",
          f"- commit {meta['commit']}{' (dirty tree)' if meta['dirty'] else ''}, {meta['date_utc']} UTC, "
          f"{meta['machine']}; " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items() if v),
-         f"- host **{args.host}**, emulation {emulation.to_dict()}; MOT17 half-val, "
+         host_line +
          f"{sum(s.length for s in seqs)} frames over {len(seqs)} sequences; each (row, sequence) run "
          f"{args.repeats} time(s), rows interleaved, the fastest run of each counts; one process, one thread; only "
          "the tracker's `update` is timed",
          f"- runtime {meta['runtime_seconds']:.0f} s. The machine is shared: absolute FPS vary between runs, "
          "the ratios (same run, interleaved) are the figure to read.", ""]
+    L += preset_table(results, trackers, args.host)
     for t in trackers:
         label = A.TRACKER_LABELS[t]
         base = results[t]["baseline"]["fps"]
