@@ -91,9 +91,8 @@ def cosine_with_standing(a: np.ndarray, b: np.ndarray, min_speed: float) -> np.n
     cos /= denom
     np.maximum(cos, -1.0, out=cos)
     np.minimum(cos, 1.0, out=cos)
-    one = sa[:, None] ^ sb[None, :]
-    cos[one] = 0.0
-    cos[sa[:, None] & sb[None, :]] = 1.0
+    np.copyto(cos, 0.0, where=sa[:, None] ^ sb[None, :])
+    np.copyto(cos, 1.0, where=sa[:, None] & sb[None, :])
     return cos
 
 
@@ -183,7 +182,7 @@ def compensate(low_pos: np.ndarray, low_vel: np.ndarray, low_width: np.ndarray, 
     d_sim *= v_sim
     with np.errstate(divide="ignore"):
         s = np.divide(1.0, d_sim, out=d_sim)
-    s[v_sim >= 2.0] = -np.inf
+    np.copyto(s, -np.inf, where=v_sim >= 2.0)
     neighbours = s > threshold
     has = neighbours.any(axis=1)
     centres = np.full((n, 2), np.nan)

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from socialtrack_plugins.social.gmcs import cosine_with_standing
+from socialtrack_plugins.social.gmcs import _norms, cosine_with_standing
 
 __all__ = ["GroupShift", "NEIGHBOURS", "group_shift", "weighted_median"]
 
@@ -75,6 +75,17 @@ def weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     total = c[:, -1]
     idx = np.argmax(c >= 0.5 * total[:, None], axis=1)
     return np.where(total > 0, v[np.arange(n), idx], np.nan)
+
+
+def _weighted_median_shared(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``weighted_median(np.broadcast_to(values, weights.shape), weights)`` for one (M,) row of ``values`` shared by
+    every row of the (N, M) ``weights`` (M >= 1): the row is sorted once instead of N times (same stable order, so
+    the same medians)."""
+    order = np.argsort(values, kind="stable")
+    c = np.cumsum(weights[:, order], axis=1)
+    total = c[:, -1]
+    idx = np.argmax(c >= 0.5 * total[:, None], axis=1)
+    return np.where(total > 0, values[order][idx], np.nan)
 
 
 def _neighbour_weights(neighbours, d, low_vel, high_vel, width, k, similarity_threshold, min_speed, min_distance):
@@ -121,17 +132,23 @@ def group_shift(
         return GroupShift(np.zeros((n, 2)), np.zeros(n, bool), np.full(n, np.nan), np.zeros(n, np.int64))
     size = np.asarray(low_size, dtype=np.float64).reshape(n, 2)
     h = np.maximum(size[:, 1], 1e-6)
-    d = np.linalg.norm(low_pos[:, None, :] - high_pos[None, :, :], axis=2)  # (N, M) pixels
+    dx = low_pos[:, 0, None] - high_pos[None, :, 0]  # (N, M) pixels; per axis, the values of the norm of the
+    dy = low_pos[:, 1, None] - high_pos[None, :, 1]  # (N, M, 2) difference (as in gmcs)
+    dx *= dx
+    dy *= dy
+    dx += dy
+    d = np.sqrt(dx, out=dx)
     w = _neighbour_weights(neighbours, d, np.asarray(low_vel, dtype=np.float64).reshape(n, 2),
                            np.asarray(high_vel, dtype=np.float64).reshape(m, 2), size[:, 0], k,
                            similarity_threshold, min_speed, min_distance)
     if distance_scale > 0:
         w = w * np.exp(-d / (distance_scale * h[:, None]))
     voters = (w > 0).sum(axis=1)
-    med = np.stack([weighted_median(np.broadcast_to(innov[:, a], (n, m)), w) for a in (0, 1)], axis=1)
+    med = np.stack([_weighted_median_shared(innov[:, a], w) for a in (0, 1)], axis=1)  # every row: the same e_j
     mad = np.stack([weighted_median(np.abs(innov[None, :, a] - med[:, a:a + 1]), w) for a in (0, 1)], axis=1)
-    spread = _MAD_TO_STD * np.linalg.norm(mad, axis=1)
-    size_m = np.linalg.norm(np.nan_to_num(med), axis=1)
+    spread = _MAD_TO_STD * _norms(mad)
+    med0 = np.where(np.isnan(med), 0.0, med)  # (the medians of finite innovations are finite or NaN)
+    size_m = _norms(med0)
     ok = (voters >= max(1, int(min_neighbours))) & np.isfinite(med).all(axis=1)
     if coherence > 0:
         ok &= spread <= coherence * size_m
@@ -139,5 +156,5 @@ def group_shift(
         ok &= spread <= max_spread * h
     if significance > 0:
         ok &= size_m >= significance * _MEDIAN_SE * spread / np.sqrt(np.maximum(voters, 1))
-    shift = np.where(ok[:, None], np.nan_to_num(med), 0.0)
+    shift = np.where(ok[:, None], med0, 0.0)
     return GroupShift(shift, ok, spread, voters.astype(np.int64))

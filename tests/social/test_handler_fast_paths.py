@@ -4,7 +4,8 @@
 * the shipped STMP's ``_predict_screened`` (no input re-check) vs its checked ``predict``;
 * ``gmcs.compensate`` (no input re-check) vs ``group_motion_compensation``;
 * ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
-  ``box_geometry``.
+  ``box_geometry``;
+* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs its previous form, kept here.
 """
 from __future__ import annotations
 
@@ -165,3 +166,79 @@ def test_views_still_work_for_handlers_that_take_views():
     v.mean = np.ones(9)
     assert (t.mean == 1).all()
     assert copy.copy(v).track is t
+
+
+def test_shared_row_weighted_median_equals_the_general_one():
+    from socialtrack_plugins.social.group_comp import _weighted_median_shared, weighted_median
+
+    rng = np.random.default_rng(4)
+    for n, m in ((1, 1), (3, 7), (20, 30)):
+        values = np.round(rng.normal(0, 3, m), 1)  # ties
+        weights = rng.uniform(0, 1, (n, m)) * (rng.random((n, m)) < 0.7)
+        weights[0] = 0.0  # a row without voters
+        np.testing.assert_array_equal(_weighted_median_shared(values, weights),
+                                      weighted_median(np.broadcast_to(values, (n, m)), weights))
+
+
+def _reference_group_shift(low_pos, low_vel, low_size, high_pos, high_vel, innovations, *, neighbours, k,
+                           distance_scale, min_neighbours, coherence, max_spread, significance,
+                           similarity_threshold=0.5, min_speed=0.5, min_distance=1e-2):
+    """``group_shift`` as it was before its per-frame cost was cut (every weighted median sorted per row,
+    ``np.linalg.norm``, ``np.nan_to_num``): the slow reference."""
+    from socialtrack_plugins.social.group_comp import (_MAD_TO_STD, _MEDIAN_SE, GroupShift, NEIGHBOURS,
+                                                       _neighbour_weights, weighted_median)
+
+    low_pos = np.asarray(low_pos, dtype=np.float64).reshape(-1, 2)
+    high_pos = np.asarray(high_pos, dtype=np.float64).reshape(-1, 2)
+    n, m = len(low_pos), len(high_pos)
+    innov = np.asarray(innovations, dtype=np.float64)
+    if innov.shape != (m, 2) or not np.isfinite(innov).all():
+        raise ValueError(f"innovations must be finite with shape ({m}, 2) (one row per matched track); "
+                         f"got shape {innov.shape}")
+    if neighbours not in NEIGHBOURS:
+        raise ValueError(f"neighbours must be one of {NEIGHBOURS}; got {neighbours!r}")
+    if n == 0 or m == 0:
+        return GroupShift(np.zeros((n, 2)), np.zeros(n, bool), np.full(n, np.nan), np.zeros(n, np.int64))
+    size = np.asarray(low_size, dtype=np.float64).reshape(n, 2)
+    h = np.maximum(size[:, 1], 1e-6)
+    d = np.linalg.norm(low_pos[:, None, :] - high_pos[None, :, :], axis=2)  # (N, M) pixels
+    w = _neighbour_weights(neighbours, d, np.asarray(low_vel, dtype=np.float64).reshape(n, 2),
+                           np.asarray(high_vel, dtype=np.float64).reshape(m, 2), size[:, 0], k,
+                           similarity_threshold, min_speed, min_distance)
+    if distance_scale > 0:
+        w = w * np.exp(-d / (distance_scale * h[:, None]))
+    voters = (w > 0).sum(axis=1)
+    med = np.stack([weighted_median(np.broadcast_to(innov[:, a], (n, m)), w) for a in (0, 1)], axis=1)
+    mad = np.stack([weighted_median(np.abs(innov[None, :, a] - med[:, a:a + 1]), w) for a in (0, 1)], axis=1)
+    spread = _MAD_TO_STD * np.linalg.norm(mad, axis=1)
+    size_m = np.linalg.norm(np.nan_to_num(med), axis=1)
+    ok = (voters >= max(1, int(min_neighbours))) & np.isfinite(med).all(axis=1)
+    if coherence > 0:
+        ok &= spread <= coherence * size_m
+    if max_spread > 0:
+        ok &= spread <= max_spread * h
+    if significance > 0:
+        ok &= size_m >= significance * _MEDIAN_SE * spread / np.sqrt(np.maximum(voters, 1))
+    shift = np.where(ok[:, None], np.nan_to_num(med), 0.0)
+    return GroupShift(shift, ok, spread, voters.astype(np.int64))
+
+
+@pytest.mark.parametrize("neighbours", ["all", "knn", "similarity"])
+def test_group_shift_equals_the_reference(neighbours):
+    from socialtrack_plugins.social.group_comp import group_shift
+
+    rng = np.random.default_rng(6)
+    applied = 0
+    for trial in range(40):
+        n, m = int(rng.integers(0, 35)), int(rng.integers(0, 25))
+        args = (rng.uniform(0, 600, (n, 2)), rng.normal(0, 2, (n, 2)), rng.uniform(10, 120, (n, 2)),
+                rng.uniform(0, 600, (m, 2)), rng.normal(0, 2, (m, 2)),
+                np.round(rng.normal(rng.normal(0, 3), 1.5, (m, 2)), 1))  # a shared shift, ties
+        kw = dict(neighbours=neighbours, k=int(rng.integers(1, 10)), distance_scale=float(rng.choice([0, 2.5])),
+                  min_neighbours=int(rng.integers(1, 7)), coherence=float(rng.choice([0, 0.66])),
+                  max_spread=float(rng.choice([0, 0.3])), significance=float(rng.choice([0, 2.4])))
+        got, ref = group_shift(*args, **kw), _reference_group_shift(*args, **kw)
+        for a, b in zip(got, ref):
+            np.testing.assert_array_equal(a, b)
+        applied += int(got.applied.sum())
+    assert applied > 20  # the gates pass often enough for the shifts to be compared too
