@@ -5,7 +5,7 @@
 * ``gmcs.compensate`` (no input re-check) vs ``group_motion_compensation``;
 * ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
   ``box_geometry``;
-* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs its previous form, kept here.
+* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs a per-track reference.
 """
 from __future__ import annotations
 
@@ -180,47 +180,51 @@ def test_shared_row_weighted_median_equals_the_general_one():
                                       weighted_median(np.broadcast_to(values, (n, m)), weights))
 
 
-def _reference_group_shift(low_pos, low_vel, low_size, high_pos, high_vel, innovations, *, neighbours, k,
-                           distance_scale, min_neighbours, coherence, max_spread, significance,
-                           similarity_threshold=0.5, min_speed=0.5, min_distance=1e-2):
-    """``group_shift`` as it was before its per-frame cost was cut (every weighted median sorted per row,
-    ``np.linalg.norm``, ``np.nan_to_num``): the slow reference."""
-    from socialtrack_plugins.social.group_comp import (_MAD_TO_STD, _MEDIAN_SE, GroupShift, NEIGHBOURS,
-                                                       _neighbour_weights, weighted_median)
+def _lower_wmed(values, weights):
+    """The lower weighted median of one row by its definition: the smallest value (stable order) whose cumulative
+    weight reaches half the total; NaN without weight."""
+    order = np.argsort(values, kind="stable")
+    total, acc = float(np.sum(weights)), 0.0
+    if not total > 0:
+        return np.nan
+    acc_all = np.cumsum(weights[order])  # (the same running sums the vectorised code forms)
+    for j, a in zip(order, acc_all):
+        if a >= 0.5 * acc_all[-1]:
+            return values[j]
+    return np.nan  # pragma: no cover
 
-    low_pos = np.asarray(low_pos, dtype=np.float64).reshape(-1, 2)
-    high_pos = np.asarray(high_pos, dtype=np.float64).reshape(-1, 2)
+
+def _reference_group_shift(low_pos, low_vel, low_size, high_pos, high_vel, innov, *, neighbours, k,
+                           distance_scale, min_neighbours, coherence, max_spread, significance):
+    """``group_shift`` one low track at a time, from the definitions in ``social.group_comp``'s docstring (the
+    neighbour weights by the module's own ``_neighbour_weights``)."""
+    from socialtrack_plugins.social.group_comp import _neighbour_weights
+
     n, m = len(low_pos), len(high_pos)
-    innov = np.asarray(innovations, dtype=np.float64)
-    if innov.shape != (m, 2) or not np.isfinite(innov).all():
-        raise ValueError(f"innovations must be finite with shape ({m}, 2) (one row per matched track); "
-                         f"got shape {innov.shape}")
-    if neighbours not in NEIGHBOURS:
-        raise ValueError(f"neighbours must be one of {NEIGHBOURS}; got {neighbours!r}")
+    shift, applied = np.zeros((n, 2)), np.zeros(n, bool)
+    spread, voters = np.full(n, np.nan), np.zeros(n, np.int64)
     if n == 0 or m == 0:
-        return GroupShift(np.zeros((n, 2)), np.zeros(n, bool), np.full(n, np.nan), np.zeros(n, np.int64))
-    size = np.asarray(low_size, dtype=np.float64).reshape(n, 2)
-    h = np.maximum(size[:, 1], 1e-6)
-    d = np.linalg.norm(low_pos[:, None, :] - high_pos[None, :, :], axis=2)  # (N, M) pixels
-    w = _neighbour_weights(neighbours, d, np.asarray(low_vel, dtype=np.float64).reshape(n, 2),
-                           np.asarray(high_vel, dtype=np.float64).reshape(m, 2), size[:, 0], k,
-                           similarity_threshold, min_speed, min_distance)
-    if distance_scale > 0:
-        w = w * np.exp(-d / (distance_scale * h[:, None]))
-    voters = (w > 0).sum(axis=1)
-    med = np.stack([weighted_median(np.broadcast_to(innov[:, a], (n, m)), w) for a in (0, 1)], axis=1)
-    mad = np.stack([weighted_median(np.abs(innov[None, :, a] - med[:, a:a + 1]), w) for a in (0, 1)], axis=1)
-    spread = _MAD_TO_STD * np.linalg.norm(mad, axis=1)
-    size_m = np.linalg.norm(np.nan_to_num(med), axis=1)
-    ok = (voters >= max(1, int(min_neighbours))) & np.isfinite(med).all(axis=1)
-    if coherence > 0:
-        ok &= spread <= coherence * size_m
-    if max_spread > 0:
-        ok &= spread <= max_spread * h
-    if significance > 0:
-        ok &= size_m >= significance * _MEDIAN_SE * spread / np.sqrt(np.maximum(voters, 1))
-    shift = np.where(ok[:, None], np.nan_to_num(med), 0.0)
-    return GroupShift(shift, ok, spread, voters.astype(np.int64))
+        return shift, applied, spread, voters
+    diff = low_pos[:, None, :] - high_pos[None, :, :]
+    d = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+    w_all = _neighbour_weights(neighbours, d, low_vel, high_vel, low_size[:, 0], k, 0.5, 0.5, 1e-2)
+    for i in range(n):
+        h = max(low_size[i, 1], 1e-6)
+        w = w_all[i] * np.exp(-d[i] / (distance_scale * h)) if distance_scale > 0 else w_all[i]
+        voters[i] = int((w > 0).sum())
+        med = [_lower_wmed(innov[:, a], w) for a in (0, 1)]
+        mad = [_lower_wmed(np.abs(innov[:, a] - med[a]), w) for a in (0, 1)]
+        spread[i] = 1.4826 * np.sqrt(mad[0] * mad[0] + mad[1] * mad[1])
+        m0 = [0.0 if np.isnan(x) else x for x in med]
+        size_m = np.sqrt(m0[0] * m0[0] + m0[1] * m0[1])
+        ok = voters[i] >= max(1, min_neighbours) and not np.isnan(med).any()
+        ok &= not coherence > 0 or spread[i] <= coherence * size_m
+        ok &= not max_spread > 0 or spread[i] <= max_spread * h
+        ok &= not significance > 0 or size_m >= significance * 1.2533 * spread[i] / np.sqrt(max(voters[i], 1))
+        applied[i] = ok
+        if ok:
+            shift[i] = m0
+    return shift, applied, spread, voters
 
 
 @pytest.mark.parametrize("neighbours", ["all", "knn", "similarity"])
