@@ -134,7 +134,9 @@ def cmd_tune(args) -> int:
                                       d.simulated, "") + ")"
                                   for d in datasets),
             "split": args.split, "host": f"{args.host} {args.tracker}", "note": stamp,
-            "frames": args.frames or "all", "commit": meta.get("commit"), "command": meta.get("command"),
+            "frames": args.frames or "all",
+            "commit": f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else ""),
+            "command": meta.get("command"),
         }
         print(f"study {study_name!r} on {header['dataset']}, {args.split} ({stamp}); {args.trials} trial(s), "
               f"{args.workers} worker(s); output {out_dir}", flush=True)
