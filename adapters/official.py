@@ -21,7 +21,8 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
      ``STrack.shared_kalman`` itself is left alone: replacing it would hand 8-state tracks of unpatched trackers to
      a 9-state filter.
    * BoT-SORT: ``STrack.multi_gmc`` becomes a dispatcher the same way; 9-state tracks go to
-     ``socialtrack_plugins.motion.camera_motion`` (``kron(I4, R)`` on the host's 8 states, acceleration scaled by the speed factor),
+     ``socialtrack_plugins.motion.camera_motion`` (``kron(I4, R)`` on the host's 8 states, acceleration scaled by the speed factor;
+     widths and heights floored at VACKF's ``MIN_SIZE`` afterwards, since the rotation can turn a thin box's width negative),
      8-state tracks to the original; inside a patched tracker's ``update()`` the GMCS / STMP history is warped
      once per frame with the same matrix.
    * the module's global ``matching`` (the only name through which ``update()`` reaches the association
@@ -274,9 +275,14 @@ def _make_gmc_dispatch(record: _ModulePatch) -> Callable:
                 session.state.apply_camera_motion(np.asarray(H, dtype=np.float64))
                 session.warped = True
 
+            from socialtrack_plugins.motion.vackf import MIN_SIZE
+
             means = np.asarray([t.mean for t in nine], dtype=np.float64)
             covs = np.asarray([t.covariance for t in nine], dtype=np.float64)
             means, covs = camera_motion(means, covs, np.asarray(H, dtype=np.float64))
+            # kron(I4, R) turns (w, h) like a vector, so a box thinner than about sin(angle) * h would get a
+            # negative width: sizes are floored at VACKF's MIN_SIZE, as its updates floor them
+            np.maximum(means[:, 2:4], MIN_SIZE, out=means[:, 2:4])
             for t, m, c in zip(nine, means, covs):
                 t.mean, t.covariance = m, c
 

@@ -154,8 +154,7 @@ def _warps(drv: Driver, n: int, rng_seed: int):
     rng = np.random.default_rng(rng_seed)
     w = np.repeat(np.eye(2, 3)[None], n, axis=0)
     w[:, :, 2] = rng.normal(0, 3, (n, 2))
-    if drv.host != "official-botsort":  # translation only there: test_official_botsort_thin_box_under_camera_rotation
-        w[:, :2, :2] += rng.normal(0, 2e-3, (n, 2, 2))
+    w[:, :2, :2] += rng.normal(0, 2e-3, (n, 2, 2))
     return w
 
 
@@ -254,15 +253,14 @@ def test_random_configs_are_refused_at_construction_or_run(driver, config, strea
     _run_checked(driver, tracker, frames)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError, reason=(
-    "official BoT-SORT adapter: the host's multi_gmc rotates (w, h) like a vector, so a thin box under a slight "
-    "camera rotation gets a negative width that VACKF / GMCS then refuse mid-sequence (found by the streams above "
-    "with SOCIALTRACK_HYPOTHESIS_SCALE=10); the fix belongs in adapters/official.py"))
 @pytest.mark.parametrize("driver", ["official-botsort"], indirect=True)
 def test_official_botsort_thin_box_under_camera_rotation(driver):
     thin = np.array([[800, 100, 800.001, 700, 0.8, 0]], np.float32)  # 1e-3 px wide, 600 px high
     frames = [thin] + [np.zeros((0, 6), np.float32)] * 3
     warps = np.repeat(np.eye(2, 3)[None], len(frames), axis=0)
     c, s = np.cos(2e-3), np.sin(2e-3)
-    warps[:, :2, :2] = [[c, -s], [s, c]]  # 0.11 degrees per frame
-    _run_checked(driver, driver.build("paper", warps=warps), frames)
+    warps[:, :2, :2] = [[c, -s], [s, c]]  # 0.11 degrees per frame: kron(I4, R) alone gives w = c w - s h < 0
+    tracker = driver.build("paper", warps=warps)
+    _run_checked(driver, tracker, frames)  # (raised ValueError mid-sequence before the adapter floored the sizes)
+    states = list(_live_states(driver, tracker))
+    assert states and all(mean[2] >= 1e-4 and mean[3] > 500 for mean, _ in states)  # floored at VACKF's MIN_SIZE
