@@ -31,9 +31,9 @@ from socialtrack_plugins.evaluation.tune_command import build_datasets  # noqa: 
 METRICS = ("HOTA", "IDF1", "IDSW")
 
 
-def _data_args(seed: int) -> argparse.Namespace:
+def _data_args(seed: int, degrade: bool) -> argparse.Namespace:
     return argparse.Namespace(sequences=None, sim_seed=seed, frames=None, data=None, dets=None, gmc=None,
-                              simulate_dets=False, degrade_dets=False)
+                              simulate_dets=False, degrade_dets=degrade)
 
 
 def _delta(m: dict, b: dict) -> dict:
@@ -46,8 +46,11 @@ def main(argv=None) -> int:
     ap.add_argument("--study", required=True)
     ap.add_argument("--trials", required=True, help="comma list of trial numbers")
     ap.add_argument("--seeds", default="1,2", help="simulator seeds to add (default 1,2)")
-    ap.add_argument("--dataset", action="append", choices=("uavdt", "dancetrack"), required=True,
-                    help="simulated training datasets to re-score (repeat)")
+    ap.add_argument("--dataset", action="append", choices=("uavdt", "dancetrack", "mot17"), required=True,
+                    help="training datasets to re-score (repeat); mot17 only with --degrade-dets")
+    ap.add_argument("--degrade-dets", action="store_true",
+                    help="re-score mot17 on its degraded train-half detections (evaluation.simulator.DegradeParams; "
+                         "every seed of --seeds is run, seed 0 included, since the study saw the real ones)")
     ap.add_argument("--tracker", default="bytetrack", choices=("bytetrack", "botsort"))
     ap.add_argument("--host", default="boxmot", choices=("boxmot", "ultralytics"))
     ap.add_argument("--workers", type=int, default=2, help="processes over sequences (default 2)")
@@ -69,13 +72,18 @@ def main(argv=None) -> int:
         raise SystemExit(f"trial(s) {missing} are not complete trials of study {args.study!r}")
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
     names = list(dict.fromkeys(args.dataset))
+    if ("mot17" in names) != args.degrade_dets:
+        raise SystemExit("mot17 is re-scored only on degraded detections: give --dataset mot17 with --degrade-dets")
+    if args.degrade_dets and names != ["mot17"]:
+        raise SystemExit("--degrade-dets: re-score --dataset mot17 alone")
     base0 = study.user_attrs["baseline"]
-    # deltas[trial][dataset][seed] = {metric: change}
-    deltas = {n: {d: {0: _delta(by_number[n].user_attrs["metrics"][d], base0[d])} for d in names} for n in numbers}
+    # deltas[trial][dataset][seed] = {metric: change}; seed 0 of simulated data = the study's own record
+    deltas = {n: {d: ({} if args.degrade_dets else {0: _delta(by_number[n].user_attrs["metrics"][d], base0[d])})
+                  for d in names} for n in numbers}
     t0 = time.perf_counter()
     for seed in seeds:
         work = Path(tempfile.mkdtemp(prefix=f"plus-confirm-{seed}-"))
-        datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work)
+        datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed, args.degrade_dets), work)
         evaluate = T.RunnerEvaluator(args.host, datasets, work / "jobs", workers=args.workers)
         base = evaluate(None)
         for n in numbers:
@@ -84,13 +92,15 @@ def main(argv=None) -> int:
                 deltas[n][d][seed] = _delta(metrics[d], base[d])
             print(f"seed {seed} trial {n}: " + ", ".join(f"{d} dHOTA {deltas[n][d][seed]['HOTA']:+.2f}"
                                                           for d in names), flush=True)
-    all_seeds = [0, *seeds]
+    all_seeds = list(dict.fromkeys(seeds if args.degrade_dets else [0, *seeds]))
     meta = provenance(None)
     lines = [f"# Re-scoring trials of study `{args.study}` on other simulator seeds (training data)", "",
              f"- command: python benchmarks/plus_confirm.py {' '.join(argv if argv is not None else sys.argv[1:])}",
              f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
              f"- machine: {meta['machine']}", f"- host: {args.host} {args.tracker}; split: train-half",
-             f"- seeds: {all_seeds} (seed 0 = the study's own detections); runtime {time.perf_counter() - t0:.0f} s",
+             f"- seeds: {all_seeds}" + (" of the degraded MOT17 train-half detections" if args.degrade_dets else
+                                        " (seed 0 = the study's own detections)")
+             + f"; runtime {time.perf_counter() - t0:.0f} s",
              "- cells: change against the unpatched host on the same detections, HOTA / IDF1 / IDSW; `mean` over "
              "the seeds", ""]
     head = "| trial | " + " | ".join(f"{d} seed {s}" for d in names for s in all_seeds) + " | " + " | ".join(

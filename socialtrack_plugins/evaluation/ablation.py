@@ -41,6 +41,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("group_comp", False),)),
     RowSpec("plus_no_vackf", "{host}+plus-VACKF", patched=True, preset="plus", overrides=(("vackf", False),)),
     RowSpec("plus_no_stmp", "{host}+plus-STMP", patched=True, preset="plus", overrides=(("stmp", False),)),
+    RowSpec("plus_no_decay", "{host}+plus-decay", patched=True, preset="plus",
+            overrides=(("lost_velocity_decay", 1.0), ("lost_velocity_decay_with_cmc", 0.0))),
 )
 PLUS_ROW_KEYS = tuple(r.key for r in PLUS_ROWS)
 TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}
