@@ -9,6 +9,11 @@ Training data only: the datasets are read with ``--split train-half`` (MOT17 tra
 DanceTrack train subset). The study's own seed is taken from the study (its stored per-trial metrics), the others
 are run here. The table gives, per trial, each dataset's change in HOTA / IDF1 / IDSW against the unpatched host,
 per seed and averaged over all seeds, and the worst dataset's mean HOTA change (the study's ``worst`` aggregate).
+
+The choice rule (``--chosen-yaml``): per trial, the worst HOTA change over every dataset of the study, where a
+re-scored dataset counts with its mean over the seeds and the others with the study's own record (with
+``--degrade-dets``: the study's record on the real MOT17 detections and the mean over the degraded ones). The trial
+with the highest such value is chosen (ties: the lower trial number) and its configuration written as YAML.
 """
 from __future__ import annotations
 
@@ -55,6 +60,8 @@ def main(argv=None) -> int:
     ap.add_argument("--host", default="boxmot", choices=("boxmot", "ultralytics"))
     ap.add_argument("--workers", type=int, default=2, help="processes over sequences (default 2)")
     ap.add_argument("--out", required=True, help="markdown file to write")
+    ap.add_argument("--chosen-yaml", default=None,
+                    help="write the configuration of the trial the choice rule picks (module docstring) here")
     ap.add_argument("--exist-ok", action="store_true")
     args = ap.parse_args(argv)
 
@@ -62,6 +69,9 @@ def main(argv=None) -> int:
 
     out = Path(args.out)
     check_out_dir(out.parent, [out.name], exist_ok=args.exist_ok, task="plus-confirm")
+    if args.chosen_yaml:
+        chosen_path = Path(args.chosen_yaml)
+        check_out_dir(chosen_path.parent, [chosen_path.name], exist_ok=args.exist_ok, task="plus-confirm")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.load_study(study_name=args.study,
                               storage=T.optuna_storage(T.resolve_storage(args.storage, Path("."))))
@@ -103,9 +113,12 @@ def main(argv=None) -> int:
              + f"; runtime {time.perf_counter() - t0:.0f} s",
              "- cells: change against the unpatched host on the same detections, HOTA / IDF1 / IDSW; `mean` over "
              "the seeds", ""]
+    kept = [d for d in base0 if args.degrade_dets or d not in names]  # datasets counted with the study's record
     head = "| trial | " + " | ".join(f"{d} seed {s}" for d in names for s in all_seeds) + " | " + " | ".join(
-        f"{d} mean" for d in names) + " | worst mean dHOTA |"
-    lines += [head, "|---" * (2 + len(names) * (len(all_seeds) + 1)) + "|"]
+        f"{d} mean" for d in names) + " | worst mean dHOTA | " + " | ".join(f"{d} (study)" for d in kept) + \
+        " | worst overall dHOTA |"
+    lines += [head, "|---" * (3 + len(names) * (len(all_seeds) + 1) + len(kept)) + "|"]
+    overall: dict[int, float] = {}
     for n in numbers:
         cells, means = [], []
         for d in names:
@@ -116,7 +129,12 @@ def main(argv=None) -> int:
             m = {k: sum(deltas[n][d][s][k] for s in all_seeds) / len(all_seeds) for k in METRICS}
             means.append(m["HOTA"])
             cells.append(f"**{m['HOTA']:+.2f}** / {m['IDF1']:+.2f} / {m['IDSW']:+.1f}")
-        lines.append(f"| {n} | " + " | ".join(cells) + f" | {min(means):+.3f} |")
+        study_d = [_delta(by_number[n].user_attrs["metrics"][d], base0[d]) for d in kept]
+        overall[n] = min([*means, *(x["HOTA"] for x in study_d)])
+        lines.append(f"| {n} | " + " | ".join(cells) + f" | {min(means):+.3f} | " + " | ".join(
+            f"{x['HOTA']:+.2f} / {x['IDF1']:+.2f} / {x['IDSW']:+.0f}" for x in study_d) + f" | {overall[n]:+.3f} |")
+    chosen = max(numbers, key=lambda n: (overall[n], -n))
+    lines += ["", f"Choice rule (module docstring): trial **{chosen}** (worst overall dHOTA {overall[chosen]:+.3f})."]
     lines += ["", "## Trial parameters", ""]
     for n in numbers:
         p = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
@@ -124,7 +142,17 @@ def main(argv=None) -> int:
         lines.append(f"- {n}: {p}")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    print(f"wrote {out}")
+    print(f"wrote {out}; chosen trial {chosen}")
+    if args.chosen_yaml:
+        import yaml
+
+        head_lines = [f"# study: {args.study}", f"# trial: {chosen}",
+                      f"# chosen by: python benchmarks/plus_confirm.py (choice rule), table {out.name}",
+                      f"# worst overall dHOTA: {overall[chosen]:+.4f}", f"# commit: {meta['commit']}"]
+        cfg = SocialTrackConfig.from_dict(by_number[chosen].user_attrs["config"])
+        chosen_path.write_text("\n".join(head_lines) + "\n" + yaml.safe_dump(cfg.to_dict(), sort_keys=False),
+                               encoding="utf-8")
+        print(f"wrote {chosen_path}")
     return 0
 
 

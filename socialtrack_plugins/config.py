@@ -39,17 +39,24 @@ _ORDERINGS = ("before_second", "after_second")
 #: (benchmarks/results/mot17_ablation.md).
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {},
-    # SocialTrack+ (docs/plus.md): the structure found by research screens on training data (MOT17 train half,
-    # UAVDT and DanceTrack train splits with simulated detections; never the val half), its continuous settings
-    # chosen by the study `socialtrack tune --dataset mot17 --dataset uavdt --dataset dancetrack --tracker bytetrack
-    # --config plus --space socialtrack_plugins/configs/tune_space_plus.yaml --trials 16` (study plus-bytetrack,
-    # best trial 4 of 16, objective mean train HOTA, commit bb3f1bd; benchmarks/results/tune_plus/).
+    # SocialTrack+ (docs/plus.md), chosen on training data only (MOT17 train half, UAVDT and DanceTrack train splits
+    # with simulated detections; never the val half) by two studies with the worst-dataset objective
+    # (`socialtrack tune --aggregate worst`, HOTA change against the unpatched host), then re-scored on other
+    # simulator seeds / degraded detections by `benchmarks/plus_confirm.py`, whose choice rule picked the trials;
+    # commands, tables and journals in benchmarks/results/tune_plus2/ (commit daeea21).
+    # - study plus2-bytetrack (boxmot ByteTrack, 40 trials, space tune_space_plus_bytetrack.yaml): trial 37 of 40.
+    # - study plus2-botsort (boxmot BoT-SORT with CMC, MOT17 train half, 12 trials, space
+    #   tune_space_plus_botsort.yaml, base = trial 37): trial 3 of 12 (the *_with_cmc settings).
+    # The group_comp_* and stmp_noise_scale values are the first study's (plus-bytetrack trial 4,
+    # benchmarks/results/tune_plus/); group_comp and STMP are off here, so they act only when switched on.
     "plus": {
-        "vackf": True, "gmcs": False, "stmp": True,
-        "group_comp": True, "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
-        "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6, "group_comp_distance_scale": 2.515167086419769,
-        "stmp_noise_scale": 3.878238429938152, "lost_velocity_decay": 0.8806678374597277, "std_weight_acceleration": 0.004164648756296491,
-        "vackf_accel_with_cmc": False, "stmp_with_cmc": False,
+        "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
+        "std_weight_acceleration": 0.0007286946773107187,
+        "lost_velocity_decay": 0.9904573982065339, "lowq_max_missed": 10,
+        "vackf_accel_with_cmc": False, "stmp_with_cmc": False, "lost_velocity_decay_with_cmc": 0.89002409126543,
+        "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
+        "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6,
+        "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
     },
 }
 
@@ -106,7 +113,8 @@ class SocialTrackConfig:
     """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default."""
     std_weight_acceleration: float = 1.0 / 640
     """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
-    (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md)."""
+    (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md); "plus": 7.3e-4
+    (plus2-bytetrack)."""
     vackf_heading: str = "mean"
     """Variant. Heading the acceleration acts along within a step: "mean" (the prior mean velocity's; default) or
     "point" (each cubature point's own; biased at low speed, docs/config.md)."""
@@ -144,19 +152,21 @@ class SocialTrackConfig:
     "after_second" (only for tracks still unmatched after it)."""
     lowq_max_missed: int = 0
     """Treat a low-quality track only while its frames since the last detection (this one included) are at most
-    this many. Unit: frames; default 0 = no limit (Algorithm 1)."""
+    this many. Unit: frames; default 0 = no limit (Algorithm 1); "plus": 10 (plus2-bytetrack)."""
     pseudo_update_covariance: str = "keep"
     """Covariance after a GMCS / STMP pseudo-update: "keep" (the predicted covariance; default, the
     pseudo-measurement is not independent of the prior) or "kalman" (the Kalman posterior). docs/config.md."""
 
     # ---- SocialTrack+ (beyond the paper; docs/plus.md). Every default is off / neutral, so the paper's reading and
-    # its figures are unchanged; the "plus" preset sets the chosen values. "Chosen" below: on the MOT17 train half /
-    # UAVDT train / DanceTrack train screens, see docs/plus.md.
+    # its figures are unchanged; the "plus" preset sets the chosen values (PRESETS above). "Chosen" below: on the
+    # MOT17 train half / UAVDT train / DanceTrack train screens and studies, see docs/plus.md.
     group_comp: bool = False
     """Robust group compensation at the seam after the first association: each low-quality track (Tracked and
     Lost) is shifted by the weighted median of the matched tracks' innovations (detection centre minus predicted
     centre, after predict / camera motion, before the first association's update), where the gates below pass;
-    position only, before the second association and before GMCS / STMP (social/group_comp.py). "plus": True."""
+    position only, before the second association and before GMCS / STMP (social/group_comp.py). "plus": False (the
+    worst-dataset study: it lost on UAVDT train in every trial that had it on); its gates below keep the first
+    study's values for ``preset("plus").replace(group_comp=True)``."""
     group_comp_neighbours: str = "all"
     """Which matched tracks vote: "all", "knn" (the ``group_comp_k`` nearest centres) or "similarity" (Eq. 7-8's
     S > ``gmcs_similarity_threshold``, weighted by S). Chosen: "all" (knn 8 and similarity were worse)."""
@@ -164,28 +174,28 @@ class SocialTrackConfig:
     """k of ``group_comp_neighbours="knn"``. Unit: tracks. Not used by "plus"."""
     group_comp_distance_scale: float = 0.0
     """Neighbour weight exp(-d / (scale * h)): d the centre distance, h the low track's height; unit: box heights;
-    0 = uniform weights. Chosen: 0 (3 h was no better)."""
+    0 = uniform weights. Default 0 (3 h was no better in the screens); "plus": 2.5 (first study)."""
     group_comp_min_neighbours: int = 3
-    """Apply the shift only with at least this many voting neighbours. Unit: tracks. "plus": 5 (UAVDT train)."""
+    """Apply the shift only with at least this many voting neighbours. Unit: tracks. "plus": 6 (first study)."""
     group_comp_coherence: float = 0.0
     """Coherence gate: apply only when the voters' robust spread (1.4826 x weighted MAD, norm; pixels) is at most
-    this times the norm of their weighted median. Unitless; 0 = gate off. "plus": 1.0 (0.5, 1.5, 2.0 worse)."""
+    this times the norm of their weighted median. Unitless; 0 = gate off. "plus": 0.66 (first study)."""
     group_comp_max_spread: float = 0.0
     """Spread gate: apply only when the robust spread is at most this times the low track's height. Unit: box
     heights; 0 = gate off. Not used by "plus" (0.1 h was worse than the significance gate on UAVDT train)."""
     group_comp_significance: float = 0.0
     """Significance gate: apply only when the weighted median's norm is at least this many standard errors
-    (1.2533 x spread / sqrt(voters)) from zero. Unit: standard errors; 0 = gate off. "plus": 3 (UAVDT train)."""
+    (1.2533 x spread / sqrt(voters)) from zero. Unit: standard errors; 0 = gate off. "plus": 2.4 (first study)."""
     group_comp_velocity: float = 0.0
     """Fraction of the shift also added to the centre velocity (unit: 1 / frame; 0 = position only). Chosen: 0
     (0.5 and 1.0 over-corrected on the MOT17 train half)."""
     vackf_accel_with_cmc: bool = True
     """False: on a host that compensates camera motion itself (BoT-SORT with a CMC source), VACKF runs without its
     acceleration law (``adaptive=False``, the 9-state linear filter), since its gain elsewhere is camera motion
-    absorbed by the acceleration state. Decided at patch time. True: the paper. "plus": False."""
+    absorbed by the acceleration state. Decided at patch time. True: the paper. "plus": False (plus2-botsort)."""
     stmp_with_cmc: bool = True
     """False: on a host that compensates camera motion itself, STMP is off (it cost BoT-SORT about 0.2 IDF1 on the
-    MOT17 train half). Decided at patch time. True: the paper. "plus": False."""
+    MOT17 train half). Decided at patch time. True: the paper. "plus": False (STMP is off in "plus" anyway)."""
     reupdate: bool = False
     """Observation-centric re-update (OC-SORT's ORU): a track matched to a real detection after missed frames is
     rebuilt from its state at its last real detection, through the same filter, along boxes linearly
@@ -194,12 +204,12 @@ class SocialTrackConfig:
     """Re-update only gaps of at most this many frames. Unit: frames; 0 = any gap."""
     lost_velocity_decay: float = 1.0
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
-    GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Chosen: 1 (0.9 helped BoT-SORT, hurt
-    ByteTrack and UAVDT train)."""
+    GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Default 1 (the paper); "plus": 0.990
+    (plus2-bytetrack; below about 0.97 it lost on UAVDT train)."""
     lost_velocity_decay_with_cmc: float = 0.0
     """The ``lost_velocity_decay`` of hosts that compensate camera motion (decided at patch time), so that a study
     can set the decay of BoT-SORT with CMC apart from ByteTrack's. Unitless, in (0, 1]; 0 (default) = the same as
-    ``lost_velocity_decay``."""
+    ``lost_velocity_decay``; "plus": 0.89 (plus2-botsort)."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""

@@ -242,7 +242,7 @@ class LowQualityHandler:
         self._stmp = stmp
         self.history = TrackHistory(capacity=history_capacity)
         self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
-                                      "group_comp": 0, "gated": 0, "reupdate": 0}
+                                      "group_comp": 0, "gated": 0, "reupdate": 0, "decayed": 0}
         if self._stmp is None and config.stmp:
             _ = self.stmp  # load (and verify) the weights now, not mid-sequence
         self._snapshots: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
@@ -394,6 +394,7 @@ class LowQualityHandler:
         if cfg.lost_velocity_decay != 1.0:
             stale = history.missed(low_ids, frame_id) >= 2
             if stale.any():
+                self.stats["decayed"] += int(stale.sum())
                 low_means = low_means.copy()
                 low_means[stale, 4:6] *= cfg.lost_velocity_decay
                 for i in np.flatnonzero(stale).tolist():

@@ -105,7 +105,7 @@ def test_boxmot_botsort_innovations_are_taken_after_camera_motion():
 
 
 def test_boxmot_camera_aware_switches_decided_at_patch_time():
-    plus = SocialTrackConfig.preset("plus")
+    plus = SocialTrackConfig.preset("plus").replace(stmp=True)  # STMP on, so that its camera switch shows
     bt = _boxmot_tracker_plain("bytetrack", plus)
     assert bt.socialtrack.mode == "adaptive" and bt.socialtrack.config.stmp
     bs = _boxmot_tracker_plain("botsort", plus)  # no camera motion: as ByteTrack
@@ -164,7 +164,7 @@ def _check_outputs(outs: list[np.ndarray], id_col: int) -> None:
 
 
 @pytest.mark.parametrize("kind", ["bytetrack", "botsort"])
-@pytest.mark.parametrize("config", ["plus", "plus_reupdate"])
+@pytest.mark.parametrize("config", ["plus", "plus_all_parts", "plus_reupdate"])
 def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, config):
     pytest.importorskip("boxmot")
     from boxmot import BotSort, ByteTrack
@@ -173,6 +173,8 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
 
     frames, seq = _real()
     cfg = SocialTrackConfig.preset("plus")
+    if config != "plus":  # every option of the preset on, its group compensation and STMP included
+        cfg = cfg.replace(group_comp=True, stmp=True)
     if config == "plus_reupdate":
         cfg = cfg.replace(reupdate=True, pseudo_gate=9.21, lost_velocity_decay=0.9, gmcs=True)
     if kind == "bytetrack":
@@ -189,7 +191,8 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     b, c = copy.deepcopy(t), pickle.loads(pickle.dumps(t))
     rest = run(t, frames[100:])
     _check_outputs(head + rest, 4)
-    assert t.socialtrack.stats["group_comp"] > 0
+    assert t.socialtrack.stats["decayed"] > 0
+    assert (t.socialtrack.stats["group_comp"] > 0) == cfg.group_comp
     if config == "plus_reupdate":
         assert t.socialtrack.stats["reupdate"] > 0
     for other in (b, c):
@@ -230,7 +233,7 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
         ad.patch(tracker, config=SocialTrackConfig.preset("plus").replace(**option))
     assert not ad.is_patched(tracker)
     ad.patch(tracker, config="plus")
-    assert tracker.socialtrack.config.group_comp and tracker.socialtrack.handler is not None
+    assert tracker.socialtrack.config == SocialTrackConfig.preset("plus") and tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
                                                pseudo_gate=9.21))

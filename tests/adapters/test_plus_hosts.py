@@ -216,7 +216,7 @@ def test_innovations_are_taken_after_camera_motion(driver):
 
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
 def test_camera_aware_switches_decided_at_patch_time(driver):
-    plus = SocialTrackConfig.preset("plus")
+    plus = SocialTrackConfig.preset("plus").replace(stmp=True)  # STMP on, so that its camera switch shows
     plain = driver.build(plus)
     assert plain.socialtrack.mode == "adaptive" and plain.socialtrack.config.stmp
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
@@ -233,7 +233,7 @@ def test_ultralytics_constructor_decides_the_camera_switches_from_gmc_method():
     pytest.importorskip("ultralytics")
     from socialtrack_plugins.adapters.ultralytics import SocialBOTSORT
 
-    plus = SocialTrackConfig.preset("plus")
+    plus = SocialTrackConfig.preset("plus").replace(stmp=True)
     assert SocialBOTSORT(_ultra_args(gmc_method="sparseOptFlow"), config=plus).socialtrack.mode == "linear"
     t = SocialBOTSORT(_ultra_args(gmc_method="none"), config=plus)
     assert t.socialtrack.mode == "adaptive" and t.socialtrack.config.stmp
@@ -251,10 +251,14 @@ def _real(n: int = 200):
     return frames, np.asarray(seq.warps)[:n]
 
 
+@pytest.mark.parametrize("all_parts", [False, True], ids=["plus", "plus_all_parts"])
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
-def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver):
+def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver, all_parts):
     frames, warps = _real()
-    t = driver.build("plus", warps=warps if driver.kind == "botsort" else None)
+    cfg = SocialTrackConfig.preset("plus")
+    if all_parts:  # its group compensation and STMP on too
+        cfg = cfg.replace(group_comp=True, stmp=True)
+    t = driver.build(cfg, warps=warps if driver.kind == "botsort" else None)
 
     def run(tr, fs):
         return [driver.feed(tr, f) for f in fs]
@@ -269,7 +273,8 @@ def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver):
     for o in outs:
         assert np.isfinite(o).all()
         assert len(np.unique(o[:, 4])) == len(o), "duplicate ids in one frame"
-    assert t.socialtrack.stats["group_comp"] > 0
+    assert t.socialtrack.stats["decayed"] > 0
+    assert (t.socialtrack.stats["group_comp"] > 0) == all_parts
     for other in (b, c):
         if counter is not None:
             counter._count = count  # the copies continue from the same global id counter
