@@ -118,6 +118,25 @@ def test_boxmot_camera_aware_switches_decided_at_patch_time():
     assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
 
 
+def test_boxmot_plus_on_a_camera_motion_host_is_the_hosts_own_motion():
+    """On BoT-SORT with camera motion "plus" resolves to the plus_no_decay ablation row: VACKF linear (the host's
+    filter in the 9-state layout), no velocity decay, STMP and group compensation off."""
+    from socialtrack_plugins.evaluation.ablation import select_rows
+
+    plus = SocialTrackConfig.preset("plus")
+    (row,) = select_rows(["plus_no_decay"])
+    no_decay = plus.replace(**dict(row.overrides))
+    warps = np.repeat(np.eye(2, 3)[None], 3, axis=0)
+    a = _boxmot_tracker_plain("botsort", plus, warps=warps).socialtrack
+    b = _boxmot_tracker_plain("botsort", no_decay, warps=warps).socialtrack
+    assert a.mode == b.mode == "linear"
+    for name in ("lost_velocity_decay", "stmp", "group_comp", "gmcs"):
+        assert getattr(a.config, name) == getattr(b.config, name), name
+    assert a.config.lost_velocity_decay == 1.0 and not a.config.stmp and not a.config.group_comp
+    # without camera motion the decay stays on
+    assert _boxmot_tracker_plain("bytetrack", plus).socialtrack.config.lost_velocity_decay < 1.0
+
+
 def _boxmot_tracker_plain(kind, config, warps=None):
     pytest.importorskip("boxmot")
     from boxmot import BotSort, ByteTrack
@@ -191,8 +210,9 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     b, c = copy.deepcopy(t), pickle.loads(pickle.dumps(t))
     rest = run(t, frames[100:])
     _check_outputs(head + rest, 4)
-    assert t.socialtrack.stats["decayed"] > 0
-    assert (t.socialtrack.stats["group_comp"] > 0) == cfg.group_comp
+    # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
+    assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
+    assert (t.socialtrack.stats.get("group_comp", 0) > 0) == cfg.group_comp
     if config == "plus_reupdate":
         assert t.socialtrack.stats["reupdate"] > 0
     for other in (b, c):

@@ -273,8 +273,9 @@ def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver, all_part
     for o in outs:
         assert np.isfinite(o).all()
         assert len(np.unique(o[:, 4])) == len(o), "duplicate ids in one frame"
-    assert t.socialtrack.stats["decayed"] > 0
-    assert (t.socialtrack.stats["group_comp"] > 0) == all_parts
+    # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
+    assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
+    assert (t.socialtrack.stats.get("group_comp", 0) > 0) == all_parts
     for other in (b, c):
         if counter is not None:
             counter._count = count  # the copies continue from the same global id counter
