@@ -156,7 +156,8 @@ class SocialTrackConfig:
     "after_second" (only for tracks still unmatched after it)."""
     lowq_max_missed: int = 0
     """Treat a low-quality track only while its frames since the last detection (this one included) are at most
-    this many. Unit: frames; default 0 = no limit (Algorithm 1); "plus": 10 (plus2-bytetrack)."""
+    this many. Unit: frames; default 0 = no limit (Algorithm 1); "plus": 10 (plus2-bytetrack; inert there, since it
+    limits GMCS / STMP only, which "plus" has off)."""
     pseudo_update_covariance: str = "keep"
     """Covariance after a GMCS / STMP pseudo-update: "keep" (the predicted covariance; default, the
     pseudo-measurement is not independent of the prior) or "kalman" (the Kalman posterior). docs/config.md."""

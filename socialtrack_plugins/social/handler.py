@@ -71,6 +71,11 @@ docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
   the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
 
+Decay-only configurations (GMCS, STMP, ``group_comp`` and ``reupdate`` all off, as ``preset("plus")``) read
+nothing of the history but each track's last observed frame: ``record`` then keeps only that (a dict id ->
+frame) and ``step`` applies the decay track by track without gathering the low and high tracks' states. The
+result (means, stats) is the same as the full path's; ``history`` stays empty.
+
 Camera motion: hosts that warp their tracks each frame (BoT-SORT's global motion compensation) must also call
 ``apply_camera_motion(warp)`` before ``step``, so the history (GMCS's previous-frame states, STMP's windows) is in
 the current frame's coordinates.
@@ -241,6 +246,9 @@ class LowQualityHandler:
         self.measurement = measurement
         self._stmp = stmp
         self.history = TrackHistory(capacity=history_capacity)
+        #: decay-only configuration: the history is each track's last observed frame (module docstring)
+        self._decay_only = not (config.gmcs or config.stmp or config.group_comp or config.reupdate)
+        self._last_observed: dict[int, int] = {}
         self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
                                       "group_comp": 0, "gated": 0, "reupdate": 0, "decayed": 0}
         if self._stmp is None and config.stmp:
@@ -300,6 +308,7 @@ class LowQualityHandler:
         """Forget all history (call from the host tracker's ``reset()``); ``stats`` are kept."""
         self.history.reset()
         self._snapshots.clear()
+        self._last_observed.clear()
 
     def record(self, tracks: Sequence[TrackView], frame_id: int, observed, *, id_attr: str = "track_id") -> None:
         """Append this frame's centre, size and velocity of every live track to its history.
@@ -308,6 +317,9 @@ class LowQualityHandler:
         pseudo-updated). Call once per frame after the host's update. ``id_attr``: the tracks' id attribute
         (adapters pass host tracks directly, e.g. boxmot's ``id``).
         """
+        if self._decay_only:
+            self._record_last_observed(tracks, _frame(frame_id), observed, id_attr)
+            return
         ids, means, covs = _gather(tracks, "record", covariances=self.config.reupdate, id_attr=id_attr)
         observed = np.asarray(observed, dtype=bool).reshape(-1)
         if observed.shape != (ids.size,):
@@ -326,6 +338,51 @@ class LowQualityHandler:
                 del self._snapshots[k]
             for i in np.flatnonzero(observed).tolist():
                 self._snapshots[int(ids[i])] = (int(frame_id), means[i].copy(), covs[i].copy())
+
+    def _record_last_observed(self, tracks: Sequence[Any], frame: int, observed: Any, id_attr: str) -> None:
+        """``record`` of a decay-only handler: the frame of each observed track; ids of tracks no longer live are
+        dropped once the table holds more than twice as many as there are live tracks (plus 64)."""
+        flags = np.asarray(observed, dtype=bool).reshape(-1)
+        if flags.shape != (len(tracks),):
+            raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {flags.shape}")
+        last = self._last_observed
+        try:
+            for t, seen in zip(tracks, flags.tolist()):
+                if seen:
+                    last[int(getattr(t, id_attr))] = frame
+            if len(last) > 2 * len(tracks) + 64:
+                live = {int(getattr(t, id_attr)) for t in tracks}
+                for k in [k for k in last if k not in live]:
+                    del last[k]
+        except (AttributeError, ValueError, TypeError) as exc:
+            raise ValueError(f"record tracks must have an int {id_attr}: {exc}") from exc
+        self.stats["frames"] += 1
+
+    def _step_decay_only(self, low: Sequence[Any], frame_id: int, id_attr: str) -> "HandlerStepResult":
+        """``step`` of a decay-only handler: the full path's decay (and stats) on the tracks one by one."""
+        cfg = self.config
+        n = len(low)
+        self.stats["steps"] += 1
+        try:
+            ids = np.fromiter((int(getattr(t, id_attr)) for t in low), dtype=np.int64, count=n)
+        except (AttributeError, ValueError, TypeError) as exc:
+            raise ValueError(f"low tracks must have an int {id_attr}: {exc}") from exc
+        if n and cfg.lost_velocity_decay != 1.0:
+            last, decay, done = self._last_observed, cfg.lost_velocity_decay, 0
+            for t, k in zip(low, ids.tolist()):
+                seen = last.get(k)
+                if seen is not None and frame_id - seen < 2:
+                    continue
+                mean = np.array(t.mean, dtype=np.float64)
+                if mean.shape != (9,) or not np.isfinite(mean).all():
+                    raise ValueError(f"low track {k} must have a finite mean (9,); got {mean!r}")
+                mean[4:6] *= decay
+                t.mean = mean
+                done += 1
+            self.stats["decayed"] += done
+        self.stats["none"] += n
+        empty = np.zeros(0, np.int64)
+        return HandlerStepResult(frame_id, empty, empty, ids, _EMPTY2, _EMPTY2)
 
     # ---- observation-centric re-update ---------------------------------------------------------------
     def reupdate(self, tracks: Sequence[TrackView], frame_id: int, measurements, *, id_attr: str = "track_id") -> int:
@@ -372,6 +429,8 @@ class LowQualityHandler:
         tracks' id attribute (adapters pass host tracks directly, e.g. boxmot's ``id``)."""
         frame_id = _frame(frame_id)
         cfg = self.config
+        if self._decay_only:
+            return self._step_decay_only(low, frame_id, id_attr)
         if not len(low):  # nothing to compensate: the high tracks are not even read
             self.stats["steps"] += 1
             empty = np.zeros(0, np.int64)

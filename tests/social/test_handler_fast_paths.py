@@ -5,7 +5,8 @@
 * ``gmcs.compensate`` (no input re-check) vs ``group_motion_compensation``;
 * ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
   ``box_geometry``;
-* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs a per-track reference.
+* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs a per-track reference;
+* the decay-only handler (last observed frames only) vs the full history path on the same configuration.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion import VACKF
 from socialtrack_plugins.social.gmcs import compensate, group_motion_compensation
 from socialtrack_plugins.social.handler import LowQualityHandler, box_geometry
-from socialtrack_plugins.social.history import TrackHistory
+from socialtrack_plugins.social.history import NEVER, TrackHistory
 from socialtrack_plugins.social.stmp import STMP
 
 
@@ -184,7 +185,7 @@ def _lower_wmed(values, weights):
     """The lower weighted median of one row by its definition: the smallest value (stable order) whose cumulative
     weight reaches half the total; NaN without weight."""
     order = np.argsort(values, kind="stable")
-    total, acc = float(np.sum(weights)), 0.0
+    total = float(np.sum(weights))
     if not total > 0:
         return np.nan
     acc_all = np.cumsum(weights[order])  # (the same running sums the vectorised code forms)
@@ -246,3 +247,33 @@ def test_group_shift_equals_the_reference(neighbours):
             np.testing.assert_array_equal(a, b)
         applied += int(got.applied.sum())
     assert applied > 20  # the gates pass often enough for the shifts to be compared too
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("cfg", [SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.9),
+                                 SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.95, lowq_max_missed=3),
+                                 SocialTrackConfig.preset("plus")], ids=["decay", "decay_max_missed", "plus"])
+def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
+    runs = []
+    for full in (False, True):
+        kf = VACKF(measurement=measurement, adaptive=True)
+        handler = LowQualityHandler(kf, cfg)
+        assert handler._decay_only
+        handler._decay_only = not full  # the reference: the same handler through the full history path
+        state = SocialTrackState(config=cfg, mode="adaptive", host="test", kf=kf, handler=handler)
+        rng = np.random.default_rng(23)
+        tracks = _scene(kf, rng, 30)
+        states: list = []
+        results = _drive(state, kf, tracks, rng, 40, states)
+        runs.append((results, states, handler))
+    (res_a, st_a, h_a), (res_b, st_b, h_b) = runs
+    assert h_a.stats["decayed"] > 50 and h_a.stats == h_b.stats
+    # the decay-only path kept no history, the full path did
+    assert (h_a.history._last_observed == NEVER).all() and not (h_b.history._last_observed == NEVER).all()
+    for ra, rb in zip(res_a, res_b):
+        for name in ("gmcs_ids", "stmp_ids", "none_ids"):
+            np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))
+    for fa, fb in zip(st_a, st_b):
+        for (ma, Pa), (mb, Pb) in zip(fa, fb):
+            np.testing.assert_array_equal(ma, mb)
+            np.testing.assert_array_equal(Pa, Pb)
