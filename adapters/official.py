@@ -95,8 +95,8 @@ from socialtrack_plugins.adapters._common import (
     settings_key,
 )
 
-__all__ = ["FLAVOURS", "UnsupportedHostError", "apply_protocol", "is_patched", "patch", "patch_module", "register",
-           "social_class_for", "unpatch", "unpatch_module", "unregister"]
+__all__ = ["FLAVOURS", "UnsupportedHostError", "apply_protocol", "install_gmc", "is_patched", "patch", "patch_module",
+           "register", "social_class_for", "unpatch", "unpatch_module", "unregister"]
 
 _MARK = "_socialtrack_module_patch"
 
@@ -445,6 +445,19 @@ def social_class_for(cls: type) -> type:
         return cls
     return type(f"Social{cls.__name__}", (_OfficialMixin, cls), {"__module__": __name__, "_st_base": cls,
                                                                  "__doc__": cls.__doc__})
+
+
+def install_gmc(tracker: Any, gmc: Any) -> Any:
+    """Give an official ``BoTSORT`` (patched or not) ``gmc`` as its global-motion object: anything with the
+    official ``GMC``'s ``apply(raw_frame, detections) -> (2, 3) warp``, e.g. a ``motion.cmc.FileCMC`` over
+    BoT-SORT's precomputed files. Call it before ``patch``, which then sees a host that compensates camera motion.
+    Returns ``gmc``."""
+    if not hasattr(tracker, "gmc") or not hasattr(tracker, "tracked_stracks"):
+        raise UnsupportedHostError(f"install_gmc needs an official BoTSORT; got {type(tracker).__name__}")
+    if not callable(getattr(gmc, "apply", None)):
+        raise TypeError(f"gmc must have apply(raw_frame, detections) -> (2, 3) warp; got {type(gmc).__name__}")
+    tracker.gmc = gmc
+    return gmc
 
 
 def is_patched(tracker: Any) -> bool:

@@ -305,7 +305,9 @@ class TrackerRunner:
                 raise ValueError(f"{seq.name}: the {protocol.name} protocol needs camera-motion warps (GMC files)")
             self.cmc = FileCMC(seq.warps)  # installed by the adapter; the runner seeks it before each update
             if host == "official":  # the official BoT-SORT's own GMC object, in file mode (before patch decides
-                tracker.gmc = self.cmc  # that the host compensates camera motion)
+                from socialtrack_plugins.adapters import official  # that the host compensates camera motion)
+
+                official.install_gmc(tracker, self.cmc)
         adapter = _adapter(host)
         options = emulation.host_options(host, protocol, self.cmc)
         if row.patched:

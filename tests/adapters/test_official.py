@@ -376,3 +376,20 @@ def test_handler_history_follows_the_camera_warp_once_per_frame(hosts):
     assert len(seen) == len(expected) > 10
     for a, b in zip(seen, expected):
         np.testing.assert_array_equal(a, b)
+
+
+def test_install_gmc_gives_botsort_file_warps_and_refuses_other_objects(hosts):
+    from socialtrack_plugins.data.gmc import FileCMC
+
+    seq = "MOT17-05-FRCNN"
+    _, _, gmc_file = _seq(seq, 20)
+    warps = np.loadtxt(gmc_file, usecols=range(1, 7))[:20].reshape(-1, 2, 3)
+    own = hosts.bs.BoTSORT(_bot_args(gmc_file))  # the host reading its GMC file itself
+    given = hosts.bs.BoTSORT(_bot_args(gmc_file, cmc_method="none"))
+    cmc = FileCMC(warps)
+    assert ad.install_gmc(given, cmc) is cmc and given.gmc is cmc
+    _equal(_relabel(_run(given, seq, 20)), _relabel(_run(own, seq, 20)))  # ids: the stand-in's global counter
+    with pytest.raises(ad.UnsupportedHostError, match="official BoTSORT"):
+        ad.install_gmc(object(), cmc)
+    with pytest.raises(TypeError, match="apply"):
+        ad.install_gmc(hosts.bs.BoTSORT(_bot_args(gmc_file)), object())

@@ -159,8 +159,8 @@ def test_extra_uavdt_bundle_gives_the_same_sequences_as_the_full_data(tmp_path):
 
     _, test, train, _ = _uavdt_lists()
     for split, names in (("test", test), ("train", train)):
-        ours = load_uavdt_simulated(uavdt_root(), tmp_path / "bundle", sequences=names)
-        ref = load_uavdt_simulated(SHARED / "UAVDT", tmp_path / "full", sequences=names)
+        ours = load_uavdt_simulated(uavdt_root(), tmp_path / "bundle", sequences=names, split=split)
+        ref = load_uavdt_simulated(SHARED / "UAVDT", tmp_path / "full", sequences=names, split=split)
         for a, b in zip(ours, ref):
             assert (a.name, a.length) == (b.name, b.length)
             np.testing.assert_array_equal(a.detections, b.detections)
