@@ -248,7 +248,7 @@ def _make_predict_dispatch(record: _ModulePatch) -> Callable:
             covs = np.asarray([t.covariance for t in group], dtype=np.float64)
             lost = np.fromiter((t.state != tracked for t in group), dtype=bool, count=len(group))
             means[np.ix_(lost, zero)] = 0.0  # host: size velocity of non-Tracked tracks zeroed before predict
-            means, covs = kf.multi_predict(means, covs)
+            means, covs = getattr(kf, "multi_predict_own", kf.multi_predict)(means, covs)
             for t, m, c in zip(group, means, covs):
                 t.mean, t.covariance = m, c
 

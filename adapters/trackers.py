@@ -449,7 +449,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         state = get_state(self)
         if state is not None and state.kf is not None and tracklets and not timing.skip_predict:
             ests = _estimators(tracklets, type(self).__name__)
-            means, covs = state.kf.multi_predict(np.stack([e.mean for e in ests]),
+            means, covs = state.kf.multi_predict_own(np.stack([e.mean for e in ests]),
                                                  np.stack([e.covariance for e in ests]), dt=_dt(timing.frame_step))
             for e, m, c in zip(ests, means, covs):
                 e._pending = (m, c)

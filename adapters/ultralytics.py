@@ -175,7 +175,7 @@ class _SocialMixin(SubclassPickleMixin):
         # host convention (STrack.multi_predict, BOTrack.multi_predict): size velocities of tracks that are not
         # Tracked are zeroed before predicting, so a lost box keeps its size
         means[np.ix_(lost, list(self._st_zero_on_lost))] = 0.0
-        means, covs = state.kf.multi_predict(means, covs)
+        means, covs = state.kf.multi_predict_own(means, covs)
         for t, m, c in zip(tracks, means, covs):
             t.mean, t.covariance = m, c
         return None

@@ -35,7 +35,8 @@ filter *is* the xywh filter with ``T R T^T`` = diag(0.05, 0.05, 0.2, 0.2) and ``
 host's own estimator).
 
 API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=None)``; ``initiate(z)``,
-``predict(mean, cov, dt=None)``, ``multi_predict(means, covs, dt=None)``, ``project(mean, cov, confidence)``,
+``predict(mean, cov, dt=None)``, ``multi_predict(means, covs, dt=None)`` (``multi_predict_own``: the same for
+states the filter produced, without re-checking their positive definiteness), ``project(mean, cov, confidence)``,
 ``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
 (the GMCS / STMP pseudo-update), ``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by
 filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
@@ -554,6 +555,21 @@ class VACKF:
         means, covs = self._check_states(mean, covariance)
         if means.shape[0] == 0:
             return means.copy(), covs.copy()
+        return self._predict_batch(means, covs, dt)
+
+    def multi_predict_own(self, mean: Any, covariance: Any, *, dt: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`multi_predict` of states this filter produced (the adapters' batched predict of their tracks):
+        the same result; shapes, finiteness and sizes are checked, positive definiteness is left to the checks of
+        ``update`` and of the public methods (the filter's own predict and update keep it)."""
+        dt = self._dt_for_predict(dt)
+        means = np.asarray(mean, dtype=np.float64)
+        covs = np.asarray(covariance, dtype=np.float64)
+        n = means.shape[0] if means.ndim == 2 else -1
+        if n <= 0 or means.shape[1] != 9 or covs.shape != (n, 9, 9) or not (
+                math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0):
+            if n == 0 and covs.shape == (0, 9, 9) and means.shape == (0, 9):
+                return means.copy(), covs.copy()
+            means, covs = self._check_states(means, covs)  # names the problem (or passes: sums that overflowed)
         return self._predict_batch(means, covs, dt)
 
     def project(self, mean: Any, covariance: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:

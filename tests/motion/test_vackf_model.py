@@ -318,3 +318,47 @@ def test_methods_never_modify_their_inputs():
     kf.project(ms[0], Ps[0])
     kf.gating_distance(ms[0], Ps[0], zs)
     camera_motion(ms, Ps, np.array([[1.0, 0.01, 2.0], [-0.01, 1.0, 3.0]]))
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("adaptive", [True, False])
+def test_multi_predict_own_equals_multi_predict_and_checks_all_but_pd(measurement, adaptive):
+    from socialtrack_plugins.motion import VACKF
+
+    kf = VACKF(measurement=measurement, adaptive=adaptive)
+    rng = np.random.default_rng(3)
+    states = []
+    for _ in range(12):
+        z = np.array([rng.uniform(0, 1000), rng.uniform(0, 600), 0.5 if measurement == "xyah" else 40.0, 90.0])
+        m, P = kf.initiate(z)
+        m[4:6] = rng.normal(0, 3, 2)
+        m[8] = rng.normal(0, 0.5)
+        states.append((m, P))
+    means, covs = np.stack([s[0] for s in states]), np.stack([s[1] for s in states])
+    for _ in range(5):  # a few steps, so that the covariances fill in
+        a, b = kf.multi_predict(means, covs)
+        c, d = kf.multi_predict_own(means, covs)
+        np.testing.assert_array_equal(a, c)
+        np.testing.assert_array_equal(b, d)
+        means, covs = a, b
+    for dt in (None, 2.0):
+        np.testing.assert_array_equal(kf.multi_predict(means, covs, dt=dt)[1], kf.multi_predict_own(means, covs, dt=dt)[1])
+    e0, e1 = kf.multi_predict_own(np.zeros((0, 9)), np.zeros((0, 9, 9)))
+    assert e0.shape == (0, 9) and e1.shape == (0, 9, 9)
+    bad = means.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN or inf"):
+        kf.multi_predict_own(bad, covs)
+    bad = means.copy()
+    bad[2, 3] = -1.0
+    with pytest.raises(ValueError, match="must be > 0"):
+        kf.multi_predict_own(bad, covs)
+    with pytest.raises(ValueError, match="shape"):
+        kf.multi_predict_own(means[:, :8], covs)
+    with pytest.raises(ValueError, match="shape"):
+        kf.multi_predict_own(means, covs[:-1])
+    not_pd = covs.copy()
+    not_pd[0, 0, 0] = -1.0  # the public method refuses it; the own-state path leaves it to update
+    with pytest.raises(ValueError, match="positive definite|variance"):
+        kf.multi_predict(means, not_pd)
+    kf.multi_predict_own(means, not_pd)
