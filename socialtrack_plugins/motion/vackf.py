@@ -38,13 +38,14 @@ API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=Non
 ``predict(mean, cov, dt=None)``, ``multi_predict(means, covs, dt=None)`` (``multi_predict_own``: the same for
 states the filter produced, without re-checking their positive definiteness), ``project(mean, cov, confidence)``,
 ``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
-(the GMCS / STMP pseudo-update), ``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by
-filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
+(the GMCS / STMP pseudo-update; ``update_position_own`` likewise for the filter's own states),
+``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
 
 Inputs: every method refuses with a ``ValueError`` a mean or covariance with a NaN / inf, a mean with a size <= 0,
 and a covariance that is not symmetric (to ``PD_SYMMETRY_TOL`` of its largest variance) or not positive definite (a
 variance <= 0, or a failed Cholesky factorisation with a smallest eigenvalue below ``-PD_EIGEN_TOL`` times the
-largest); a batch names the offending track. ``adaptive`` must be a bool (``TypeError``).
+largest); a batch names the offending track. The two ``*_own`` methods skip only the positive-definiteness check.
+``adaptive`` must be a bool (``TypeError``).
 """
 from __future__ import annotations
 
@@ -671,6 +672,23 @@ class VACKF:
         (sigma_p h)^2 for xywh; times ``noise_config.measurement_noise_scale``), evaluated at the predicted mean.
         """
         means, covs = self._check_states(means, covariances)
+        return self._update_position(means, covs, centres, noise_scale)
+
+    def update_position_own(self, means: Any, covariances: Any, centres: Any, noise_scale: Any = 1.0,
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`update_position` of states this filter produced (the handler's low tracks): the same result;
+        shapes, finiteness and sizes are checked, positive definiteness is not re-checked (as
+        :meth:`multi_predict_own`). The centres and noise scales are checked as there."""
+        means = np.asarray(means, dtype=np.float64)
+        covs = np.asarray(covariances, dtype=np.float64)
+        n = means.shape[0] if means.ndim == 2 else -1
+        if n < 0 or means.shape[1] != 9 or covs.shape != (n, 9, 9) or not (
+                n == 0 or (math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0)):
+            means, covs = self._check_states(means, covs)
+        return self._update_position(means, covs, centres, noise_scale)
+
+    def _update_position(self, means: np.ndarray, covs: np.ndarray, centres: Any, noise_scale: Any,
+                         ) -> tuple[np.ndarray, np.ndarray]:
         n = means.shape[0]
         c = np.asarray(centres, dtype=np.float64)
         if c.shape != (n, 2):

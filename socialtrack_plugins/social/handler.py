@@ -242,6 +242,9 @@ class LowQualityHandler:
         if stmp is not None:
             self._check_predictor(stmp)
         self.kf = kf
+        #: the pseudo-update: VACKF's ``update_position_own`` (the low tracks' states are its own, gathered and
+        #: checked finite here), else the kf's ``update_position``
+        self._update_position = getattr(kf, "update_position_own", kf.update_position)
         self.config = config
         self.measurement = measurement
         self._stmp = stmp
@@ -546,7 +549,7 @@ class LowQualityHandler:
                 scales = np.empty(upd.size)
                 scales[:n_g] = float(cfg.gmcs_noise_scale)
                 scales[n_g:] = float(cfg.stmp_noise_scale)
-            new_means, new_covs = self.kf.update_position(low_means[upd], low_covs[upd], centres, scales)
+            new_means, new_covs = self._update_position(low_means[upd], low_covs[upd], centres, scales)
             new_means = np.asarray(new_means, float)
             if cfg.gmcs_velocity == "group" and n_g:
                 new_means[:n_g, 4:6] = group_vel

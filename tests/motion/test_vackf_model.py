@@ -362,3 +362,37 @@ def test_multi_predict_own_equals_multi_predict_and_checks_all_but_pd(measuremen
     with pytest.raises(ValueError, match="positive definite|variance"):
         kf.multi_predict(means, not_pd)
     kf.multi_predict_own(means, not_pd)
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_update_position_own_equals_update_position_and_checks_all_but_pd(measurement):
+    from socialtrack_plugins.motion import VACKF
+
+    kf = VACKF(measurement=measurement, adaptive=True)
+    rng = np.random.default_rng(8)
+    states = [kf.initiate(np.array([rng.uniform(0, 900), rng.uniform(0, 500),
+                                    0.45 if measurement == "xyah" else 35.0, rng.uniform(40, 200)]))
+              for _ in range(9)]
+    means, covs = kf.multi_predict(np.stack([s[0] for s in states]), np.stack([s[1] for s in states]))
+    centres = means[:, :2] + rng.normal(0, 4, (9, 2))
+    scales = rng.uniform(1, 5, 9)
+    for ns in (2.0, scales):
+        a, b = kf.update_position(means, covs, centres, ns)
+        c, d = kf.update_position_own(means, covs, centres, ns)
+        np.testing.assert_array_equal(a, c)
+        np.testing.assert_array_equal(b, d)
+    e0, e1 = kf.update_position_own(np.zeros((0, 9)), np.zeros((0, 9, 9)), np.zeros((0, 2)))
+    assert e0.shape == (0, 9) and e1.shape == (0, 9, 9)
+    bad = means.copy()
+    bad[1, 5] = np.inf
+    with pytest.raises(ValueError, match="NaN or inf"):
+        kf.update_position_own(bad, covs, centres)
+    with pytest.raises(ValueError, match="centres"):
+        kf.update_position_own(means, covs, centres[:-1])
+    with pytest.raises(ValueError, match="noise_scale"):
+        kf.update_position_own(means, covs, centres, -1.0)
+    not_pd = covs.copy()
+    not_pd[4, 2, 2] = -5.0
+    with pytest.raises(ValueError, match="positive definite|variance"):
+        kf.update_position(means, not_pd, centres)
+    kf.update_position_own(means, not_pd, centres)  # left to the checks of update and the public methods
