@@ -304,11 +304,9 @@ class TrackerRunner:
             if seq.warps is None:
                 raise ValueError(f"{seq.name}: the {protocol.name} protocol needs camera-motion warps (GMC files)")
             self.cmc = FileCMC(seq.warps)  # installed by the adapter; the runner seeks it before each update
-            if host == "official":  # the official BoT-SORT's own GMC object, in file mode (before patch decides
-                from socialtrack_plugins.adapters import official  # that the host compensates camera motion)
-
-                official.install_gmc(tracker, self.cmc)
         adapter = _adapter(host)
+        if self.cmc is not None and host == "official":  # the official BoT-SORT's own GMC object, in file mode
+            adapter.install_gmc(tracker, self.cmc)  # (before patch decides that the host compensates camera motion)
         options = emulation.host_options(host, protocol, self.cmc)
         if row.patched:
             toggles = {} if row.preset is not None else dict(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)

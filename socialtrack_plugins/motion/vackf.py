@@ -264,7 +264,8 @@ class VACKF:
         _check_pd1(cov)
         return mean, cov
 
-    def _check_states(self, means: Any, covs: Any) -> tuple[np.ndarray, np.ndarray]:
+    def _check_states(self, means: Any, covs: Any, pd: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Shapes, finiteness, sizes > 0 and (``pd``) symmetric positive-definite covariances of a batch."""
         means = np.asarray(means, dtype=np.float64)
         covs = np.asarray(covs, dtype=np.float64)
         if means.ndim != 2 or means.shape[1] != 9:
@@ -272,14 +273,16 @@ class VACKF:
         if covs.shape != (means.shape[0], 9, 9):
             raise ValueError(f"covariances must have shape ({means.shape[0]}, 9, 9); got {covs.shape}")
         if means.shape[0] and math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0:
-            _check_pd(covs)
+            if pd:
+                _check_pd(covs)
             return means, covs  # fast path (a NaN / inf anywhere makes the sum non-finite)
         if not (np.isfinite(means).all() and np.isfinite(covs).all()):
             raise ValueError("means or covariances contain NaN or inf")
         if not ((means[:, 2] > 0).all() and (means[:, 3] > 0).all()):
             a, b = self._size_names()
             raise ValueError(f"means: {a} and {b} must be > 0")
-        _check_pd(covs)
+        if pd:
+            _check_pd(covs)
         return means, covs
 
     @staticmethod
@@ -563,14 +566,9 @@ class VACKF:
         the same result; shapes, finiteness and sizes are checked, positive definiteness is left to the checks of
         ``update`` and of the public methods (the filter's own predict and update keep it)."""
         dt = self._dt_for_predict(dt)
-        means = np.asarray(mean, dtype=np.float64)
-        covs = np.asarray(covariance, dtype=np.float64)
-        n = means.shape[0] if means.ndim == 2 else -1
-        if n <= 0 or means.shape[1] != 9 or covs.shape != (n, 9, 9) or not (
-                math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0):
-            if n == 0 and covs.shape == (0, 9, 9) and means.shape == (0, 9):
-                return means.copy(), covs.copy()
-            means, covs = self._check_states(means, covs)  # names the problem (or passes: sums that overflowed)
+        means, covs = self._check_states(mean, covariance, pd=False)
+        if means.shape[0] == 0:
+            return means.copy(), covs.copy()
         return self._predict_batch(means, covs, dt)
 
     def project(self, mean: Any, covariance: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -679,12 +677,7 @@ class VACKF:
         """:meth:`update_position` of states this filter produced (the handler's low tracks): the same result;
         shapes, finiteness and sizes are checked, positive definiteness is not re-checked (as
         :meth:`multi_predict_own`). The centres and noise scales are checked as there."""
-        means = np.asarray(means, dtype=np.float64)
-        covs = np.asarray(covariances, dtype=np.float64)
-        n = means.shape[0] if means.ndim == 2 else -1
-        if n < 0 or means.shape[1] != 9 or covs.shape != (n, 9, 9) or not (
-                n == 0 or (math.isfinite(means.sum() + covs.sum()) and means[:, 2:4].min() > 0)):
-            means, covs = self._check_states(means, covs)
+        means, covs = self._check_states(means, covariances, pd=False)
         return self._update_position(means, covs, centres, noise_scale)
 
     def _update_position(self, means: np.ndarray, covs: np.ndarray, centres: Any, noise_scale: Any,

@@ -82,32 +82,43 @@ def _drive(state: SocialTrackState, kf, tracks, rng, frames, ref_steps):
     return out
 
 
-@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-@pytest.mark.parametrize("options", [{}, {"gmcs_anchor": "history", "gmcs_velocity": "group",
-                                         "pseudo_update_covariance": "kalman"}, {"lost_velocity_decay": 0.9}])
-def test_host_tracks_and_screened_stmp_equal_views_and_checked_stmp(measurement, options):
-    cfg = SocialTrackConfig(**options)
-    runs = []
-    for handler_cls, stmp in ((LowQualityHandler, STMP.pretrained("mot17")), (ViewHandler, None)):
-        kf = VACKF(measurement=measurement, adaptive=True)
-        if stmp is None:
-            stmp = CheckedSTMP.pretrained("mot17")
-        handler = handler_cls(kf, cfg, stmp=stmp)
-        state = SocialTrackState(config=cfg, mode="adaptive", host="test", kf=kf, handler=handler)
-        rng = np.random.default_rng(11)
-        tracks = _scene(kf, rng, 40)
-        states: list = []
-        results = _drive(state, kf, tracks, rng, 30, states)
-        runs.append((results, states, handler))
-    (res_a, st_a, h_a), (res_b, st_b, h_b) = runs
-    assert sum(r.n_stmp for r in res_a) > 20 and sum(r.n_gmcs for r in res_a) > 20  # both modules exercised
+def _run(handler, kf, cfg, seed, n_tracks, frames):
+    """Drive ``handler`` (through a ``SocialTrackState``) on a seeded scene; (step results, per-frame states)."""
+    state = SocialTrackState(config=cfg, mode="adaptive", host="test", kf=kf, handler=handler)
+    rng = np.random.default_rng(seed)
+    tracks = _scene(kf, rng, n_tracks)
+    states: list = []
+    return _drive(state, kf, tracks, rng, frames, states), states
+
+
+def _assert_same_runs(a, b, result_fields):
+    """Two ``_run`` outputs are bit-identical: the named step-result fields and every track's mean / covariance."""
+    (res_a, st_a), (res_b, st_b) = a, b
     for ra, rb in zip(res_a, res_b):
-        for name in ("gmcs_ids", "stmp_ids", "none_ids", "gmcs_centres", "stmp_centres"):
+        for name in result_fields:
             np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))
     for fa, fb in zip(st_a, st_b):
         for (ma, Pa), (mb, Pb) in zip(fa, fb):
             np.testing.assert_array_equal(ma, mb)
             np.testing.assert_array_equal(Pa, Pb)
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("options", [{}, {"gmcs_anchor": "history", "gmcs_velocity": "group",
+                                         "pseudo_update_covariance": "kalman"}, {"lost_velocity_decay": 0.9}])
+def test_host_tracks_and_screened_stmp_equal_views_and_checked_stmp(measurement, options):
+    cfg = SocialTrackConfig(**options)
+    runs, handlers = [], []
+    for handler_cls, stmp in ((LowQualityHandler, STMP.pretrained("mot17")), (ViewHandler, None)):
+        kf = VACKF(measurement=measurement, adaptive=True)
+        if stmp is None:
+            stmp = CheckedSTMP.pretrained("mot17")
+        handlers.append(handler_cls(kf, cfg, stmp=stmp))
+        runs.append(_run(handlers[-1], kf, cfg, 11, 40, 30))
+    h_a, h_b = handlers
+    res_a = runs[0][0]
+    assert sum(r.n_stmp for r in res_a) > 20 and sum(r.n_gmcs for r in res_a) > 20  # both modules exercised
+    _assert_same_runs(*runs, ("gmcs_ids", "stmp_ids", "none_ids", "gmcs_centres", "stmp_centres"))
     assert h_a.stats == h_b.stats
     for name in ("_ids", "_used", "_frames", "_data", "_observed", "_last_frame", "_last_observed", "_run"):
         np.testing.assert_array_equal(getattr(h_a.history, name), getattr(h_b.history, name))
@@ -254,26 +265,16 @@ def test_group_shift_equals_the_reference(neighbours):
                                  SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.95, lowq_max_missed=3),
                                  SocialTrackConfig.preset("plus")], ids=["decay", "decay_max_missed", "plus"])
 def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
-    runs = []
+    runs, handlers = [], []
     for full in (False, True):
         kf = VACKF(measurement=measurement, adaptive=True)
         handler = LowQualityHandler(kf, cfg)
         assert handler._decay_only
         handler._decay_only = not full  # the reference: the same handler through the full history path
-        state = SocialTrackState(config=cfg, mode="adaptive", host="test", kf=kf, handler=handler)
-        rng = np.random.default_rng(23)
-        tracks = _scene(kf, rng, 30)
-        states: list = []
-        results = _drive(state, kf, tracks, rng, 40, states)
-        runs.append((results, states, handler))
-    (res_a, st_a, h_a), (res_b, st_b, h_b) = runs
+        handlers.append(handler)
+        runs.append(_run(handler, kf, cfg, 23, 30, 40))
+    h_a, h_b = handlers
     assert h_a.stats["decayed"] > 50 and h_a.stats == h_b.stats
     # the decay-only path kept no history, the full path did
     assert (h_a.history._last_observed == NEVER).all() and not (h_b.history._last_observed == NEVER).all()
-    for ra, rb in zip(res_a, res_b):
-        for name in ("gmcs_ids", "stmp_ids", "none_ids"):
-            np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))
-    for fa, fb in zip(st_a, st_b):
-        for (ma, Pa), (mb, Pb) in zip(fa, fb):
-            np.testing.assert_array_equal(ma, mb)
-            np.testing.assert_array_equal(Pa, Pb)
+    _assert_same_runs(*runs, ("gmcs_ids", "stmp_ids", "none_ids"))
