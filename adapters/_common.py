@@ -19,7 +19,8 @@ Stable API (other adapters import these names; signatures do not change without 
 
 ``camera_aware(config, host_cmc) -> SocialTrackConfig``
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
-    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``lost_velocity_decay`` replaced by
+    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
+    ``frame_shift_with_cmc`` is False, ``lost_velocity_decay`` replaced by
     ``lost_velocity_decay_with_cmc`` when that is set (non-zero). Without ``host_cmc`` the config itself. ``kf_mode`` applies
     ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
@@ -138,6 +139,7 @@ __all__ = [
     "camera_aware",
     "needs_handler",
     "refuse_options",
+    "state_xyxy",
     "check_repatch",
     "detach_state",
     "get_state",
@@ -202,6 +204,8 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig
     changes: dict[str, Any] = {}
     if config.stmp and not config.stmp_with_cmc:
         changes["stmp"] = False
+    if config.frame_shift and not config.frame_shift_with_cmc:
+        changes["frame_shift"] = False
     if config.lost_velocity_decay_with_cmc:
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
@@ -212,7 +216,7 @@ _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
-                        "lost_velocity_decay_with_cmc")
+                        "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale")
 
@@ -448,6 +452,17 @@ class StageSeam:
         return out
 
 
+def state_xyxy(tracks: Sequence[Any], measurement: str) -> np.ndarray:
+    """(N, 4) ``x1, y1, x2, y2`` boxes of the tracks' ``mean[:4]`` in the filter layout ``measurement`` ("xyah":
+    centre, w / h, h; "xywh": centre, w, h)."""
+    if not len(tracks):
+        return np.zeros((0, 4))
+    m = np.array([t.mean[:4] for t in tracks], dtype=np.float64)
+    h = m[:, 3]
+    w = m[:, 2] * h if measurement == "xyah" else m[:, 2]
+    return np.column_stack([m[:, 0] - w / 2, m[:, 1] - h / 2, m[:, 0] + w / 2, m[:, 1] + h / 2])
+
+
 def pair_innovations(predicted: Any, detected: Any, pairs: Any) -> np.ndarray:
     """(K, 2) ``detected[j] - predicted[i]`` for the K matched ``(i, j)`` rows of ``pairs`` (track row in the
     (N, 2) predicted centres, detection row in the (M, 2) detection centres), in the order of ``pairs``."""
@@ -518,6 +533,8 @@ class SocialTrackState:
     host_max_time_lost: int | None = None  # the host's lost-track buffer before ``lost_buffer_scale`` (boxmot)
     dropped_detections: int = 0  # detection rows refused by ``screen_detections`` (cumulative over resets)
     warned_dropped: bool = False
+    shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)
+    shift_frame: int = -1  # the host frame whose first association got its frame-shift estimate
 
     @property
     def key(self) -> tuple:
@@ -533,7 +550,29 @@ class SocialTrackState:
         out["frames_recorded"] = self.frames
         out.setdefault("frames", self.frames)
         out["dropped_detections"] = self.dropped_detections
+        if self.config.frame_shift:
+            out["frame_shift"] = self.shifted_frames
         return out
+
+    def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
+        """``config.frame_shift``: estimate the frame shift from the voting tracks' predicted boxes (``boxes_xyxy``
+        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place); returns the
+        shift (2,) in pixels, or ``None`` where the gates did not pass (social/frame_shift.py)."""
+        from socialtrack_plugins.social.frame_shift import frame_shift
+
+        cfg = self.config
+        boxes = np.asarray(boxes_xyxy, dtype=np.float64).reshape(-1, 4)
+        res = frame_shift(boxes[np.asarray(voting, dtype=bool)], dets_xyxy, min_iou=cfg.frame_shift_min_iou,
+                          min_pairs=cfg.frame_shift_min_pairs, coherence=cfg.frame_shift_coherence,
+                          significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds)
+        if not res.applied:
+            return None
+        dx, dy = float(res.shift[0]), float(res.shift[1])
+        for t in tracks:
+            t.mean[0] += dx
+            t.mean[1] += dy
+        self.shifted_frames += 1
+        return res.shift
 
     def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:
         """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the
@@ -602,6 +641,7 @@ class SocialTrackState:
     def reset(self) -> None:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
         self.frames = 0
+        self.shift_frame = -1
         if self.handler is not None:
             self.handler.reset()
 

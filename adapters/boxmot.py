@@ -39,6 +39,9 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
   time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
   detection rows (``dets[det_ind]``). ``lost_buffer_scale`` scales ``max_time_lost`` (restored by ``unpatch``).
+* **SocialTrack+ frame shift** (``config.frame_shift``): at the same first-association cost call, before the
+  capture, the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
+  Tracked tracks vote; ByteTrack: the frame's first ``_fused_association_cost`` call).
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
@@ -89,6 +92,7 @@ import boxmot.trackers.box.botsort.tracker as _bs_module
 import boxmot.trackers.box.bytetrack.tracker as _bt_module
 from boxmot.motion.cmc.base_cmc import BaseCMC
 from boxmot.trackers.box.botsort.track import TrackState as _BSTrackState
+from boxmot.trackers.box.bytetrack.track import TrackState as _BTTrackState
 
 from socialtrack_plugins.adapters._common import (
     check_host_option_names,
@@ -110,6 +114,7 @@ from socialtrack_plugins.adapters._common import (
     resolve_config,
     set_options,
     settings_key,
+    state_xyxy,
 )
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
@@ -220,6 +225,17 @@ class _BoxmotMixin(ConstructorPatchMixin):
         return state.seam.innovations(high, _det_key) if state.config.group_comp else None
 
 
+def _shift_pool(state: SocialTrackState, tracks, detections, tracked: Any, measurement: str) -> None:
+    """``frame_shift``: move the first association's pool (predicted) by the frame shift; the host's Tracked
+    tracks vote. ``measurement``: the state layout of the host's tracks ("xyah" ByteTrack, "xywh" BotSort)."""
+    if not len(tracks) or not len(detections):
+        return
+    d = np.array([x.xywh for x in detections], dtype=np.float64).reshape(-1, 4)  # detections: centre, w, h
+    dets = np.column_stack([d[:, 0] - d[:, 2] / 2, d[:, 1] - d[:, 3] / 2, d[:, 0] + d[:, 2] / 2,
+                            d[:, 1] + d[:, 3] / 2])
+    state.shift_pool(tracks, state_xyxy(tracks, measurement), [t.state == tracked for t in tracks], dets)
+
+
 def _det_key(track: Any) -> float:
     return float(track.det_ind)
 
@@ -241,6 +257,10 @@ class _ByteTrackMixin(_BoxmotMixin):
     """ByteTrack's seam through its stage cost methods (see the module docstring)."""
 
     def _fused_association_cost(self, tracks, detections):
+        state = get_state(self)
+        if state is not None and state.config.frame_shift and state.shift_frame != self.frame_count:
+            state.shift_frame = self.frame_count  # the frame's first cost call: the predicted pool
+            _shift_pool(state, tracks, detections, _BTTrackState.Tracked, "xyah")
         state = _handler_state(self)
         if state is None:
             return super()._fused_association_cost(tracks, detections)
@@ -279,6 +299,9 @@ class _BotSortMixin(_BoxmotMixin):
     """BotSort's seams: ``_second_association`` and the camera-motion step (see the module docstring)."""
 
     def _first_association_cost(self, tracks, detections):
+        state = get_state(self)
+        if state is not None and state.config.frame_shift:  # after the host's predict and camera-motion step
+            _shift_pool(state, tracks, detections, _BSTrackState.Tracked, "xywh")
         state = _handler_state(self)
         if state is not None:  # called after the host's predict and camera-motion step
             self._capture_first(state, tracks, detections)

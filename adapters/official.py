@@ -52,6 +52,8 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    ``tlwh``); the 1st ``linear_assignment``'s ``matches`` give each first-stage match's innovation (detection
    centre minus predicted centre, in the order of ``high``), passed to the handler step. Camera-aware switches:
    a BoT-SORT whose ``gmc.method`` is not "none" counts as compensating camera motion (decided at patch time).
+   ``frame_shift``: at the 1st ``iou_distance`` call the pool is moved by the frame shift of the detections
+   (``SocialTrackState.shift_pool``; the Tracked tracks vote) before the host computes the cost.
    ``reupdate`` / ``lost_buffer_scale`` are boxmot-only and refused. Before the host's ``update``, rows of
    ``output_results`` with a non-finite value or no area are dropped (``SocialTrackState.screen_detections``).
 
@@ -335,6 +337,12 @@ class _UpdateSession:
     def before_iou(self, atracks, btracks=()) -> None:
         if self.stage == 0:  # first association: iou_distance(strack_pool, detections)
             self.pool = list(atracks)
+            if self.state.config.frame_shift and self.pool and len(btracks):
+                # after multi_predict and (BoT-SORT) multi_gmc: the frame shift moves the pool in place
+                tracked = getattr(getattr(self.record.module, "TrackState", None), "Tracked", 1)
+                self.state.shift_pool(self.pool, [t.tlbr for t in self.pool],
+                                      [t.state == tracked for t in self.pool],
+                                      np.array([d.tlbr for d in btracks], dtype=np.float64))
             if self.state.config.group_comp and self.state.handler is not None:
                 # after multi_predict and (BoT-SORT) multi_gmc, before any update of this frame
                 self.predicted = np.array([t.mean[:2] for t in self.pool], dtype=np.float64).reshape(-1, 2)

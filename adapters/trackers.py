@@ -623,7 +623,7 @@ def patch(
     host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
                                            or (bool(tracker.enable_cmc) and tracker.cmc is not None))
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
-    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS)
+    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS + ("frame_shift",))
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:

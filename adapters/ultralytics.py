@@ -27,6 +27,8 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    centre (``xywh[:2]``, keyed by the ``idx`` that ``update`` /
                                    ``re_activate`` copy onto the track) minus that prediction, passed to
                                    the handler step.
+                                   ``frame_shift``: before that capture the pool is moved by the
+                                   frame shift of ``results_high`` (``SocialTrackState.shift_pool``).
 ``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
                                    the tracks the second association did not match either.
 ``update`` / ``reset``             ``update`` refuses OBB input, drops detection rows with a non-finite value
@@ -38,8 +40,8 @@ host seam (``byte_tracker.py``)    what the subclass does
 
 Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``, ``lost_velocity_decay_with_cmc``): a BOTSORT
 counts as compensating camera motion when its GMC has a method (``args.gmc_method`` not "none" / None, or a
-``camera_motion`` source), decided at patch / construction time. ``reupdate`` and ``lost_buffer_scale`` are
-boxmot-only and refused here.
+``camera_motion`` source), decided at patch / construction time (also ``frame_shift_with_cmc``). ``reupdate`` and
+``lost_buffer_scale`` are boxmot-only and refused here.
 
 State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for
 ``BOTSORT``), acceleration at index 8, so every host index (``mean[:4]``, ``mean[6]``, ``mean[7]``,
@@ -81,6 +83,7 @@ from socialtrack_plugins.adapters._common import (
     refuse_options,
     resolve_config,
     settings_key,
+    state_xyxy,
 )
 from socialtrack_plugins.motion.cmc import warp_tracks
 
@@ -182,7 +185,18 @@ class _SocialMixin(SubclassPickleMixin):
 
     def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        self._st_frame_shift(strack_pool, results_high)
         self._st_capture_predicted(strack_pool)
+
+    def _st_frame_shift(self, strack_pool, results_high) -> None:
+        """frame_shift: move the predicted pool by the frame shift of the high detections (after predict and
+        camera motion; the Tracked tracks vote)."""
+        state = get_state(self)
+        if state is None or not state.config.frame_shift or not strack_pool or not len(results_high):
+            return
+        state.shift_pool(strack_pool, state_xyxy(strack_pool, self._st_measurement),
+                         [t.state == TrackState.Tracked for t in strack_pool],
+                         np.asarray(results_high.xyxy, dtype=np.float64))
 
     def _st_capture_predicted(self, strack_pool) -> None:
         """group_comp: the pool's predicted centres ``mean[:2]``, after predict and camera motion."""
@@ -255,9 +269,12 @@ class _SocialBotMixin(_SocialMixin):
     def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
         state = get_state(self)
         if state is None or state.kf is None:
-            return super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+            super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+            self._st_frame_shift(strack_pool, results_high)
+            return None
         gmc = getattr(self, "gmc", None)
         if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
+            self._st_frame_shift(strack_pool, results_high)
             self._st_capture_predicted(strack_pool)
             return None
         try:
@@ -274,6 +291,7 @@ class _SocialBotMixin(_SocialMixin):
                                  "patch() cannot be continued - patch a fresh tracker or call reset()")
             # ultralytics' STrack.multi_gmc maps extents with |R|: sizes="abs"
             warp_tracks(tracks, warp, "kron", sizes="abs")
+        self._st_frame_shift(strack_pool, results_high)
         self._st_capture_predicted(strack_pool)  # innovations after the camera motion
         return None
 

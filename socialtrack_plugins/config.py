@@ -68,9 +68,12 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
                  "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
-                 "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate")
-_INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap")
+                 "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
+                 "frame_shift_coherence", "frame_shift_significance")
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate", "frame_shift",
+                "frame_shift_with_cmc")
+_INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
+              "frame_shift_min_pairs", "frame_shift_rounds")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
@@ -223,6 +226,26 @@ class SocialTrackConfig:
     (predicted position covariance + the pseudo-measurement's R; 2 dof) exceeds this. Unit: chi-square(2) value;
     0 = gate off. Chosen: off (9.21 never bound on STMP; neutral on GMCS)."""
 
+    frame_shift: bool = False
+    """Image-free frame shift before the host's first association: the median offset between the Tracked tracks'
+    predicted boxes and their unambiguous detections (mutual best IoU >= ``frame_shift_min_iou``), where the gates
+    below pass, moves every track of the first association's pool (position only; social/frame_shift.py).
+    boxmot and ultralytics adapters. Default off (the paper)."""
+    frame_shift_min_iou: float = 0.3
+    """IoU a (track, detection) pair needs to vote, in (0, 1]. Unitless."""
+    frame_shift_min_pairs: int = 5
+    """Apply the shift only with at least this many voting pairs. Unit: pairs."""
+    frame_shift_coherence: float = 1.0
+    """Coherence gate: the pairs' robust spread (1.4826 x MAD, norm; pixels) at most this times the median's norm.
+    Unitless; 0 = gate off."""
+    frame_shift_significance: float = 3.0
+    """Significance gate: the median's norm at least this many standard errors (1.2533 x spread / sqrt(pairs)) from
+    zero. Unit: standard errors; 0 = gate off."""
+    frame_shift_rounds: int = 2
+    """Estimation rounds (each on the boxes moved by the shift so far). Unit: rounds, >= 1."""
+    frame_shift_with_cmc: bool = True
+    """False: no frame shift on a host that compensates camera motion itself (decided at patch time)."""
+
     def __post_init__(self) -> None:
         for name in _BOOL_FIELDS:
             if not isinstance(getattr(self, name), bool):
@@ -271,14 +294,20 @@ class SocialTrackConfig:
         if self.group_comp_neighbours not in _GROUP_NEIGHBOURS:
             raise ValueError(f"group_comp_neighbours must be one of {_GROUP_NEIGHBOURS}; "
                              f"got {self.group_comp_neighbours!r}")
-        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap"):
+        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap", "frame_shift_min_pairs",
+                     "frame_shift_rounds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0; got {v!r}")
         for name in ("group_comp_distance_scale", "group_comp_coherence", "group_comp_max_spread",
-                     "group_comp_significance", "group_comp_velocity", "pseudo_gate"):
+                     "group_comp_significance", "group_comp_velocity", "pseudo_gate", "frame_shift_coherence",
+                     "frame_shift_significance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
+        if not 0 < self.frame_shift_min_iou <= 1:
+            raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
+        if self.frame_shift_rounds < 1:
+            raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
         if not 0 < self.lost_velocity_decay <= 1:
             raise ValueError("lost_velocity_decay must be in (0, 1] (a per-frame factor; 1 = off); got "
                              f"{self.lost_velocity_decay!r}")

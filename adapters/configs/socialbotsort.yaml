@@ -60,3 +60,10 @@ socialtrack:
   # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)
   # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)
+  # frame_shift:                  move the pool by the gated median offset to the detections before association 1
+  # frame_shift_min_iou:          IoU a (track, detection) pair needs to vote, (0, 1]
+  # frame_shift_min_pairs:        voting pairs needed
+  # frame_shift_coherence:        robust spread <= this * |median| (0 = off)
+  # frame_shift_significance:     |median| >= this many standard errors (0 = off)
+  # frame_shift_rounds:           estimation rounds, >= 1
+  # frame_shift_with_cmc:         false = no frame shift on hosts that compensate camera motion

@@ -43,6 +43,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
     RowSpec("plus_no_stmp", "{host}+plus-STMP", patched=True, preset="plus", overrides=(("stmp", False),)),
     RowSpec("plus_no_decay", "{host}+plus-decay", patched=True, preset="plus",
             overrides=(("lost_velocity_decay", 1.0), ("lost_velocity_decay_with_cmc", 0.0))),
+    RowSpec("plus_no_shift", "{host}+plus-frame_shift", patched=True, preset="plus",
+            overrides=(("frame_shift", False),)),
 )
 PLUS_ROW_KEYS = tuple(r.key for r in PLUS_ROWS)
 TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}

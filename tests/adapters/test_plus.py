@@ -130,9 +130,10 @@ def test_boxmot_plus_on_a_camera_motion_host_is_the_hosts_own_motion():
     a = _boxmot_tracker_plain("botsort", plus, warps=warps).socialtrack
     b = _boxmot_tracker_plain("botsort", no_decay, warps=warps).socialtrack
     assert a.mode == b.mode == "linear"
-    for name in ("lost_velocity_decay", "stmp", "group_comp", "gmcs"):
+    for name in ("lost_velocity_decay", "stmp", "group_comp", "gmcs", "frame_shift"):
         assert getattr(a.config, name) == getattr(b.config, name), name
     assert a.config.lost_velocity_decay == 1.0 and not a.config.stmp and not a.config.group_comp
+    assert not a.config.frame_shift
     # without camera motion the decay stays on
     assert _boxmot_tracker_plain("bytetrack", plus).socialtrack.config.lost_velocity_decay < 1.0
 

@@ -33,6 +33,7 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
     assert cfg["plus_no_stmp"] == cfg["plus"].replace(stmp=False)
     assert cfg["plus_no_decay"] == cfg["plus"].replace(lost_velocity_decay=1.0, lost_velocity_decay_with_cmc=0.0)
     assert cfg["plus_no_decay"].lost_velocity_decay == 1.0
+    assert cfg["plus_no_shift"] == cfg["plus"].replace(frame_shift=False)
     path = tmp_path / "best.yaml"
     plus.replace(group_comp_significance=5.0).to_yaml(path)
     row = A.select_rows(["plus_no_stmp"])[0]

@@ -1,0 +1,151 @@
+"""Screen of the SocialTrack+ frame shift (``frame_shift``, docs/plus.md) on training data only: the shipped
+preset of the second study without and with the frame shift at its a-priori settings, then one setting changed at
+a time (and two combinations), against the unpatched host on the same detections.
+
+    python benchmarks/frame_shift_screen.py --out benchmarks/results/tune_plus3/screen.md
+
+Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
+and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
+over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
+
+The choice rule (``--chosen-yaml``): a variant replaces the a-priori settings only when its HOTA is at least
+theirs on every dataset and higher by more than 0.1 on one; among the variants that pass, the one with the
+largest MOT17 train-half HOTA (the one dataset with real detections); ties: the earlier row. The rule was written
+after a first pass of this screen had been read (docs/plus.md says so).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from socialtrack_plugins.cmdline import check_out_dir  # noqa: E402
+from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
+from socialtrack_plugins.evaluation import tune as T  # noqa: E402
+from socialtrack_plugins.evaluation.ablation import provenance  # noqa: E402
+from socialtrack_plugins.evaluation.tune_command import build_datasets  # noqa: E402
+
+METRICS = ("HOTA", "IDF1", "IDSW")
+#: the frame shift's a-priori settings (set before any figure was read; config.py's defaults)
+A_PRIORI = dict(frame_shift=True, frame_shift_with_cmc=False)
+#: the screen's rows: label -> changes to the a-priori settings (None: the shipped preset without frame shift)
+VARIANTS: dict[str, dict | None] = {
+    "plus of study 2 (no frame shift)": None,
+    "frame shift, a-priori settings": {},
+    "rounds 1": dict(frame_shift_rounds=1),
+    "significance 2": dict(frame_shift_significance=2.0),
+    "coherence off": dict(frame_shift_coherence=0.0),
+    "coherence 0.5": dict(frame_shift_coherence=0.5),
+    "min IoU 0.5": dict(frame_shift_min_iou=0.5),
+    "min IoU 0.2": dict(frame_shift_min_iou=0.2),
+    "min IoU 0.1": dict(frame_shift_min_iou=0.1),
+    "min pairs 3": dict(frame_shift_min_pairs=3),
+    "min IoU 0.2 + significance 2": dict(frame_shift_min_iou=0.2, frame_shift_significance=2.0),
+    "min IoU 0.2 + min pairs 3": dict(frame_shift_min_iou=0.2, frame_shift_min_pairs=3),
+}
+DEFAULT_ROW = "frame shift, a-priori settings"
+
+
+def _data_args(seed: int) -> argparse.Namespace:
+    return argparse.Namespace(sequences=None, sim_seed=seed, frames=None, data=None, dets=None, gmc=None,
+                              simulate_dets=False, degrade_dets=False)
+
+
+def _config(base: SocialTrackConfig, changes: dict | None) -> SocialTrackConfig:
+    return base if changes is None else base.replace(**{**A_PRIORI, **changes})
+
+
+def choose(mean_hota: dict[str, dict[str, float]], default: str = DEFAULT_ROW, first: str = "mot17") -> str:
+    """The choice rule of the module docstring over ``mean_hota[row][dataset]``; returns the chosen row."""
+    ref = mean_hota[default]
+    passed = [r for r, m in mean_hota.items() if r != default and VARIANTS.get(r, {}) is not None
+              and all(m[d] >= ref[d] for d in ref) and any(m[d] > ref[d] + 0.1 for d in ref)]
+    if not passed:
+        return default
+    return max(passed, key=lambda r: (mean_hota[r][first], -list(mean_hota).index(r)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", default="0,1,2", help="simulator seeds of the UAVDT / DanceTrack subsets")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", required=True, help="markdown file to write")
+    ap.add_argument("--chosen-yaml", default=None, help="write the chosen row's configuration here")
+    ap.add_argument("--exist-ok", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    check_out_dir(out.parent, [out.name], exist_ok=args.exist_ok, task="frame-shift-screen")
+    base = SocialTrackConfig.preset("plus")
+    seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    # res[seed][row or "baseline"][dataset] = metrics
+    res: dict[int, dict[str, dict]] = {}
+    t0 = time.perf_counter()
+    for seed in seeds:
+        names = ["mot17", "uavdt", "dancetrack"] if seed == seeds[0] else ["uavdt", "dancetrack"]
+        work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
+        datasets = build_datasets(names, "train-half", "bytetrack", _data_args(seed), work)
+        evaluate = T.RunnerEvaluator("boxmot", datasets, work / "jobs", workers=args.workers)
+        res[seed] = {"baseline": evaluate(None)}
+        for row, changes in VARIANTS.items():
+            res[seed][row] = evaluate(_config(base, changes))
+            print(f"seed {seed} {row}: " + ", ".join(f"{d} HOTA {res[seed][row][d]['HOTA']:.2f}" for d in names),
+                  flush=True)
+    rows = ["baseline", *VARIANTS]
+    data = ["mot17", "uavdt", "dancetrack"]
+
+    def mean(row: str, d: str, k: str) -> float:
+        ss = [s for s in seeds if d in res[s][row]]
+        return sum(float(res[s][row][d][k]) for s in ss) / len(ss)
+
+    mean_hota = {r: {d: mean(r, d, "HOTA") for d in data} for r in VARIANTS}
+    chosen = choose(mean_hota)
+    meta = provenance(None)
+    label = {"mot17": "MOT17 train half", "uavdt": f"UAVDT train (mean of seeds {seeds})",
+             "dancetrack": f"DanceTrack train (mean of seeds {seeds})"}
+    lines = ["# Frame-shift screen (SocialTrack+, training data only)", "",
+             f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
+             f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
+             f"- machine: {meta['machine']}",
+             f"- host: boxmot ByteTrack, official MOT17 settings; split train-half; runtime {time.perf_counter() - t0:.0f} s",
+             "- base: `SocialTrackConfig.preset(\"plus\")` of the second study (docs/plus.md); a-priori frame-shift "
+             f"settings: {', '.join(f'{k}={getattr(base.replace(**A_PRIORI), k)}' for k in sorted(SocialTrackConfig().to_dict()) if k.startswith('frame_shift'))}",
+             "- cells: HOTA / IDF1 / IDSW (the UAVDT and DanceTrack cells: means over the seeds); "
+             "d = change against the unpatched host", ""]
+    lines += ["| row | " + " | ".join(label[d] for d in data) + " | " + " | ".join(f"d {d}" for d in data) + " |",
+              "|---" * (1 + 2 * len(data)) + "|"]
+    for r in rows:
+        cells = [f"{mean(r, d, 'HOTA'):.2f} / {mean(r, d, 'IDF1'):.2f} / {mean(r, d, 'IDSW'):.1f}" for d in data]
+        deltas = ["–" if r == "baseline" else
+                  f"{mean(r, d, 'HOTA') - mean('baseline', d, 'HOTA'):+.2f} / "
+                  f"{mean(r, d, 'IDF1') - mean('baseline', d, 'IDF1'):+.2f} / "
+                  f"{mean(r, d, 'IDSW') - mean('baseline', d, 'IDSW'):+.1f}" for d in data]
+        lines.append(f"| {'**' + r + '**' if r == chosen else r} | " + " | ".join(cells + deltas) + " |")
+    lines += ["", "Per seed (HOTA; UAVDT, DanceTrack):", ""]
+    lines += ["| row | " + " | ".join(f"{d} seed {s}" for d in data[1:] for s in seeds) + " |",
+              "|---" * (1 + 2 * len(seeds)) + "|"]
+    for r in rows:
+        lines.append(f"| {r} | " + " | ".join(f"{float(res[s][r][d]['HOTA']):.2f}" for d in data[1:] for s in seeds)
+                     + " |")
+    lines += ["", f"Choice rule (module docstring): **{chosen}**."]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(f"wrote {out}; chosen: {chosen}")
+    if args.chosen_yaml:
+        import yaml
+
+        path = Path(args.chosen_yaml)
+        cfg = _config(base, VARIANTS[chosen])
+        head = [f"# frame-shift screen row: {chosen}", f"# table: {out.name}", f"# commit: {meta['commit']}"]
+        path.write_text("\n".join(head) + "\n" + yaml.safe_dump(cfg.to_dict(), sort_keys=False), encoding="utf-8")
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,118 @@
+"""SocialTrack+ ``frame_shift`` through the boxmot, ultralytics and official adapters (docs/plus.md); the trackers
+adapter refuses it.
+
+Hand-made scene: 8 static boxes tracked for 6 frames, then every box is detected 34 px to the right (a camera
+jerk) for two frames. IoU with the predicted boxes is then 0.08, below every host's first-association gate, so
+the unpatched host (and the patched one with ``frame_shift`` off) loses the 8 tracks and starts new ids; with
+``frame_shift`` the pool is moved by the median offset before the first association and every id survives. With
+incoherent jumps the gates close and the output is that of the tracker without ``frame_shift``, row for row.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from socialtrack_plugins.config import SocialTrackConfig
+
+HERE = Path(__file__).resolve().parent
+_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_fs", HERE / "test_plus_hosts.py")
+_hosts = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_hosts)  # its Driver builds and feeds each host (tests run with --import-mode=importlib)
+Driver = _hosts.Driver
+
+HOSTS = ["boxmot-bytetrack", "boxmot-botsort", "ultralytics-bytetrack", "ultralytics-botsort", "official-bytetrack",
+         "official-botsort"]
+W, H = 40.0, 80.0
+CENTRES = np.array([[100.0 + 150.0 * i, 300.0 + 40.0 * (i % 2)] for i in range(8)])
+JUMP = 34.0
+
+
+def _rows(centres: np.ndarray) -> np.ndarray:
+    c = np.asarray(centres, dtype=np.float64)
+    return np.column_stack([c[:, 0] - W / 2, c[:, 1] - H / 2, c[:, 0] + W / 2, c[:, 1] + H / 2,
+                            np.full(len(c), 0.9), np.zeros(len(c))])
+
+
+def _cfg(**over) -> SocialTrackConfig:
+    return SocialTrackConfig(**{**dict(vackf=False, gmcs=False, stmp=False, frame_shift=True,
+                                       frame_shift_min_iou=0.05), **over})
+
+
+def _run(drv: Driver, config, jumps: np.ndarray, adaptive=False):
+    """Outputs (K, 5) per frame: 6 static frames, then 2 frames with box i at CENTRES[i] + jumps[i]."""
+    t = drv.build(config, adaptive=adaptive)
+    frames = [_rows(CENTRES)] * 6 + [_rows(CENTRES + jumps)] * 2
+    return t, [drv.feed(t, f) for f in frames]
+
+
+def _ids(out: np.ndarray) -> set[int]:
+    return {int(i) for i in out[:, 4]}
+
+
+@pytest.mark.parametrize("host", HOSTS)
+def test_a_camera_jerk_keeps_every_id_with_frame_shift_and_loses_them_without(host, official_modules, tmp_path):
+    drv = Driver(host, official_modules, tmp_path)
+    jumps = np.tile([JUMP, 0.0], (len(CENTRES), 1))
+    on, outs_on = _run(drv, _cfg(), jumps)
+    off, outs_off = _run(drv, _cfg(frame_shift=False), jumps)
+    before = _ids(outs_on[5])
+    assert len(before) == 8 and len(_ids(outs_off[5])) == 8  # (official: ids from a process-global counter)
+    assert _ids(outs_on[7]) == before, "frame_shift must keep the ids through the jerk"
+    np.testing.assert_allclose(np.sort(outs_on[7][:, 0]), np.sort(CENTRES[:, 0] + JUMP - W / 2), atol=1e-3)
+    assert on.socialtrack.stats["frame_shift"] >= 1
+    assert not (_ids(outs_off[7]) & _ids(outs_off[5])), "without frame_shift the host loses the 8 tracks"
+    assert "frame_shift" not in off.socialtrack.stats
+
+
+@pytest.mark.parametrize("host", HOSTS)
+def test_incoherent_jumps_close_the_gates_and_change_nothing(host, official_modules, tmp_path):
+    drv = Driver(host, official_modules, tmp_path)
+    rng = np.random.default_rng(3)
+    ang = rng.uniform(0, 2 * np.pi, len(CENTRES))
+    jumps = 30.0 * np.column_stack([np.cos(ang), np.sin(ang)])
+    on, outs_on = _run(drv, _cfg(), jumps)
+    _, outs_off = _run(drv, _cfg(frame_shift=False), jumps)
+    assert on.socialtrack.stats["frame_shift"] == 0
+    for a, b in zip(_relabelled(outs_on), _relabelled(outs_off)):
+        np.testing.assert_array_equal(a, b)
+
+
+def _relabelled(outs: list[np.ndarray]) -> list[np.ndarray]:
+    """Rows sorted by box, ids renumbered by first appearance (the official hosts count ids process-wide)."""
+    first: dict[int, int] = {}
+    res = []
+    for out in outs:
+        out = out[np.lexsort(out[:, :4].T[::-1])].copy()
+        for row in out:
+            row[4] = first.setdefault(int(row[4]), len(first))
+        res.append(out)
+    return res
+
+
+def test_frame_shift_with_cmc_false_switches_it_off_on_a_camera_motion_host():
+    drv = Driver("boxmot-botsort")
+    warps = np.tile(np.eye(2, 3), (10, 1, 1))
+    t = drv.build(_cfg(frame_shift_with_cmc=False), warps=warps)
+    assert t.socialtrack.config.frame_shift is False
+    t = drv.build(_cfg(frame_shift_with_cmc=True), warps=warps)
+    assert t.socialtrack.config.frame_shift is True
+    t = drv.build(_cfg(frame_shift_with_cmc=False))  # no camera-motion source: the shift stays on
+    assert t.socialtrack.config.frame_shift is True
+
+
+def test_the_trackers_adapter_refuses_frame_shift():
+    pytest.importorskip("trackers")
+    from trackers import ByteTrackTracker
+
+    from socialtrack_plugins.adapters import trackers as ad
+
+    tracker = ByteTrackTracker()
+    with pytest.raises(ValueError, match="frame_shift"):
+        ad.patch(tracker, config=_cfg())
+    assert not ad.is_patched(tracker)
+
+
+official_modules = _hosts.official_modules
