@@ -420,11 +420,13 @@ class StageSeam:
     predicted: dict = field(default_factory=dict)
     detected: dict = field(default_factory=dict)
     innov: Any = None
+    shift_dets: Any = None  # (M, 4) the frame's high-score boxes for a frame shift at a later seam (trackers)
 
     def clear(self) -> None:
         self.stage, self.depth, self.warped = 0, 0, False
         self.pool, self.low, self.high = [], [], []
         self.predicted, self.detected, self.innov = {}, {}, None
+        self.shift_dets = None
 
     def capture(self, tracks: Sequence[Any], centres: Any, keys: Iterable[Any] = (), det_centres: Any = ()) -> None:
         """At the first association: ``tracks`` with their predicted centres (N, 2) (after predict and camera

@@ -32,7 +32,10 @@ argument, read by every new tracklet)       ``BaseStateEstimator`` holding a 9-s
                                             tracklets).
 ``_predict_tracklets`` (``BaseTracker``)    one batched ``VACKF.multi_predict`` over all tracks; the host's
                                             per-tracklet ``predict`` (miss clocks, counters) then runs as before
-                                            and its estimator call picks up the batched result.
+                                            and its estimator call picks up the batched result. SocialTrack+
+                                            ``frame_shift``: then the tracks move by the frame shift of the high
+                                            boxes ``update`` kept (``SocialTrackState.shift_pool``; refused on a
+                                            BoT-SORT with CMC, whose CMC comes after this seam).
 ``_get_associated_indices`` (1st call)      remembers the first association's pool and its matched / unmatched
                                             rows.
 second association's IoU                    ``ordering="before_second"`` (default, Algorithm 1): after the host
@@ -116,6 +119,7 @@ from socialtrack_plugins.adapters._common import (
     refuse_options,
     resolve_config,
     settings_key,
+    state_xyxy,
 )
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
@@ -425,6 +429,11 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             keep = state.screen_detections(detections.xyxy, None if conf is None else conf)
             if keep is not None:  # bad rows dropped before the filter (the output rows are input rows)
                 detections = detections[keep]
+        if state.config.frame_shift and state.kf is not None and len(detections):
+            # the frame's high-score boxes, for the frame shift after the batched predict (_predict_tracklets)
+            xyxy = np.asarray(detections.xyxy, dtype=np.float64).reshape(-1, 4)
+            conf = detections.confidence
+            state.seam.shift_dets = xyxy if conf is None else xyxy[np.asarray(conf) >= self.high_conf_det_threshold]
         out = super().update(detections, frame, timestamp)
         state.seam.clear()
         if state.kf is None:
@@ -453,7 +462,15 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
                                                  np.stack([e.covariance for e in ests]), dt=_dt(timing.frame_step))
             for e, m, c in zip(ests, means, covs):
                 e._pending = (m, c)
-        return super()._predict_tracklets(tracklets, timing)
+        super()._predict_tracklets(tracklets, timing)
+        if state is not None and state.seam.shift_dets is not None and tracklets and not timing.skip_predict:
+            # frame_shift: the predicted tracks move before the host computes its boxes (tracks matched in the
+            # previous frame vote: time_since_update is 1 after the predict)
+            ests = _estimators(tracklets, type(self).__name__)
+            state.shift_pool(ests, state_xyxy(ests, "xywh"), [t.time_since_update == 1 for t in tracklets],
+                             state.seam.shift_dets)
+        if state is not None:
+            state.seam.shift_dets = None
 
     def _st_pool(self) -> list:
         return list(self.tracks)
@@ -623,8 +640,14 @@ def patch(
     host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
                                            or (bool(tracker.enable_cmc) and tracker.cmc is not None))
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
-    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS + ("frame_shift",))
+    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS)
+    if cfg.frame_shift and host_cmc:
+        raise ValueError("trackers BoTSORTTracker with camera-motion compensation: this host applies its CMC after "
+                         "the predict, where the frame shift runs, so frame_shift is refused with CMC here; set "
+                         "frame_shift_with_cmc=False (as preset 'plus' does) or switch the host's CMC off")
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
+    if cfg.frame_shift and mode == "host":
+        mode = "linear"  # the shift moves VACKF estimators (the host's own keep their state elsewhere)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:
             apply_protocol(tracker, **host_options)

@@ -53,6 +53,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # val look (-0.57); docs/plus.md. With it off, "plus" on a camera-motion host is the host's own tracking.
     # The group_comp_* and stmp_noise_scale values are the first study's (plus-bytetrack trial 4,
     # benchmarks/results/tune_plus/); group_comp and STMP are off here, so they act only when switched on.
+    # Third step (benchmarks/results/tune_plus3/, commit 87943e7): the frame shift at its a-priori settings (the
+    # frame_shift_* defaults), kept by the screen's choice rule over 11 variants on the same training data;
+    # frame_shift_with_cmc False: on BoT-SORT with CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -61,6 +64,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
         "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6,
         "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
+        "frame_shift": True, "frame_shift_with_cmc": False,
     },
 }
 
@@ -230,7 +234,9 @@ class SocialTrackConfig:
     """Image-free frame shift before the host's first association: the median offset between the Tracked tracks'
     predicted boxes and their unambiguous detections (mutual best IoU >= ``frame_shift_min_iou``), where the gates
     below pass, moves every track of the first association's pool (position only; social/frame_shift.py).
-    boxmot and ultralytics adapters. Default off (the paper)."""
+    Every adapter (trackers: not with BoT-SORT's CMC). Default off (the paper); "plus": True (the screen in
+    benchmarks/results/tune_plus3/: +1.07 HOTA / +1.88 IDF1 / -77 IDSW on the MOT17 train half, ByteTrack). The
+    settings below were set before any figure was read and kept by that screen's choice rule."""
     frame_shift_min_iou: float = 0.3
     """IoU a (track, detection) pair needs to vote, in (0, 1]. Unitless."""
     frame_shift_min_pairs: int = 5
@@ -244,7 +250,8 @@ class SocialTrackConfig:
     frame_shift_rounds: int = 2
     """Estimation rounds (each on the boxes moved by the shift so far). Unit: rounds, >= 1."""
     frame_shift_with_cmc: bool = True
-    """False: no frame shift on a host that compensates camera motion itself (decided at patch time)."""
+    """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
+    (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""
 
     def __post_init__(self) -> None:
         for name in _BOOL_FIELDS:

@@ -91,3 +91,14 @@ def test_every_value_is_validated_in_the_config():
                 {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"vackf_heading": "sideways"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             SocialTrackConfig(**bad)
+
+
+def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screen():
+    """PRESETS["plus"] equals the configuration benchmarks/frame_shift_screen.py's choice rule wrote (provenance in
+    config.PRESETS and benchmarks/results/tune_plus3/)."""
+    from pathlib import Path
+
+    chosen = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tune_plus3" / "chosen.yaml"
+    assert SocialTrackConfig.from_yaml(chosen) == SocialTrackConfig.preset("plus")
+    plus = SocialTrackConfig.preset("plus")
+    assert plus.frame_shift and not plus.frame_shift_with_cmc

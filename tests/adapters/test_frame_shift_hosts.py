@@ -1,5 +1,4 @@
-"""SocialTrack+ ``frame_shift`` through the boxmot, ultralytics and official adapters (docs/plus.md); the trackers
-adapter refuses it.
+"""SocialTrack+ ``frame_shift`` through the boxmot, ultralytics, official and trackers adapters (docs/plus.md).
 
 Hand-made scene: 8 static boxes tracked for 6 frames, then every box is detected 34 px to the right (a camera
 jerk) for two frames. IoU with the predicted boxes is then 0.08, below every host's first-association gate, so
@@ -24,7 +23,7 @@ _spec.loader.exec_module(_hosts)  # its Driver builds and feeds each host (tests
 Driver = _hosts.Driver
 
 HOSTS = ["boxmot-bytetrack", "boxmot-botsort", "ultralytics-bytetrack", "ultralytics-botsort", "official-bytetrack",
-         "official-botsort"]
+         "official-botsort", "trackers-bytetrack", "trackers-botsort"]
 W, H = 40.0, 80.0
 CENTRES = np.array([[100.0 + 150.0 * i, 300.0 + 40.0 * (i % 2)] for i in range(8)])
 JUMP = 34.0
@@ -103,16 +102,19 @@ def test_frame_shift_with_cmc_false_switches_it_off_on_a_camera_motion_host():
     assert t.socialtrack.config.frame_shift is True
 
 
-def test_the_trackers_adapter_refuses_frame_shift():
+def test_trackers_botsort_with_cmc_refuses_frame_shift_but_takes_plus():
+    """trackers' BoT-SORT applies its CMC after the predict, where the frame shift runs: refused with CMC."""
     pytest.importorskip("trackers")
-    from trackers import ByteTrackTracker
+    from trackers import BoTSORTTracker
 
     from socialtrack_plugins.adapters import trackers as ad
 
-    tracker = ByteTrackTracker()
+    tracker = BoTSORTTracker(enable_cmc=True)
     with pytest.raises(ValueError, match="frame_shift"):
-        ad.patch(tracker, config=_cfg())
+        ad.patch(tracker, config=_cfg(frame_shift_with_cmc=True))
     assert not ad.is_patched(tracker)
+    ad.patch(tracker, config="plus")
+    assert tracker.socialtrack.config.frame_shift is False
 
 
 official_modules = _hosts.official_modules
