@@ -178,8 +178,9 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     data = A.results_json(tables, host=host, protocols=protocols, emulation=emulation, config=config, meta=meta,
                           extra={"idsw_analysis": idsw} if idsw else None)
     (out_dir / f"{stem}.json").write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    uavdt_split = meta.get("uavdt_split", "test")  # UAVDT's own train / test split
     A.plot_deltas(tables, out_dir / f"{stem}.png", paper=paper,
-                  title=("UAVDT test (SIMULATED detections)" if uavdt else "MOT17 half-val") + f", host {host}: "
+                  title=(f"UAVDT {uavdt_split} (SIMULATED detections)" if uavdt else "MOT17 half-val") + f", host {host}: "
                         "per-row change vs the unpatched host")
     L: list[str] = []
     if uavdt:
@@ -240,7 +241,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     for t in tables:
         label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
         if uavdt:
-            main += [f"## {label} on UAVDT test (simulated detections)", "",
+            main += [f"## {label} on UAVDT {uavdt_split} (simulated detections)", "",
                      A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")),
                      ""]
         else:
