@@ -29,6 +29,7 @@ offsets around 0 and fails the significance gate. Design and measurements: docs/
 """
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -54,14 +55,28 @@ class FrameShift(NamedTuple):
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(N, M) IoU of ``x1, y1, x2, y2`` boxes ``a`` (N, 4) and ``b`` (M, 4); 0 where the union is empty."""
-    ix = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    iy = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.maximum(ix, 0.0) * np.maximum(iy, 0.0)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(union > 0, inter / union, 0.0)
+    ix = np.minimum(a[:, None, 2], b[None, :, 2])
+    ix -= np.maximum(a[:, None, 0], b[None, :, 0])
+    np.maximum(ix, 0.0, out=ix)
+    iy = np.minimum(a[:, None, 3], b[None, :, 3])
+    iy -= np.maximum(a[:, None, 1], b[None, :, 1])
+    np.maximum(iy, 0.0, out=iy)
+    ix *= iy  # the intersections
+    union = ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]))[:, None] + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union -= ix
+    np.maximum(union, 1e-300, out=union)  # an empty union has no intersection: 0 / tiny = 0
+    ix /= union
+    return ix
+
+
+def _median_rows(x: np.ndarray) -> np.ndarray:
+    """``np.median(x, axis=0)`` of a (P >= 1, 2) array, by one sort (the same values: the middle element, or the
+    mean of the two middle ones)."""
+    s = np.sort(x, axis=0)
+    p = len(s)
+    if p % 2:
+        return s[p // 2]
+    return (s[p // 2 - 1] + s[p // 2]) / 2.0
 
 
 def _check_boxes(x, name: str) -> np.ndarray:
@@ -93,7 +108,7 @@ def frame_shift(
         return FrameShift(total, applied, pairs, spread)
     det_c = 0.5 * (det[:, :2] + det[:, 2:])
     for _ in range(int(rounds)):
-        moved = trk + np.tile(total, 2)
+        moved = trk + np.array([total[0], total[1], total[0], total[1]]) if applied else trk
         iou = iou_matrix(moved, det)
         best_det = iou.argmax(axis=1)
         best_trk = iou.argmax(axis=0)
@@ -104,9 +119,10 @@ def frame_shift(
             spread = float("nan")
             break
         e = det_c[best_det[keep]] - 0.5 * (moved[keep, :2] + moved[keep, 2:])
-        m = np.median(e, axis=0)
-        spread = float(_MAD_TO_STD * np.hypot(*np.median(np.abs(e - m), axis=0)))
-        size = float(np.hypot(*m))
+        m = _median_rows(e)
+        mx, my = _median_rows(np.abs(e - m))
+        spread = _MAD_TO_STD * math.hypot(mx, my)
+        size = math.hypot(m[0], m[1])
         ok = pairs >= max(1, int(min_pairs)) and size > 0
         if coherence > 0:
             ok = ok and spread <= coherence * size

@@ -114,3 +114,13 @@ def test_config_refuses_bad_frame_shift_settings(field, value):
 
     with pytest.raises(ValueError, match=field):
         SocialTrackConfig(**{field: value})
+
+
+def test_the_sort_median_equals_numpy_median_bit_for_bit():
+    from socialtrack_plugins.social.frame_shift import _median_rows
+
+    rng = np.random.default_rng(5)
+    for p in (1, 2, 3, 8, 13, 40):
+        x = rng.normal(0, 7, (p, 2))
+        assert np.array_equal(_median_rows(x), np.median(x, axis=0))
+        assert np.array_equal(_median_rows(np.abs(x)), np.median(np.abs(x), axis=0))
