@@ -238,14 +238,16 @@ def settings_key(config: SocialTrackConfig, mode: str) -> tuple:
 
 
 def build_kf(measurement: str, config: SocialTrackConfig, mode: str, *, noise_config: Any = None):
-    """Construct the VACKF a patched tracker uses (``mode`` "linear" -> ``adaptive=False``)."""
+    """Construct the VACKF a patched tracker uses (``mode`` "linear" -> ``adaptive=False``; ``own_states``: its
+    per-track ``update`` sees only states it produced)."""
     if measurement not in MEASUREMENTS:
         raise ValueError(f"measurement must be one of {MEASUREMENTS}; got {measurement!r}")
     if mode not in ("linear", "adaptive"):
         raise ValueError(f"build_kf needs mode 'linear' or 'adaptive'; got {mode!r}")
     from socialtrack_plugins.motion import VACKF
 
-    return VACKF(measurement=measurement, adaptive=(mode == "adaptive"), config=config, noise_config=noise_config)
+    return VACKF(measurement=measurement, adaptive=(mode == "adaptive"), config=config, noise_config=noise_config,
+                 own_states=True)
 
 
 def build_handler(kf: Any, config: SocialTrackConfig, stmp: Any = None):

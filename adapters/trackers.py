@@ -671,7 +671,7 @@ def patch(
         from socialtrack_plugins.motion import VACKF
 
         fixed = TRACKERS_BYTETRACK_NOISE if base is ByteTrackTracker else None
-        state.kf = VACKF("xywh", adaptive=(mode == "adaptive"), config=cfg, fixed_noise=fixed)
+        state.kf = VACKF("xywh", adaptive=(mode == "adaptive"), config=cfg, fixed_noise=fixed, own_states=True)
         state.handler = build_handler(state.kf, cfg, stmp=stmp_model)
         tracker.state_estimator_class = _EstimatorFactory(state.kf)
         if state.handler is not None and base is ByteTrackTracker:

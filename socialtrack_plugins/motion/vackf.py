@@ -136,6 +136,11 @@ class VACKF:
     fixed_noise : ``None`` (the scale-aware host noise) or ``(initial, process, measurement)``: constant
         variances of the 8 host states (P0, Q per frame) and of the 4 measured ones (R) in this face's
         coordinates, for hosts whose filter does not scale its noise with the box (module docstring, "Noise").
+    own_states : ``True`` for a filter that only ever sees states it produced itself (a patched tracker's filter:
+        its tracks are initiated, predicted, updated and camera-warped by it and the adapter). Then ``update``
+        checks shapes, finiteness and sizes of its input as always, but does not re-check that the covariance is
+        positive definite (``update`` keeps it so; ``predict``, ``multi_update`` and the other public methods
+        check as always). Default ``False``: every input is checked.
     """
 
     ndim = 4
@@ -156,6 +161,7 @@ class VACKF:
         heading: str | None = None,
         acc_moments: str | None = None,
         fixed_noise: Any = None,
+        own_states: bool = False,
     ) -> None:
         if measurement not in ("xyah", "xywh"):
             raise ValueError(f"measurement must be 'xyah' or 'xywh'; got {measurement!r}")
@@ -175,6 +181,7 @@ class VACKF:
         self.heading = config.vackf_heading
         self.acc_moments = config.vackf_acc_moments
         self.measurement = measurement
+        self.own_states = bool(own_states)
         self._xyah = measurement == "xyah"
         self.adaptive = bool(adaptive)
         self.config = config
@@ -599,7 +606,7 @@ class VACKF:
             # slow path: name the problem (or, for values so large that the sum overflowed, proceed)
             mean, cov = self._check_state(mean, cov)
             z = self._check_z(z)
-        else:
+        elif not self.own_states:
             _check_pd1(cov)
         if confidence is None or confidence == 0.0:
             f = self._r_scale
