@@ -99,7 +99,6 @@ import numpy as np
 from trackers.core.base import BaseTracker
 from trackers.core.botsort.tracker import BoTSORTTracker
 from trackers.core.bytetrack.tracker import ByteTrackTracker
-from trackers.utils.converters import xywh_to_xyxy, xyxy_to_xywh
 from trackers.utils.state_representations import BaseStateEstimator, XCYCWHStateEstimator, XYXYStateEstimator
 
 from socialtrack_plugins.adapters._common import (
@@ -235,10 +234,17 @@ class VACKFStateEstimator(BaseStateEstimator):
         raise NotImplementedError("VACKFStateEstimator has no host KalmanFilter")
 
     def bbox_to_measurement(self, bbox: np.ndarray) -> np.ndarray:
-        return xyxy_to_xywh(np.asarray(bbox, dtype=np.float64).reshape(4))
+        """``[x1, y1, x2, y2]`` -> ``[cx, cy, w, h]`` (the host converter's arithmetic, on Python floats: the same
+        float64 results without its array dispatch; this runs once per update)."""
+        x1, y1, x2, y2 = np.asarray(bbox, dtype=np.float64).reshape(4).tolist()
+        w, h = x2 - x1, y2 - y1
+        return np.array([x1 + w * 0.5, y1 + h * 0.5, w, h])
 
     def state_to_bbox(self) -> np.ndarray:
-        return xywh_to_xyxy(self.mean[:4])
+        """``mean[:4]`` as ``[x1, y1, x2, y2]`` (as ``bbox_to_measurement``: the host's arithmetic, Python floats)."""
+        xc, yc, w, h = self.mean[:4].tolist()
+        hw, hh = w * 0.5, h * 0.5
+        return np.array([xc - hw, yc - hh, xc + hw, yc + hh])
 
     def clamp_velocity(self, frame_step: float = 1.0) -> None:
         """No-op: VACKF keeps w and h >= ``MIN_SIZE`` itself."""

@@ -419,3 +419,21 @@ def test_official_host_kwargs():
     BoTSORTTracker(**bs)
     with pytest.raises(ValueError):
         ad.official_host_kwargs("sort")
+
+
+def test_estimator_box_conversions_equal_the_hosts_converters_bit_for_bit():
+    """VACKFStateEstimator converts boxes itself (no array dispatch); the results are the host converters'."""
+    from trackers.utils.converters import xywh_to_xyxy, xyxy_to_xywh
+
+    from socialtrack_plugins.adapters.trackers import VACKFStateEstimator
+    from socialtrack_plugins.motion.vackf import VACKF
+
+    rng = np.random.default_rng(4)
+    kf = VACKF("xywh", own_states=True)
+    for _ in range(50):
+        x1, y1 = rng.uniform(-50, 1900, 2)
+        box = np.array([x1, y1, x1 + rng.uniform(1, 300), y1 + rng.uniform(1, 500)], dtype=np.float32)
+        est = VACKFStateEstimator(box, kf=kf, key=0)
+        assert np.array_equal(est.bbox_to_measurement(box), xyxy_to_xywh(np.asarray(box, dtype=np.float64)))
+        est.mean[:4] += rng.normal(0, 3, 4)
+        assert np.array_equal(est.state_to_bbox(), xywh_to_xyxy(est.mean[:4]))
