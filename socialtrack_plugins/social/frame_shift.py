@@ -19,6 +19,7 @@ association the shift is estimated from pairs that are unambiguous anyway:
        P >= min_pairs
        s <= coherence * ||m||                         the pairs agree on one motion
        ||m|| >= significance * 1.2533 * s / sqrt(P)   the median differs from 0 by that many standard errors
+       ||m|| > 0                                      (always: a zero shift is not applied)
 
 4. ``rounds`` > 1: the predicted boxes are moved by the accepted shift so far and steps 1-3 run again on the
    moved boxes (a large jump leaves few pairs above ``min_iou`` at first); the shifts add up.
