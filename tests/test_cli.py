@@ -83,6 +83,7 @@ def _user_error_cases(tmp: Path) -> list[tuple[list[str], str]]:
         (["ablation", "--dataset", "uavdt", "--sequences", "M9999"], "unknown UAVDT sequence(s) ['M9999']"),
         (["ablation", "--dataset", "uavdt", "--uavdt-frames", "500"], "needs the full UAVDT data"),
         (["ablation", "--dataset", "mot"], "--dataset mot needs --data ROOT"),
+        (["ablation", "--dataset", "uavdt", "--sim-seed", "1"], "UAVDT's simulator takes --uavdt-seed"),
         (["speed", "--repeats", "0"], "argument --repeats: must be >= 1; got 0"),
         (["speed", "--out", str(tmp)], "is a folder; --out names a .md file"),
         (["speed", "--out", str(tmp / "speed.txt")], "must end in .md"),

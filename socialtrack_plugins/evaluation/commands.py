@@ -89,7 +89,7 @@ def register(subparsers) -> None:
                    help="--dataset mot: simulate detections from the GT (seeded; labelled simulated)")
     a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
                    help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
-    a.add_argument("--sim-seed", type=int, default=0, help="seed of simulated / degraded detections (default 0)")
+    a.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: --uavdt-seed)")
     a.add_argument("--degrade-dets", action="store_true",
                    help="make real detections worse (drop 10 %%, jitter, false positives; evaluation.simulator."
                         "DegradeParams) so the MOT17 train half stands in for unseen data; --split train-half or "
@@ -169,6 +169,9 @@ def cmd_ablation(args) -> int:
         rows = A.select_rows(_csv(args.rows))
         if args.postprocess:
             rows += A.offline_rows(rows, args.postprocess)
+        if args.dataset == "uavdt" and args.sim_seed:
+            raise UsageError("--sim-seed seeds the dancetrack / mot simulators and --degrade-dets; UAVDT's simulator "
+                             "takes --uavdt-seed")
         if args.check_baselines and (args.dataset != "mot17" or args.split != "val-half"):
             raise UsageError("--check-baselines compares with the anchors' MOT17 val-half rows: use it with the "
                              "default --dataset mot17 --split val-half")
