@@ -89,7 +89,8 @@ def register(subparsers) -> None:
                    help="--dataset mot: simulate detections from the GT (seeded; labelled simulated)")
     a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
                    help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
-    a.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: --uavdt-seed)")
+    a.add_argument("--sim-seed", type=int, default=0,
+                   help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: --uavdt-seed)")
     a.add_argument("--degrade-dets", action="store_true",
                    help="make real detections worse (drop 10 %%, jitter, false positives; evaluation.simulator."
                         "DegradeParams) so the MOT17 train half stands in for unseen data; --split train-half or "
