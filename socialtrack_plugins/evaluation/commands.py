@@ -42,7 +42,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,
                    help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp (the default) "
-                        "and SocialTrack+ plus,plus_no_group,plus_no_vackf,plus_no_stmp,plus_no_decay,plus_no_shift (docs/plus.md), "
+                        "and SocialTrack+ plus,plus_no_group,plus_no_vackf,plus_no_stmp,plus_no_decay,plus_no_shift "
+                        "(docs/plus.md), "
                         "e.g. --rows baseline,plus,plus_no_vackf,plus_no_decay")
     p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")
     p.add_argument("--sequences", default=None, help="comma list of sequence names (default: all 7)")
@@ -90,7 +91,8 @@ def register(subparsers) -> None:
     a.add_argument("--sim-preset", choices=("uavdt", "dancetrack"), default=None,
                    help="simulator calibration for --simulate-dets (default: uavdt; --dataset dancetrack: dancetrack)")
     a.add_argument("--sim-seed", type=int, default=0,
-                   help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: --uavdt-seed)")
+                   help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: "
+                        "--uavdt-seed)")
     a.add_argument("--degrade-dets", action="store_true",
                    help="make real detections worse (drop 10 %%, jitter, false positives; evaluation.simulator."
                         "DegradeParams) so the MOT17 train half stands in for unseen data; --split train-half or "
