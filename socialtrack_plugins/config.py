@@ -74,10 +74,10 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate", "frame_shift",
-                "frame_shift_with_cmc")
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+                "frame_shift", "frame_shift_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
-              "frame_shift_min_pairs", "frame_shift_rounds")
+               "frame_shift_min_pairs", "frame_shift_rounds")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
