@@ -140,6 +140,7 @@ __all__ = [
     "needs_handler",
     "refuse_options",
     "state_xyxy",
+    "xywh_to_xyxy",
     "check_repatch",
     "detach_state",
     "get_state",
@@ -456,15 +457,22 @@ class StageSeam:
         return out
 
 
+def xywh_to_xyxy(xywh: Any) -> np.ndarray:
+    """(N, 4) ``cx, cy, w, h`` -> (N, 4) ``x1, y1, x2, y2`` (float64)."""
+    b = np.asarray(xywh, dtype=np.float64).reshape(-1, 4)
+    return np.column_stack([b[:, 0] - b[:, 2] / 2, b[:, 1] - b[:, 3] / 2, b[:, 0] + b[:, 2] / 2,
+                            b[:, 1] + b[:, 3] / 2])
+
+
 def state_xyxy(tracks: Sequence[Any], measurement: str) -> np.ndarray:
     """(N, 4) ``x1, y1, x2, y2`` boxes of the tracks' ``mean[:4]`` in the filter layout ``measurement`` ("xyah":
     centre, w / h, h; "xywh": centre, w, h)."""
     if not len(tracks):
         return np.zeros((0, 4))
     m = np.array([t.mean[:4] for t in tracks], dtype=np.float64)
-    h = m[:, 3]
-    w = m[:, 2] * h if measurement == "xyah" else m[:, 2]
-    return np.column_stack([m[:, 0] - w / 2, m[:, 1] - h / 2, m[:, 0] + w / 2, m[:, 1] + h / 2])
+    if measurement == "xyah":
+        m[:, 2] *= m[:, 3]
+    return xywh_to_xyxy(m)
 
 
 def pair_innovations(predicted: Any, detected: Any, pairs: Any) -> np.ndarray:

@@ -115,6 +115,7 @@ from socialtrack_plugins.adapters._common import (
     set_options,
     settings_key,
     state_xyxy,
+    xywh_to_xyxy,
 )
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
@@ -230,9 +231,7 @@ def _shift_pool(state: SocialTrackState, tracks, detections, tracked: Any, measu
     tracks vote. ``measurement``: the state layout of the host's tracks ("xyah" ByteTrack, "xywh" BotSort)."""
     if not len(tracks) or not len(detections):
         return
-    d = np.array([x.xywh for x in detections], dtype=np.float64).reshape(-1, 4)  # detections: centre, w, h
-    dets = np.column_stack([d[:, 0] - d[:, 2] / 2, d[:, 1] - d[:, 3] / 2, d[:, 0] + d[:, 2] / 2,
-                            d[:, 1] + d[:, 3] / 2])
+    dets = xywh_to_xyxy([x.xywh for x in detections])  # detections carry centre, w, h
     state.shift_pool(tracks, state_xyxy(tracks, measurement), [t.state == tracked for t in tracks], dets)
 
 

@@ -462,6 +462,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
 
     def _predict_tracklets(self, tracklets, timing) -> None:
         state = get_state(self)
+        ests = None
         if state is not None and state.kf is not None and tracklets and not timing.skip_predict:
             ests = _estimators(tracklets, type(self).__name__)
             means, covs = state.kf.multi_predict_own(np.stack([e.mean for e in ests]),
@@ -469,10 +470,9 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             for e, m, c in zip(ests, means, covs):
                 e._pending = (m, c)
         super()._predict_tracklets(tracklets, timing)
-        if state is not None and state.seam.shift_dets is not None and tracklets and not timing.skip_predict:
-            # frame_shift: the predicted tracks move before the host computes its boxes (tracks matched in the
-            # previous frame vote: time_since_update is 1 after the predict)
-            ests = _estimators(tracklets, type(self).__name__)
+        if ests is not None and state.seam.shift_dets is not None:
+            # frame_shift (shift_dets is kept only with a VACKF): the predicted tracks move before the host computes
+            # its boxes (tracks matched in the previous frame vote: time_since_update is 1 after the predict)
             state.shift_pool(ests, state_xyxy(ests, "xywh"), [t.time_since_update == 1 for t in tracklets],
                              state.seam.shift_dets)
         if state is not None:

@@ -84,6 +84,7 @@ from socialtrack_plugins.adapters._common import (
     resolve_config,
     settings_key,
     state_xyxy,
+    xywh_to_xyxy,
 )
 from socialtrack_plugins.motion.cmc import warp_tracks
 
@@ -239,7 +240,7 @@ class _SocialMixin(SubclassPickleMixin):
             )
         state = get_state(self)
         keep = None if state is None or not len(results) else state.screen_detections(
-            _xywh_to_xyxy(results.xywh), np.column_stack([np.asarray(results.conf), np.asarray(results.cls)]))
+            xywh_to_xyxy(results.xywh), np.column_stack([np.asarray(results.conf), np.asarray(results.cls)]))
         if keep is not None:  # bad rows dropped before the filter; output idx stays in the caller's row space
             results = results[keep]
             if feats is not None and len(feats):
@@ -332,12 +333,6 @@ def _gmc_method_on(method: Any) -> bool:
 
 def _det_key(track: Any) -> float:
     return float(track.idx)
-
-
-def _xywh_to_xyxy(xywh: Any) -> np.ndarray:
-    b = np.asarray(xywh, dtype=np.float64).reshape(-1, 4)
-    return np.column_stack([b[:, 0] - b[:, 2] / 2, b[:, 1] - b[:, 3] / 2, b[:, 0] + b[:, 2] / 2,
-                            b[:, 1] + b[:, 3] / 2])
 
 
 def _new_state(cfg, mode: str, measurement: str, host_class: type, stmp_model: Any = None) -> SocialTrackState:

@@ -35,10 +35,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from socialtrack_plugins.social.group_comp import _MAD_TO_STD, _MEDIAN_SE
+
 __all__ = ["FrameShift", "frame_shift", "iou_matrix"]
 
-_MAD_TO_STD = 1.4826  # 1 / Phi^-1(3/4): MAD -> standard deviation for Gaussian samples
-_MEDIAN_SE = 1.2533  # sqrt(pi / 2): standard error of the median / standard error of the mean (Gaussian)
 
 
 class FrameShift(NamedTuple):
