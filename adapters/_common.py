@@ -187,7 +187,7 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
         return "adaptive" if adaptive else "linear"
     if config.vackf:
         return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
-    if needs_handler(config):
+    if needs_handler(config) or config.direction_weight > 0:
         return "linear"
     return "host"
 
@@ -207,6 +207,8 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig
         changes["stmp"] = False
     if config.frame_shift and not config.frame_shift_with_cmc:
         changes["frame_shift"] = False
+    if config.direction_weight > 0 and not config.direction_with_cmc:
+        changes["direction_weight"] = 0.0
     if config.lost_velocity_decay_with_cmc:
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
@@ -217,9 +219,10 @@ _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
-                        "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc")
+                        "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
+                        "direction_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
-BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
 
 
 def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
@@ -546,7 +549,21 @@ class SocialTrackState:
     dropped_detections: int = 0  # detection rows refused by ``screen_detections`` (cumulative over resets)
     warned_dropped: bool = False
     shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)
+    similarity_frames: int = 0  # of those, frames moved by a similarity (``frame_shift_model``)
     shift_frame: int = -1  # the host frame whose first association got its frame-shift estimate
+    directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
+    direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
+
+    def __post_init__(self) -> None:
+        if self.directions is None and self.config.direction_weight > 0:
+            from socialtrack_plugins.social.direction import DirectionMemory
+
+            self.directions = DirectionMemory(self.config.direction_delta_t, self.config.direction_min_speed)
+
+    @property
+    def records(self) -> bool:
+        """Whether the adapter must call ``record`` every frame (a handler or the direction memory is on)."""
+        return self.handler is not None or self.directions is not None
 
     @property
     def key(self) -> tuple:
@@ -564,27 +581,57 @@ class SocialTrackState:
         out["dropped_detections"] = self.dropped_detections
         if self.config.frame_shift:
             out["frame_shift"] = self.shifted_frames
+            if self.config.frame_shift_model == "similarity":
+                out["frame_shift_similarity"] = self.similarity_frames
+        if self.directions is not None:
+            out["direction"] = self.direction_frames
         return out
+
+    def direction_cost(self, tracks: Sequence[Any], cost: Any, det_centres: Any, det_scores: Any, thresh: float,
+                       frame_id: int, id_attr: str = "track_id") -> Any:
+        """``config.direction_weight``: the first association's ``cost`` (len(tracks), len(detections)) with the
+        direction bonus subtracted inside the host's gate ``thresh`` (social/direction.py); ``cost`` itself
+        where the memory is off or nothing has a direction."""
+        if self.directions is None or not len(tracks) or not len(det_centres):
+            return cost
+        from socialtrack_plugins.social.direction import apply_bonus, direction_bonus
+
+        u, anchors, valid = self.directions.query([getattr(t, id_attr) for t in tracks], frame_id)
+        if not valid.any():
+            return cost
+        bonus = direction_bonus(u, anchors, valid, det_centres, det_scores, self.config.direction_weight)
+        self.direction_frames += 1
+        return apply_bonus(cost, bonus, thresh)
 
     def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
         """``config.frame_shift``: estimate the frame shift from the voting tracks' predicted boxes (``boxes_xyxy``
         rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place); returns the
-        shift (2,) in pixels, or ``None`` where the gates did not pass (social/frame_shift.py)."""
+        shift (2,) in pixels (a similarity: each track's move, (N, 2)), or ``None`` where the gates did not pass
+        (social/frame_shift.py)."""
         from socialtrack_plugins.social.frame_shift import frame_shift
 
         cfg = self.config
         boxes = np.asarray(boxes_xyxy, dtype=np.float64).reshape(-1, 4)
         res = frame_shift(boxes[np.asarray(voting, dtype=bool)], dets_xyxy, min_iou=cfg.frame_shift_min_iou,
                           min_pairs=cfg.frame_shift_min_pairs, coherence=cfg.frame_shift_coherence,
-                          significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds)
+                          significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds,
+                          model=cfg.frame_shift_model, similarity_gain=cfg.frame_shift_similarity_gain,
+                          similarity_min_pairs=cfg.frame_shift_similarity_min_pairs)
         if not res.applied:
             return None
-        dx, dy = float(res.shift[0]), float(res.shift[1])
-        for t in tracks:
+        self.shifted_frames += 1
+        if res.scale_rotation == 1:
+            dx, dy = float(res.shift[0]), float(res.shift[1])
+            for t in tracks:
+                t.mean[0] += dx
+                t.mean[1] += dy
+            return res.shift
+        self.similarity_frames += 1
+        moves = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
+        for t, (dx, dy) in zip(tracks, moves.tolist()):
             t.mean[0] += dx
             t.mean[1] += dy
-        self.shifted_frames += 1
-        return res.shift
+        return moves
 
     def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:
         """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the
@@ -629,31 +676,44 @@ class SocialTrackState:
         return self.handler.reupdate(make_views(tracks, id_attr), int(frame_id), measurements)
 
     def record(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str = "track_id") -> None:
-        """Feed the handler's history once per frame with every live track (Tracked and Lost)."""
+        """Feed the handler's history (and the direction memory) once per frame with every live track (Tracked and
+        Lost)."""
         self.frames += 1
-        if self.handler is None:
+        if self.handler is None and self.directions is None:
             return
         observed = np.asarray(observed, dtype=bool)
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
+        if self.directions is not None:
+            means = [t.mean for t in tracks]
+            self.directions.record([getattr(t, id_attr) for t in tracks], frame_id,
+                                   [m[:2] for m in means], [m[3] for m in means], observed)
+        if self.handler is None:
+            return
         if _reads_host_tracks(self.handler, "record"):
             self.handler.record(tracks, int(frame_id), observed, id_attr=id_attr)
         else:
             self.handler.record(make_views(tracks, id_attr), int(frame_id), observed)
 
     def apply_camera_motion(self, warp: Any) -> None:
-        """Move the handler's stored history into this frame's coordinates (BoT-SORT-style CMC hosts)."""
-        if self.handler is None:
+        """Move the handler's stored history (and the direction memory) into this frame's coordinates
+        (BoT-SORT-style CMC hosts)."""
+        if self.handler is None and self.directions is None:
             return
         warp = normalise_warp(warp)
         if np.array_equal(warp, np.eye(2, 3)):
             return
-        self.handler.apply_camera_motion(warp)
+        if self.directions is not None:
+            self.directions.apply_camera_motion(warp)
+        if self.handler is not None:
+            self.handler.apply_camera_motion(warp)
 
     def reset(self) -> None:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
         self.frames = 0
         self.shift_frame = -1
+        if self.directions is not None:
+            self.directions.reset()
         if self.handler is not None:
             self.handler.reset()
 

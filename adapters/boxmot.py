@@ -201,7 +201,7 @@ class _BoxmotMixin(ConstructorPatchMixin):
 
     def _track_detections(self, dets, img=None, embs=None, masks=None):
         state = get_state(self)
-        if state is None or state.handler is None:
+        if state is None or not state.records:
             return super()._track_detections(dets, img, embs, masks)
         state.seam.clear()
         out = super()._track_detections(dets, img, embs, masks)
@@ -235,6 +235,15 @@ def _shift_pool(state: SocialTrackState, tracks, detections, tracked: Any, measu
     state.shift_pool(tracks, state_xyxy(tracks, measurement), [t.state == tracked for t in tracks], dets)
 
 
+def _direction_cost(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int):
+    """``direction_weight``: the first association's cost with the direction bonus (social/direction.py)."""
+    if not len(tracks) or not len(detections):
+        return cost
+    centres = np.array([d.xywh[:2] for d in detections], dtype=np.float64)
+    scores = np.array([float(d.conf) for d in detections])
+    return state.direction_cost(tracks, cost, centres, scores, thresh, frame, id_attr="id")
+
+
 def _det_key(track: Any) -> float:
     return float(track.det_ind)
 
@@ -257,9 +266,17 @@ class _ByteTrackMixin(_BoxmotMixin):
 
     def _fused_association_cost(self, tracks, detections):
         state = get_state(self)
-        if state is not None and state.config.frame_shift and state.shift_frame != self.frame_count:
-            state.shift_frame = self.frame_count  # the frame's first cost call: the predicted pool
-            _shift_pool(state, tracks, detections, _BTTrackState.Tracked, "xyah")
+        first = state is not None and state.shift_frame != self.frame_count
+        if first:  # the frame's first cost call: the predicted pool
+            state.shift_frame = self.frame_count
+            if state.config.frame_shift:
+                _shift_pool(state, tracks, detections, _BTTrackState.Tracked, "xyah")
+        cost = self._seam_cost(tracks, detections)
+        if first and state.directions is not None:
+            cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
+        return cost
+
+    def _seam_cost(self, tracks, detections):
         state = _handler_state(self)
         if state is None:
             return super()._fused_association_cost(tracks, detections)
@@ -301,10 +318,12 @@ class _BotSortMixin(_BoxmotMixin):
         state = get_state(self)
         if state is not None and state.config.frame_shift:  # after the host's predict and camera-motion step
             _shift_pool(state, tracks, detections, _BSTrackState.Tracked, "xywh")
-        state = _handler_state(self)
-        if state is not None:  # called after the host's predict and camera-motion step
+        if state is not None and state.handler is not None:  # after the host's predict and camera-motion step
             self._capture_first(state, tracks, detections)
-        return super()._first_association_cost(tracks, detections)
+        cost = super()._first_association_cost(tracks, detections)
+        if state is not None and state.directions is not None:
+            cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
+        return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):

@@ -1,8 +1,18 @@
-"""Screen of the SocialTrack+ frame shift (``frame_shift``, docs/plus.md) on training data only: the shipped
-preset of the second study without and with the frame shift at its a-priori settings, then one setting changed at
-a time (and two combinations), against the unpatched host on the same detections.
+"""Screens of SocialTrack+ options (docs/plus.md) on training data only, against the unpatched host on the same
+detections.
+
+``--study frame_shift`` (the third step): the shipped preset of the second study without and with the frame shift
+at its a-priori settings, then one setting changed at a time (and two combinations).
 
     python benchmarks/frame_shift_screen.py --out benchmarks/results/tune_plus3/screen.md
+
+``--study step4`` (the fourth step): the shipped ``plus`` preset, then the direction-consistency bonus
+(``direction_*``) and the similarity frame motion (``frame_shift_model="similarity"``) added to it. With
+``--tracker botsort`` only the MOT17 train half is run (the one training set with camera-motion files), with the
+host's camera-motion compensation on.
+
+    python benchmarks/frame_shift_screen.py --study step4 --out benchmarks/results/tune_plus4/screen.md
+    python benchmarks/frame_shift_screen.py --study step4 --tracker botsort --out benchmarks/results/tune_plus4/screen_botsort.md
 
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
@@ -50,6 +60,22 @@ VARIANTS: dict[str, dict | None] = {
     "min IoU 0.2 + min pairs 3": dict(frame_shift_min_iou=0.2, frame_shift_min_pairs=3),
 }
 DEFAULT_ROW = "frame shift, a-priori settings"
+#: the fourth step's rows: changes to the shipped ``plus`` preset (None: the preset itself); the settings of each
+#: option were set before any of its figures was read (OC-SORT's weight 0.2 and delta_t 3; the config's defaults)
+STEP4: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "direction 0.1": dict(direction_weight=0.1),
+    "direction 0.2": dict(direction_weight=0.2),
+    "direction 0.2, min speed 0.02": dict(direction_weight=0.2, direction_min_speed=0.02),
+    "direction 0.5": dict(direction_weight=0.5),
+    "similarity frame motion": dict(frame_shift_model="similarity"),
+    "similarity frame motion, gain 0.5": dict(frame_shift_model="similarity", frame_shift_similarity_gain=0.5),
+}
+#: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
+STUDIES = {
+    "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
+    "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus, similarity frame motion"),
+}
 
 
 def _data_args(seed: int) -> argparse.Namespace:
@@ -57,14 +83,16 @@ def _data_args(seed: int) -> argparse.Namespace:
                               simulate_dets=False, degrade_dets=False)
 
 
-def _config(base: SocialTrackConfig, changes: dict | None) -> SocialTrackConfig:
-    return base if changes is None else base.replace(**{**A_PRIORI, **changes})
+def _config(base: SocialTrackConfig, changes: dict | None, common: dict | None = None) -> SocialTrackConfig:
+    return base if changes is None else base.replace(**{**(A_PRIORI if common is None else common), **changes})
 
 
-def choose(mean_hota: dict[str, dict[str, float]], default: str = DEFAULT_ROW, first: str = "mot17") -> str:
+def choose(mean_hota: dict[str, dict[str, float]], default: str = DEFAULT_ROW, first: str = "mot17",
+           variants: dict | None = None) -> str:
     """The choice rule of the module docstring over ``mean_hota[row][dataset]``; returns the chosen row."""
+    variants = VARIANTS if variants is None else variants
     ref = mean_hota[default]
-    passed = [r for r, m in mean_hota.items() if r != default and VARIANTS.get(r, {}) is not None
+    passed = [r for r, m in mean_hota.items() if r != default and variants.get(r, {}) is not None
               and all(m[d] >= ref[d] for d in ref) and any(m[d] > ref[d] + 0.1 for d in ref)]
     if not passed:
         return default
@@ -78,43 +106,53 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="markdown file to write")
     ap.add_argument("--chosen-yaml", default=None, help="write the chosen row's configuration here")
     ap.add_argument("--exist-ok", action="store_true")
+    ap.add_argument("--study", choices=sorted(STUDIES), default="frame_shift")
+    ap.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack",
+                    help="botsort: the MOT17 train half only, with the host's camera-motion compensation")
     args = ap.parse_args(argv)
     out = Path(args.out)
     check_out_dir(out.parent, [out.name], exist_ok=args.exist_ok, task="frame-shift-screen")
+    common, variants, default_row, title = STUDIES[args.study]
     base = SocialTrackConfig.preset("plus")
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
+    data = ["mot17", "uavdt", "dancetrack"] if args.tracker == "bytetrack" else ["mot17"]
+    if args.tracker == "botsort":
+        seeds = seeds[:1]  # real detections: one draw
     # res[seed][row or "baseline"][dataset] = metrics
     res: dict[int, dict[str, dict]] = {}
     t0 = time.perf_counter()
     for seed in seeds:
-        names = ["mot17", "uavdt", "dancetrack"] if seed == seeds[0] else ["uavdt", "dancetrack"]
+        names = data if seed == seeds[0] else ["uavdt", "dancetrack"]
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
-        datasets = build_datasets(names, "train-half", "bytetrack", _data_args(seed), work)
+        datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work)
         evaluate = T.RunnerEvaluator("boxmot", datasets, work / "jobs", workers=args.workers)
         res[seed] = {"baseline": evaluate(None)}
-        for row, changes in VARIANTS.items():
-            res[seed][row] = evaluate(_config(base, changes))
+        for row, changes in variants.items():
+            res[seed][row] = evaluate(_config(base, changes, common))
             print(f"seed {seed} {row}: " + ", ".join(f"{d} HOTA {res[seed][row][d]['HOTA']:.2f}" for d in names),
                   flush=True)
-    rows = ["baseline", *VARIANTS]
-    data = ["mot17", "uavdt", "dancetrack"]
+    rows = ["baseline", *variants]
 
     def mean(row: str, d: str, k: str) -> float:
         ss = [s for s in seeds if d in res[s][row]]
         return sum(float(res[s][row][d][k]) for s in ss) / len(ss)
 
-    mean_hota = {r: {d: mean(r, d, "HOTA") for d in data} for r in VARIANTS}
-    chosen = choose(mean_hota)
+    mean_hota = {r: {d: mean(r, d, "HOTA") for d in data} for r in variants}
+    chosen = choose(mean_hota, default_row, variants=variants)
     meta = provenance(None)
     label = {"mot17": "MOT17 train half", "uavdt": f"UAVDT train (mean of seeds {seeds})",
              "dancetrack": f"DanceTrack train (mean of seeds {seeds})"}
-    lines = ["# Frame-shift screen (SocialTrack+, training data only)", "",
+    lines = [f"# {title} (SocialTrack+, training data only)", "",
              f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
              f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
              f"- machine: {meta['machine']}",
-             f"- host: boxmot ByteTrack, official MOT17 settings; split train-half; runtime {time.perf_counter() - t0:.0f} s",
-             "- base: `SocialTrackConfig.preset(\"plus\")` of the second study (docs/plus.md); a-priori frame-shift "
-             f"settings: {', '.join(f'{k}={getattr(base.replace(**A_PRIORI), k)}' for k in sorted(SocialTrackConfig().to_dict()) if k.startswith('frame_shift'))}",
+             f"- host: boxmot {'ByteTrack' if args.tracker == 'bytetrack' else 'BoT-SORT with its camera-motion files'}"
+             f", official MOT17 settings; split train-half; runtime {time.perf_counter() - t0:.0f} s",
+             (f"- base: `SocialTrackConfig.preset(\"plus\")` of the second study (docs/plus.md); a-priori frame-shift "
+              f"settings: {', '.join(f'{k}={getattr(base.replace(**A_PRIORI), k)}' for k in sorted(SocialTrackConfig().to_dict()) if k.startswith('frame_shift'))}")
+             if args.study == "frame_shift" else
+             "- base: the shipped `SocialTrackConfig.preset(\"plus\")` (docs/plus.md); each row adds the settings its "
+             "label names",
              "- cells: HOTA / IDF1 / IDSW (the UAVDT and DanceTrack cells: means over the seeds); "
              "d = change against the unpatched host", ""]
     lines += ["| row | " + " | ".join(label[d] for d in data) + " | " + " | ".join(f"d {d}" for d in data) + " |",
@@ -126,12 +164,13 @@ def main(argv=None) -> int:
                   f"{mean(r, d, 'IDF1') - mean('baseline', d, 'IDF1'):+.2f} / "
                   f"{mean(r, d, 'IDSW') - mean('baseline', d, 'IDSW'):+.1f}" for d in data]
         lines.append(f"| {'**' + r + '**' if r == chosen else r} | " + " | ".join(cells + deltas) + " |")
-    lines += ["", "Per seed (HOTA; UAVDT, DanceTrack):", ""]
-    lines += ["| row | " + " | ".join(f"{d} seed {s}" for d in data[1:] for s in seeds) + " |",
-              "|---" * (1 + 2 * len(seeds)) + "|"]
-    for r in rows:
-        lines.append(f"| {r} | " + " | ".join(f"{float(res[s][r][d]['HOTA']):.2f}" for d in data[1:] for s in seeds)
-                     + " |")
+    if len(data) > 1:
+        lines += ["", "Per seed (HOTA; UAVDT, DanceTrack):", ""]
+        lines += ["| row | " + " | ".join(f"{d} seed {s}" for d in data[1:] for s in seeds) + " |",
+                  "|---" * (1 + 2 * len(seeds)) + "|"]
+        for r in rows:
+            lines.append(f"| {r} | " + " | ".join(f"{float(res[s][r][d]['HOTA']):.2f}" for d in data[1:]
+                                                  for s in seeds) + " |")
     lines += ["", f"Choice rule (module docstring): **{chosen}**."]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -140,8 +179,8 @@ def main(argv=None) -> int:
         import yaml
 
         path = Path(args.chosen_yaml)
-        cfg = _config(base, VARIANTS[chosen])
-        head = [f"# frame-shift screen row: {chosen}", f"# table: {out.name}", f"# commit: {meta['commit']}"]
+        cfg = _config(base, variants[chosen], common)
+        head = [f"# {args.study} screen row: {chosen}", f"# table: {out.name}", f"# commit: {meta['commit']}"]
         path.write_text("\n".join(head) + "\n" + yaml.safe_dump(cfg.to_dict(), sort_keys=False), encoding="utf-8")
         print(f"wrote {path}")
     return 0

@@ -73,11 +73,13 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
-                 "frame_shift_coherence", "frame_shift_significance")
+                 "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
+                 "frame_shift_similarity_gain")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
-                "frame_shift", "frame_shift_with_cmc")
+                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
-               "frame_shift_min_pairs", "frame_shift_rounds")
+               "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
+               "frame_shift_similarity_min_pairs")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
@@ -249,9 +251,35 @@ class SocialTrackConfig:
     zero. Unit: standard errors; 0 = gate off."""
     frame_shift_rounds: int = 2
     """Estimation rounds (each on the boxes moved by the shift so far). Unit: rounds, >= 1."""
+    frame_shift_model: str = "translation"
+    """"translation": one shift for the whole pool. "similarity": where a similarity of the centres (scale, rotation
+    and translation; a robust complex Theil-Sen fit over the same pairs) leaves a robust residual spread less than
+    ``frame_shift_similarity_gain`` times the translation's, each track moves by that map at its own centre (a
+    turning or advancing camera moves near and far people differently); else the translation. Chosen:
+    "translation" (the fourth-step screen, benchmarks/results/tune_plus4/: -0.27 HOTA on the MOT17 train half)."""
+    frame_shift_similarity_gain: float = 0.7
+    """The similarity replaces the translation in a round when its residual spread is less than this times the
+    translation's. Unitless, in (0, 1]."""
+    frame_shift_similarity_min_pairs: int = 8
+    """Pairs a round needs before a similarity is fitted. Unit: pairs, >= 2."""
     frame_shift_with_cmc: bool = True
     """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
     (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""
+
+    direction_weight: float = 0.0
+    """Direction consistency (OC-SORT's momentum term): weight of the bonus subtracted from the host's first-
+    association cost for a detection in the direction the track has been moving (social/direction.py). Unit: cost
+    (1 - IoU) per half turn of agreement, times the detection score; 0 = off (the paper). OC-SORT uses 0.2 on
+    MOT17. Chosen: 0 (the fourth-step screen, benchmarks/results/tune_plus4/: DanceTrack train -0.98 HOTA at 0.1
+    against plus, UAVDT and BoT-SORT with CMC no better)."""
+    direction_delta_t: int = 3
+    """Frames between the two observed centres that give a track's direction, and back from the current frame to
+    the anchor the detection's direction is taken from. Unit: frames, >= 1. OC-SORT's value (3)."""
+    direction_min_speed: float = 0.0
+    """A track moving slower than this between its two direction centres gets no direction bonus. Unit: box heights
+    per frame; 0 = every track with two observed centres (OC-SORT)."""
+    direction_with_cmc: bool = True
+    """False: no direction bonus on a host that compensates camera motion itself (decided at patch time)."""
 
     def __post_init__(self) -> None:
         for name in _BOOL_FIELDS:
@@ -266,7 +294,7 @@ class SocialTrackConfig:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
         for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance", "group_comp_neighbours"):
+                     "pseudo_update_covariance", "group_comp_neighbours", "frame_shift_model"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
@@ -315,6 +343,21 @@ class SocialTrackConfig:
             raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
         if self.frame_shift_rounds < 1:
             raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
+        if self.frame_shift_model not in ("translation", "similarity"):
+            raise ValueError(f"frame_shift_model must be 'translation' or 'similarity'; got {self.frame_shift_model!r}")
+        if not 0 < self.frame_shift_similarity_gain <= 1:
+            raise ValueError("frame_shift_similarity_gain must be in (0, 1]; got "
+                             f"{self.frame_shift_similarity_gain!r}")
+        if self.frame_shift_similarity_min_pairs < 2:
+            raise ValueError("frame_shift_similarity_min_pairs must be an int >= 2; got "
+                             f"{self.frame_shift_similarity_min_pairs!r}")
+        if not 0 <= self.direction_weight <= 2:
+            raise ValueError("direction_weight must be in [0, 2] (cost per half turn; 0 = off); got "
+                             f"{self.direction_weight!r}")
+        if self.direction_delta_t < 1 or self.direction_delta_t > 8:
+            raise ValueError(f"direction_delta_t must be an int in [1, 8] frames; got {self.direction_delta_t!r}")
+        if not self.direction_min_speed >= 0:
+            raise ValueError(f"direction_min_speed must be >= 0 box heights / frame; got {self.direction_min_speed!r}")
         if not 0 < self.lost_velocity_decay <= 1:
             raise ValueError("lost_velocity_decay must be in (0, 1] (a per-frame factor; 1 = off); got "
                              f"{self.lost_velocity_decay!r}")

@@ -37,7 +37,10 @@ import numpy as np
 
 from socialtrack_plugins.social.group_comp import _MAD_TO_STD, _MEDIAN_SE
 
-__all__ = ["FrameShift", "frame_shift", "iou_matrix"]
+__all__ = ["FrameShift", "MODELS", "frame_shift", "iou_matrix"]
+
+#: the motion models of ``frame_shift(model=...)``
+MODELS = ("translation", "similarity")
 
 
 
@@ -52,6 +55,20 @@ class FrameShift(NamedTuple):
     """Pairs of the last round that ran (0 without voters or detections)."""
     spread: float
     """Robust spread s of the last round (pixels; NaN without pairs)."""
+    scale_rotation: complex = 1.0 + 0.0j
+    """``model="similarity"``: the accepted map is ``c -> scale_rotation * c + shift`` on centres written as
+    complex numbers ``x + i y`` (1 for a translation)."""
+    similarity_rounds: int = 0
+    """Rounds that accepted the similarity rather than the translation."""
+
+    def displace(self, centres) -> np.ndarray:
+        """(N, 2) how far the map moves each of the (N, 2) ``centres`` (pixels): the shift for a translation."""
+        c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+        if self.scale_rotation == 1:
+            return np.broadcast_to(self.shift, c.shape).copy()
+        z = c[:, 0] + 1j * c[:, 1]
+        d = (self.scale_rotation - 1) * z + (self.shift[0] + 1j * self.shift[1])
+        return np.column_stack([d.real, d.imag])
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -91,25 +108,54 @@ def _check_boxes(x, name: str) -> np.ndarray:
     return b
 
 
+def _similarity(p: np.ndarray, z: np.ndarray, min_separation: np.ndarray) -> tuple[complex, complex]:
+    """Robust similarity ``z ~ a p + b`` of complex centres (P,): ``a`` the per-part median of
+    ``(z_i - z_j) / (p_i - p_j)`` over the pairs of pairs whose predicted centres lie at least
+    ``min_separation[i] + min_separation[j]`` apart (a complex Theil-Sen estimate), ``b`` the per-part median of
+    ``z - a p``; ``a = 1`` (a translation) where no pair of pairs is far enough apart."""
+    i, j = np.triu_indices(len(p), 1)
+    dp = p[i] - p[j]
+    far = np.abs(dp) >= min_separation[i] + min_separation[j]
+    if not far.any():
+        a = 1.0 + 0.0j
+    else:
+        ratio = (z[i][far] - z[j][far]) / dp[far]
+        a = complex(float(np.median(ratio.real)), float(np.median(ratio.imag)))
+    r = z - a * p
+    return a, complex(float(np.median(r.real)), float(np.median(r.imag)))
+
+
 def frame_shift(
     tracks_xyxy, dets_xyxy, *, min_iou: float = 0.3, min_pairs: int = 5, coherence: float = 0.0,
-    significance: float = 0.0, rounds: int = 1,
+    significance: float = 0.0, rounds: int = 1, model: str = "translation", similarity_gain: float = 0.7,
+    similarity_min_pairs: int = 8,
 ) -> FrameShift:
-    """The shared translation of the voting tracks' predicted boxes ``tracks_xyxy`` (N, 4) onto the detections
-    ``dets_xyxy`` (M, 4) (module docstring; pixels)."""
+    """The shared motion of the voting tracks' predicted boxes ``tracks_xyxy`` (N, 4) onto the detections
+    ``dets_xyxy`` (M, 4) (module docstring; pixels): a translation, or with ``model="similarity"`` a similarity
+    (scale, rotation, translation of the centres) where that fits the pairs better (module docstring)."""
     trk = _check_boxes(tracks_xyxy, "tracks_xyxy")
     det = _check_boxes(dets_xyxy, "dets_xyxy")
     if not 0.0 < float(min_iou) <= 1.0:
         raise ValueError(f"min_iou must be in (0, 1]; got {min_iou!r}")
     if int(rounds) < 1:
         raise ValueError(f"rounds must be >= 1; got {rounds!r}")
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {MODELS}; got {model!r}")
     total = np.zeros(2)
-    applied, pairs, spread = False, 0, float("nan")
+    a_total = 1.0 + 0.0j
+    applied, pairs, spread, sim_rounds = False, 0, float("nan"), 0
     if len(trk) == 0 or len(det) == 0:
         return FrameShift(total, applied, pairs, spread)
     det_c = 0.5 * (det[:, :2] + det[:, 2:])
+    trk_c = 0.5 * (trk[:, :2] + trk[:, 2:])
     for _ in range(int(rounds)):
-        moved = trk + np.array([total[0], total[1], total[0], total[1]]) if applied else trk
+        if not applied:
+            moved = trk
+        elif a_total == 1:
+            moved = trk + np.array([total[0], total[1], total[0], total[1]])
+        else:
+            d = FrameShift(total, True, 0, 0.0, a_total).displace(trk_c)
+            moved = trk + np.column_stack([d, d])
         iou = iou_matrix(moved, det)
         best_det = iou.argmax(axis=1)
         best_trk = iou.argmax(axis=0)
@@ -119,11 +165,25 @@ def frame_shift(
         if pairs == 0:
             spread = float("nan")
             break
-        e = det_c[best_det[keep]] - 0.5 * (moved[keep, :2] + moved[keep, 2:])
+        pc = 0.5 * (moved[keep, :2] + moved[keep, 2:])
+        zc = det_c[best_det[keep]]
+        e = zc - pc
         m = _median_rows(e)
         mx, my = _median_rows(np.abs(e - m))
         spread = _MAD_TO_STD * math.hypot(mx, my)
         size = math.hypot(m[0], m[1])
+        a, b = 1.0 + 0.0j, complex(m[0], m[1])
+        if model == "similarity" and pairs >= max(2, int(similarity_min_pairs)):
+            p = pc[:, 0] + 1j * pc[:, 1]
+            z = zc[:, 0] + 1j * zc[:, 1]
+            a_s, b_s = _similarity(p, z, 0.5 * (moved[keep, 3] - moved[keep, 1]))
+            r = z - (a_s * p + b_s)
+            rs = _MAD_TO_STD * abs(complex(float(np.median(np.abs(r.real - np.median(r.real)))),
+                                           float(np.median(np.abs(r.imag - np.median(r.imag))))))
+            if a_s != 1 and rs < similarity_gain * spread:
+                d = (a_s - 1) * p + b_s  # each voter's displacement
+                a, b, spread = a_s, b_s, rs
+                size = float(np.median(np.abs(d)))
         ok = pairs >= max(1, int(min_pairs)) and size > 0
         if coherence > 0:
             ok = ok and spread <= coherence * size
@@ -131,6 +191,10 @@ def frame_shift(
             ok = ok and size >= significance * _MEDIAN_SE * spread / np.sqrt(pairs)
         if not ok:
             break
-        total = total + m
+        # compose: c -> a (a_total c + total) + b
+        b_total = a * complex(total[0], total[1]) + b
+        a_total = a * a_total
+        total = np.array([b_total.real, b_total.imag])
+        sim_rounds += a != 1
         applied = True
-    return FrameShift(total, applied, pairs, spread)
+    return FrameShift(total, applied, pairs, spread, a_total, sim_rounds)
