@@ -198,8 +198,11 @@ def needs_handler(config: SocialTrackConfig) -> bool:
                 or config.lost_velocity_decay != 1.0)
 
 
-def camera_aware(config: SocialTrackConfig, host_cmc: bool) -> SocialTrackConfig:
-    """The config a patch runs with on a host that does (``host_cmc``) or does not compensate camera motion."""
+def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = None) -> SocialTrackConfig:
+    """The config a patch runs with on a host that does (``host_cmc``) or does not compensate camera motion; on a
+    ``host`` (``<adapter>.<class>``) that ``config.host_own_on`` names, every option off (the host's own tracking)."""
+    if host is not None and host in config.host_own_names:
+        return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
     if not host_cmc:
         return config
     changes: dict[str, Any] = {}

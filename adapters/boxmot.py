@@ -523,7 +523,7 @@ def patch(
     check_host_option_names(host_options)
     host_cmc = host == "boxmot.BotSort" and (getattr(tracker, "cmc", None) is not None
                                              or host_options.get("camera_motion") is not None)
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, host)
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if host_options.get("cmc") is not None and host_options["cmc"] not in CMC_FORMULAS:
         raise ValueError(f"cmc must be one of {CMC_FORMULAS}; got {host_options['cmc']!r}")

@@ -510,7 +510,8 @@ def patch(
     apply_protocol(tracker, **host_options)
     host_cmc = flavour.has_multi_gmc and getattr(getattr(tracker, "gmc", None), "method", None) not in (
         None, "none", "None")
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
+                       f"official.{flavour.tracker_class}")
     refuse_options(cfg, "official", BOXMOT_ONLY_OPTIONS)
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):

@@ -472,8 +472,10 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         super()._predict_tracklets(tracklets, timing)
         if ests is not None and state.seam.shift_dets is not None:
             # frame_shift (shift_dets is kept only with a VACKF): the predicted tracks move before the host computes
-            # its boxes (tracks matched in the previous frame vote: time_since_update is 1 after the predict)
-            state.shift_pool(ests, state_xyxy(ests, "xywh"), [t.time_since_update == 1 for t in tracklets],
+            # its boxes. Confirmed tracks (with a tracker id) matched in the previous frame vote (time_since_update
+            # is 1 after the predict), as the other hosts' Tracked tracks do; tentative ones do not
+            voting = [t.time_since_update == 1 and t.tracker_id != -1 for t in tracklets]
+            state.shift_pool(ests, state_xyxy(ests, "xywh"), voting,
                              state.seam.shift_dets)
         if state is not None:
             state.seam.shift_dets = None
@@ -645,7 +647,7 @@ def patch(
     check_host_option_names(host_options)
     host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
                                            or (bool(tracker.enable_cmc) and tracker.cmc is not None))
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, f"trackers.{base.__name__}")
     refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS)
     if cfg.frame_shift and host_cmc:
         raise ValueError("trackers BoTSORTTracker with camera-motion compensation: this host applies its CMC after "

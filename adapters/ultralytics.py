@@ -150,7 +150,8 @@ class _SocialMixin(SubclassPickleMixin):
         if config is None:
             config = type(self)._socialtrack_default_config
         host_cmc = self._st_host_class is BOTSORT and _gmc_method_on(getattr(args, "gmc_method", None))
-        cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+        cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
+                           f"ultralytics.{self._st_host_class.__name__}")
         refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
         state = _new_state(cfg, kf_mode(cfg, adaptive, host_cmc=host_cmc), self._st_measurement,
                            self._st_host_class, stmp_model)
@@ -444,7 +445,8 @@ def patch(
         config = getattr(getattr(tracker, "args", None), "socialtrack", None)
     host_cmc = base is BOTSORT and (host_options.get("camera_motion") is not None
                                     or _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc)
+    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
+                       f"ultralytics.{base.__name__}")
     refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):

@@ -6,6 +6,9 @@ at its a-priori settings, then one setting changed at a time (and two combinatio
 
     python benchmarks/frame_shift_screen.py --out benchmarks/results/tune_plus3/screen.md
 
+``--study step4_trackers --host trackers`` (the fourth step on roboflow trackers' ByteTrackTracker): the third
+step's preset, without VACKF, the frame shift alone, and the host's own tracking.
+
 ``--study step4`` (the fourth step): the shipped ``plus`` preset, then the direction-consistency bonus
 (``direction_*``) and the similarity frame motion (``frame_shift_model="similarity"``) added to it. With
 ``--tracker botsort`` only the MOT17 train half is run (the one training set with camera-motion files), with the
@@ -71,10 +74,19 @@ STEP4: dict[str, dict | None] = {
     "similarity frame motion": dict(frame_shift_model="similarity"),
     "similarity frame motion, gain 0.5": dict(frame_shift_model="similarity", frame_shift_similarity_gain=0.5),
 }
+#: the fourth step on roboflow trackers' ByteTrackTracker (``--host trackers``): the third step's preset, its parts,
+#: and the host's own tracking (``host_own_on``)
+STEP4_TRACKERS: dict[str, dict | None] = {
+    "plus of the third step": dict(host_own_on=""),
+    "without VACKF": dict(host_own_on="", vackf=False),
+    "frame shift only": dict(host_own_on="", vackf=False, lost_velocity_decay=1.0),
+    "host's own (host_own_on)": dict(host_own_on="trackers.ByteTrackTracker"),
+}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
     "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus, similarity frame motion"),
+    "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step", "Fourth-step screen on trackers' ByteTrackTracker"),
 }
 
 
@@ -107,6 +119,7 @@ def main(argv=None) -> int:
     ap.add_argument("--chosen-yaml", default=None, help="write the chosen row's configuration here")
     ap.add_argument("--exist-ok", action="store_true")
     ap.add_argument("--study", choices=sorted(STUDIES), default="frame_shift")
+    ap.add_argument("--host", choices=("boxmot", "ultralytics", "official", "trackers"), default="boxmot")
     ap.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack",
                     help="botsort: the MOT17 train half only, with the host's camera-motion compensation")
     args = ap.parse_args(argv)
@@ -125,7 +138,7 @@ def main(argv=None) -> int:
         names = data if seed == seeds[0] else ["uavdt", "dancetrack"]
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
         datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work)
-        evaluate = T.RunnerEvaluator("boxmot", datasets, work / "jobs", workers=args.workers)
+        evaluate = T.RunnerEvaluator(args.host, datasets, work / "jobs", workers=args.workers)
         res[seed] = {"baseline": evaluate(None)}
         for row, changes in variants.items():
             res[seed][row] = evaluate(_config(base, changes, common))
@@ -146,7 +159,7 @@ def main(argv=None) -> int:
              f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
              f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
              f"- machine: {meta['machine']}",
-             f"- host: boxmot {'ByteTrack' if args.tracker == 'bytetrack' else 'BoT-SORT with its camera-motion files'}"
+             f"- host: {args.host} {'ByteTrack' if args.tracker == 'bytetrack' else 'BoT-SORT with its camera-motion files'}"
              f", official MOT17 settings; split train-half; runtime {time.perf_counter() - t0:.0f} s",
              (f"- base: `SocialTrackConfig.preset(\"plus\")` of the second study (docs/plus.md); a-priori frame-shift "
               f"settings: {', '.join(f'{k}={getattr(base.replace(**A_PRIORI), k)}' for k in sorted(SocialTrackConfig().to_dict()) if k.startswith('frame_shift'))}")

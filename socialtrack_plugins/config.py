@@ -56,6 +56,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Third step (benchmarks/results/tune_plus3/, commit 87943e7): the frame shift at its a-priori settings (the
     # frame_shift_* defaults), kept by the screen's choice rule over 11 variants on the same training data;
     # frame_shift_with_cmc False: on BoT-SORT with CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half.
+    # Fourth step (benchmarks/results/tune_plus4/): host_own_on "trackers.ByteTrackTracker". On roboflow trackers'
+    # ByteTrackTracker the preset lost 0.36 HOTA on UAVDT train (mean of simulator seeds 0-2; without VACKF -0.06,
+    # the frame shift alone -0.12) and 0.07 on the MOT17 train half; by the second study's worst-dataset rule and by
+    # the screen's rule the host's own tracking wins there. Its BoTSORTTracker keeps the preset (UAVDT +0.05).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -65,6 +69,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6,
         "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
         "frame_shift": True, "frame_shift_with_cmc": False,
+        "host_own_on": "trackers.ByteTrackTracker",
     },
 }
 
@@ -80,6 +85,8 @@ _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
+#: the adapters whose host names ``host_own_on`` may list
+HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
@@ -280,6 +287,11 @@ class SocialTrackConfig:
     per frame; 0 = every track with two observed centres (OC-SORT)."""
     direction_with_cmc: bool = True
     """False: no direction bonus on a host that compensates camera motion itself (decided at patch time)."""
+    host_own_on: str = ""
+    """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
+    off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``
+    shows them (e.g. ``"trackers.ByteTrackTracker"``); "" = none. "plus": ``"trackers.ByteTrackTracker"`` (on that
+    host the preset lost on UAVDT train, -0.36 HOTA over three simulator seeds; benchmarks/results/tune_plus4/)."""
 
     def __post_init__(self) -> None:
         for name in _BOOL_FIELDS:
@@ -356,6 +368,13 @@ class SocialTrackConfig:
                              f"{self.direction_weight!r}")
         if self.direction_delta_t < 1 or self.direction_delta_t > 8:
             raise ValueError(f"direction_delta_t must be an int in [1, 8] frames; got {self.direction_delta_t!r}")
+        if not isinstance(self.host_own_on, str):
+            raise ValueError(f"host_own_on must be a string of comma-separated host names; got {self.host_own_on!r}")
+        for name in self.host_own_names:
+            family, _, cls = name.partition(".")
+            if family not in HOST_FAMILIES or not cls.isidentifier():
+                raise ValueError(f"host_own_on: {name!r} is not an adapter host name '<adapter>.<class>' with the "
+                                 f"adapter one of {HOST_FAMILIES} (e.g. 'trackers.ByteTrackTracker')")
         if not self.direction_min_speed >= 0:
             raise ValueError(f"direction_min_speed must be >= 0 box heights / frame; got {self.direction_min_speed!r}")
         if not 0 < self.lost_velocity_decay <= 1:
@@ -373,6 +392,11 @@ class SocialTrackConfig:
                 raise ValueError(f"stmp_weights={self.stmp_weights!r}: {exc}") from exc
 
     # ---- presets and (de)serialisation -----------------------------------------------------------
+    @property
+    def host_own_names(self) -> tuple[str, ...]:
+        """``host_own_on`` as a tuple of host names."""
+        return tuple(n.strip() for n in self.host_own_on.split(",") if n.strip())
+
     @classmethod
     def preset(cls, name: str) -> "SocialTrackConfig":
         """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4) or ``"plus"``

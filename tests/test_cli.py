@@ -253,7 +253,9 @@ def test_ctrl_c_ends_the_worker_pool_at_once_and_leaves_nothing(tmp_path, target
             time.sleep(0.2)
         time.sleep(3)
         workers = sorted(set(workers) | set(_descendants(p.pid)))
-        assert p.poll() is None and len(workers) >= 2, "the ablation did not start its workers"
+        if p.poll() is not None:  # it ended before the signal: say how
+            pytest.fail(f"the ablation ended before the signal (exit {p.returncode}):\n{p.stdout.read().decode()[-3000:]}")
+        assert len(workers) >= 2, "the ablation did not start its workers"
         t0 = time.monotonic()
         if target == "group":
             os.killpg(p.pid, signal.SIGINT)

@@ -93,12 +93,15 @@ def test_every_value_is_validated_in_the_config():
             SocialTrackConfig(**bad)
 
 
-def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screen():
-    """PRESETS["plus"] equals the configuration benchmarks/frame_shift_screen.py's choice rule wrote (provenance in
-    config.PRESETS and benchmarks/results/tune_plus3/)."""
+def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
+    """PRESETS["plus"] equals the configuration benchmarks/frame_shift_screen.py's choice rule wrote last (the fourth
+    step on trackers' ByteTrackTracker), and the third step's choice but for that step's one field (provenance in
+    config.PRESETS and benchmarks/results/tune_plus3/, tune_plus4/)."""
     from pathlib import Path
 
-    chosen = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tune_plus3" / "chosen.yaml"
-    assert SocialTrackConfig.from_yaml(chosen) == SocialTrackConfig.preset("plus")
+    results = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
     plus = SocialTrackConfig.preset("plus")
+    assert SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml") == plus
+    third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
+    assert third.replace(host_own_on="trackers.ByteTrackTracker") == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc

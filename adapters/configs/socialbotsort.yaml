@@ -74,3 +74,4 @@ socialtrack:
   # direction_delta_t:            frames between the observations that give the heading, [1, 8]
   # direction_min_speed:          no bonus below this speed (box heights / frame)
   # direction_with_cmc:           false = no bonus on hosts that compensate camera motion
+  # host_own_on:                  hosts ('<adapter>.<class>', comma-separated) that keep their own tracking

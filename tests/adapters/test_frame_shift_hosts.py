@@ -118,3 +118,23 @@ def test_trackers_botsort_with_cmc_refuses_frame_shift_but_takes_plus():
 
 
 official_modules = _hosts.official_modules
+
+
+def test_trackers_tentative_tracks_do_not_vote():
+    """On trackers' ByteTrackTracker only confirmed tracks (with a tracker id) vote, as the other hosts' Tracked
+    tracks do: with a confirmation longer than the scene, no track votes and the jerk is not compensated."""
+    pytest.importorskip("trackers")
+    from trackers import ByteTrackTracker
+
+    from socialtrack_plugins.adapters import trackers as ad
+
+    drv = Driver("trackers-bytetrack")
+    jumps = np.tile([JUMP, 0.0], (len(CENTRES), 1))
+    frames = [_rows(CENTRES)] * 6 + [_rows(CENTRES + jumps)] * 2
+    counts = {}
+    for confirm in (3, 20):
+        t = ad.patch(ByteTrackTracker(minimum_consecutive_frames=confirm), config=_cfg())
+        for f in frames:
+            drv.feed(t, f)
+        counts[confirm] = t.socialtrack.stats["frame_shift"]
+    assert counts[3] >= 1 and counts[20] == 0

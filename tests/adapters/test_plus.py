@@ -250,11 +250,12 @@ def _trackers_bytetrack():
 def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, option):
     ad, tracker = make()
     name = next(iter(option))
+    plus = SocialTrackConfig.preset("plus").replace(host_own_on="")  # the preset's options, on every host
     with pytest.raises(ValueError, match=name):
-        ad.patch(tracker, config=SocialTrackConfig.preset("plus").replace(**option))
+        ad.patch(tracker, config=plus.replace(**option))
     assert not ad.is_patched(tracker)
-    ad.patch(tracker, config="plus")
-    assert tracker.socialtrack.config == SocialTrackConfig.preset("plus") and tracker.socialtrack.handler is not None
+    ad.patch(tracker, config=plus)
+    assert tracker.socialtrack.config == plus and tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
                                                pseudo_gate=9.21))

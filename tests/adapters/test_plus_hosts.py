@@ -216,7 +216,8 @@ def test_innovations_are_taken_after_camera_motion(driver):
 
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
 def test_camera_aware_switches_decided_at_patch_time(driver):
-    plus = SocialTrackConfig.preset("plus").replace(stmp=True)  # STMP on, so that its camera switch shows
+    # STMP on, so that its camera switch shows; host_own_on cleared: the preset's options on every host
+    plus = SocialTrackConfig.preset("plus").replace(stmp=True, host_own_on="")
     plain = driver.build(plus)
     assert plain.socialtrack.mode == "adaptive" and plain.socialtrack.config.stmp
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
@@ -256,8 +257,8 @@ def _real(n: int = 200):
 def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver, all_parts):
     frames, warps = _real()
     cfg = SocialTrackConfig.preset("plus")
-    if all_parts:  # its group compensation and STMP on too
-        cfg = cfg.replace(group_comp=True, stmp=True)
+    if all_parts:  # its group compensation and STMP on too, on every host (host_own_on cleared)
+        cfg = cfg.replace(group_comp=True, stmp=True, host_own_on="")
     t = driver.build(cfg, warps=warps if driver.kind == "botsort" else None)
 
     def run(tr, fs):
