@@ -9,6 +9,9 @@ at its a-priori settings, then one setting changed at a time (and two combinatio
 ``--study step4_trackers --host trackers`` (the fourth step on roboflow trackers' ByteTrackTracker): the third
 step's preset, without VACKF, the frame shift alone, and the host's own tracking.
 
+``--study host_check --host H``: the shipped preset against the unpatched host H on the same training data (a
+check, no choice).
+
 ``--study step4`` (the fourth step): the shipped ``plus`` preset, then the direction-consistency bonus
 (``direction_*``) and the similarity frame motion (``frame_shift_model="similarity"``) added to it. With
 ``--tracker botsort`` only the MOT17 train half is run (the one training set with camera-motion files), with the
@@ -87,6 +90,7 @@ STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
     "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus, similarity frame motion"),
     "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step", "Fourth-step screen on trackers' ByteTrackTracker"),
+    "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
 }
 
 
