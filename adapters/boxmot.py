@@ -42,6 +42,9 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 * **SocialTrack+ frame shift** (``config.frame_shift``): at the same first-association cost call, before the
   capture, the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
   Tracked tracks vote; ByteTrack: the frame's first ``_fused_association_cost`` call).
+* **SocialTrack+ direction bonus** (``config.direction_weight``, boxmot only): the cost that call returns gets the
+  bonus of ``social/direction.py`` inside the host's ``match_thresh``; the direction memory is fed by the same
+  per-frame ``record`` as the handler and follows BotSort's camera-motion warp.
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
