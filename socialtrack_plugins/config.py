@@ -281,7 +281,7 @@ class SocialTrackConfig:
     against plus, UAVDT and BoT-SORT with CMC no better)."""
     direction_delta_t: int = 3
     """Frames between the two observed centres that give a track's direction, and back from the current frame to
-    the anchor the detection's direction is taken from. Unit: frames, >= 1. OC-SORT's value (3)."""
+    the anchor the detection's direction is taken from. Unit: frames, in [1, 8]. OC-SORT's value (3)."""
     direction_min_speed: float = 0.0
     """A track moving slower than this between its two direction centres gets no direction bonus. Unit: box heights
     per frame; 0 = every track with two observed centres (OC-SORT)."""

@@ -24,6 +24,13 @@ association the shift is estimated from pairs that are unambiguous anyway:
 4. ``rounds`` > 1: the predicted boxes are moved by the accepted shift so far and steps 1-3 run again on the
    moved boxes (a large jump leaves few pairs above ``min_iou`` at first); the shifts add up.
 
+``model="similarity"``: in each round with at least ``similarity_min_pairs`` pairs, a similarity of the centres
+``z ~ a p + b`` (complex numbers ``x + i y``: ``a`` scale and rotation, ``b`` translation) is also fitted, by the
+per-part median of ``(z_i - z_j) / (p_i - p_j)`` over pairs of pairs at least two half-heights apart (a complex
+Theil-Sen estimate), then the median of ``z - a p``. It replaces the translation in that round when its robust
+residual spread is less than ``similarity_gain`` times the translation's; the gates then read that spread and the
+median norm of the voters' displacements. Rounds compose the maps; ``FrameShift.displace`` gives each centre's move.
+
 The caller moves every track's predicted centre by the total (position only). Independent motions (dancers,
 crossing pedestrians) give incoherent offsets and fail the gates; a static camera with well-predicted tracks gives
 offsets around 0 and fails the significance gate. Design and measurements: docs/plus.md.
