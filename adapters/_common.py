@@ -553,7 +553,7 @@ class SocialTrackState:
     warned_dropped: bool = False
     shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)
     similarity_frames: int = 0  # of those, frames moved by a similarity (``frame_shift_model``)
-    shift_frame: int = -1  # the host frame whose first association got its frame-shift estimate
+    first_cost_frame: int = -1  # the host frame whose first association cost call has run (boxmot ByteTrack)
     directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
     direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
 
@@ -714,7 +714,7 @@ class SocialTrackState:
     def reset(self) -> None:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
         self.frames = 0
-        self.shift_frame = -1
+        self.first_cost_frame = -1
         if self.directions is not None:
             self.directions.reset()
         if self.handler is not None:

@@ -269,9 +269,9 @@ class _ByteTrackMixin(_BoxmotMixin):
 
     def _fused_association_cost(self, tracks, detections):
         state = get_state(self)
-        first = state is not None and state.shift_frame != self.frame_count
+        first = state is not None and state.first_cost_frame != self.frame_count
         if first:  # the frame's first cost call: the predicted pool
-            state.shift_frame = self.frame_count
+            state.first_cost_frame = self.frame_count
             if state.config.frame_shift:
                 _shift_pool(state, tracks, detections, _BTTrackState.Tracked, "xyah")
         cost = self._seam_cost(tracks, detections)

@@ -475,8 +475,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             # its boxes. Confirmed tracks (with a tracker id) matched in the previous frame vote (time_since_update
             # is 1 after the predict), as the other hosts' Tracked tracks do; tentative ones do not
             voting = [t.time_since_update == 1 and t.tracker_id != -1 for t in tracklets]
-            state.shift_pool(ests, state_xyxy(ests, "xywh"), voting,
-                             state.seam.shift_dets)
+            state.shift_pool(ests, state_xyxy(ests, "xywh"), voting, state.seam.shift_dets)
         if state is not None:
             state.seam.shift_dets = None
 

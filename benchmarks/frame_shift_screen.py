@@ -18,7 +18,8 @@ check, no choice).
 host's camera-motion compensation on.
 
     python benchmarks/frame_shift_screen.py --study step4 --out benchmarks/results/tune_plus4/screen.md
-    python benchmarks/frame_shift_screen.py --study step4 --tracker botsort --out benchmarks/results/tune_plus4/screen_botsort.md
+    python benchmarks/frame_shift_screen.py --study step4 --tracker botsort \
+        --out benchmarks/results/tune_plus4/screen_botsort.md
 
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
@@ -89,7 +90,8 @@ STEP4_TRACKERS: dict[str, dict | None] = {
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
     "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus, similarity frame motion"),
-    "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step", "Fourth-step screen on trackers' ByteTrackTracker"),
+    "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step",
+                       "Fourth-step screen on trackers' ByteTrackTracker"),
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
 }
 
@@ -163,7 +165,8 @@ def main(argv=None) -> int:
              f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
              f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
              f"- machine: {meta['machine']}",
-             f"- host: {args.host} {'ByteTrack' if args.tracker == 'bytetrack' else 'BoT-SORT with its camera-motion files'}"
+             f"- host: {args.host} "
+             f"{'ByteTrack' if args.tracker == 'bytetrack' else 'BoT-SORT with its camera-motion files'}"
              f", official MOT17 settings; split train-half; runtime {time.perf_counter() - t0:.0f} s",
              (f"- base: `SocialTrackConfig.preset(\"plus\")` of the second study (docs/plus.md); a-priori frame-shift "
               f"settings: {', '.join(f'{k}={getattr(base.replace(**A_PRIORI), k)}' for k in sorted(SocialTrackConfig().to_dict()) if k.startswith('frame_shift'))}")

@@ -254,7 +254,8 @@ def test_ctrl_c_ends_the_worker_pool_at_once_and_leaves_nothing(tmp_path, target
         time.sleep(3)
         workers = sorted(set(workers) | set(_descendants(p.pid)))
         if p.poll() is not None:  # it ended before the signal: say how
-            pytest.fail(f"the ablation ended before the signal (exit {p.returncode}):\n{p.stdout.read().decode()[-3000:]}")
+            tail = p.stdout.read().decode()[-3000:]
+            pytest.fail(f"the ablation ended before the signal (exit {p.returncode}):\n{tail}")
         assert len(workers) >= 2, "the ablation did not start its workers"
         t0 = time.monotonic()
         if target == "group":

@@ -28,6 +28,8 @@ import math
 
 import numpy as np
 
+from socialtrack_plugins.social.history import NEVER
+
 __all__ = ["DirectionMemory", "direction_bonus", "apply_bonus"]
 
 
@@ -85,11 +87,11 @@ class DirectionMemory:
         self._slot: dict[int, int] = {}
         self._free: list[int] = []
         self._last = np.zeros((slots, 2))
-        self._last_frame = np.full(slots, np.iinfo(np.int64).min // 4, np.int64)
+        self._last_frame = np.full(slots, NEVER, np.int64)
         self._u = np.zeros((slots, 2))
         self._u_ok = np.zeros(slots, bool)
         self._ring_c = np.zeros((slots, self._ring, 2))
-        self._ring_f = np.full((slots, self._ring), np.iinfo(np.int64).min // 4, np.int64)
+        self._ring_f = np.full((slots, self._ring), NEVER, np.int64)
 
     def __len__(self) -> int:
         return len(self._slot)
@@ -103,10 +105,9 @@ class DirectionMemory:
         def ext(a, fill):
             return np.concatenate([a, np.full((extra,) + a.shape[1:], fill, a.dtype)])
 
-        never = np.iinfo(np.int64).min // 4
-        self._last, self._last_frame = ext(self._last, 0.0), ext(self._last_frame, never)
+        self._last, self._last_frame = ext(self._last, 0.0), ext(self._last_frame, NEVER)
         self._u, self._u_ok = ext(self._u, 0.0), ext(self._u_ok, False)
-        self._ring_c, self._ring_f = ext(self._ring_c, 0.0), ext(self._ring_f, never)
+        self._ring_c, self._ring_f = ext(self._ring_c, 0.0), ext(self._ring_f, NEVER)
 
     def _slots(self, ids, create: bool) -> np.ndarray:
         table = self._slot
@@ -120,9 +121,9 @@ class DirectionMemory:
                 if s >= len(self._last):
                     self._grow(s + 1)
                 table[i] = s
-                self._last_frame[s] = np.iinfo(np.int64).min // 4
+                self._last_frame[s] = NEVER
                 self._u_ok[s] = False
-                self._ring_f[s] = np.iinfo(np.int64).min // 4
+                self._ring_f[s] = NEVER
             out[k] = s
         return out
 
@@ -149,7 +150,7 @@ class DirectionMemory:
             has_near = near.any(axis=1)
             c0 = np.where(has_near[:, None], self._ring_c[s, k0], self._last[s])
             start = np.where(has_near, rf[np.arange(len(s)), k0], self._last_frame[s])
-            known = has_near | (self._last_frame[s] > np.iinfo(np.int64).min // 4)
+            known = has_near | (self._last_frame[s] != NEVER)
             d = c - c0
             norm = np.hypot(d[:, 0], d[:, 1])
             ok = known & (norm > 0)
