@@ -187,7 +187,7 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
         return "adaptive" if adaptive else "linear"
     if config.vackf:
         return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
-    if needs_handler(config) or config.direction_weight > 0:
+    if needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0:
         return "linear"
     return "host"
 
@@ -203,15 +203,21 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     ``host`` (``<adapter>.<class>``) that ``config.host_own_on`` names, every option off (the host's own tracking)."""
     if host is not None and host in config.host_own_names:
         return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
-    if not host_cmc:
-        return config
     changes: dict[str, Any] = {}
+    names = config.mahalanobis_host_names
+    if (config.mahalanobis_weight > 0 and host is not None and names
+            and host not in names and host.partition(".")[0] not in names):
+        changes["mahalanobis_weight"] = 0.0  # not one of the hosts the bonus is meant for
+    if not host_cmc:
+        return config.replace(**changes) if changes else config
     if config.stmp and not config.stmp_with_cmc:
         changes["stmp"] = False
     if config.frame_shift and not config.frame_shift_with_cmc:
         changes["frame_shift"] = False
     if config.direction_weight > 0 and not config.direction_with_cmc:
         changes["direction_weight"] = 0.0
+    if config.mahalanobis_weight > 0 and not config.mahalanobis_with_cmc:
+        changes["mahalanobis_weight"] = 0.0
     if config.lost_velocity_decay_with_cmc:
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
@@ -223,9 +229,9 @@ _DEFAULTS = SocialTrackConfig()
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
-                        "direction_with_cmc")
+                        "direction_with_cmc", "mahalanobis_weight", "mahalanobis_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
-BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "mahalanobis_weight")
 
 
 def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
@@ -556,6 +562,7 @@ class SocialTrackState:
     first_cost_frame: int = -1  # the host frame whose first association cost call has run (boxmot ByteTrack)
     directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
     direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
+    mahalanobis_frames: int = 0  # first associations whose cost got a Mahalanobis bonus (cumulative over resets)
 
     def __post_init__(self) -> None:
         if self.directions is None and self.config.direction_weight > 0:
@@ -588,7 +595,31 @@ class SocialTrackState:
                 out["frame_shift_similarity"] = self.similarity_frames
         if self.directions is not None:
             out["direction"] = self.direction_frames
+        if self.config.mahalanobis_weight > 0:
+            out["mahalanobis"] = self.mahalanobis_frames
         return out
+
+    def mahalanobis_cost(self, tracks: Sequence[Any], cost: Any, det_boxes: Any, thresh: float) -> Any:
+        """``config.mahalanobis_weight``: the first association's ``cost`` (len(tracks), len(detections)) with the
+        Mahalanobis bonus subtracted inside the host's gate ``thresh`` (social/mahalanobis.py). ``det_boxes``
+        (len(detections), 4): the detections in the filter's measurement space (xyah / xywh); the tracks carry
+        this patch's VACKF states (``mean`` (9,), ``covariance`` (9, 9))."""
+        if self.config.mahalanobis_weight <= 0 or not len(tracks) or not len(det_boxes):
+            return cost
+        from socialtrack_plugins.social.direction import apply_bonus
+        from socialtrack_plugins.social.mahalanobis import mahalanobis_bonus
+
+        means = np.array([t.mean for t in tracks], dtype=np.float64)
+        covs = np.array([t.covariance for t in tracks], dtype=np.float64)
+        if means.shape != (len(tracks), 9) or covs.shape != (len(tracks), 9, 9):
+            raise ValueError(f"mahalanobis_weight: tracks must carry 9-state VACKF means and covariances; got "
+                             f"{means.shape[1:]} and {covs.shape[1:]}")
+        S = covs[:, :4, :4].copy()
+        S[:, range(4), range(4)] += self.kf._meas_var(means, 0.0)
+        bonus = mahalanobis_bonus(means[:, :4], S, det_boxes, self.config.mahalanobis_weight,
+                                  self.config.mahalanobis_chi2)
+        self.mahalanobis_frames += 1
+        return apply_bonus(cost, bonus, thresh)
 
     def direction_cost(self, tracks: Sequence[Any], cost: Any, det_centres: Any, det_scores: Any, thresh: float,
                        frame_id: int, id_attr: str = "track_id") -> Any:

@@ -45,6 +45,9 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 * **SocialTrack+ direction bonus** (``config.direction_weight``, boxmot only): the cost that call returns gets the
   bonus of ``social/direction.py`` inside the host's ``match_thresh``; the direction memory is fed by the same
   per-frame ``record`` as the handler and follows BotSort's camera-motion warp.
+* **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``, boxmot only): that cost also gets the bonus of
+  ``social/mahalanobis.py`` inside ``match_thresh``, from the pool's VACKF states and the detections' boxes in
+  the filter's measurement space (ByteTrack ``xyah``, BotSort ``xywh``).
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
@@ -277,6 +280,8 @@ class _ByteTrackMixin(_BoxmotMixin):
         cost = self._seam_cost(tracks, detections)
         if first and state.directions is not None:
             cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
+        if first and state.config.mahalanobis_weight > 0:
+            cost = state.mahalanobis_cost(tracks, cost, [d.xyah for d in detections], self.match_thresh)
         return cost
 
     def _seam_cost(self, tracks, detections):
@@ -326,6 +331,8 @@ class _BotSortMixin(_BoxmotMixin):
         cost = super()._first_association_cost(tracks, detections)
         if state is not None and state.directions is not None:
             cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
+        if state is not None and state.config.mahalanobis_weight > 0:
+            cost = state.mahalanobis_cost(tracks, cost, [d.xywh for d in detections], self.match_thresh)
         return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,

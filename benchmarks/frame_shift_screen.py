@@ -21,6 +21,14 @@ host's camera-motion compensation on.
     python benchmarks/frame_shift_screen.py --study step4 --tracker botsort \
         --out benchmarks/results/tune_plus4/screen_botsort.md
 
+``--study step5`` (the fifth step): the shipped ``plus`` preset, then the Mahalanobis bonus
+(``mahalanobis_weight``) at three weights added to it; ``--tracker botsort`` as for ``step4`` (the bonus on with
+the host's CMC: ``mahalanobis_with_cmc`` is True by default).
+
+    python benchmarks/frame_shift_screen.py --study step5 --out benchmarks/results/tune_plus5/screen.md
+    python benchmarks/frame_shift_screen.py --study step5 --tracker botsort \
+        --out benchmarks/results/tune_plus5/screen_botsort.md
+
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
 over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
@@ -86,6 +94,14 @@ STEP4_TRACKERS: dict[str, dict | None] = {
     "frame shift only": dict(host_own_on="", vackf=False, lost_velocity_decay=1.0),
     "host's own (host_own_on)": dict(host_own_on="trackers.ByteTrackTracker"),
 }
+#: the fifth step's rows: the Mahalanobis bonus (social/mahalanobis.py) added to the shipped ``plus``; the weights
+#: are the ones first tried by hand (docs/plus.md says which figures were seen before this screen was written)
+STEP5: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "mahalanobis 0.1": dict(mahalanobis_weight=0.1),
+    "mahalanobis 0.25": dict(mahalanobis_weight=0.25),
+    "mahalanobis 0.5": dict(mahalanobis_weight=0.5),
+}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -93,6 +109,7 @@ STUDIES = {
     "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step",
                        "Fourth-step screen on trackers' ByteTrackTracker"),
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
+    "step5": ({}, STEP5, "plus (shipped)", "Fifth-step screen: Mahalanobis bonus"),
 }
 
 

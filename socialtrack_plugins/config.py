@@ -79,9 +79,10 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
+                 "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
-                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc")
+                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
@@ -287,6 +288,21 @@ class SocialTrackConfig:
     per frame; 0 = every track with two observed centres (OC-SORT)."""
     direction_with_cmc: bool = True
     """False: no direction bonus on a host that compensates camera motion itself (decided at patch time)."""
+    mahalanobis_weight: float = 0.0
+    """Mahalanobis similarity (after BoostTrack's Mahalanobis term): a bonus ``weight * max(0, 1 - d2 / chi2)``
+    subtracted from the host's first-association cost inside its gate, ``d2`` the squared Mahalanobis distance
+    between the detection and the track's predicted box under the filter's innovation covariance ``H P H^T + R``
+    (social/mahalanobis.py). Unit: cost at zero distance (the host's cost is 1 - IoU, times the score where the
+    host fuses it), in [0, 1]; 0 = off (the paper)."""
+    mahalanobis_chi2: float = 9.4877
+    """Squared distance at which the Mahalanobis bonus reaches 0. Unit: squared Mahalanobis distance over the 4
+    box coordinates; the default is the 95 % quantile of chi-square with 4 degrees of freedom (the hosts' gate)."""
+    mahalanobis_with_cmc: bool = True
+    """False: no Mahalanobis bonus on a host that compensates camera motion itself (decided at patch time)."""
+    mahalanobis_hosts: str = ""
+    """Adapters on which the Mahalanobis bonus runs: comma-separated adapter names (``"boxmot"``) or host names
+    (``<adapter>.<class>``); on other hosts a patch resolves ``mahalanobis_weight`` to 0. "" = every host (an
+    adapter that does not wire the bonus then refuses a weight above 0)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``
@@ -368,6 +384,19 @@ class SocialTrackConfig:
                              f"{self.direction_weight!r}")
         if self.direction_delta_t < 1 or self.direction_delta_t > 8:
             raise ValueError(f"direction_delta_t must be an int in [1, 8] frames; got {self.direction_delta_t!r}")
+        if not 0 <= self.mahalanobis_weight <= 1:
+            raise ValueError("mahalanobis_weight must be in [0, 1] (cost at zero distance; 0 = off); got "
+                             f"{self.mahalanobis_weight!r}")
+        if not self.mahalanobis_chi2 > 0:
+            raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
+        if not isinstance(self.mahalanobis_hosts, str):
+            raise ValueError("mahalanobis_hosts must be a string of comma-separated adapter or host names; got "
+                             f"{self.mahalanobis_hosts!r}")
+        for name in self.mahalanobis_host_names:
+            family, dot, cls = name.partition(".")
+            if family not in HOST_FAMILIES or (dot and not cls.isidentifier()):
+                raise ValueError(f"mahalanobis_hosts: {name!r} is not an adapter name or host name "
+                                 f"'<adapter>.<class>' with the adapter one of {HOST_FAMILIES}")
         if not isinstance(self.host_own_on, str):
             raise ValueError(f"host_own_on must be a string of comma-separated host names; got {self.host_own_on!r}")
         for name in self.host_own_names:
@@ -392,6 +421,11 @@ class SocialTrackConfig:
                 raise ValueError(f"stmp_weights={self.stmp_weights!r}: {exc}") from exc
 
     # ---- presets and (de)serialisation -----------------------------------------------------------
+    @property
+    def mahalanobis_host_names(self) -> tuple[str, ...]:
+        """``mahalanobis_hosts`` as a tuple of adapter or host names."""
+        return tuple(n.strip() for n in self.mahalanobis_hosts.split(",") if n.strip())
+
     @property
     def host_own_names(self) -> tuple[str, ...]:
         """``host_own_on`` as a tuple of host names."""
