@@ -60,6 +60,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # ByteTrackTracker the preset lost 0.36 HOTA on UAVDT train (mean of simulator seeds 0-2; without VACKF -0.06,
     # the frame shift alone -0.12) and 0.07 on the MOT17 train half; by the second study's worst-dataset rule and by
     # the screen's rule the host's own tracking wins there. Its BoTSORTTracker keeps the preset (UAVDT +0.05).
+    # Fifth step (benchmarks/results/tune_plus5/): mahalanobis_weight 0.25, kept by the screen's choice rule over
+    # 0.1 / 0.25 / 0.5 (MOT17 train half +0.49 HOTA over the fourth step's preset, UAVDT +0.02, DanceTrack +0.50);
+    # mahalanobis_with_cmc False: on BoT-SORT with CMC 0.25 cost 0.22 HOTA. mahalanobis_hosts "boxmot": the one
+    # adapter that wires the bonus so far (on the others the preset resolves it off).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -70,6 +74,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
         "frame_shift": True, "frame_shift_with_cmc": False,
         "host_own_on": "trackers.ByteTrackTracker",
+        "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot",
     },
 }
 
@@ -293,16 +298,19 @@ class SocialTrackConfig:
     subtracted from the host's first-association cost inside its gate, ``d2`` the squared Mahalanobis distance
     between the detection and the track's predicted box under the filter's innovation covariance ``H P H^T + R``
     (social/mahalanobis.py). Unit: cost at zero distance (the host's cost is 1 - IoU, times the score where the
-    host fuses it), in [0, 1]; 0 = off (the paper)."""
+    host fuses it), in [0, 1]; 0 = off (the paper). "plus": 0.25, chosen by the fifth-step screen over 0.1 / 0.25
+    / 0.5 on the training data (benchmarks/results/tune_plus5/)."""
     mahalanobis_chi2: float = 9.4877
     """Squared distance at which the Mahalanobis bonus reaches 0. Unit: squared Mahalanobis distance over the 4
     box coordinates; the default is the 95 % quantile of chi-square with 4 degrees of freedom (the hosts' gate)."""
     mahalanobis_with_cmc: bool = True
-    """False: no Mahalanobis bonus on a host that compensates camera motion itself (decided at patch time)."""
+    """False: no Mahalanobis bonus on a host that compensates camera motion itself (decided at patch time). "plus":
+    False (with BoT-SORT's CMC the weight 0.25 cost 0.22 HOTA on the MOT17 train half)."""
     mahalanobis_hosts: str = ""
     """Adapters on which the Mahalanobis bonus runs: comma-separated adapter names (``"boxmot"``) or host names
     (``<adapter>.<class>``); on other hosts a patch resolves ``mahalanobis_weight`` to 0. "" = every host (an
-    adapter that does not wire the bonus then refuses a weight above 0)."""
+    adapter that does not wire the bonus then refuses a weight above 0). "plus": "boxmot" (the adapter that wires
+    it)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``

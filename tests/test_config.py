@@ -94,14 +94,19 @@ def test_every_value_is_validated_in_the_config():
 
 
 def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
-    """PRESETS["plus"] equals the configuration benchmarks/frame_shift_screen.py's choice rule wrote last (the fourth
-    step on trackers' ByteTrackTracker), and the third step's choice but for that step's one field (provenance in
-    config.PRESETS and benchmarks/results/tune_plus3/, tune_plus4/)."""
+    """PRESETS["plus"] equals the configuration benchmarks/frame_shift_screen.py's choice rule wrote last (the fifth
+    step's screen on boxmot ByteTrack) with the two fields its BoT-SORT screen and the wiring decide; the fourth
+    step's choice (trackers' ByteTrackTracker) but for the fifth step's fields; the third step's but for the fourth
+    step's one field (provenance in config.PRESETS and benchmarks/results/tune_plus3/, tune_plus4/, tune_plus5/)."""
     from pathlib import Path
 
     results = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
     plus = SocialTrackConfig.preset("plus")
-    assert SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml") == plus
+    fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
+    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot") == plus
+    fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
+    step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot")
+    assert fourth.replace(**step5) == plus
     third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
-    assert third.replace(host_own_on="trackers.ByteTrackTracker") == plus
+    assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc

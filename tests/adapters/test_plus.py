@@ -255,7 +255,10 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
         ad.patch(tracker, config=plus.replace(**option))
     assert not ad.is_patched(tracker)
     ad.patch(tracker, config=plus)
-    assert tracker.socialtrack.config == plus and tracker.socialtrack.handler is not None
+    # the preset's mahalanobis_hosts ("boxmot") resolves the bonus off on the adapters that do not wire it
+    assert plus.mahalanobis_weight > 0 and plus.mahalanobis_hosts == "boxmot"
+    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0)
+    assert tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
                                                pseudo_gate=9.21))

@@ -225,7 +225,8 @@ def _value(name: str):
                    "ordering": ["before_second", "after_second"], "pseudo_update_covariance": ["keep", "kalman"],
                    "group_comp_neighbours": ["all", "knn", "similarity"],
                    "frame_shift_model": ["translation", "similarity"],
-                   "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"]}[name]
+                   "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
+                   "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"]}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
 
