@@ -116,6 +116,7 @@ from socialtrack_plugins.motion.cmc import normalise_warp
 __all__ = [
     "OPTIONS_ATTR",
     "BOXMOT_ONLY_OPTIONS",
+    "tlwh_to_measurement",
     "PLUS_ADAPTER_OPTIONS",
     "STATE_ATTR",
     "HostOptions",
@@ -231,7 +232,16 @@ PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_ac
                         "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
                         "direction_with_cmc", "mahalanobis_weight", "mahalanobis_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
-BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "mahalanobis_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
+
+
+def tlwh_to_measurement(tlwh: Any, measurement: str) -> np.ndarray:
+    """(M, 4) boxes ``x, y, w, h`` (top-left, pixels) in a filter's measurement space: ``xyah`` (centre, w / h, h)
+    or ``xywh`` (centre, w, h)."""
+    b = np.asarray(tlwh, dtype=np.float64).reshape(-1, 4)
+    w, h = b[:, 2], b[:, 3]
+    size = w / np.where(h > 0, h, 1.0) if measurement == "xyah" else w
+    return np.stack([b[:, 0] + w / 2, b[:, 1] + h / 2, size, h], axis=1)
 
 
 def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
@@ -436,12 +446,15 @@ class StageSeam:
     detected: dict = field(default_factory=dict)
     innov: Any = None
     shift_dets: Any = None  # (M, 4) the frame's high-score boxes for a frame shift at a later seam (trackers)
+    first_cost: bool = False  # the next cost call is the first association's (ultralytics, official)
+    first_dets: Any = None  # (M, 4) the first association's detections in the filter's measurement space (official)
 
     def clear(self) -> None:
         self.stage, self.depth, self.warped = 0, 0, False
         self.pool, self.low, self.high = [], [], []
         self.predicted, self.detected, self.innov = {}, {}, None
         self.shift_dets = None
+        self.first_cost, self.first_dets = False, None
 
     def capture(self, tracks: Sequence[Any], centres: Any, keys: Iterable[Any] = (), det_centres: Any = ()) -> None:
         """At the first association: ``tracks`` with their predicted centres (N, 2) (after predict and camera

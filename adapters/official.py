@@ -54,6 +54,8 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    a BoT-SORT whose ``gmc.method`` is not "none" counts as compensating camera motion (decided at patch time).
    ``frame_shift``: at the 1st ``iou_distance`` call the pool is moved by the frame shift of the detections
    (``SocialTrackState.shift_pool``; the Tracked tracks vote) before the host computes the cost.
+   ``mahalanobis_weight``: the 1st ``linear_assignment`` gets the host's (fused) cost minus the Mahalanobis bonus
+   inside its ``thresh`` (``SocialTrackState.mahalanobis_cost``; the detections from the 1st ``iou_distance``).
    ``reupdate`` / ``lost_buffer_scale`` are boxmot-only and refused. Before the host's ``update``, rows of
    ``output_results`` with a non-finite value or no area are dropped (``SocialTrackState.screen_detections``).
 
@@ -93,6 +95,7 @@ from socialtrack_plugins.adapters._common import (
     observed_mask,
     pair_innovations,
     refuse_options,
+    tlwh_to_measurement,
     resolve_config,
     settings_key,
 )
@@ -311,8 +314,10 @@ class _MatchingProxy:
         return self._real.iou_distance(atracks, btracks)
 
     def linear_assignment(self, cost_matrix, thresh):
-        result = self._real.linear_assignment(cost_matrix, thresh)
         session = _SESSION.get()
+        if session is not None and session.record is self._record:
+            cost_matrix = session.first_cost(cost_matrix, thresh)
+        result = self._real.linear_assignment(cost_matrix, thresh)
         if session is not None and session.record is self._record:
             session.after_assignment(result)
         return result
@@ -333,6 +338,7 @@ class _UpdateSession:
         self.predicted: Any = None  # group_comp: (len(pool), 2) predicted centres, (M, 2) detection centres
         self.detected: Any = None
         self.innovations: Any = None  # (len(high), 2), in the order of ``high``
+        self.first_dets: Any = None  # mahalanobis_weight: (M, 4) the first association's detections (measurement)
 
     def before_iou(self, atracks, btracks=()) -> None:
         if self.stage == 0:  # first association: iou_distance(strack_pool, detections)
@@ -343,6 +349,8 @@ class _UpdateSession:
                 self.state.shift_pool(self.pool, [t.tlbr for t in self.pool],
                                       [t.state == tracked for t in self.pool],
                                       np.array([d.tlbr for d in btracks], dtype=np.float64))
+            if self.state.config.mahalanobis_weight > 0 and self.pool and len(btracks):
+                self.first_dets = tlwh_to_measurement([d.tlwh for d in btracks], self.record.flavour.measurement)
             if self.state.config.group_comp and self.state.handler is not None:
                 # after multi_predict and (BoT-SORT) multi_gmc, before any update of this frame
                 self.predicted = np.array([t.mean[:2] for t in self.pool], dtype=np.float64).reshape(-1, 2)
@@ -365,6 +373,13 @@ class _UpdateSession:
                 still = [t for t in self.low if t.frame_id != frame]  # frame_id stamped by update / re_activate
                 self.state.step(still, self.high, frame, innovations=self.innovations)
             self.stage = 5
+
+    def first_cost(self, cost_matrix, thresh):
+        """The first association's cost (the host's, score-fused where the host fuses it) minus the Mahalanobis
+        bonus inside the assignment's ``thresh`` (``mahalanobis_weight``); any other cost as it is."""
+        if self.stage != 1 or self.first_dets is None:
+            return cost_matrix
+        return self.state.mahalanobis_cost(self.pool, cost_matrix, self.first_dets, float(thresh))
 
     def after_assignment(self, result) -> None:
         if self.stage == 1:

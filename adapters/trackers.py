@@ -647,7 +647,7 @@ def patch(
     host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
                                            or (bool(tracker.enable_cmc) and tracker.cmc is not None))
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, f"trackers.{base.__name__}")
-    refuse_options(cfg, "trackers", BOXMOT_ONLY_OPTIONS)
+    refuse_options(cfg, "trackers", (*BOXMOT_ONLY_OPTIONS, "mahalanobis_weight"))
     if cfg.frame_shift and host_cmc:
         raise ValueError("trackers BoTSORTTracker with camera-motion compensation: this host applies its CMC after "
                          "the predict, where the frame shift runs, so frame_shift is refused with CMC here; set "

@@ -29,6 +29,8 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    the handler step.
                                    ``frame_shift``: before that capture the pool is moved by the
                                    frame shift of ``results_high`` (``SocialTrackState.shift_pool``).
+``get_dists`` (1st association)   ``mahalanobis_weight``: the host's cost minus the Mahalanobis bonus inside
+                                   ``match_thresh`` (``SocialTrackState.mahalanobis_cost``).
 ``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
                                    the tracks the second association did not match either.
 ``update`` / ``reset``             ``update`` refuses OBB input, drops detection rows with a non-finite value
@@ -84,6 +86,7 @@ from socialtrack_plugins.adapters._common import (
     resolve_config,
     settings_key,
     state_xyxy,
+    tlwh_to_measurement,
     xywh_to_xyxy,
 )
 from socialtrack_plugins.motion.cmc import warp_tracks
@@ -189,6 +192,26 @@ class _SocialMixin(SubclassPickleMixin):
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         self._st_frame_shift(strack_pool, results_high)
         self._st_capture_predicted(strack_pool)
+        self._st_mark_first_cost()
+
+    def _st_mark_first_cost(self) -> None:
+        """mahalanobis_weight: the next ``get_dists`` call is the first association's."""
+        state = get_state(self)
+        if state is not None and state.config.mahalanobis_weight > 0:
+            state.seam.first_cost = True
+
+    def get_dists(self, tracks, detections):
+        """The host's cost; for the first association with ``mahalanobis_weight``, minus the Mahalanobis bonus
+        inside ``match_thresh`` (social/mahalanobis.py)."""
+        dists = super().get_dists(tracks, detections)
+        state = get_state(self)
+        if state is None or not state.seam.first_cost:
+            return dists
+        state.seam.first_cost = False
+        if not len(tracks) or not len(detections):
+            return dists
+        boxes = tlwh_to_measurement([d.tlwh for d in detections], self._st_measurement)
+        return state.mahalanobis_cost(tracks, dists, boxes, float(self.args.match_thresh))
 
     def _st_frame_shift(self, strack_pool, results_high) -> None:
         """frame_shift: move the predicted pool by the frame shift of the high detections (after predict and
@@ -278,6 +301,7 @@ class _SocialBotMixin(_SocialMixin):
         if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
             self._st_frame_shift(strack_pool, results_high)
             self._st_capture_predicted(strack_pool)
+            self._st_mark_first_cost()
             return None
         try:
             warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
@@ -295,6 +319,7 @@ class _SocialBotMixin(_SocialMixin):
             warp_tracks(tracks, warp, "kron", sizes="abs")
         self._st_frame_shift(strack_pool, results_high)
         self._st_capture_predicted(strack_pool)  # innovations after the camera motion
+        self._st_mark_first_cost()
         return None
 
 

@@ -29,6 +29,9 @@ the host's CMC: ``mahalanobis_with_cmc`` is True by default).
     python benchmarks/frame_shift_screen.py --study step5 --tracker botsort \
         --out benchmarks/results/tune_plus5/screen_botsort.md
 
+``--study step5_host --host ultralytics|official``: the shipped preset without and with the bonus on that host
+(whether ``mahalanobis_hosts`` should name it).
+
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
 over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
@@ -102,6 +105,12 @@ STEP5: dict[str, dict | None] = {
     "mahalanobis 0.25": dict(mahalanobis_weight=0.25),
     "mahalanobis 0.5": dict(mahalanobis_weight=0.5),
 }
+#: the fifth step on the other hosts (``--host ultralytics|official``): the shipped preset with the bonus off, and
+#: with it on (``mahalanobis_hosts`` "": every host)
+STEP5_HOST: dict[str, dict | None] = {
+    "plus without the bonus": dict(mahalanobis_weight=0.0),
+    "plus with the bonus (0.25)": dict(mahalanobis_hosts=""),
+}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -110,6 +119,7 @@ STUDIES = {
                        "Fourth-step screen on trackers' ByteTrackTracker"),
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
     "step5": ({}, STEP5, "plus (shipped)", "Fifth-step screen: Mahalanobis bonus"),
+    "step5_host": ({}, STEP5_HOST, "plus without the bonus", "Fifth-step check: the Mahalanobis bonus on this host"),
 }
 
 

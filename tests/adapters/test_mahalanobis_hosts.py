@@ -1,4 +1,4 @@
-"""SocialTrack+ ``mahalanobis_weight`` through the boxmot adapter (the one adapter that wires it).
+"""SocialTrack+ ``mahalanobis_weight`` through the boxmot, ultralytics and official adapters (trackers refuses it).
 
 A 60 x 80 px box stands still for 6 frames. In frame 7 two detections overlap it: one of its own size 6 px to the
 right (IoU 0.82) and one at its centre but 50 px wide (IoU 0.83, a different aspect ratio). The unpatched host
@@ -35,17 +35,18 @@ def _frames() -> list[np.ndarray]:
     return [np.array([_row(100.0)]) for _ in range(6)] + [np.array([_row(106.0), _row(100.0, w=50.0)])]
 
 
-@pytest.mark.parametrize("host", ["boxmot-bytetrack", "boxmot-botsort"])
-def test_the_likelier_detection_wins_with_the_mahalanobis_bonus(host, tmp_path):
-    drv = Driver(host, None, tmp_path)
+@pytest.mark.parametrize("host", ["boxmot-bytetrack", "boxmot-botsort", "ultralytics-bytetrack", "ultralytics-botsort",
+                                  "official-bytetrack", "official-botsort"])
+def test_the_likelier_detection_wins_with_the_mahalanobis_bonus(host, official_modules, tmp_path):
+    drv = Driver(host, official_modules, tmp_path)
     outs = {}
     for w in (0.0, 0.5):
         t = drv.build(OFF.replace(mahalanobis_weight=w))
         outs[w] = [drv.feed(t, f) for f in _frames()]
         if w:
             assert t.socialtrack.stats["mahalanobis"] >= 6
-    tid = int(outs[0.0][5][0, 4])
-    box = {w: o[6][o[6][:, 4] == tid] for w, o in outs.items()}
+    # each run's own id for the track (the official hosts count ids process-wide)
+    box = {w: o[6][o[6][:, 4] == o[5][0, 4]] for w, o in outs.items()}
     assert len(box[0.0]) == 1 and len(box[0.5]) == 1
     cx = {w: float(b[0, 0] + b[0, 2]) / 2 for w, b in box.items()}
     width = {w: float(b[0, 2] - b[0, 0]) for w, b in box.items()}
@@ -53,12 +54,13 @@ def test_the_likelier_detection_wins_with_the_mahalanobis_bonus(host, tmp_path):
     assert cx[0.5] > 103.0 and width[0.5] == pytest.approx(W, abs=0.1)  # updated with the shifted box
 
 
-def test_the_cost_is_the_host_cost_minus_the_reference_bonus_inside_the_gate(tmp_path):
+@pytest.mark.parametrize("host", ["boxmot-bytetrack", "ultralytics-bytetrack", "official-bytetrack"])
+def test_the_cost_is_the_host_cost_minus_the_reference_bonus_inside_the_gate(host, official_modules, tmp_path):
     """Every first-association cost of 12 frames of three jittered walkers (the shipped plus preset with the bonus)
     against an independent reference: the VACKF's public ``project`` per track, the explicit inverse,
     ``max(0, 1 - d2 / chi2)``."""
-    drv = Driver("boxmot-bytetrack", None, tmp_path)
-    cfg = SocialTrackConfig.preset("plus").replace(mahalanobis_weight=0.25, host_own_on="")
+    drv = Driver(host, official_modules, tmp_path)
+    cfg = SocialTrackConfig.preset("plus").replace(mahalanobis_weight=0.25, host_own_on="", mahalanobis_hosts="")
     t = drv.build(cfg)
     state = t.socialtrack
     calls = []
@@ -91,7 +93,7 @@ def test_the_cost_is_the_host_cost_minus_the_reference_bonus_inside_the_gate(tmp
         assert ((cost <= thresh) == (out <= thresh)).all()  # the gate is the host's
 
 
-@pytest.mark.parametrize("host", ["ultralytics-bytetrack", "official-bytetrack", "trackers-bytetrack"])
+@pytest.mark.parametrize("host", ["trackers-bytetrack", "trackers-botsort"])
 def test_hosts_that_do_not_wire_it_refuse_it(host, official_modules, tmp_path):
     drv = Driver(host, official_modules, tmp_path)
     with pytest.raises(ValueError, match="mahalanobis_weight"):
