@@ -62,8 +62,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the screen's rule the host's own tracking wins there. Its BoTSORTTracker keeps the preset (UAVDT +0.05).
     # Fifth step (benchmarks/results/tune_plus5/): mahalanobis_weight 0.25, kept by the screen's choice rule over
     # 0.1 / 0.25 / 0.5 (MOT17 train half +0.49 HOTA over the fourth step's preset, UAVDT +0.02, DanceTrack +0.50);
-    # mahalanobis_with_cmc False: on BoT-SORT with CMC 0.25 cost 0.22 HOTA. mahalanobis_hosts "boxmot": the one
-    # adapter that wires the bonus so far (on the others the preset resolves it off).
+    # mahalanobis_with_cmc False: on BoT-SORT with CMC 0.25 cost 0.22 HOTA. mahalanobis_hosts "boxmot,official":
+    # the adapters whose training-data check (tune_plus5/check_*.md, the same rule) kept the bonus; on ultralytics
+    # it lost 0.03 HOTA on UAVDT train against the preset without it (MOT17 +0.54, DanceTrack +0.78), so the rule
+    # left it off there; trackers does not wire it.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -74,7 +76,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
         "frame_shift": True, "frame_shift_with_cmc": False,
         "host_own_on": "trackers.ByteTrackTracker",
-        "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot",
+        "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
     },
 }
 
@@ -309,8 +311,8 @@ class SocialTrackConfig:
     mahalanobis_hosts: str = ""
     """Adapters on which the Mahalanobis bonus runs: comma-separated adapter names (``"boxmot"``) or host names
     (``<adapter>.<class>``); on other hosts a patch resolves ``mahalanobis_weight`` to 0. "" = every host (an
-    adapter that does not wire the bonus then refuses a weight above 0). "plus": "boxmot" (the adapter that wires
-    it)."""
+    adapter that does not wire the bonus then refuses a weight above 0). "plus": "boxmot,official" (the adapters
+    whose training-data check kept it: benchmarks/results/tune_plus5/check_*.md)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``

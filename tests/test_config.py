@@ -103,9 +103,9 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     results = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
     plus = SocialTrackConfig.preset("plus")
     fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
-    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot") == plus
+    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official") == plus
     fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
-    step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot")
+    step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official")
     assert fourth.replace(**step5) == plus
     third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
     assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5) == plus

@@ -45,6 +45,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("lost_velocity_decay", 1.0), ("lost_velocity_decay_with_cmc", 0.0))),
     RowSpec("plus_no_shift", "{host}+plus-frame_shift", patched=True, preset="plus",
             overrides=(("frame_shift", False),)),
+    RowSpec("plus_no_mahalanobis", "{host}+plus-mahalanobis", patched=True, preset="plus",
+            overrides=(("mahalanobis_weight", 0.0),)),
 )
 PLUS_ROW_KEYS = tuple(r.key for r in PLUS_ROWS)
 TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}

@@ -256,7 +256,7 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
     assert not ad.is_patched(tracker)
     ad.patch(tracker, config=plus)
     # the preset's mahalanobis_hosts ("boxmot") resolves the bonus off on the adapters that do not wire it
-    assert plus.mahalanobis_weight > 0 and plus.mahalanobis_hosts == "boxmot"
+    assert plus.mahalanobis_weight > 0 and "ultralytics" not in plus.mahalanobis_hosts
     assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0)
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
