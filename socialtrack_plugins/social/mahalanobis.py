@@ -40,10 +40,19 @@ def squared_distances(hx: np.ndarray, S: np.ndarray, z: np.ndarray) -> np.ndarra
         L = np.linalg.cholesky(S)
     except np.linalg.LinAlgError:
         raise ValueError("innovation covariances must be positive definite") from None
-    e = z[None, :, :] - hx[:, None, :]  # (N, M, 4)
-    # d2 = |L^-1 e|^2: one batched triangular solve per track over all its detections
-    y = np.linalg.solve(L, np.swapaxes(e, 1, 2))  # (N, 4, M)
-    return np.einsum("nim,nim->nm", y, y)
+    # d2 = |y|^2 with L y = e (S = L L^T): forward substitution over the 4 coordinates, vectorised over all
+    # (track, detection) pairs (a general batched solve costs several times more for 4 x 4 systems)
+    inv_diag = 1.0 / np.diagonal(L, axis1=1, axis2=2)  # (N, 4), > 0 for a Cholesky factor
+    y = []
+    d2 = np.zeros((n, z.shape[0]))
+    for i in range(4):
+        r = z[None, :, i] - hx[:, i, None]  # e_i, (N, M)
+        for k in range(i):
+            r -= L[:, i, k, None] * y[k]
+        r *= inv_diag[:, i, None]
+        y.append(r)
+        d2 += r * r
+    return d2
 
 
 def mahalanobis_bonus(hx: np.ndarray, S: np.ndarray, z: np.ndarray, weight: float,
