@@ -45,7 +45,7 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 * **SocialTrack+ direction bonus** (``config.direction_weight``, boxmot only): the cost that call returns gets the
   bonus of ``social/direction.py`` inside the host's ``match_thresh``; the direction memory is fed by the same
   per-frame ``record`` as the handler and follows BotSort's camera-motion warp.
-* **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``, boxmot only): that cost also gets the bonus of
+* **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``): that cost also gets the bonus of
   ``social/mahalanobis.py`` inside ``match_thresh``, from the pool's VACKF states and the detections' boxes in
   the filter's measurement space (ByteTrack ``xyah``, BotSort ``xywh``).
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host

@@ -68,7 +68,7 @@ socialtrack:
   # direction_min_speed:          no bonus below this speed (box heights / frame)
   # direction_with_cmc:           false = no bonus on hosts that compensate camera motion
   # mahalanobis_weight:           first-association bonus for the detection likeliest under the filter, [0, 1]
-  #                               (0 = off; boxmot only)
+  #                               (0 = off; boxmot, ultralytics, official)
   # mahalanobis_chi2:             squared Mahalanobis distance at which the bonus reaches 0 (9.4877)
   # mahalanobis_with_cmc:         false = no Mahalanobis bonus on hosts that compensate camera motion
   # mahalanobis_hosts:            adapters / hosts the bonus runs on ('' = all); elsewhere resolved off
