@@ -121,6 +121,7 @@ from socialtrack_plugins.adapters._common import (
     set_options,
     settings_key,
     state_xyxy,
+    tlwh_to_measurement,
     xywh_to_xyxy,
 )
 from socialtrack_plugins.config import SocialTrackConfig
@@ -255,11 +256,9 @@ def _det_key(track: Any) -> float:
 
 
 def _xyxy_to_measurement(xyxy: np.ndarray, measurement: str) -> np.ndarray:
-    """(N, 4) ``x1, y1, x2, y2`` -> the filter's measurement space: xyah (centre, w / h, h) or xywh (centre, w, h)."""
-    w, h = xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]
-    cx, cy = xyxy[:, 0] + w / 2, xyxy[:, 1] + h / 2
-    size = w / np.where(h > 0, h, 1.0) if measurement == "xyah" else w
-    return np.stack([cx, cy, size, h], axis=1)
+    """(N, 4) ``x1, y1, x2, y2`` -> the filter's measurement space (``tlwh_to_measurement``)."""
+    tlwh = np.column_stack([xyxy[:, 0], xyxy[:, 1], xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]])
+    return tlwh_to_measurement(tlwh, measurement)
 
 
 def _handler_state(tracker: Any) -> SocialTrackState | None:

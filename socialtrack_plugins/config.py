@@ -93,6 +93,11 @@ _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
+def _names(text: str) -> tuple[str, ...]:
+    """A comma-separated list of names (``host_own_on``, ``mahalanobis_hosts``) as a tuple, blanks dropped."""
+    return tuple(n.strip() for n in text.split(",") if n.strip())
+
+
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
@@ -434,12 +439,12 @@ class SocialTrackConfig:
     @property
     def mahalanobis_host_names(self) -> tuple[str, ...]:
         """``mahalanobis_hosts`` as a tuple of adapter or host names."""
-        return tuple(n.strip() for n in self.mahalanobis_hosts.split(",") if n.strip())
+        return _names(self.mahalanobis_hosts)
 
     @property
     def host_own_names(self) -> tuple[str, ...]:
         """``host_own_on`` as a tuple of host names."""
-        return tuple(n.strip() for n in self.host_own_on.split(",") if n.strip())
+        return _names(self.host_own_on)
 
     @classmethod
     def preset(cls, name: str) -> "SocialTrackConfig":
