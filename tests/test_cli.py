@@ -240,9 +240,12 @@ def test_ctrl_c_ends_the_worker_pool_at_once_and_leaves_nothing(tmp_path, target
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = dict(os.environ, TMPDIR=str(tmp))
+    # a terminal's Ctrl-C: the child starts with SIGINT at its default action. (Started from a non-interactive
+    # shell's background job, this test inherits SIGINT ignored; Python then keeps it ignored in the child.)
     p = subprocess.Popen([str(SOCIALTRACK), "ablation", "--sequences", "MOT17-04-FRCNN,MOT17-02-FRCNN",
                           "--workers", "2", "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, start_new_session=True)
+                         stderr=subprocess.STDOUT, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         workers: list[int] = []
         deadline = time.monotonic() + 60
