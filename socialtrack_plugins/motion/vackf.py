@@ -57,6 +57,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 from scipy.linalg.lapack import dpotrf as _dpotrf
 
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cmc import camera_motion  # noqa: F401  (old home of the name; lives in motion.cmc)
 from socialtrack_plugins.motion.cubature import _sym, cubature_transform, robust_cholesky
@@ -463,6 +464,19 @@ class VACKF:
         return hit
 
     def _predict_closed(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_predict_closed_numpy`, computed by the compiled kernel ``kernels.predict_closed`` where it
+        applies (numba installed; one frame, ``dt`` None; the cubature moments of the dead zone)."""
+        if (_kernels.ENABLED and dt is None and (not self.adaptive or self.acc_moments != "gaussian")
+                and means.dtype == np.float64 and covs.dtype == np.float64):
+            phi1, phi2, decay = self._phi(1.0) if self.adaptive else (0.0, 0.0, 0.0)
+            qd = self._base_process_var(means) * self._q_disc
+            return _kernels.predict_closed(np.ascontiguousarray(means), np.ascontiguousarray(covs), 1.0,
+                                           bool(self.adaptive), phi1, phi2, decay, float(self.accel_threshold),
+                                           qd, MIN_SIZE)
+        return self._predict_closed_numpy(means, covs, dt)
+
+    def _predict_closed_numpy(self, means: np.ndarray, covs: np.ndarray, dt: float | None,
+                              ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 4 for ``heading="mean"`` (or ``adaptive=False``) in closed form: the same 18 points, O(n^2).
 
         With the heading fixed, ``f(x) = A x + b g(acc)``: A the constant-velocity matrix (acceleration column
@@ -705,6 +719,16 @@ class VACKF:
         if n == 0:
             return means.copy(), covs.copy()
         r = self._meas_var(means, 0.0)[:, :2] * (ns * ns)[:, None]
+        if _kernels.ENABLED:  # the same arithmetic, compiled
+            return _kernels.update_position(np.ascontiguousarray(means), np.ascontiguousarray(covs), c, r, MIN_SIZE)
+        return self._update_position_numpy(means, covs, c, r)
+
+    @staticmethod
+    def _update_position_numpy(means: np.ndarray, covs: np.ndarray, c: np.ndarray, r: np.ndarray,
+                               ) -> tuple[np.ndarray, np.ndarray]:
+        """The position update of :meth:`_update_position` on checked input (``r`` (N, 2) the x / y measurement
+        variances), in NumPy: the reference of ``kernels.update_position``."""
+        n = means.shape[0]
         s00 = covs[:, 0, 0] + r[:, 0]
         s11 = covs[:, 1, 1] + r[:, 1]
         s01 = 0.5 * (covs[:, 0, 1] + covs[:, 1, 0])
@@ -713,10 +737,14 @@ class VACKF:
         inv[:, 0, 0] = s11 / det
         inv[:, 1, 1] = s00 / det
         inv[:, 0, 1] = inv[:, 1, 0] = -s01 / det
-        HP = covs[:, :2, :]  # (N, 2, 9)
-        Kt = np.matmul(inv, HP)  # (N, 2, 9) = K^T
-        new_means = means + np.einsum("ni,nij->nj", c - means[:, :2], Kt)
-        new_covs = _sym(covs - np.matmul(np.swapaxes(HP, 1, 2), Kt))
+        # the 2-term products written out (not BLAS / einsum products, whose rounding depends on the shape and the
+        # machine's kernels): the compiled kernels.update_position computes the same values to the bit
+        h0, h1 = covs[:, 0, :], covs[:, 1, :]  # H P, rows (N, 9)
+        k0 = inv[:, 0, 0, None] * h0 + inv[:, 0, 1, None] * h1  # K^T, rows (N, 9)
+        k1 = inv[:, 1, 0, None] * h0 + inv[:, 1, 1, None] * h1
+        e = c - means[:, :2]
+        new_means = means + (e[:, 0, None] * k0 + e[:, 1, None] * k1)
+        new_covs = _sym(covs - (h0[:, :, None] * k0[:, None, :] + h1[:, :, None] * k1[:, None, :]))
         np.maximum(new_means[:, 2:4], MIN_SIZE, out=new_means[:, 2:4])
         return new_means, new_covs
 

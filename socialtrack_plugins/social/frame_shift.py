@@ -42,7 +42,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.social.group_comp import _MAD_TO_STD, _MEDIAN_SE
+
+#: the compiled translation round (None without numba: the NumPy loop of :func:`frame_shift` runs, which is the
+#: reference; tests set this to None to compare the two)
+_translation_kernel = _kernels.translation_round if _kernels.ENABLED else None
 
 __all__ = ["FrameShift", "MODELS", "frame_shift", "iou_matrix"]
 
@@ -155,28 +160,38 @@ def frame_shift(
         return FrameShift(total, applied, pairs, spread)
     det_c = 0.5 * (det[:, :2] + det[:, 2:])
     trk_c = 0.5 * (trk[:, :2] + trk[:, 2:])
+    kernel = _translation_kernel if model == "translation" else None
+    if kernel is not None:
+        trk, det = np.ascontiguousarray(trk), np.ascontiguousarray(det)
     for _ in range(int(rounds)):
-        if not applied:
-            moved = trk
-        elif a_total == 1:
-            moved = trk + np.array([total[0], total[1], total[0], total[1]])
+        if kernel is not None:  # the same round, compiled (kernels.py): pairs and medians; the gates are shared
+            pairs, m0, m1, mx, my = kernel(trk, det, float(total[0]), float(total[1]), float(min_iou))
+            if pairs == 0:
+                spread = float("nan")
+                break
+            m = np.array([m0, m1])
         else:
-            d = FrameShift(total, True, 0, 0.0, a_total).displace(trk_c)
-            moved = trk + np.column_stack([d, d])
-        iou = iou_matrix(moved, det)
-        best_det = iou.argmax(axis=1)
-        best_trk = iou.argmax(axis=0)
-        rows = np.arange(len(moved))
-        keep = (best_trk[best_det] == rows) & (iou[rows, best_det] >= min_iou)
-        pairs = int(keep.sum())
-        if pairs == 0:
-            spread = float("nan")
-            break
-        pc = 0.5 * (moved[keep, :2] + moved[keep, 2:])
-        zc = det_c[best_det[keep]]
-        e = zc - pc
-        m = _median_rows(e)
-        mx, my = _median_rows(np.abs(e - m))
+            if not applied:
+                moved = trk
+            elif a_total == 1:
+                moved = trk + np.array([total[0], total[1], total[0], total[1]])
+            else:
+                d = FrameShift(total, True, 0, 0.0, a_total).displace(trk_c)
+                moved = trk + np.column_stack([d, d])
+            iou = iou_matrix(moved, det)
+            best_det = iou.argmax(axis=1)
+            best_trk = iou.argmax(axis=0)
+            rows = np.arange(len(moved))
+            keep = (best_trk[best_det] == rows) & (iou[rows, best_det] >= min_iou)
+            pairs = int(keep.sum())
+            if pairs == 0:
+                spread = float("nan")
+                break
+            pc = 0.5 * (moved[keep, :2] + moved[keep, 2:])
+            zc = det_c[best_det[keep]]
+            e = zc - pc
+            m = _median_rows(e)
+            mx, my = _median_rows(np.abs(e - m))
         spread = _MAD_TO_STD * math.hypot(mx, my)
         size = math.hypot(m[0], m[1])
         a, b = 1.0 + 0.0j, complex(m[0], m[1])

@@ -45,6 +45,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
+
+#: the compiled :func:`compensate` (None without numba: the NumPy code below runs, which is the reference; tests
+#: set this to None to compare the two)
+_kernel = _kernels.gmcs_compensate if _kernels.ENABLED else None
+
 
 class GMCSResult(NamedTuple):
     centres: np.ndarray
@@ -87,7 +93,10 @@ def cosine_with_standing(a: np.ndarray, b: np.ndarray, min_speed: float) -> np.n
     na, nb = _norms(a), _norms(b)
     sa, sb = _standing(na, min_speed), _standing(nb, min_speed)
     denom = np.where(sa, 1.0, na)[:, None] * np.where(sb, 1.0, nb)[None, :]
-    cos = a @ b.T
+    # the dot products written out (not a BLAS product, whose rounding depends on the shape and the machine's
+    # BLAS kernel): the compiled GMCS of kernels.py computes the same values to the bit
+    cos = a[:, 0, None] * b[None, :, 0]
+    cos += a[:, 1, None] * b[None, :, 1]
     cos /= denom
     np.maximum(cos, -1.0, out=cos)
     np.minimum(cos, 1.0, out=cos)
@@ -167,6 +176,11 @@ def compensate(low_pos: np.ndarray, low_vel: np.ndarray, low_width: np.ndarray, 
         return GMCSResult(
             np.full((n, 2), np.nan), np.zeros(n, bool), np.full((n, m), -np.inf), np.zeros((n, m), bool)
         )
+    if _kernel is not None:  # the same arithmetic in the same order, compiled (kernels.py)
+        c = np.ascontiguousarray
+        return GMCSResult(*_kernel(c(low_pos), c(low_vel), c(low_width), c(low_prev_pos), c(low_prev_vel),
+                                   c(high_pos), c(high_vel), c(high_prev_vel), float(threshold), float(min_speed),
+                                   float(min_distance)))
 
     # Eq. 7 (per-axis arithmetic: the same values as the norm of the (N, M, 2) difference array)
     dx = low_pos[:, 0, None] - high_pos[None, :, 0]

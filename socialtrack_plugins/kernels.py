@@ -1,0 +1,326 @@
+"""Compiled per-frame kernels (optional: ``pip install socialtrack-plugins[fast]`` brings numba).
+
+The per-frame work of the plug-ins is done on small arrays (tens of tracks), where NumPy's cost is the fixed
+overhead of each call, not the arithmetic. The functions here compute the same values as their NumPy reference
+in one compiled loop each:
+
+* :func:`predict_closed` — VACKF's closed-form time update (``VACKF._predict_closed``, one frame, the cubature
+  moments of the dead zone), reference ``VACKF._predict_closed_numpy``;
+* :func:`translation_round` — one round of the frame shift's translation (``social.frame_shift.frame_shift``
+  with ``model="translation"``: the mutual-best-IoU pairs and the medians of their offsets; the gates stay in
+  Python), reference the NumPy round of that function.
+
+The operations are done in the reference's order, so the results agree with it to rounding (the tests bound the
+difference; see ``tests/test_kernels.py``). ``ENABLED`` is True when numba imports and the environment variable
+``SOCIALTRACK_KERNELS`` is not ``0``; otherwise the callers use their NumPy reference, which is the specification.
+Compiled code is cached on disk by numba (``cache=True``), so a process pays the compilation once per machine.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+__all__ = ["ENABLED", "gmcs_compensate", "predict_closed", "translation_round", "update_position"]
+
+try:  # numba is optional
+    if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
+        raise ImportError("disabled by SOCIALTRACK_KERNELS=0")
+    from numba import njit
+except ImportError:
+    ENABLED = False
+    predict_closed = None
+    translation_round = None
+    gmcs_compensate = None
+    update_position = None
+else:
+    ENABLED = True
+
+    @njit(cache=True, nogil=True)
+    def predict_closed(means, covs, dt, adaptive, phi1, phi2, decay, tau, qd, min_size):  # pragma: no cover
+        """One time update of (N, 9) means and (N, 9, 9) covariances; ``qd`` (N, 9) the process variances
+        added to the diagonal. Returns new (means, covariances)."""
+        n = means.shape[0]
+        m_out = np.empty((n, 9))
+        p_out = np.empty((n, 9, 9))
+        AP = np.empty((9, 9))
+        P = np.empty((9, 9))
+        b = np.zeros(9)
+        w = np.empty(9)
+        for t in range(n):
+            x = means[t]
+            C = covs[t]
+            # A P: rows 0-3 get dt times rows 4-7; row 8 is zero when adaptive (A[8, 8] = 0)
+            for i in range(9):
+                for j in range(9):
+                    if i < 4:
+                        AP[i, j] = C[i, j] + dt * C[i + 4, j]
+                    elif i < 8 or not adaptive:
+                        AP[i, j] = C[i, j]
+                    else:
+                        AP[i, j] = 0.0
+            # (A P) A^T: columns likewise
+            for i in range(9):
+                for j in range(9):
+                    if j < 4:
+                        P[i, j] = AP[i, j] + dt * AP[i, j + 4]
+                    elif j < 8 or not adaptive:
+                        P[i, j] = AP[i, j]
+                    else:
+                        P[i, j] = 0.0
+            m = m_out[t]
+            for i in range(9):
+                if i < 4:
+                    m[i] = x[i] + dt * x[i + 4]
+                elif i < 8 or not adaptive:
+                    m[i] = x[i]
+                else:
+                    m[i] = 0.0
+            if adaptive:
+                vx, vy = x[4], x[5]
+                nrm = max(math.sqrt(vx * vx + vy * vy), 1e-300)
+                ux, uy = vx / nrm, vy / nrm
+                a = x[8]
+                sa = math.sqrt(max(C[8, 8], 0.0))
+                ap, am = a + 3.0 * sa, a - 3.0 * sa
+                gp = ap if abs(ap) > tau else 0.0
+                gm = am if abs(am) > tau else 0.0
+                g0 = a if abs(a) > tau else 0.0
+                mg = (gp + gm + 16.0 * g0) * (1.0 / 18.0)
+                vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) * (1.0 / 18.0)
+                k = (gp - gm) / (2.0 * 3.0 * max(sa, 1e-300))
+                b[0] = ux * phi2
+                b[1] = uy * phi2
+                b[4] = ux * phi1
+                b[5] = uy * phi1
+                b[8] = decay
+                for i in range(9):
+                    w[i] = 0.5 * vg * b[i]
+                for i in range(8):
+                    w[i] += AP[i, 8] * k
+                for i in range(9):
+                    for j in range(9):
+                        P[i, j] += w[i] * b[j]
+                for i in range(9):
+                    for j in range(9):
+                        P[i, j] += w[j] * b[i]
+                for i in range(9):
+                    m[i] += b[i] * mg
+            for i in range(9):
+                P[i, i] += qd[t, i]
+            Po = p_out[t]
+            for i in range(9):
+                for j in range(9):
+                    Po[i, j] = 0.5 * (P[i, j] + P[j, i])
+            if m[2] < min_size:
+                m[2] = min_size
+            if m[3] < min_size:
+                m[3] = min_size
+        return m_out, p_out
+
+    @njit(cache=True, nogil=True)
+    def _median_sorted(s):  # pragma: no cover
+        p = s.shape[0]
+        if p % 2:
+            return s[p // 2]
+        return (s[p // 2 - 1] + s[p // 2]) / 2.0
+
+    @njit(cache=True, nogil=True)
+    def translation_round(trk, det, tx, ty, min_iou):  # pragma: no cover
+        """One round of the frame shift's translation on checked, non-empty (N, 4) / (M, 4) xyxy boxes, the
+        tracks moved by (tx, ty): the mutual-best-IoU pairs with IoU >= ``min_iou``, their offsets
+        ``e = c(detection) - c(moved box)``, and the per-axis medians of ``e`` and of ``|e - median|``.
+        Returns (pairs, mx, my, ax, ay); the medians are NaN without pairs."""
+        n, nd = trk.shape[0], det.shape[0]
+        iou = np.empty((n, nd))
+        for i in range(n):
+            x1 = trk[i, 0] + tx
+            y1 = trk[i, 1] + ty
+            x2 = trk[i, 2] + tx
+            y2 = trk[i, 3] + ty
+            area = (x2 - x1) * (y2 - y1)
+            for j in range(nd):
+                iw = max(min(x2, det[j, 2]) - max(x1, det[j, 0]), 0.0)
+                ih = max(min(y2, det[j, 3]) - max(y1, det[j, 1]), 0.0)
+                inter = iw * ih
+                union = max(area + (det[j, 2] - det[j, 0]) * (det[j, 3] - det[j, 1]) - inter, 1e-300)
+                iou[i, j] = inter / union
+        best_det = np.empty(n, np.int64)
+        best_trk = np.empty(nd, np.int64)
+        for i in range(n):  # argmax: the first maximum, as numpy's
+            bj = 0
+            for j in range(1, nd):
+                if iou[i, j] > iou[i, bj]:
+                    bj = j
+            best_det[i] = bj
+        for j in range(nd):
+            bi = 0
+            for i in range(1, n):
+                if iou[i, j] > iou[bi, j]:
+                    bi = i
+            best_trk[j] = bi
+        ex = np.empty(n)
+        ey = np.empty(n)
+        pairs = 0
+        for i in range(n):
+            j = best_det[i]
+            if best_trk[j] == i and iou[i, j] >= min_iou:
+                ex[pairs] = 0.5 * (det[j, 0] + det[j, 2]) - 0.5 * ((trk[i, 0] + tx) + (trk[i, 2] + tx))
+                ey[pairs] = 0.5 * (det[j, 1] + det[j, 3]) - 0.5 * ((trk[i, 1] + ty) + (trk[i, 3] + ty))
+                pairs += 1
+        if pairs == 0:
+            return 0, np.nan, np.nan, np.nan, np.nan
+        mx = _median_sorted(np.sort(ex[:pairs]))
+        my = _median_sorted(np.sort(ey[:pairs]))
+        ax = _median_sorted(np.sort(np.abs(ex[:pairs] - mx)))
+        ay = _median_sorted(np.sort(np.abs(ey[:pairs] - my)))
+        return pairs, mx, my, ax, ay
+
+    @njit(cache=True, nogil=True)
+    def _pairwise_block(a, lo, n):  # pragma: no cover
+        """numpy's pairwise summation of ``a[lo : lo + n]`` for n <= 128: sequential below 8 terms, else eight
+        interleaved partial sums combined as a tree, then the remainder."""
+        if n < 8:
+            res = 0.0
+            for i in range(n):
+                res += a[lo + i]
+            return res
+        r = np.empty(8)
+        for j in range(8):
+            r[j] = a[lo + j]
+        i = 8
+        while i < n - (n % 8):
+            for j in range(8):
+                r[j] += a[lo + i + j]
+            i += 8
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        while i < n:
+            res += a[lo + i]
+            i += 1
+        return res
+
+    @njit(cache=True, nogil=True)
+    def _pairwise_sum(a, lo, n):  # pragma: no cover
+        """Sum of ``a[lo : lo + n]`` in the order of numpy's pairwise summation (``np.add.reduce`` over a
+        contiguous axis): blocks of at most 128 (:func:`_pairwise_block`), larger ranges split in two halves (the
+        first a multiple of 8) and the halves' sums added. The split tree is walked with an explicit stack
+        (numba's on-disk cache does not keep recursive functions)."""
+        if n <= 128:
+            return _pairwise_block(a, lo, n)
+        los = np.empty(128, np.int64)
+        ns = np.empty(128, np.int64)
+        state = np.zeros(128, np.int64)
+        vals = np.empty(128)
+        top, nv = 1, 0
+        los[0], ns[0] = lo, n
+        while top > 0:
+            t = top - 1
+            if ns[t] <= 128:
+                vals[nv] = _pairwise_block(a, los[t], ns[t])
+                nv += 1
+                top -= 1
+            elif state[t] == 0:  # push the right half, then the left one (evaluated first)
+                state[t] = 1
+                n2 = ns[t] // 2
+                n2 -= n2 % 8
+                los[top], ns[top], state[top] = los[t] + n2, ns[t] - n2, 0
+                los[top + 1], ns[top + 1], state[top + 1] = los[t], n2, 0
+                top += 2
+            else:  # both halves done: left + right
+                vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+                nv -= 1
+                top -= 1
+        return vals[0]
+
+    @njit(cache=True, nogil=True)
+    def gmcs_compensate(low_pos, low_vel, low_width, low_prev_pos, low_prev_vel, high_pos, high_vel, high_prev_vel,
+                        threshold, min_speed, min_distance):  # pragma: no cover
+        """Eq. 7-9 on checked input with N >= 1 low and M >= 1 high tracks (``social.gmcs.compensate``).
+        Returns (centres (N, 2), has_neighbour (N,), similarity (N, M), neighbours (N, M))."""
+        n, m = low_pos.shape[0], high_pos.shape[0]
+        s = np.empty((n, m))
+        nb = np.zeros((n, m), np.bool_)
+        has = np.zeros(n, np.bool_)
+        centres = np.full((n, 2), np.nan)
+        hn = np.empty(m)
+        hs = np.empty(m, np.bool_)
+        wrow = np.empty(m)
+        for j in range(m):
+            hx, hy = high_vel[j, 0], high_vel[j, 1]
+            hn[j] = math.sqrt(hx * hx + hy * hy)
+            hs[j] = hn[j] < min_speed or hn[j] == 0
+        for i in range(n):
+            lx, ly = low_vel[i, 0], low_vel[i, 1]
+            ln = math.sqrt(lx * lx + ly * ly)
+            ls = ln < min_speed or ln == 0
+            for j in range(m):
+                dx = low_pos[i, 0] - high_pos[j, 0]
+                dy = low_pos[i, 1] - high_pos[j, 1]
+                d = max(math.sqrt(dx * dx + dy * dy) / low_width[i], min_distance)
+                if ls and hs[j]:
+                    cos = 1.0
+                elif ls or hs[j]:
+                    cos = 0.0
+                else:
+                    cos = (lx * high_vel[j, 0] + ly * high_vel[j, 1]) / (ln * hn[j])
+                    cos = min(max(cos, -1.0), 1.0)
+                v = 2.0 - cos
+                if v >= 2.0:
+                    s[i, j] = -np.inf
+                else:
+                    s[i, j] = 1.0 / (d * v)
+                if s[i, j] > threshold:
+                    nb[i, j] = True
+                    has[i] = True
+            if has[i]:
+                # numpy's orders: the weighted centres summed in sequence over the neighbours, the weights by
+                # numpy's pairwise summation over the whole row (zeros for non-neighbours)
+                cx = cy = 0.0
+                for j in range(m):
+                    if nb[i, j]:
+                        w = s[i, j]
+                        wrow[j] = w
+                        cx += w * (low_prev_pos[i, 0] + (low_prev_vel[i, 0] - high_prev_vel[j, 0]) + high_vel[j, 0])
+                        cy += w * (low_prev_pos[i, 1] + (low_prev_vel[i, 1] - high_prev_vel[j, 1]) + high_vel[j, 1])
+                    else:
+                        wrow[j] = 0.0
+                wsum = _pairwise_sum(wrow, 0, m)
+                centres[i, 0] = cx / wsum
+                centres[i, 1] = cy / wsum
+        return centres, has, s, nb
+
+    @njit(cache=True, nogil=True)
+    def update_position(means, covs, centres, r, min_size):  # pragma: no cover
+        """Kalman update of (N, 9) means / (N, 9, 9) covariances with the centre (x, y) measured as ``centres``
+        (N, 2), measurement variances ``r`` (N, 2) (``VACKF._update_position``). Returns (means, covariances)."""
+        n = means.shape[0]
+        m_out = np.empty((n, 9))
+        p_out = np.empty((n, 9, 9))
+        Kt = np.empty((2, 9))
+        P = np.empty((9, 9))
+        for t in range(n):
+            C = covs[t]
+            s00 = C[0, 0] + r[t, 0]
+            s11 = C[1, 1] + r[t, 1]
+            s01 = 0.5 * (C[0, 1] + C[1, 0])
+            det = s00 * s11 - s01 * s01
+            i00, i11, i01 = s11 / det, s00 / det, -s01 / det
+            for j in range(9):
+                Kt[0, j] = i00 * C[0, j] + i01 * C[1, j]
+                Kt[1, j] = i01 * C[0, j] + i11 * C[1, j]
+            e0 = centres[t, 0] - means[t, 0]
+            e1 = centres[t, 1] - means[t, 1]
+            for j in range(9):
+                m_out[t, j] = means[t, j] + (e0 * Kt[0, j] + e1 * Kt[1, j])
+            for i in range(9):
+                for j in range(9):
+                    P[i, j] = C[i, j] - (C[0, i] * Kt[0, j] + C[1, i] * Kt[1, j])
+            for i in range(9):
+                for j in range(9):
+                    p_out[t, i, j] = 0.5 * (P[i, j] + P[j, i])
+            if m_out[t, 2] < min_size:
+                m_out[t, 2] = min_size
+            if m_out[t, 3] < min_size:
+                m_out[t, 3] = min_size
+        return m_out, p_out

@@ -1,0 +1,167 @@
+"""The compiled kernels (socialtrack_plugins/kernels.py) against their NumPy references, value for value.
+
+Each kernel replaces a NumPy computation on the per-frame hot path; the NumPy code stays as the reference (and
+runs where numba is absent). The kernels do the same floating-point operations in the same order, so the tests
+ask for equal arrays (``np.array_equal``), not a tolerance: a difference in the last bit would show a kernel
+that computes something else.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import socialtrack_plugins.kernels as kernels
+from socialtrack_plugins.adapters._common import build_kf
+from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.motion.vackf import VACKF
+from socialtrack_plugins.social import frame_shift as fs
+from socialtrack_plugins.social import gmcs
+
+needs_numba = pytest.mark.skipif(not kernels.ENABLED, reason="numba not installed (pip install .[fast])")
+
+
+def _states(kf, rng, n, acc_sd=2.0):
+    """n track states of ``kf`` after a few predict / update cycles, with a non-zero acceleration state."""
+    means, covs = [], []
+    for i in range(n):
+        z = np.array([rng.uniform(0, 1900), rng.uniform(0, 1000), rng.uniform(0.3, 0.6), rng.uniform(20, 400)])
+        if kf.measurement == "xywh":
+            z[2] = z[2] * z[3]
+        m, P = kf.initiate(z)
+        for _ in range(int(rng.integers(1, 6))):
+            m, P = kf.predict(m, P)
+            m, P = kf.update(m, P, m[:4] + rng.normal(0, 2, 4) * [1, 1, 1e-3 if kf.measurement == "xyah" else 1, 1])
+        m[8] = rng.normal(0, acc_sd) if i % 3 else 0.0  # some inside the dead zone
+        if i % 5 == 0:
+            m[4:6] = 0.0  # a standing track (no heading)
+        means.append(m)
+        covs.append(P)
+    return np.array(means), np.array(covs)
+
+
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("preset,mode", [("paper", "adaptive"), ("plus", "adaptive"), ("plus", "linear")])
+def test_predict_kernel_equals_numpy(measurement, preset, mode):
+    kf = build_kf(measurement, SocialTrackConfig.preset(preset), mode)
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 17, 60):
+        M, P = _states(kf, rng, n)
+        got = kf._predict_closed(M, P, None)
+        ref = kf._predict_closed_numpy(M, P, None)
+        assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1]), (measurement, preset, mode, n)
+        # and through the public batched predict, which the adapters call
+        pub = kf.multi_predict_own(M, P)
+        assert np.array_equal(pub[0], ref[0]) and np.array_equal(pub[1], ref[1])
+
+
+@needs_numba
+def test_predict_kernel_is_not_used_where_it_does_not_apply():
+    """A time step dt (continuous-time noise) and the Gaussian dead-zone moments stay on the NumPy path, whose
+    result they give (here checked against the literal 18-point cubature rule)."""
+    cfg = SocialTrackConfig.preset("paper").replace(vackf_acc_moments="gaussian")
+    kf = build_kf("xyah", cfg, "adaptive")
+    rng = np.random.default_rng(3)
+    M, P = _states(kf, rng, 8)
+    assert np.array_equal(kf._predict_closed(M, P, None)[1], kf._predict_closed_numpy(M, P, None)[1])
+    kf2 = build_kf("xyah", SocialTrackConfig.preset("paper"), "adaptive")
+    got = kf2._predict_closed(M, P, 0.5)
+    ref = kf2._predict_points(M, P, 0.5)
+    np.testing.assert_allclose(got[0], ref[0], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(got[1], ref[1], rtol=1e-9, atol=1e-9)
+
+
+@needs_numba
+def test_update_position_kernel_equals_numpy():
+    kf = VACKF("xyah")
+    rng = np.random.default_rng(11)
+    for n in (1, 3, 40):
+        M, P = _states(kf, rng, n)
+        c = M[:, :2] + rng.normal(0, 4, (n, 2))
+        scale = rng.uniform(0.5, 2.0, n)
+        got = kf.update_position(M, P, c, scale)
+        r = kf._meas_var(M, 0.0)[:, :2] * (scale * scale)[:, None]
+        ref = VACKF._update_position_numpy(M, P, c, r)
+        assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1]), n
+        assert np.all(np.linalg.eigvalsh(got[1]) > 0)
+
+
+def _gmcs_case(rng, n, m):
+    lp = rng.uniform(0, 800, (n, 2))
+    lv = rng.normal(0, 2, (n, 2)) * (rng.uniform(size=(n, 1)) < 0.8)  # some standing
+    hp = rng.uniform(0, 800, (m, 2))
+    hv = rng.normal(0, 2, (m, 2)) * (rng.uniform(size=(m, 1)) < 0.8)
+    if m > 1:
+        hv[1] = 2.5 * lv[0]  # exactly parallel: cosine 1
+        hp[1] = lp[0] + 1e-3  # closer than the distance floor
+    return (lp, lv, rng.uniform(10, 100, n), lp - lv, lv + rng.normal(0, 0.3, (n, 2)), hp, hv,
+            hv + rng.normal(0, 0.3, (m, 2)))
+
+
+@needs_numba
+def test_gmcs_kernel_equals_numpy(monkeypatch):
+    rng = np.random.default_rng(5)
+    fired = 0
+    for n, m in [(1, 1), (3, 7), (2, 8), (5, 9), (4, 130), (2, 300)]:  # the weight sums: < 8, blocks, halves
+        args = _gmcs_case(rng, n, m)
+        for params in [(0.5, 0.5, 1e-2), (0.05, 0.0, 1e-2), (2.0, 1.0, 0.5)]:
+            got = gmcs.compensate(*args, *params)
+            with monkeypatch.context() as mp:
+                mp.setattr(gmcs, "_kernel", None)
+                ref = gmcs.compensate(*args, *params)
+            assert np.array_equal(got.has_neighbour, ref.has_neighbour)
+            assert np.array_equal(got.neighbours, ref.neighbours)
+            assert np.array_equal(got.similarity, ref.similarity)
+            assert np.array_equal(got.centres, ref.centres, equal_nan=True), (n, m, params)
+            fired += int(got.has_neighbour.sum())
+    assert fired >= 10  # the cases reach Eq. 9 (neighbours found), not only empty results
+
+
+@needs_numba
+def test_pairwise_sum_is_numpys_order():
+    rng = np.random.default_rng(0)
+    for n in [0, 1, 7, 8, 9, 15, 16, 127, 128, 129, 255, 256, 1000, 5000]:
+        a = rng.uniform(0, 3, n) * (rng.uniform(size=n) < 0.5)
+        assert kernels._pairwise_sum(a, 0, n) == (a.sum() if n else 0.0), n
+
+
+@needs_numba
+def test_frame_shift_kernel_equals_numpy(monkeypatch):
+    rng = np.random.default_rng(1)
+    seen_applied = 0
+    for trial in range(400):
+        n, m = int(rng.integers(1, 40)), int(rng.integers(1, 40))
+        c = rng.uniform(0, 1000, (n, 2))
+        h = rng.uniform(20, 200, n)
+        trk = np.column_stack([c[:, 0] - 0.2 * h, c[:, 1] - h / 2, c[:, 0] + 0.2 * h, c[:, 1] + h / 2])
+        if trial % 5 == 0 and n > 1:
+            trk[1] = trk[0]  # tied IoUs: the first maximum wins in both
+        k = min(n, m)
+        jump = rng.normal(0, 12, 2) * (trial % 3 != 0)
+        det = np.concatenate([trk[:k] + np.r_[jump, jump] + rng.normal(0, 1.5, (k, 4)),
+                              rng.uniform(0, 1000, (m - k, 4))])
+        det[:, 2:] = np.maximum(det[:, 2:], det[:, :2] + 1.0)
+        kw = dict(min_iou=float(rng.choice([0.1, 0.3])), min_pairs=int(rng.integers(1, 6)),
+                  coherence=float(rng.choice([0.0, 0.66])), significance=float(rng.choice([0.0, 2.4])),
+                  rounds=int(rng.integers(1, 3)))
+        got = fs.frame_shift(trk, det, **kw)
+        with monkeypatch.context() as mp:
+            mp.setattr(fs, "_translation_kernel", None)
+            ref = fs.frame_shift(trk, det, **kw)
+        assert np.array_equal(got.shift, ref.shift) and got.applied == ref.applied and got.pairs == ref.pairs
+        assert got.spread == ref.spread or (np.isnan(got.spread) and np.isnan(ref.spread))
+        seen_applied += got.applied
+    assert seen_applied > 50  # the cases exercise accepted shifts, not only closed gates
+
+
+def test_kernels_can_be_switched_off():
+    """SOCIALTRACK_KERNELS=0 keeps every computation on its NumPy reference."""
+    code = ("from socialtrack_plugins import kernels; from socialtrack_plugins.social import gmcs, frame_shift;"
+            "print(kernels.ENABLED, gmcs._kernel is None, frame_shift._translation_kernel is None)")
+    env = dict(os.environ, SOCIALTRACK_KERNELS="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "True"]
