@@ -22,7 +22,8 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "gmcs_compensate", "predict_closed", "translation_round", "update_position"]
+__all__ = ["ENABLED", "gmcs_compensate", "history_at", "history_missed", "history_observed_run", "history_warp", "history_window", "predict_closed",
+           "translation_round", "update_position"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
@@ -34,6 +35,7 @@ except ImportError:
     translation_round = None
     gmcs_compensate = None
     update_position = None
+    history_at = history_window = history_observed_run = history_missed = history_warp = None
 else:
     ENABLED = True
 
@@ -324,3 +326,91 @@ else:
             if m_out[t, 3] < min_size:
                 m_out[t, 3] = min_size
         return m_out, p_out
+
+    @njit(cache=True, nogil=True)
+    def history_at(frames, data, observed, slots, frame, capacity):  # pragma: no cover
+        """``TrackHistory.at`` gathered from the ring buffer: (entries (N, 6), NaN where none; observed (N,);
+        valid (N,)) of ``slots`` (-1: unknown id) at ``frame``."""
+        n = slots.shape[0]
+        e = np.empty((n, 6))
+        obs = np.zeros(n, np.bool_)
+        valid = np.zeros(n, np.bool_)
+        pos = frame % capacity
+        for i in range(n):
+            s = slots[i]
+            if s >= 0 and frames[s, pos] == frame:
+                valid[i] = True
+                obs[i] = observed[s, pos]
+                for k in range(6):
+                    e[i, k] = data[s, pos, k]
+            else:
+                for k in range(6):
+                    e[i, k] = np.nan
+        return e, obs, valid
+
+    @njit(cache=True, nogil=True)
+    def history_window(frames, data, observed, slots, frame, length, capacity):  # pragma: no cover
+        """``TrackHistory.window``: (entries (N, L, 6), NaN where none; observed (N, L); present (N, L);
+        complete (N,)) of ``slots`` at frames ``frame - L .. frame - 1``."""
+        n = slots.shape[0]
+        e = np.empty((n, length, 6))
+        obs = np.zeros((n, length), np.bool_)
+        present = np.zeros((n, length), np.bool_)
+        complete = np.ones(n, np.bool_)
+        for i in range(n):
+            s = slots[i]
+            for t in range(length):
+                want = frame - length + t
+                pos = want % capacity
+                if s >= 0 and frames[s, pos] == want:
+                    present[i, t] = True
+                    obs[i, t] = observed[s, pos]
+                    for k in range(6):
+                        e[i, t, k] = data[s, pos, k]
+                else:
+                    complete[i] = False
+                    for k in range(6):
+                        e[i, t, k] = np.nan
+        return e, obs, present, complete
+
+    @njit(cache=True, nogil=True)
+    def history_observed_run(slots, frame, run, last_frame, last_observed, segment_start, never):  # pragma: no cover
+        """``TrackHistory.observed_run`` of ``slots`` (N,) (-1: unknown id)."""
+        n = slots.shape[0]
+        out = np.zeros(n, np.int64)
+        for i in range(n):
+            s = slots[i]
+            if s < 0:
+                continue
+            r = run[s]
+            lo = last_observed[s]
+            if last_frame[s] == frame - 1 and lo != never and lo - r + 1 >= segment_start[s]:
+                out[i] = r
+        return out
+
+    @njit(cache=True, nogil=True)
+    def history_missed(slots, frame, last_observed, never):  # pragma: no cover
+        """``TrackHistory.missed`` of ``slots`` (N,) (-1: unknown id): frames since the last observation, ``-never``
+        for tracks never observed or unknown."""
+        n = slots.shape[0]
+        out = np.empty(n, np.int64)
+        for i in range(n):
+            last = last_observed[slots[i]] if slots[i] >= 0 else never
+            out[i] = -never if last == never else frame - last
+        return out
+
+    @njit(cache=True, nogil=True)
+    def history_warp(data, used, A, t):  # pragma: no cover
+        """``TrackHistory.apply_camera_motion`` in place on the ring buffer ``data`` (S, capacity, 6): in every
+        used slot, centres ``c -> A c + t`` and velocities ``v -> A v`` (A (2, 2), t (2,))."""
+        a00, a01, a10, a11 = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+        for s in range(data.shape[0]):
+            if not used[s]:
+                continue
+            for k in range(data.shape[1]):
+                x, y = data[s, k, 0], data[s, k, 1]
+                data[s, k, 0] = (x * a00 + y * a01) + t[0]
+                data[s, k, 1] = (x * a10 + y * a11) + t[1]
+                x, y = data[s, k, 4], data[s, k, 5]
+                data[s, k, 4] = x * a00 + y * a01
+                data[s, k, 5] = x * a10 + y * a11

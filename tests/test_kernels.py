@@ -165,3 +165,62 @@ def test_kernels_can_be_switched_off():
     env = dict(os.environ, SOCIALTRACK_KERNELS="0")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True", "True"]
+
+
+@needs_numba
+def test_history_kernels_equal_numpy(monkeypatch):
+    """``TrackHistory.at`` / ``window`` / ``observed_run`` / ``missed`` over a stream with gaps, unobserved frames, unknown ids
+    and pruned tracks: the compiled gathers return the NumPy ones' arrays."""
+    from socialtrack_plugins.social.history import TrackHistory
+
+    rng = np.random.default_rng(4)
+    h = TrackHistory(capacity=12, prune_after=6)
+    checked = 0
+    for frame in range(1, 120):
+        ids = np.flatnonzero(rng.uniform(size=40) < 0.7).astype(np.int64) + 1  # tracks skip frames: gaps
+        values = rng.normal(0, 50, (ids.size, 6))
+        h.record(ids, frame, values[:, 0:2], values[:, 2:4], values[:, 4:6], rng.uniform(size=ids.size) < 0.75)
+        query = np.concatenate([rng.choice(np.arange(1, 45), 9, replace=False), [999]]).astype(np.int64)
+        for length in (1, 8, 12):
+            got = h.window(query, frame + 1, length), h.at(query, frame), h.at(query, frame - 3)
+            run = h.observed_run(query, frame + 1)
+            missed = h.missed(query, frame + 1)
+            with monkeypatch.context() as mp:
+                mp.setattr(kernels, "ENABLED", False)
+                ref = h.window(query, frame + 1, length), h.at(query, frame), h.at(query, frame - 3)
+                ref_run = h.observed_run(query, frame + 1)
+                ref_missed = h.missed(query, frame + 1)
+            for g, r in zip(got, ref):
+                for a, b in zip(g, r):
+                    assert np.array_equal(a, b, equal_nan=True), (frame, length)
+            assert np.array_equal(run, ref_run) and np.array_equal(missed, ref_missed)
+            checked += int(got[0].complete.sum()) + int((run > 0).sum())
+    assert checked > 100  # complete windows and live runs occur, not only empty answers
+
+
+@needs_numba
+def test_history_camera_motion_kernel_equals_numpy(monkeypatch):
+    from socialtrack_plugins.social.history import TrackHistory
+
+    rng = np.random.default_rng(9)
+    hs = [TrackHistory(capacity=10), TrackHistory(capacity=10)]
+    for frame in range(1, 40):
+        ids = np.flatnonzero(rng.uniform(size=30) < 0.8).astype(np.int64) + 1
+        values = rng.normal(0, 300, (ids.size, 6))
+        obs = rng.uniform(size=ids.size) < 0.7
+        theta, s = rng.normal(0, 0.01), 1 + rng.normal(0, 0.01)
+        warp = np.array([[s * np.cos(theta), -s * np.sin(theta), rng.normal(0, 5)],
+                         [s * np.sin(theta), s * np.cos(theta), rng.normal(0, 5)]])
+        for k, h in enumerate(hs):
+            h.record(ids, frame, values[:, 0:2], values[:, 2:4], values[:, 4:6], obs)
+            with monkeypatch.context() as mp:
+                if k:
+                    mp.setattr(kernels, "ENABLED", False)
+                h.apply_camera_motion(warp)
+        assert np.array_equal(hs[0]._data, hs[1]._data)
+    # a pure translation moves centres only
+    before = hs[0]._data.copy()
+    hs[0].apply_camera_motion(np.array([[1.0, 0.0, 3.0], [0.0, 1.0, -2.0]]))
+    used = hs[0]._used
+    np.testing.assert_array_equal(hs[0]._data[used][..., 0], before[used][..., 0] + 3.0)
+    np.testing.assert_array_equal(hs[0]._data[used][..., 4:6], before[used][..., 4:6])

@@ -33,6 +33,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
+
 NEVER = np.iinfo(np.int64).min // 4
 """Sentinel frame number for 'no such entry' (far below any real frame, overflow-safe for small offsets)."""
 
@@ -284,12 +286,20 @@ class TrackHistory:
         w = np.asarray(warp, dtype=float)
         if w.shape != (2, 3) or not np.all(np.isfinite(w)):
             raise ValueError(f"warp must be a finite (2, 3) affine matrix [A | t]; got shape {w.shape}")
-        A, t = w[:, :2], w[:, 2]
+        A, t = np.ascontiguousarray(w[:, :2]), np.ascontiguousarray(w[:, 2])
         used = self._used
+        if _kernels.ENABLED:  # the same products, compiled, in place
+            _kernels.history_warp(self._data, used, A, t)
+            return
         held = self._data[used]  # (K, capacity, 6)
-        # contiguous (K, capacity, 2) operands, so the products are the ones of separate centre / velocity arrays
-        held[..., 0:2] = np.ascontiguousarray(held[..., 0:2]) @ A.T + t
-        held[..., 4:6] = np.ascontiguousarray(held[..., 4:6]) @ A.T
+        # the 2-term products written out (not a BLAS product, whose rounding depends on the shape and the
+        # machine's BLAS kernel): kernels.history_warp computes the same values to the bit
+        x, y = held[..., 0].copy(), held[..., 1].copy()
+        held[..., 0] = (x * A[0, 0] + y * A[0, 1]) + t[0]
+        held[..., 1] = (x * A[1, 0] + y * A[1, 1]) + t[1]
+        x, y = held[..., 4].copy(), held[..., 5].copy()
+        held[..., 4] = x * A[0, 0] + y * A[0, 1]
+        held[..., 5] = x * A[1, 0] + y * A[1, 1]
         self._data[used] = held
 
     def drop(self, ids) -> None:
@@ -305,6 +315,9 @@ class TrackHistory:
         frame = _as_frame(frame)
         ids = _as_ids(ids)
         slots = self._lookup(ids)
+        if _kernels.ENABLED:  # the same gather, compiled
+            e, obs, valid = _kernels.history_at(self._frames, self._data, self._observed, slots, frame, self.capacity)
+            return Entries(e[:, 0:2], e[:, 2:4], e[:, 4:6], obs, valid)
         pos = frame % self.capacity
         s = np.maximum(slots, 0)
         valid = self._frames[s, pos] == frame
@@ -323,6 +336,10 @@ class TrackHistory:
             raise ValueError(f"length must be an int in [1, capacity={self.capacity}]; got {length!r}")
         ids = _as_ids(ids)
         slots = self._lookup(ids)
+        if _kernels.ENABLED:  # the same gather, compiled
+            e, obs, present, complete = _kernels.history_window(self._frames, self._data, self._observed, slots,
+                                                                frame, int(length), self.capacity)
+            return Window(e[..., 0:2], e[..., 2:4], obs, present, complete)
         s = np.maximum(slots, 0)[:, None]
         steps = self._aranges.get(length)
         if steps is None:
@@ -340,6 +357,8 @@ class TrackHistory:
         and unmatched now has 1). Tracks never observed or unknown get a huge value (``-NEVER``)."""
         frame = _as_frame(frame)
         slots = self._lookup(_as_ids(ids))
+        if _kernels.ENABLED:  # the same values, compiled
+            return _kernels.history_missed(slots, frame, self._last_observed, NEVER)
         last = np.where(slots >= 0, self._last_observed[np.maximum(slots, 0)], NEVER)
         return np.where(last == NEVER, -NEVER, frame - last)
 
@@ -350,6 +369,9 @@ class TrackHistory:
         a track observed 8 frames in a row, then predicted or pseudo-updated for k frames, still has 8."""
         frame = _as_frame(frame)
         slots = self._lookup(_as_ids(ids))
+        if _kernels.ENABLED:  # the same test, compiled
+            return _kernels.history_observed_run(slots, frame, self._run, self._last_frame, self._last_observed,
+                                                 self._segment_start, NEVER)
         s = np.maximum(slots, 0)
         run = self._run[s]
         ok = (
