@@ -160,12 +160,15 @@ def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     cpu = cpu_model()
     versions = {}
-    for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval"):
+    for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval", "numba"):
         try:
             versions[mod] = __import__(mod).__version__
         except Exception:  # noqa: BLE001 - a missing optional host is fine here
             versions[mod] = None
+    import socialtrack_plugins.kernels as kernels
+
     return {
+        "kernels": bool(kernels.ENABLED),
         "command": "socialtrack " + " ".join(argv) if argv is not None else None,
         "commit": git("rev-parse", "--short", "HEAD"),
         "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
