@@ -224,3 +224,46 @@ def test_history_camera_motion_kernel_equals_numpy(monkeypatch):
     used = hs[0]._used
     np.testing.assert_array_equal(hs[0]._data[used][..., 0], before[used][..., 0] + 3.0)
     np.testing.assert_array_equal(hs[0]._data[used][..., 4:6], before[used][..., 4:6])
+
+
+def _e2e_rows(out_path) -> None:
+    """Track 200 frames of the bundled MOT17-05 (val half) with the paper's full set and with ``plus`` on boxmot's
+    ByteTrack and BoT-SORT (its GMC warps); save each run's output rows to ``out_path`` (.npz)."""
+    from pathlib import Path
+
+    from socialtrack_plugins.evaluation import ablation as A
+    from socialtrack_plugins.evaluation.datasets import load_mot17, slice_sequence
+    from socialtrack_plugins.evaluation.hosts import Emulation
+    from socialtrack_plugins.evaluation.protocols import PROTOCOLS
+    from socialtrack_plugins.evaluation.runner import make_jobs, track_sequence
+
+    work = Path(out_path).parent
+    (seq,) = load_mot17(None, ["MOT17-05-FRCNN"])
+    seq = slice_sequence(seq, 200, work / "gt")
+    rows = {}
+    for tracker in ("bytetrack", "botsort"):
+        for key in ("full", "plus"):
+            row = A.select_rows([key])[0]
+            (job,) = make_jobs("boxmot", PROTOCOLS[tracker], [row], [seq], work, emulation=Emulation(),
+                               config_for=lambda r: A.row_config(r, None))
+            rows[f"{tracker}_{key}"] = track_sequence(job)[0]
+    np.savez(out_path, **rows)
+
+
+@needs_numba
+def test_tracking_output_is_the_same_with_kernels_off(tmp_path):
+    """End to end: the rows a patched tracker outputs on real data are the same numbers with the kernels on (this
+    process) and off (a fresh process with ``SOCIALTRACK_KERNELS=0``)."""
+    on, off = tmp_path / "on" / "rows.npz", tmp_path / "off" / "rows.npz"
+    on.parent.mkdir()
+    off.parent.mkdir()
+    _e2e_rows(on)
+    code = "import sys; sys.path.insert(0, 'tests'); from test_kernels import _e2e_rows; _e2e_rows(sys.argv[1])"
+    env = dict(os.environ, SOCIALTRACK_KERNELS="0")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    subprocess.run([sys.executable, "-c", code, str(off)], env=env, cwd=root, check=True, capture_output=True)
+    a, b = np.load(on), np.load(off)
+    assert sorted(a.files) == sorted(b.files) == ["botsort_full", "botsort_plus", "bytetrack_full", "bytetrack_plus"]
+    for k in a.files:
+        assert len(a[k]) > 500, k  # tracks were output
+        assert np.array_equal(a[k], b[k]), k
