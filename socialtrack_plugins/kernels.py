@@ -1,19 +1,23 @@
 """Compiled per-frame kernels (optional: ``pip install socialtrack-plugins[fast]`` brings numba).
 
 The per-frame work of the plug-ins is done on small arrays (tens of tracks), where NumPy's cost is the fixed
-overhead of each call, not the arithmetic. The functions here compute the same values as their NumPy reference
-in one compiled loop each:
+overhead of each call, not the arithmetic. Each function here is one compiled loop that computes the same values
+as a NumPy reference, which stays in its module as the specification and the fallback:
 
-* :func:`predict_closed` — VACKF's closed-form time update (``VACKF._predict_closed``, one frame, the cubature
-  moments of the dead zone), reference ``VACKF._predict_closed_numpy``;
-* :func:`translation_round` — one round of the frame shift's translation (``social.frame_shift.frame_shift``
-  with ``model="translation"``: the mutual-best-IoU pairs and the medians of their offsets; the gates stay in
-  Python), reference the NumPy round of that function.
+* :func:`predict_closed`: VACKF's closed-form time update for one frame with the cubature moments of the dead
+  zone (reference ``VACKF._predict_closed_numpy``);
+* :func:`update_position`: the position-only pseudo-update of GMCS / STMP (``VACKF._update_position_numpy``);
+* :func:`gmcs_compensate`: Eq. 7-9 (the NumPy body of ``social.gmcs.compensate``);
+* :func:`translation_round`: one round of the frame shift's translation, i.e. the mutual-best-IoU pairs and the
+  medians of their offsets (the NumPy round of ``social.frame_shift.frame_shift``; the gates stay in Python);
+* :func:`history_at`, :func:`history_window`, :func:`history_observed_run`, :func:`history_missed`,
+  :func:`history_warp`: the ring-buffer reads and the camera-motion warp of ``social.history.TrackHistory``.
 
-The operations are done in the reference's order, so the results agree with it to rounding (the tests bound the
-difference; see ``tests/test_kernels.py``). ``ENABLED`` is True when numba imports and the environment variable
-``SOCIALTRACK_KERNELS`` is not ``0``; otherwise the callers use their NumPy reference, which is the specification.
-Compiled code is cached on disk by numba (``cache=True``), so a process pays the compilation once per machine.
+The kernels do the reference's floating-point operations in the reference's order (numpy's pairwise summation
+included, :func:`_pairwise_sum`), so the results are equal to the bit; ``tests/test_kernels.py`` checks each with
+``np.array_equal`` and the tracking output end to end. ``ENABLED`` is True when numba imports and the environment
+variable ``SOCIALTRACK_KERNELS`` is not ``0``; otherwise the callers run their NumPy reference. numba caches the
+compiled code on disk (``cache=True``): the first process on a machine compiles (about 15 s), later ones load it.
 """
 from __future__ import annotations
 
@@ -22,8 +26,8 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "gmcs_compensate", "history_at", "history_missed", "history_observed_run", "history_warp", "history_window", "predict_closed",
-           "translation_round", "update_position"]
+__all__ = ["ENABLED", "gmcs_compensate", "history_at", "history_missed", "history_observed_run", "history_warp",
+           "history_window", "predict_closed", "translation_round", "update_position"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":

@@ -169,8 +169,8 @@ def test_kernels_can_be_switched_off():
 
 @needs_numba
 def test_history_kernels_equal_numpy(monkeypatch):
-    """``TrackHistory.at`` / ``window`` / ``observed_run`` / ``missed`` over a stream with gaps, unobserved frames, unknown ids
-    and pruned tracks: the compiled gathers return the NumPy ones' arrays."""
+    """``TrackHistory.at`` / ``window`` / ``observed_run`` / ``missed`` over a stream with gaps, unobserved
+    frames, unknown ids and pruned tracks: the compiled gathers return the NumPy ones' arrays."""
     from socialtrack_plugins.social.history import TrackHistory
 
     rng = np.random.default_rng(4)
