@@ -38,7 +38,16 @@ def _machine() -> str:
         import os
 
         ncpu = os.cpu_count()
-    return f"`{' '.join(platform.uname())}`; CPU: {cpu}; {ncpu} usable cores; numpy {np.__version__}; Python {platform.python_version()}"
+    import socialtrack_plugins.kernels as kernels
+
+    if kernels.ENABLED:
+        import numba
+
+        compiled = f"compiled kernels on (numba {numba.__version__})"
+    else:
+        compiled = "compiled kernels off"
+    return (f"`{' '.join(platform.uname())}`; CPU: {cpu}; {ncpu} usable cores; numpy {np.__version__}; Python "
+            f"{platform.python_version()}; {compiled}")
 
 
 def _commit() -> str:
