@@ -275,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{prov['date_utc']} UTC",
             "",
             f"Machine: {prov['machine']}; Python {prov['python']}, numpy {prov['versions']['numpy']}; {blas}; "
-            f"compiled kernels {'on, numba ' + str(prov['versions']['numba']) if prov.get('kernels') else 'off'}. "
+            f"{prov['kernels']}. "
             f"Load average (1, 5, 15 min) at start {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}, at end "
             f"{load_end[0]:.2f}, {load_end[1]:.2f}, {load_end[2]:.2f} (a shared machine: absolute times carry noise).",
             "",

@@ -40,14 +40,8 @@ def _machine() -> str:
         ncpu = os.cpu_count()
     import socialtrack_plugins.kernels as kernels
 
-    if kernels.ENABLED:
-        import numba
-
-        compiled = f"compiled kernels on (numba {numba.__version__})"
-    else:
-        compiled = "compiled kernels off"
     return (f"`{' '.join(platform.uname())}`; CPU: {cpu}; {ncpu} usable cores; numpy {np.__version__}; Python "
-            f"{platform.python_version()}; {compiled}")
+            f"{platform.python_version()}; {kernels.describe()}")
 
 
 def _commit() -> str:

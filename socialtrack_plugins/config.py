@@ -93,6 +93,8 @@ _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
+
+
 def _names(text: str) -> tuple[str, ...]:
     """A comma-separated list of names (``host_own_on``, ``mahalanobis_hosts``) as a tuple, blanks dropped."""
     return tuple(n.strip() for n in text.split(",") if n.strip())

@@ -26,8 +26,8 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "gmcs_compensate", "history_at", "history_missed", "history_observed_run", "history_warp",
-           "history_window", "predict_closed", "translation_round", "update_position"]
+__all__ = ["ENABLED", "describe", "gmcs_compensate", "history_at", "history_missed", "history_observed_run",
+           "history_warp", "history_window", "predict_closed", "translation_round", "update_position"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
@@ -418,3 +418,12 @@ else:
                 x, y = data[s, k, 4], data[s, k, 5]
                 data[s, k, 4] = x * a00 + y * a01
                 data[s, k, 5] = x * a10 + y * a11
+
+
+def describe() -> str:
+    """Whether the kernels run, for result stamps: ``compiled kernels on (numba X)`` or ``compiled kernels off``."""
+    if not ENABLED:
+        return "compiled kernels off"
+    import numba
+
+    return f"compiled kernels on (numba {numba.__version__})"

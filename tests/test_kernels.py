@@ -161,10 +161,15 @@ def test_frame_shift_kernel_equals_numpy(monkeypatch):
 def test_kernels_can_be_switched_off():
     """SOCIALTRACK_KERNELS=0 keeps every computation on its NumPy reference."""
     code = ("from socialtrack_plugins import kernels; from socialtrack_plugins.social import gmcs, frame_shift;"
-            "print(kernels.ENABLED, gmcs._kernel is None, frame_shift._translation_kernel is None)")
+            "print(kernels.ENABLED, gmcs._kernel is None, frame_shift._translation_kernel is None);"
+            "print(kernels.describe())")
     env = dict(os.environ, SOCIALTRACK_KERNELS="0")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["False", "True", "True"]
+    lines = out.stdout.splitlines()
+    assert lines[0].split() == ["False", "True", "True"]
+    assert lines[1] == "compiled kernels off"
+    if kernels.ENABLED:
+        assert kernels.describe().startswith("compiled kernels on (numba ")
 
 
 @needs_numba

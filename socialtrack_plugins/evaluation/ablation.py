@@ -160,7 +160,7 @@ def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
 
     cpu = cpu_model()
     versions = {}
-    for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval", "numba"):
+    for mod in ("numpy", "torch", "boxmot", "ultralytics", "trackeval"):
         try:
             versions[mod] = __import__(mod).__version__
         except Exception:  # noqa: BLE001 - a missing optional host is fine here
@@ -168,7 +168,7 @@ def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
     import socialtrack_plugins.kernels as kernels
 
     return {
-        "kernels": bool(kernels.ENABLED),
+        "kernels": kernels.describe(),
         "command": "socialtrack " + " ".join(argv) if argv is not None else None,
         "commit": git("rev-parse", "--short", "HEAD"),
         "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),

@@ -187,7 +187,7 @@ def _run_speed(args, trackers, rows, seqs, out: Path | None, work: Path) -> int:
          f"- command: `{meta.get('command') or 'socialtrack speed'}`",
          f"- commit {meta['commit']}{' (dirty tree)' if meta['dirty'] else ''}, {meta['date_utc']} UTC, "
          f"{meta['machine']}; " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items() if v)
-         + f"; compiled kernels {'on' if meta.get('kernels') else 'off'} (socialtrack_plugins/kernels.py)",
+         + f"; {meta['kernels']} (socialtrack_plugins/kernels.py)",
          host_line +
          f"{sum(s.length for s in seqs)} frames over {len(seqs)} sequences; each (row, sequence) run "
          f"{args.repeats} time(s), rows interleaved, the fastest run of each counts; one process, one thread; only "

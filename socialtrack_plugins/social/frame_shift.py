@@ -158,11 +158,12 @@ def frame_shift(
     applied, pairs, spread, sim_rounds = False, 0, float("nan"), 0
     if len(trk) == 0 or len(det) == 0:
         return FrameShift(total, applied, pairs, spread)
-    det_c = 0.5 * (det[:, :2] + det[:, 2:])
-    trk_c = 0.5 * (trk[:, :2] + trk[:, 2:])
     kernel = _translation_kernel if model == "translation" else None
     if kernel is not None:
         trk, det = np.ascontiguousarray(trk), np.ascontiguousarray(det)
+    else:  # the centres the NumPy round reads
+        det_c = 0.5 * (det[:, :2] + det[:, 2:])
+        trk_c = 0.5 * (trk[:, :2] + trk[:, 2:])
     for _ in range(int(rounds)):
         if kernel is not None:  # the same round, compiled (kernels.py): pairs and medians; the gates are shared
             pairs, m0, m1, mx, my = kernel(trk, det, float(total[0]), float(total[1]), float(min_iou))
