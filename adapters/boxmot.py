@@ -52,6 +52,15 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
   modules off included.
+* **Camera motion (ByteTrack)**: the host option ``camera_motion`` gives ByteTrack, which has no camera-motion
+  step, BoT-SORT's camera-motion compensation: at the frame's first ``_fused_association_cost`` call (after the
+  host's predict, before the frame shift and the first association) the source's warp moves the pool and the
+  unconfirmed tracks (centre and centre velocity; ``motion.cmc.camera_motion`` with ``sizes="keep"``, since the
+  xyah state's aspect and height are left as they are), and the handler's history follows. The source is a GMC
+  file / (F, 2, 3) array / ``FileCMC`` (one line per frame), or any object with ``apply(img, dets) -> (2, 3)``
+  (e.g. boxmot's own ``SOF`` / ``ECC``, which need the frame: ``update(dets, img)``). It works on an unpatched
+  ByteTrack too (the instance becomes ``SocialByteTrack`` with no patch), and a patched one counts as
+  compensating camera motion for the camera-aware switches.
 * **Camera motion (BotSort)**: ``_apply_aabb_camera_motion_compensation`` applies the formula of the ``cmc``
   option to 9-state (and, with ``cmc="official"``, 8-state) means, and warps the handler's history with the same
   matrix (the host's ``STrack.multi_gmc`` raises for 9 states). ``cmc="host"`` (default) is boxmot's own semantics
@@ -61,8 +70,8 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 
 Host-emulation options (``patch(..., **host_options)`` or ``apply_protocol(tracker, **host_options)`` on a tracker
 that stays unpatched; see ``adapters._common.HostOptions``): ``new_track_thresh`` (ByteTrack's ``det_thresh``),
-``iou="official"`` (+1-pixel IoU), ``cmc`` (above), ``camera_motion`` (a BoT-SORT GMC file / (F, 2, 3) array /
-``FileCMC`` installed by ``install_file_cmc``). ``unconfirmed_outputs(tracker)`` gives the rows of the tracks
+``iou="official"`` (+1-pixel IoU), ``cmc`` (above), ``camera_motion`` (BotSort: a BoT-SORT GMC file / (F, 2, 3)
+array / ``FileCMC`` installed by ``install_file_cmc``; ByteTrack: the same, or an image-based CMC object, above). ``unconfirmed_outputs(tracker)`` gives the rows of the tracks
 started this frame, which the official BoT-SORT also outputs. ``official_host_kwargs`` / ``make_tracker`` build the
 official-protocol trackers.
 
@@ -127,7 +136,7 @@ from socialtrack_plugins.adapters._common import (
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
 from socialtrack_plugins.data.protocols import PROTOCOLS
-from socialtrack_plugins.motion.cmc import aabb_camera_motion, warp_tracks  # noqa: F401  (aabb_camera_motion: old name here)
+from socialtrack_plugins.motion.cmc import aabb_camera_motion, normalise_warp, warp_tracks  # noqa: F401  (aabb_camera_motion: old name here)
 
 __all__ = [
     "FileCMC",
@@ -136,6 +145,7 @@ __all__ = [
     "UnsupportedHostError",
     "aabb_camera_motion",
     "apply_protocol",
+    "has_camera_motion",
     "install_file_cmc",
     "is_patched",
     "make_tracker",
@@ -198,6 +208,11 @@ class _BoxmotMixin(ConstructorPatchMixin):
 
     def reset(self) -> None:
         super().reset()  # the host rebuilds its linear filter: put the VACKF back
+        camera = self.__dict__.get(_CAMERA_ATTR)
+        if camera is not None:  # ByteTrack's camera motion (BotSort's host resets its own cmc)
+            if callable(getattr(camera, "reset", None)):
+                camera.reset()
+            self.__dict__.pop(_CAMERA_FRAME_ATTR, None)
         state = get_state(self)
         if state is None:
             return
@@ -207,6 +222,15 @@ class _BoxmotMixin(ConstructorPatchMixin):
         state.seam.clear()
 
     def _track_detections(self, dets, img=None, embs=None, masks=None):
+        if self.__dict__.get(_CAMERA_ATTR) is not None:  # ByteTrack's camera motion reads them at the first cost
+            self.__dict__[_CAMERA_INPUT_ATTR] = (img, dets)
+            try:
+                return self._track_detections_social(dets, img, embs, masks)
+            finally:
+                self.__dict__.pop(_CAMERA_INPUT_ATTR, None)  # (no reference to the frame is kept)
+        return self._track_detections_social(dets, img, embs, masks)
+
+    def _track_detections_social(self, dets, img, embs, masks):
         state = get_state(self)
         if state is None or not state.records:
             return super()._track_detections(dets, img, embs, masks)
@@ -270,6 +294,9 @@ class _ByteTrackMixin(_BoxmotMixin):
     """ByteTrack's seam through its stage cost methods (see the module docstring)."""
 
     def _fused_association_cost(self, tracks, detections):
+        if self.__dict__.get(_CAMERA_ATTR) is not None and self.__dict__.get(_CAMERA_FRAME_ATTR) != self.frame_count:
+            self.__dict__[_CAMERA_FRAME_ATTR] = self.frame_count  # the frame's first call: the predicted pool
+            self._byte_camera_motion(tracks)
         state = get_state(self)
         first = state is not None and state.first_cost_frame != self.frame_count
         if first:  # the frame's first cost call: the predicted pool
@@ -282,6 +309,22 @@ class _ByteTrackMixin(_BoxmotMixin):
         if first and state.config.mahalanobis_weight > 0:
             cost = state.mahalanobis_cost(tracks, cost, [d.xyah for d in detections], self.match_thresh)
         return cost
+
+    def _byte_camera_motion(self, pool) -> None:
+        """``camera_motion`` on ByteTrack: the frame's warp applied to the predicted pool and the unconfirmed
+        tracks (centre and centre velocity), and to the handler's history (see the module docstring)."""
+        camera = self.__dict__[_CAMERA_ATTR]
+        img, dets = self.__dict__.get(_CAMERA_INPUT_ATTR, (None, None))
+        if img is None and not isinstance(camera, _FileCMC):
+            raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
+                             "update(dets, img) with the image (or give a GMC file / warp array)")
+        boxes = None if dets is None else np.asarray(dets)[:, :4]
+        warp = normalise_warp(camera.apply(img, boxes))
+        tracks = list(pool) + [t for t in self.active_tracks if not t.is_activated]
+        warp_tracks(tracks, warp, "kron", sizes="keep", skip_identity=True)
+        state = get_state(self)
+        if state is not None:
+            state.apply_camera_motion(warp)
 
     def _seam_cost(self, tracks, detections):
         state = _handler_state(self)
@@ -433,26 +476,61 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
     the official code uses ``track_thresh + 0.1``). ``iou="official"``: the official "+1 pixel" IoU in every
     association stage (``BaseTracker.asso_func``). ``cmc`` (BotSort): "host" (boxmot's warped-corner formula) or
     "official" (BoT-SORT's ``kron(I4, R)``; an unpatched tracker becomes ``SocialBotSort`` without a patch, to run
-    it). ``camera_motion`` (BotSort): a GMC file, (F, 2, 3) array or ``FileCMC``, installed by
-    :func:`install_file_cmc`. ``None`` leaves an option as it is. See ``adapters._common.HostOptions``.
+    it). ``camera_motion``: BotSort: a GMC file, (F, 2, 3) array or ``FileCMC``, installed by
+    :func:`install_file_cmc`; ByteTrack: the same or an object with ``apply(img, dets) -> (2, 3)`` warp (boxmot's
+    ``SOF`` / ``ECC`` ...), applied before the first association (module docstring; an unpatched tracker becomes
+    ``SocialByteTrack`` without a patch, to run it). ``None`` leaves an option as it is. See
+    ``adapters._common.HostOptions``.
     """
     host = _host_name(tracker)
     given = {k: v for k, v in (("new_track_thresh", new_track_thresh), ("iou", iou), ("cmc", cmc)) if v is not None}
     options = dataclasses.replace(get_options(tracker), **given)  # validates
     if new_track_thresh is not None and host != "boxmot.ByteTrack":
         raise ValueError("new_track_thresh is a ByteTrack option; BotSort takes new_track_thresh= when built")
-    if (cmc == "official" or camera_motion is not None) and host != "boxmot.BotSort":
-        raise ValueError("cmc='official' / camera_motion are BotSort options (ByteTrack has no camera-motion step)")
+    if cmc == "official" and host != "boxmot.BotSort":
+        raise ValueError("cmc='official' is a BotSort option (ByteTrack's camera_motion moves centres only)")
+    camera = None if camera_motion is None or host != "boxmot.ByteTrack" else _camera_source(camera_motion)
     if new_track_thresh is not None:
         tracker.det_thresh = new_track_thresh  # read only when new tracks start; reset() keeps it
     if iou == "official":
         tracker.asso_func = iou_plus_one  # BaseTracker.association_similarity reads it in every stage
-    if camera_motion is not None:
+    if camera is not None:
+        tracker.__dict__[_CAMERA_ATTR] = camera
+        tracker.__dict__.pop(_CAMERA_FRAME_ATTR, None)
+        if not isinstance(camera, _FileCMC):  # boxmot hands ByteTrack the frame only when it says it needs one
+            tracker._requires_frame = True
+    elif camera_motion is not None:
         install_file_cmc(tracker, camera_motion)
     set_options(tracker, options)
-    if options.cmc == "official" and not isinstance(tracker, _BoxmotMixin):
+    if (options.cmc == "official" or camera is not None) and not isinstance(tracker, _BoxmotMixin):
         tracker.__class__ = social_class_for(type(tracker))
     return tracker
+
+
+_CAMERA_ATTR = "_socialtrack_camera"  # ByteTrack's camera_motion source (an instance attribute)
+_CAMERA_FRAME_ATTR = "_socialtrack_camera_frame"  # the frame it was last applied in
+_CAMERA_INPUT_ATTR = "_socialtrack_camera_input"  # (img, dets) of the frame being tracked
+
+
+def _camera_source(source: Any) -> Any:
+    """ByteTrack's ``camera_motion`` source: a GMC file path or (F, 2, 3) warps as a ``FileCMC``; a ``FileCMC`` or
+    an object with ``apply(img, dets)`` as given."""
+    if isinstance(source, _FileCMC):
+        return source
+    if isinstance(source, (str, os.PathLike, np.ndarray, list, tuple)):
+        return FileCMC(np.asarray(source, dtype=np.float64) if isinstance(source, (list, tuple)) else source)
+    if callable(getattr(source, "apply", None)):
+        return source
+    raise ValueError(f"camera_motion must be a GMC file, an (F, 2, 3) warp array, a FileCMC or an object with "
+                     f"apply(img, dets) -> (2, 3) warp; got {type(source).__name__}")
+
+
+def has_camera_motion(tracker: Any) -> bool:
+    """Whether a boxmot tracker compensates camera motion: a BotSort with a ``cmc``, a ByteTrack given a
+    ``camera_motion`` source."""
+    if isinstance(tracker, HostBotSort):
+        return getattr(tracker, "cmc", None) is not None
+    return tracker.__dict__.get(_CAMERA_ATTR) is not None
 
 
 def unconfirmed_outputs(tracker: Any) -> np.ndarray:
@@ -530,8 +608,7 @@ def patch(
     """
     host = _host_name(tracker)
     check_host_option_names(host_options)
-    host_cmc = host == "boxmot.BotSort" and (getattr(tracker, "cmc", None) is not None
-                                             or host_options.get("camera_motion") is not None)
+    host_cmc = has_camera_motion(tracker) or host_options.get("camera_motion") is not None
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, host)
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if host_options.get("cmc") is not None and host_options["cmc"] not in CMC_FORMULAS:
@@ -588,14 +665,14 @@ def patch(
 
 def unpatch(tracker: Any) -> Any:
     """Undo ``patch``: the tracker's class and the host's filter come back, ``tracker.socialtrack`` goes; returns
-    the tracker. Host options stay (a tracker with ``cmc="official"`` keeps the generated class, which runs that
-    formula). If the tracker has run frames it is ``reset()`` (its tracks carry 9-state VACKF means the host
+    the tracker. Host options stay (a tracker with ``cmc="official"`` or a ByteTrack ``camera_motion`` source keeps
+    the generated class, which runs it). If the tracker has run frames it is ``reset()`` (its tracks carry 9-state VACKF means the host
     filter cannot continue). ``ValueError`` if the tracker is not patched.
     """
     state = detach_state(tracker)
     if state.host_max_time_lost is not None:
         tracker.max_time_lost = state.host_max_time_lost
-    if get_options(tracker).cmc != "official":
+    if get_options(tracker).cmc != "official" and tracker.__dict__.get(_CAMERA_ATTR) is None:
         tracker.__class__ = state.host_class
     if state.kf is not None:
         tracker.kalman_filter = state.host_kf

@@ -47,6 +47,10 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("frame_shift", False),)),
     RowSpec("plus_no_mahalanobis", "{host}+plus-mahalanobis", patched=True, preset="plus",
             overrides=(("mahalanobis_weight", 0.0),)),
+    # with the sequence's camera motion (BoT-SORT's GMC files) on a host whose protocol has none (ByteTrack on
+    # boxmot); on BoT-SORT the same as baseline / plus
+    RowSpec("baseline_cmc", "{host}+CMC", patched=False, camera_motion=True),
+    RowSpec("plus_cmc", "{host}+plus+CMC", patched=True, preset="plus", camera_motion=True),
 )
 PLUS_ROW_KEYS = tuple(r.key for r in PLUS_ROWS)
 TRACKER_LABELS = {"bytetrack": "ByteTrack", "botsort": "BoT-SORT"}

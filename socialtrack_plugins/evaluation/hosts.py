@@ -128,6 +128,8 @@ class Emulation:
             return {} if warps is None else {"camera_motion": warps}
         if protocol.name == "bytetrack":
             opts = {"new_track_thresh": protocol.new_track_thresh} if self.new_tracks == "official" else {}
+            if warps is not None:  # a row with camera motion (``RowSpec.camera_motion``)
+                opts["camera_motion"] = warps
         else:
             opts = {"cmc": self.cmc}
             if warps is not None:
@@ -154,6 +156,9 @@ class RowSpec:
     postprocess: str | None = None
     """Offline post-processing of the row's result tracks before scoring: "linear" or "gsi"
     (``socialtrack_plugins.postprocess.interpolate``, gaps of at most 20 frames); None = online output."""
+    camera_motion: bool = False
+    """The sequence's camera-motion warps (GMC files) given to a host whose protocol has none (ByteTrack on boxmot:
+    the ``camera_motion`` host option); a protocol with camera motion has them anyway."""
 
     def to_dict(self) -> dict:
         out = {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
@@ -162,6 +167,8 @@ class RowSpec:
             out.update(preset=self.preset, overrides=dict(self.overrides))
         if self.postprocess is not None:
             out["postprocess"] = self.postprocess
+        if self.camera_motion:
+            out["camera_motion"] = True
         return out
 
 
@@ -300,9 +307,13 @@ class TrackerRunner:
         else:
             tracker = _ultralytics_tracker(protocol, seq)
         self.cmc = None
-        if protocol.camera_motion:
+        if row.camera_motion and not protocol.camera_motion and host != "boxmot":
+            raise ValueError(f"row {row.key!r}: camera motion for the {protocol.name} protocol is wired on the boxmot "
+                             f"host only; got host {host!r}")
+        if protocol.camera_motion or row.camera_motion:
             if seq.warps is None:
-                raise ValueError(f"{seq.name}: the {protocol.name} protocol needs camera-motion warps (GMC files)")
+                what = f"the {protocol.name} protocol" if protocol.camera_motion else f"row {row.key!r}"
+                raise ValueError(f"{seq.name}: {what} needs camera-motion warps (GMC files)")
             self.cmc = FileCMC(seq.warps)  # installed by the adapter; the runner seeks it before each update
         adapter = _adapter(host)
         if self.cmc is not None and host == "official":  # the official BoT-SORT's own GMC object, in file mode

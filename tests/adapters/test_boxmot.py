@@ -593,7 +593,7 @@ def test_errors():
     b = ad.patch(BotSort(use_embeddings=False, use_cmc=False), stmp=False, cmc="official")
     assert ad.patch(b, stmp=False, cmc="official") is b and get_options(b).cmc == "official"
     assert ad.patch(b, stmp=False) is b and get_options(b).cmc == "official"  # host options left as they are
-    with pytest.raises(ValueError, match="cmc='official' / camera_motion are BotSort options"):
+    with pytest.raises(ValueError, match="cmc='official' is a BotSort option"):
         ad.patch(ByteTrack(), cmc="official")
     with pytest.raises(ValueError, match="new_track_thresh must be"):
         ad.patch(ByteTrack(), new_track_thresh=1.5)
