@@ -12,12 +12,15 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    through the class attribute ``STrack.shared_kalman`` / ``BOTrack.
                                    shared_kalman``, which every tracker in the process shares; it is never
                                    touched here, so unpatched trackers keep working beside patched ones.
-``_pre_first_associate``           BOTSORT only: the host's camera-motion step (``STrack.multi_gmc``)
+``_pre_first_associate``           BOTSORT: the host's camera-motion step (``STrack.multi_gmc``)
                                    hard-codes an 8x8 transform; for 9-state means this applies
                                    ``socialtrack_plugins.motion.cmc.camera_motion(..., sizes="abs")``, the same
                                    map on the 8 host states (|R| for the extents, as the host) plus the
                                    acceleration's speed scaling; the GMCS / STMP history is warped with the
-                                   same matrix (``SocialTrackState.apply_camera_motion``).
+                                   same matrix (``SocialTrackState.apply_camera_motion``). A patched
+                                   BYTETracker given ``camera_motion`` (a ``gmc``; the host's ``multi_gmc``
+                                   assumes xywh): ``camera_motion(..., sizes="keep")`` on its xyah tracks
+                                   (centre and centre velocity follow the warp), history warped alike.
 ``_post_first_association``       the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
                                    before the second association (``config.ordering == "before_second"``).
@@ -89,6 +92,7 @@ from socialtrack_plugins.adapters._common import (
     tlwh_to_measurement,
     xywh_to_xyxy,
 )
+from socialtrack_plugins.data.gmc import FileCMC
 from socialtrack_plugins.motion.cmc import warp_tracks
 
 from ultralytics.trackers.basetrack import TrackState
@@ -189,10 +193,30 @@ class _SocialMixin(SubclassPickleMixin):
         return None
 
     def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
-        super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        gmc = getattr(self, "gmc", None)
+        if gmc is not None and gmc.method is not None and img is not None and not isinstance(self, BOTSORT):
+            # a BYTETracker given camera motion
+            self._st_byte_camera_motion(gmc, strack_pool, unconfirmed, img, results_high)
+        else:
+            super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         self._st_frame_shift(strack_pool, results_high)
         self._st_capture_predicted(strack_pool)
         self._st_mark_first_cost()
+
+    def _st_byte_camera_motion(self, gmc, strack_pool, unconfirmed, img, results_high) -> None:
+        """``camera_motion`` on BYTETracker: the host's ``multi_gmc`` assumes the xywh layout, so the xyah pool and
+        the unconfirmed tracks (8 or 9 states) take ``motion.cmc.camera_motion(..., sizes="keep")``: centre and
+        centre velocity follow the warp, aspect and height stay; the handler's history follows too."""
+        try:
+            warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
+        except Exception as exc:  # as the host's own camera-motion step: fall back to the identity
+            LOGGER.warning("GMC failed, using the identity warp: %s", exc)
+            warp = np.eye(2, 3)
+        for tracks in (strack_pool, unconfirmed):
+            warp_tracks(tracks, warp, "kron", sizes="keep", skip_identity=True)
+        state = get_state(self)
+        if state is not None:
+            state.apply_camera_motion(warp)
 
     def _st_mark_first_cost(self) -> None:
         """mahalanobis_weight: the next ``get_dists`` call is the first association's."""
@@ -281,6 +305,9 @@ class _SocialMixin(SubclassPickleMixin):
 
     def reset(self) -> None:
         super().reset()  # host reset calls get_kalmanfilter() -> the same (stateless) VACKF
+        gmc = getattr(self, "gmc", None)
+        if gmc is not None and not isinstance(self, BOTSORT) and callable(getattr(gmc, "reset_params", None)):
+            gmc.reset_params()  # a BYTETracker's camera motion (BOTSORT's host reset does this itself)
         state = get_state(self)
         if state is not None:
             state.reset()
@@ -293,9 +320,11 @@ class _SocialBotMixin(_SocialMixin):
 
     def _pre_first_associate(self, strack_pool, unconfirmed, img, results_high) -> None:
         state = get_state(self)
-        if state is None or state.kf is None:
-            super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        if state is None or state.kf is None:  # 8-state tracks: the host's own camera-motion step
+            super(_SocialMixin, self)._pre_first_associate(strack_pool, unconfirmed, img, results_high)
             self._st_frame_shift(strack_pool, results_high)
+            self._st_capture_predicted(strack_pool)
+            self._st_mark_first_cost()
             return None
         gmc = getattr(self, "gmc", None)
         if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
@@ -416,9 +445,12 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
                    cmc: str | None = None, camera_motion: Any = None) -> Any:
     """Host-emulation options on an ultralytics tracker, patched or not; returns it.
 
-    ``camera_motion`` (BOTSORT): a camera-motion object with ``apply(img, dets)`` / ``reset_params()`` and a set
-    ``method`` (e.g. ``socialtrack_plugins.data.gmc.FileCMC``), installed as ``tracker.gmc``; BOTSORT runs it when
-    ``update`` gets an image. ``new_track_thresh`` / ``iou`` / ``cmc``: ultralytics takes its new-track threshold
+    ``camera_motion``: a camera-motion object with ``apply(img, dets)`` / ``reset_params()`` and a set ``method``
+    (e.g. ``socialtrack_plugins.data.gmc.FileCMC``, or ultralytics' ``GMC``), installed as ``tracker.gmc``; the
+    tracker runs it when ``update`` gets an image. BOTSORT: its own camera-motion step. BYTETracker (patched
+    trackers only: the host's ``multi_gmc`` assumes the xywh layout): the adapter's xyah warp
+    (``_SocialMixin._st_byte_camera_motion``); a GMC file or (F, 2, 3) warp array is wrapped in a ``FileCMC``.
+    ``new_track_thresh`` / ``iou`` / ``cmc``: ultralytics takes its new-track threshold
     from ``args.new_track_thresh`` already and has one camera-motion formula, so only the host values (``None``,
     "host") are accepted; ``iou="official"`` is refused (not emulated on this host).
     """
@@ -433,7 +465,16 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
         raise ValueError("cmc='official' is a boxmot BotSort option (ultralytics has one camera-motion formula)")
     if camera_motion is not None:
         if not isinstance(tracker, BOTSORT):
-            raise ValueError("camera_motion is a BOTSORT option (BYTETracker has no camera-motion step)")
+            if get_state(tracker) is None:
+                raise ValueError("camera_motion on a BYTETracker is applied by the patched tracker only (the host's "
+                                 "multi_gmc assumes the xywh layout): patch(tracker, config=..., camera_motion=...); "
+                                 "with every module off that is the host's tracking with camera motion")
+            if isinstance(camera_motion, (str, Path, np.ndarray, list, tuple)):
+                camera_motion = FileCMC(np.asarray(camera_motion, dtype=np.float64)
+                                        if isinstance(camera_motion, (list, tuple)) else camera_motion)
+            if not callable(getattr(camera_motion, "apply", None)) or getattr(camera_motion, "method", None) is None:
+                raise ValueError("camera_motion must be a GMC file, an (F, 2, 3) warp array or an object with "
+                                 f"apply(img, dets) and a method; got {type(camera_motion).__name__}")
         tracker.gmc = camera_motion
     return tracker
 
@@ -468,8 +509,8 @@ def patch(
     check_host_option_names(host_options)
     if config is None and get_state(tracker) is None:
         config = getattr(getattr(tracker, "args", None), "socialtrack", None)
-    host_cmc = base is BOTSORT and (host_options.get("camera_motion") is not None
-                                    or _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
+    host_cmc = host_options.get("camera_motion") is not None or (
+        base is BOTSORT and _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
                        f"ultralytics.{base.__name__}")
     refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
@@ -483,8 +524,6 @@ def patch(
             f"{type(tracker).__name__} has already run {tracker.frame_id} frame(s); patch a fresh tracker or call "
             "tracker.reset() first (existing tracks hold the host's 8-state means)"
         )
-    if host_options:
-        apply_protocol(tracker, **host_options)
     measurement = "xywh" if base is BOTSORT else "xyah"
     state = _new_state(cfg, mode, measurement, base, stmp_model)
     state.host_class = type(tracker)
@@ -492,6 +531,8 @@ def patch(
     attach_state(tracker, state)
     tracker.__class__ = social_class_for(type(tracker))
     tracker.kalman_filter = tracker.get_kalmanfilter()
+    if host_options:  # (after the state: a BYTETracker takes camera_motion only when patched)
+        apply_protocol(tracker, **host_options)
     return tracker
 
 

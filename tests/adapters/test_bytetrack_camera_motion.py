@@ -237,3 +237,51 @@ def test_boxmot_sof_from_the_frames_keeps_every_id_through_a_pan():
     assert len(_ids(outs[STATIC - 1][0])) == 8
     assert _ids(outs[-1][0]) == _ids(outs[STATIC - 1][0])
     assert not _ids(outs[-1][1]) & _ids(outs[STATIC - 1][1])
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# ultralytics BYTETracker (patched trackers: the host's multi_gmc assumes the xywh layout)
+# ------------------------------------------------------------------------------------------------------------------
+def _ultra_bytetrack():
+    pytest.importorskip("ultralytics")
+    from ultralytics.trackers.byte_tracker import BYTETracker
+    from ultralytics.utils import IterableSimpleNamespace
+
+    return BYTETracker(IterableSimpleNamespace(track_high_thresh=0.6, track_low_thresh=0.1, new_track_thresh=0.7,
+                                               track_buffer=30, match_thresh=0.8, fuse_score=True))
+
+
+def _ultra_feed(t, rows, img=None):
+    from ultralytics.engine.results import Boxes
+
+    return np.asarray(t.update(Boxes(rows, (720, 1280)), img), dtype=np.float64).reshape(-1, 8)
+
+
+@pytest.mark.parametrize("config", ["paper", "plus", "off"])
+def test_ultralytics_bytetrack_with_camera_motion_keeps_every_id_through_a_pan(config):
+    from socialtrack_plugins.adapters import ultralytics as ua
+
+    cfg = SocialTrackConfig(vackf=False, gmcs=False, stmp=False) if config == "off" else config
+    frames, warps = _pan_scene()
+    img = np.zeros((2, 2, 3), np.uint8)  # the host runs its camera-motion step only when given a frame
+    for camera in (False, True):
+        t = ua.patch(_ultra_bytetrack(), config=cfg, **({"camera_motion": warps} if camera else {}))
+        outs = [_ultra_feed(t, f, img) for f in frames]
+        before, after = _ids(outs[STATIC - 1]), _ids(outs[-1])
+        assert len(before) == 8
+        assert (after == before) if camera else not (after & before)
+    assert t.gmc.index == len(frames)  # one warp per frame
+    t.reset()
+    assert t.gmc.index == 0
+
+
+def test_ultralytics_unpatched_bytetrack_refuses_camera_motion_and_plus_resolves_as_with_cmc():
+    from socialtrack_plugins.adapters import ultralytics as ua
+
+    _, warps = _pan_scene()
+    with pytest.raises(ValueError, match="applied by the patched tracker only"):
+        ua.apply_protocol(_ultra_bytetrack(), camera_motion=warps)
+    t = ua.patch(_ultra_bytetrack(), config="plus", camera_motion=warps)
+    assert t.socialtrack.mode == "linear" and not t.socialtrack.config.frame_shift
+    with pytest.raises(ValueError, match="camera_motion must be a GMC file"):
+        ua.patch(_ultra_bytetrack(), config="plus", camera_motion=object())
