@@ -98,6 +98,7 @@ import dataclasses
 import functools
 import os
 import types
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -222,7 +223,11 @@ class _BoxmotMixin(ConstructorPatchMixin):
         state.seam.clear()
 
     def _track_detections(self, dets, img=None, embs=None, masks=None):
-        if self.__dict__.get(_CAMERA_ATTR) is not None:  # ByteTrack's camera motion reads them at the first cost
+        camera = self.__dict__.get(_CAMERA_ATTR)
+        if camera is not None:  # ByteTrack's camera motion reads them at the first cost
+            if isinstance(camera, _FileCMC) and camera.index >= len(camera):  # refused before the host runs
+                raise ValueError(f"camera_motion: the warps have {len(camera)} lines and this update needs line "
+                                 f"{camera.index}; is it the right sequence / half? (nothing was tracked)")
             self.__dict__[_CAMERA_INPUT_ATTR] = (img, dets)
             try:
                 return self._track_detections_social(dets, img, embs, masks)
@@ -319,7 +324,15 @@ class _ByteTrackMixin(_BoxmotMixin):
             raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
                              "update(dets, img) with the image (or give a GMC file / warp array)")
         boxes = None if dets is None else np.asarray(dets)[:, :4]
-        warp = normalise_warp(camera.apply(img, boxes))
+        if isinstance(camera, _FileCMC):
+            warp = normalise_warp(camera.apply(img, boxes))
+        else:  # an estimate from the frame: a failure is not the caller's error; the frame goes on unwarped
+            try:
+                warp = normalise_warp(camera.apply(img, boxes))
+            except Exception as exc:  # (OpenCV and the CMC classes raise various types)
+                warnings.warn(f"camera_motion source {type(camera).__name__} failed on frame {self.frame_count} "
+                              f"({exc}); this frame uses the identity warp", RuntimeWarning, stacklevel=2)
+                warp = np.eye(2, 3)
         tracks = list(pool) + [t for t in self.active_tracks if not t.is_activated]
         warp_tracks(tracks, warp, "kron", sizes="keep", skip_identity=True)
         state = get_state(self)

@@ -151,12 +151,14 @@ class _SocialMixin(SubclassPickleMixin):
     ) -> None:
         """``args`` as for the host (a namespace of the tracker YAML). ``config`` defaults to ``args.socialtrack``
         (the ``socialtrack:`` section of a shipped YAML), else ``SocialTrackConfig()``; the keywords override it.
+        ``args.gmc_method`` (BOTSORT's key; for ``SocialBYTETracker`` too, where it is not "none"): ultralytics'
+        ``GMC`` on the frames ``update`` gets, applied to the xyah tracks as a ``camera_motion`` source is.
         ``stmp_model``: an STMP predictor to use instead of ``STMP.pretrained(config.stmp_weights)``."""
         if config is None:
             config = getattr(args, "socialtrack", None)
         if config is None:
             config = type(self)._socialtrack_default_config
-        host_cmc = self._st_host_class is BOTSORT and _gmc_method_on(getattr(args, "gmc_method", None))
+        host_cmc = _gmc_method_on(getattr(args, "gmc_method", None))  # BYTETracker too: below
         cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
                            f"ultralytics.{self._st_host_class.__name__}")
         refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
@@ -165,6 +167,10 @@ class _SocialMixin(SubclassPickleMixin):
         state.host_class = self._st_host_class
         attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
         super().__init__(args)
+        if host_cmc and self._st_host_class is BYTETracker:  # camera motion from the frames (SocialTrack+)
+            from ultralytics.trackers.utils.gmc import GMC
+
+            self.gmc = GMC(method=args.gmc_method)
 
     # -- host seams ------------------------------------------------------------------------------------------
     def get_kalmanfilter(self):

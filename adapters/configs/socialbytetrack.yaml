@@ -9,6 +9,7 @@ new_track_thresh: 0.25 # (float) score needed to start a track (ultralytics defa
 track_buffer: 30 # (int) frames a lost track is kept (ultralytics default; not scaled by fps)
 match_thresh: 0.8 # (float) first-association cost threshold (ultralytics default)
 fuse_score: True # (bool) fuse detection score into the IoU cost (ultralytics default)
+gmc_method: none # (str) SocialTrack+: camera motion from the frames (ultralytics' GMC: sparseOptFlow, orb, sift, ecc; none = off; docs/plus.md)
 
 
 # SocialTrack plug-ins: any socialtrack_plugins.config.SocialTrackConfig field may be set in this section; a field

@@ -285,3 +285,56 @@ def test_ultralytics_unpatched_bytetrack_refuses_camera_motion_and_plus_resolves
     assert t.socialtrack.mode == "linear" and not t.socialtrack.config.frame_shift
     with pytest.raises(ValueError, match="camera_motion must be a GMC file"):
         ua.patch(_ultra_bytetrack(), config="plus", camera_motion=object())
+
+
+def test_ultralytics_social_bytetrack_with_gmc_method_estimates_the_pan_from_the_frames():
+    """``SocialBYTETracker(args)`` with ``gmc_method: sparseOptFlow`` (the shipped YAML's key) runs ultralytics' GMC
+    on the frames ``update`` gets: a textured synthetic pan keeps all 8 ids; with ``gmc_method: none`` (the shipped
+    default) it has no camera motion and loses them."""
+    cv2 = pytest.importorskip("cv2")
+    pytest.importorskip("ultralytics")
+    from ultralytics.utils import IterableSimpleNamespace
+
+    from socialtrack_plugins.adapters.ultralytics import SocialBYTETracker
+
+    rng = np.random.default_rng(1)
+    texture = cv2.GaussianBlur((rng.random((600, 1500)) * 255).astype(np.uint8), (0, 0), 6)
+    texture = cv2.cvtColor(cv2.normalize(texture, None, 0, 255, cv2.NORM_MINMAX), cv2.COLOR_GRAY2BGR)
+    frames, warps = _pan_scene()
+    offsets = np.cumsum(-warps[:, 0, 2])
+    images = [np.ascontiguousarray(texture[50:530, int(x):int(x) + 1280]) for x in offsets]
+    ids = {}
+    for method in ("sparseOptFlow", "none"):
+        args = IterableSimpleNamespace(track_high_thresh=0.6, track_low_thresh=0.1, new_track_thresh=0.7,
+                                       track_buffer=30, match_thresh=0.8, fuse_score=True, gmc_method=method)
+        t = SocialBYTETracker(args, config="plus")
+        assert hasattr(t, "gmc") == (method != "none")
+        assert (t.socialtrack.mode == "linear") == (method != "none")  # a camera-motion host for the switches
+        outs = [_ultra_feed(t, f, img) for f, img in zip(frames, images)]
+        ids[method] = (_ids(outs[STATIC - 1]), _ids(outs[-1]))
+    assert len(ids["sparseOptFlow"][0]) == 8 and ids["sparseOptFlow"][1] == ids["sparseOptFlow"][0]
+    assert not ids["none"][1] & ids["none"][0]
+
+
+def test_warps_that_run_out_are_refused_before_the_host_tracks_and_a_failing_image_source_falls_back():
+    frames, warps = _pan_scene()
+    t = ad.patch(_bytetrack(), config="plus", camera_motion=warps[:3])
+    for f in frames[:3]:
+        t.update(f)
+    before = (t.frame_count, [(tr.id, tr.mean.copy()) for tr in t.active_tracks])
+    with pytest.raises(ValueError, match="the warps have 3 lines and this update needs line 3"):
+        t.update(frames[3])
+    after = (t.frame_count, [(tr.id, tr.mean.copy()) for tr in t.active_tracks])
+    assert before[0] == after[0] and all(a[0] == b[0] and np.array_equal(a[1], b[1])
+                                         for a, b in zip(before[1], after[1]))  # nothing was lost
+
+    class Broken(_ImageCMC):
+        def apply(self, img, dets):
+            return np.full((2, 3), np.nan)
+
+    broken = ad.patch(_bytetrack(), config="plus", camera_motion=Broken())
+    plain = ad.patch(_bytetrack(), config="plus")
+    img = np.zeros((8, 8, 3), np.uint8)
+    with pytest.warns(RuntimeWarning, match="Broken failed on frame 1"):
+        a = broken.update(frames[0], img)
+    np.testing.assert_array_equal(a, plain.update(frames[0]))

@@ -332,8 +332,10 @@ def test_shipped_yamls_host_keys_and_socialtrack_section():
         assert {"vackf", "gmcs", "stmp", "accel_threshold", "gmcs_similarity_threshold"} <= named
         with open(ROOT / "cfg" / "trackers" / host, encoding="utf-8") as fh:
             stock = yaml.safe_load(fh)
+        # the stock host keys, plus (ByteTrack) SocialTrack+'s camera motion from the frames, off as shipped
+        extra = {"gmc_method": "none"} if name == "bytetrack" else {}
         assert {k: v for k, v in data.items() if k not in ("tracker_type", "socialtrack")} == {
-            k: v for k, v in stock.items() if k != "tracker_type"
+            **{k: v for k, v in stock.items() if k != "tracker_type"}, **extra
         }
 
 
