@@ -71,9 +71,9 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 Host-emulation options (``patch(..., **host_options)`` or ``apply_protocol(tracker, **host_options)`` on a tracker
 that stays unpatched; see ``adapters._common.HostOptions``): ``new_track_thresh`` (ByteTrack's ``det_thresh``),
 ``iou="official"`` (+1-pixel IoU), ``cmc`` (above), ``camera_motion`` (BotSort: a BoT-SORT GMC file / (F, 2, 3)
-array / ``FileCMC`` installed by ``install_file_cmc``; ByteTrack: the same, or an image-based CMC object, above). ``unconfirmed_outputs(tracker)`` gives the rows of the tracks
-started this frame, which the official BoT-SORT also outputs. ``official_host_kwargs`` / ``make_tracker`` build the
-official-protocol trackers.
+array / ``FileCMC`` installed by ``install_file_cmc``; ByteTrack: the same, or an image-based CMC object, above).
+``unconfirmed_outputs(tracker)`` gives the rows of the tracks started this frame, which the official BoT-SORT also
+outputs. ``official_host_kwargs`` / ``make_tracker`` build the official-protocol trackers.
 
 Refused with a clear error: the C++ backend (``TrackerSpec(..., backend="cpp")``: nothing to patch), OBB
 trackers, GMCS / STMP with ``per_class=True`` or ``variable_dt=True`` (the handler's neighbours, speeds and
@@ -137,7 +137,11 @@ from socialtrack_plugins.adapters._common import (
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
 from socialtrack_plugins.data.protocols import PROTOCOLS
-from socialtrack_plugins.motion.cmc import aabb_camera_motion, normalise_warp, warp_tracks  # noqa: F401  (aabb_camera_motion: old name here)
+from socialtrack_plugins.motion.cmc import (  # noqa: F401  (aabb_camera_motion: its old name here)
+    aabb_camera_motion,
+    normalise_warp,
+    warp_tracks,
+)
 
 __all__ = [
     "FileCMC",
@@ -503,6 +507,8 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
     if cmc == "official" and host != "boxmot.BotSort":
         raise ValueError("cmc='official' is a BotSort option (ByteTrack's camera_motion moves centres only)")
     camera = None if camera_motion is None or host != "boxmot.ByteTrack" else _camera_source(camera_motion)
+    if camera is not None and getattr(tracker, "per_class", False):
+        raise ValueError("camera_motion on ByteTrack needs one tracker pass per frame: use per_class=False")
     if new_track_thresh is not None:
         tracker.det_thresh = new_track_thresh  # read only when new tracks start; reset() keeps it
     if iou == "official":
@@ -679,8 +685,8 @@ def patch(
 def unpatch(tracker: Any) -> Any:
     """Undo ``patch``: the tracker's class and the host's filter come back, ``tracker.socialtrack`` goes; returns
     the tracker. Host options stay (a tracker with ``cmc="official"`` or a ByteTrack ``camera_motion`` source keeps
-    the generated class, which runs it). If the tracker has run frames it is ``reset()`` (its tracks carry 9-state VACKF means the host
-    filter cannot continue). ``ValueError`` if the tracker is not patched.
+    the generated class, which runs it). If the tracker has run frames it is ``reset()`` (its tracks carry 9-state
+    VACKF means the host filter cannot continue). ``ValueError`` if the tracker is not patched.
     """
     state = detach_state(tracker)
     if state.host_max_time_lost is not None:

@@ -86,7 +86,8 @@ def _first_cost_states(t, frames) -> list[tuple[np.ndarray, np.ndarray]]:
 
     def spy(self, tracks, detections):
         if self is t and (not seen or seen[-1][0] != self.frame_count):
-            seen.append((self.frame_count, np.array([x.mean for x in tracks]), np.array([x.covariance for x in tracks])))
+            seen.append((self.frame_count, np.array([x.mean for x in tracks]),
+                         np.array([x.covariance for x in tracks])))
         return original(self, tracks, detections)
 
     HostByteTrack._fused_association_cost = spy
@@ -338,3 +339,9 @@ def test_warps_that_run_out_are_refused_before_the_host_tracks_and_a_failing_ima
     with pytest.warns(RuntimeWarning, match="Broken failed on frame 1"):
         a = broken.update(frames[0], img)
     np.testing.assert_array_equal(a, plain.update(frames[0]))
+
+
+def test_per_class_bytetrack_refuses_camera_motion():
+    _, warps = _pan_scene()
+    with pytest.raises(ValueError, match="one tracker pass per frame: use per_class=False"):
+        ad.apply_protocol(ByteTrack(per_class=True), camera_motion=warps)
