@@ -40,3 +40,31 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
     plus.replace(group_comp_significance=5.0).to_yaml(path)
     row = A.select_rows(["plus_no_stmp"])[0]
     assert A.row_config(row, base, plus=str(path)) == plus.replace(group_comp_significance=5.0, stmp=False)
+
+
+def test_camera_rows_give_bytetrack_the_sequence_warps_where_the_adapter_wires_them():
+    """``baseline_cmc`` / ``plus_cmc``: the sequence's GMC warps as ByteTrack's ``camera_motion`` source on boxmot
+    (patched or not) and on patched ultralytics rows; refused elsewhere and without warps, before any frame."""
+    import dataclasses
+
+    pytest.importorskip("boxmot")
+    from socialtrack_plugins.adapters import boxmot as ad
+    from socialtrack_plugins.evaluation.datasets import load_mot17
+    from socialtrack_plugins.evaluation.hosts import TrackerRunner
+    from socialtrack_plugins.evaluation.protocols import PROTOCOLS
+
+    rows = {r.key: r for r in A.select_rows(["baseline_cmc", "plus_cmc"])}
+    assert rows["baseline_cmc"].to_dict()["camera_motion"] is True and not rows["baseline_cmc"].patched
+    assert A.row_config(rows["plus_cmc"], None) == SocialTrackConfig.preset("plus")
+    assert "camera_motion" not in A.select_rows(["plus"])[0].to_dict()  # older records keep their keys
+    (seq,) = load_mot17(None, ["MOT17-05-FRCNN"])
+    proto = PROTOCOLS["bytetrack"]
+    base = TrackerRunner("boxmot", proto, seq, rows["baseline_cmc"])
+    plus = TrackerRunner("boxmot", proto, seq, rows["plus_cmc"], config=SocialTrackConfig.preset("plus"))
+    assert not ad.is_patched(base.tracker) and ad.has_camera_motion(base.tracker) and base.cmc is not None
+    assert ad.is_patched(plus.tracker) and plus.tracker.socialtrack.mode == "linear"
+    for host, row in (("official", "plus_cmc"), ("trackers", "plus_cmc"), ("ultralytics", "baseline_cmc")):
+        with pytest.raises(ValueError, match="wired on boxmot"):
+            TrackerRunner(host, proto, seq, rows[row], config=SocialTrackConfig.preset("plus"))
+    with pytest.raises(ValueError, match="row 'plus_cmc' needs camera-motion warps"):
+        TrackerRunner("boxmot", proto, dataclasses.replace(seq, warps=None), rows["plus_cmc"])
