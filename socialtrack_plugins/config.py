@@ -226,9 +226,11 @@ class SocialTrackConfig:
     """Fraction of the shift also added to the centre velocity (unit: 1 / frame; 0 = position only). Chosen: 0
     (0.5 and 1.0 over-corrected on the MOT17 train half)."""
     vackf_accel_with_cmc: bool = True
-    """False: on a host that compensates camera motion itself (BoT-SORT with a CMC source), VACKF runs without its
-    acceleration law (``adaptive=False``, the 9-state linear filter), since its gain elsewhere is camera motion
-    absorbed by the acceleration state. Decided at patch time. True: the paper. "plus": False (plus2-botsort)."""
+    """False: on a host that compensates camera motion (BoT-SORT with a CMC source, or a ByteTrack given a
+    ``camera_motion`` source; the adapters decide it at patch time, and the other ``*_with_cmc`` fields use the same
+    decision), VACKF runs without its acceleration law (``adaptive=False``, the 9-state linear filter), since its
+    gain elsewhere is camera motion absorbed by the acceleration state. True: the paper. "plus": False
+    (plus2-botsort; ByteTrack with camera motion: docs/plus.md, seventh step)."""
     stmp_with_cmc: bool = True
     """False: on a host that compensates camera motion itself, STMP is off (it cost BoT-SORT about 0.2 IDF1 on the
     MOT17 train half). Decided at patch time. True: the paper. "plus": False (STMP is off in "plus" anyway)."""
