@@ -92,6 +92,7 @@ from __future__ import annotations
 
 import functools
 import os
+import warnings
 from typing import Any, Mapping
 
 import numpy as np
@@ -423,6 +424,19 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
     tracker_id = None  # never registered under the host's name (module docstring)
 
     def update(self, detections, frame=None, timestamp=None):
+        camera = self.__dict__.get(_CAMERA_ATTR)
+        if camera is None:
+            return self._st_update(detections, frame, timestamp)
+        if frame is None and not isinstance(camera, _FileCMC):  # refused before the host runs
+            raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
+                             "update(detections, frame)")
+        self.__dict__[_CAMERA_INPUT_ATTR] = (frame, detections)
+        try:  # (the host ByteTrackTracker ignores frames and warns about one; the camera step has it)
+            return self._st_update(detections, None, timestamp)
+        finally:
+            self.__dict__.pop(_CAMERA_INPUT_ATTR, None)
+
+    def _st_update(self, detections, frame, timestamp):
         state = get_state(self)
         if state is None:
             return super().update(detections, frame, timestamp)
@@ -452,6 +466,9 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
 
     def reset(self) -> None:
         super().reset()
+        camera = self.__dict__.get(_CAMERA_ATTR)
+        if camera is not None and callable(getattr(camera, "reset", None)):
+            camera.reset()  # ByteTrackTracker's camera motion (BoT-SORT's host resets its own cmc)
         state = get_state(self)
         if state is None:
             return
@@ -470,6 +487,9 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             for e, m, c in zip(ests, means, covs):
                 e._pending = (m, c)
         super()._predict_tracklets(tracklets, timing)
+        camera = self.__dict__.get(_CAMERA_ATTR)
+        if camera is not None:  # ByteTrackTracker given camera motion: after the predict, before the boxes
+            self._st_camera_motion(camera, tracklets)
         if ests is not None and state.seam.shift_dets is not None:
             # frame_shift (shift_dets is kept only with a VACKF): the predicted tracks move before the host computes
             # its boxes. Confirmed tracks (with a tracker id) matched in the previous frame vote (time_since_update
@@ -478,6 +498,40 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             state.shift_pool(ests, state_xyxy(ests, "xywh"), voting, state.seam.shift_dets)
         if state is not None:
             state.seam.shift_dets = None
+
+    def _st_camera_motion(self, camera: Any, tracklets) -> None:
+        """``camera_motion`` on ByteTrackTracker: the frame's warp applied to every tracklet, after the predict and
+        before the host computes its boxes: VACKF estimators by ``camera_motion(..., sizes="keep")`` (as the
+        BoT-SORT seam), the host's own estimators by the host's ``CMC.apply_batch``; the history follows."""
+        frame, dets = self.__dict__.get(_CAMERA_INPUT_ATTR, (None, None))
+        boxes = None if dets is None or not len(dets) else np.asarray(dets.xyxy, dtype=np.float64)
+        if isinstance(camera, _FileCMC):
+            warp = camera.estimate(frame, boxes)
+        else:  # an estimate from the frame: a failure leaves the frame unwarped
+            try:
+                warp = camera.estimate(frame, boxes)
+            except Exception as exc:  # (OpenCV and the CMC classes raise various types)
+                warnings.warn(f"camera_motion source {type(camera).__name__} failed ({exc}); this frame uses the "
+                              "identity warp", RuntimeWarning, stacklevel=3)
+                warp = None
+        if warp is None:
+            return
+        warp = normalise_warp(warp)
+        if not tracklets or np.array_equal(warp, np.eye(2, 3)):
+            return
+        state = get_state(self)
+        if state is not None and state.kf is not None:
+            ests = _estimators(tracklets, type(self).__name__)
+            means, covs = camera_motion(np.stack([e.mean for e in ests]), np.stack([e.covariance for e in ests]),
+                                        warp, sizes="keep")
+            for e, m, c in zip(ests, means, covs):
+                e.mean, e.covariance = m, c
+        else:
+            from trackers.utils.cmc import CMC
+
+            CMC.apply_batch(warp, list(tracklets))
+        if state is not None:
+            state.apply_camera_motion(warp)
 
     def _st_pool(self) -> list:
         return list(self.tracks)
@@ -588,9 +642,12 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
                    cmc: str | None = None, camera_motion: Any = None) -> Any:
     """Host options on a ``trackers`` tracker, patched or not; returns it.
 
-    ``camera_motion`` (BoT-SORT): a GMC file path, an (F, 2, 3) array of warps or a ``FileCMC`` (this module's, or
-    ``socialtrack_plugins.data.gmc.FileCMC``'s warps), installed as ``tracker.cmc`` with ``enable_cmc = True``
-    (used when ``update`` gets a frame). ``new_track_thresh`` / ``iou="official"`` / ``cmc="official"`` are refused
+    ``camera_motion``: a GMC file path, an (F, 2, 3) array of warps, a ``FileCMC`` (this module's, or
+    ``socialtrack_plugins.data.gmc.FileCMC``'s warps) or a CMC with ``estimate(frame, dets)`` (the host's ``CMC``).
+    BoT-SORT: installed as ``tracker.cmc`` with ``enable_cmc = True`` (used when ``update`` gets a frame).
+    ByteTrackTracker, which has no camera-motion step: the adapter applies the warp after the predict (an
+    unpatched tracker becomes the generated class without a patch; an image-based source needs
+    ``update(detections, frame)``). ``new_track_thresh`` / ``iou="official"`` / ``cmc="official"`` are refused
     (module docstring).
     """
     base = _host_base(tracker)
@@ -602,8 +659,6 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
     if cmc not in (None, "host"):
         raise ValueError("cmc='official' is a boxmot BotSort option (trackers has one camera-motion formula)")
     if camera_motion is not None:
-        if base is not BoTSORTTracker:
-            raise ValueError("camera_motion is a BoTSORTTracker option (ByteTrackTracker has no camera-motion step)")
         if isinstance(camera_motion, FileCMC):
             source = camera_motion
         elif isinstance(camera_motion, _FileCMC):
@@ -615,8 +670,17 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
         else:
             raise ValueError(f"camera_motion must be a GMC file, an (F, 2, 3) array or a CMC with estimate(); got "
                              f"{type(camera_motion).__name__}")
-        _install_cmc(tracker, source)
+        if base is BoTSORTTracker:
+            _install_cmc(tracker, source)
+        else:  # ByteTrackTracker: the adapter's camera step (an unpatched tracker becomes the generated class)
+            tracker.__dict__[_CAMERA_ATTR] = source
+            if not isinstance(tracker, _TrackersMixin):
+                tracker.__class__ = social_class_for(type(tracker))
     return tracker
+
+
+_CAMERA_ATTR = "_socialtrack_camera"  # ByteTrackTracker's camera_motion source (an instance attribute)
+_CAMERA_INPUT_ATTR = "_socialtrack_camera_input"  # (frame, detections) of the update being run
 
 
 def _has_run(tracker: Any) -> bool:
@@ -644,11 +708,11 @@ def patch(
     """
     base = _host_base(tracker)
     check_host_option_names(host_options)
-    host_cmc = base is BoTSORTTracker and (host_options.get("camera_motion") is not None
-                                           or (bool(tracker.enable_cmc) and tracker.cmc is not None))
+    host_cmc = host_options.get("camera_motion") is not None or tracker.__dict__.get(_CAMERA_ATTR) is not None or (
+        base is BoTSORTTracker and bool(tracker.enable_cmc) and tracker.cmc is not None)
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, f"trackers.{base.__name__}")
     refuse_options(cfg, "trackers", (*BOXMOT_ONLY_OPTIONS, "mahalanobis_weight"))
-    if cfg.frame_shift and host_cmc:
+    if cfg.frame_shift and host_cmc and base is BoTSORTTracker:
         raise ValueError("trackers BoTSORTTracker with camera-motion compensation: this host applies its CMC after "
                          "the predict, where the frame shift runs, so frame_shift is refused with CMC here; set "
                          "frame_shift_with_cmc=False (as preset 'plus' does) or switch the host's CMC off")

@@ -158,8 +158,8 @@ class RowSpec:
     (``socialtrack_plugins.postprocess.interpolate``, gaps of at most 20 frames); None = online output."""
     camera_motion: bool = False
     """The sequence's camera-motion warps (GMC files) given to a host whose protocol has none (ByteTrack: the
-    ``camera_motion`` host option; boxmot, and patched ultralytics rows); a protocol with camera motion has them
-    anyway."""
+    ``camera_motion`` host option; boxmot and trackers, and patched ultralytics rows); a protocol with camera
+    motion has them anyway."""
 
     def to_dict(self) -> dict:
         out = {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
@@ -309,9 +309,9 @@ class TrackerRunner:
             tracker = _ultralytics_tracker(protocol, seq)
         self.cmc = None
         if row.camera_motion and not protocol.camera_motion and (
-                host not in ("boxmot", "ultralytics") or (host == "ultralytics" and not row.patched)):
-            raise ValueError(f"row {row.key!r}: camera motion for the {protocol.name} protocol is wired on boxmot "
-                             f"(patched or not) and on patched ultralytics trackers; got host {host!r}")
+                host not in ("boxmot", "trackers", "ultralytics") or (host == "ultralytics" and not row.patched)):
+            raise ValueError(f"row {row.key!r}: camera motion for the {protocol.name} protocol is wired on boxmot and "
+                             f"trackers (patched or not) and on patched ultralytics trackers; got host {host!r}")
         if protocol.camera_motion or row.camera_motion:
             if seq.warps is None:
                 what = f"the {protocol.name} protocol" if protocol.camera_motion else f"row {row.key!r}"

@@ -345,3 +345,59 @@ def test_per_class_bytetrack_refuses_camera_motion():
     _, warps = _pan_scene()
     with pytest.raises(ValueError, match="one tracker pass per frame: use per_class=False"):
         ad.apply_protocol(ByteTrack(per_class=True), camera_motion=warps)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# roboflow trackers ByteTrackTracker (no camera-motion step of its own)
+# ------------------------------------------------------------------------------------------------------------------
+def _trackers_feed(t, rows, frame=None):
+    import supervision as sv
+
+    d = sv.Detections(xyxy=rows[:, :4].astype(np.float64), confidence=rows[:, 4].astype(np.float64),
+                      class_id=rows[:, 5].astype(int))
+    res = t.update(d, frame)
+    ids = np.asarray(res.tracker_id)
+    return np.column_stack([res.xyxy[ids >= 0], ids[ids >= 0]]) if len(res) else np.zeros((0, 5))
+
+
+@pytest.mark.parametrize("how", ["unpatched", "paper", "plus"])
+def test_trackers_bytetrack_with_camera_motion_keeps_every_id_through_a_pan(how):
+    """``plus`` is the host's own tracking on this host (``host_own_on``): its corner-state estimators take the
+    host's own ``CMC.apply_batch``; ``paper`` runs VACKF estimators (``camera_motion(..., sizes="keep")``)."""
+    pytest.importorskip("trackers")
+    from trackers import ByteTrackTracker
+
+    from socialtrack_plugins.adapters import trackers as ta
+
+    frames, warps = _pan_scene()
+    for camera in (False, True):
+        kw = {"camera_motion": warps} if camera else {}
+        t = ByteTrackTracker(minimum_consecutive_frames=1)
+        t = (ta.apply_protocol(t, **kw) if camera else t) if how == "unpatched" else ta.patch(t, config=how, **kw)
+        outs = [_trackers_feed(t, f) for f in frames]
+        before, after = _ids(outs[STATIC - 1]), _ids(outs[-1])
+        assert len(before) == 8
+        assert (after == before) if camera else not (after & before), (how, camera)
+    if how != "unpatched":
+        assert (t.socialtrack.mode == "host") == (how == "plus")
+    t.reset()
+    assert t.__dict__["_socialtrack_camera"].index == 0
+
+
+def test_trackers_bytetrack_image_source_needs_the_frame_and_bad_sources_are_refused():
+    pytest.importorskip("trackers")
+    from trackers import ByteTrackTracker
+
+    from socialtrack_plugins.adapters import trackers as ta
+
+    class Shift:
+        def estimate(self, frame, dets):
+            return np.array([[1.0, 0.0, -PAN], [0.0, 1.0, 0.0]])
+
+    t = ta.patch(ByteTrackTracker(minimum_consecutive_frames=1), config="plus", camera_motion=Shift())
+    with pytest.raises(ValueError, match="Shift computes the warp from the frame"):
+        _trackers_feed(t, _rows(CENTRES))
+    assert t.frame_id == 0 if hasattr(t, "frame_id") else not t.tracks  # refused before the host ran
+    _trackers_feed(t, _rows(CENTRES), np.zeros((4, 4, 3), np.uint8))
+    with pytest.raises(ValueError, match="camera_motion must be a GMC file"):
+        ta.apply_protocol(ByteTrackTracker(), camera_motion=object())

@@ -44,7 +44,8 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
 
 def test_camera_rows_give_bytetrack_the_sequence_warps_where_the_adapter_wires_them():
     """``baseline_cmc`` / ``plus_cmc``: the sequence's GMC warps as ByteTrack's ``camera_motion`` source on boxmot
-    (patched or not) and on patched ultralytics rows; refused elsewhere and without warps, before any frame."""
+    and trackers (patched or not) and on patched ultralytics rows; refused elsewhere and without warps, before any
+    frame."""
     import dataclasses
 
     pytest.importorskip("boxmot")
@@ -63,7 +64,7 @@ def test_camera_rows_give_bytetrack_the_sequence_warps_where_the_adapter_wires_t
     plus = TrackerRunner("boxmot", proto, seq, rows["plus_cmc"], config=SocialTrackConfig.preset("plus"))
     assert not ad.is_patched(base.tracker) and ad.has_camera_motion(base.tracker) and base.cmc is not None
     assert ad.is_patched(plus.tracker) and plus.tracker.socialtrack.mode == "linear"
-    for host, row in (("official", "plus_cmc"), ("trackers", "plus_cmc"), ("ultralytics", "baseline_cmc")):
+    for host, row in (("official", "plus_cmc"), ("ultralytics", "baseline_cmc")):
         with pytest.raises(ValueError, match="wired on boxmot"):
             TrackerRunner(host, proto, seq, rows[row], config=SocialTrackConfig.preset("plus"))
     with pytest.raises(ValueError, match="row 'plus_cmc' needs camera-motion warps"):
