@@ -397,8 +397,10 @@ def test_errors():
         ad.patch(ByteTrackTracker(), new_track_thresh=0.7)
     with pytest.raises(ValueError, match="boxmot"):
         ad.apply_protocol(ByteTrackTracker(), iou="official")
-    with pytest.raises(ValueError, match="BoTSORTTracker option"):
-        ad.apply_protocol(ByteTrackTracker(), camera_motion=np.tile(np.eye(2, 3), (3, 1, 1)))
+    # (ByteTrackTracker takes camera_motion since the seventh SocialTrack+ step: tests/adapters/
+    # test_bytetrack_camera_motion.py)
+    assert isinstance(ad.apply_protocol(ByteTrackTracker(), camera_motion=np.tile(np.eye(2, 3), (3, 1, 1))),
+                      ad.SocialByteTrackTracker)
     with pytest.raises(ValueError, match="camera_motion must be"):
         ad.apply_protocol(BoTSORTTracker(enable_cmc=False), camera_motion=3)
     # VACKF alone takes timestamps (frame_step as dt)
