@@ -80,9 +80,13 @@ differs from the host's gap-scaled Q); patching a tracker that has run frames; a
 settings.
 
 Host options (``patch(..., **host_options)`` / ``apply_protocol``): ``camera_motion`` (BoT-SORT: a BoT-SORT GMC
-file, an (F, 2, 3) array or a :class:`FileCMC`; installed as ``tracker.cmc`` and turns ``enable_cmc`` on). The
-host calls its CMC only when ``update`` gets a frame; with a :class:`FileCMC` any placeholder image will do (the
-evaluation passes a 1x1 one). ``new_track_thresh``, ``iou="official"`` and ``cmc="official"`` are refused: the
+file, an (F, 2, 3) array or a :class:`FileCMC`; installed as ``tracker.cmc`` and turns ``enable_cmc`` on.
+ByteTrackTracker, which has no camera-motion step: the same or a CMC with ``estimate(frame, dets)``, applied by
+``_predict_tracklets`` after the predict and before the host computes its boxes, to VACKF estimators with
+``camera_motion(..., sizes="keep")`` and to the host's own estimators with its ``CMC.apply_batch``; the history
+follows; an unpatched tracker becomes the generated class without a patch). The BoT-SORT host calls its CMC
+only when ``update`` gets a frame; with a :class:`FileCMC` any placeholder image will do (the evaluation passes a
+1x1 one). ``new_track_thresh``, ``iou="official"`` and ``cmc="official"`` are refused: the
 host takes ``track_activation_threshold`` in its constructor and has one IoU and one camera-motion formula.
 
 How the evaluation maps the official MOT17 protocols onto these hosts: :data:`PROTOCOL_MAPPING` and
