@@ -434,6 +434,9 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         if frame is None and not isinstance(camera, _FileCMC):  # refused before the host runs
             raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
                              "update(detections, frame)")
+        if isinstance(camera, _FileCMC) and camera.index >= len(camera):
+            raise ValueError(f"camera_motion: the warps have {len(camera)} lines and this update needs line "
+                             f"{camera.index}; is it the right sequence / half? (nothing was tracked)")
         self.__dict__[_CAMERA_INPUT_ATTR] = (frame, detections)
         try:  # (the host ByteTrackTracker ignores frames and warns about one; the camera step has it)
             return self._st_update(detections, None, timestamp)
@@ -509,18 +512,18 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         BoT-SORT seam), the host's own estimators by the host's ``CMC.apply_batch``; the history follows."""
         frame, dets = self.__dict__.get(_CAMERA_INPUT_ATTR, (None, None))
         boxes = None if dets is None or not len(dets) else np.asarray(dets.xyxy, dtype=np.float64)
-        if isinstance(camera, _FileCMC):
-            warp = camera.estimate(frame, boxes)
+        if isinstance(camera, _FileCMC):  # (its length is checked in update, before the host runs)
+            warp = normalise_warp(camera.estimate(frame, boxes))
         else:  # an estimate from the frame: a failure leaves the frame unwarped
             try:
                 warp = camera.estimate(frame, boxes)
+                warp = None if warp is None else normalise_warp(warp)
             except Exception as exc:  # (OpenCV and the CMC classes raise various types)
                 warnings.warn(f"camera_motion source {type(camera).__name__} failed ({exc}); this frame uses the "
                               "identity warp", RuntimeWarning, stacklevel=3)
                 warp = None
         if warp is None:
             return
-        warp = normalise_warp(warp)
         if not tracklets or np.array_equal(warp, np.eye(2, 3)):
             return
         state = get_state(self)

@@ -93,7 +93,7 @@ from socialtrack_plugins.adapters._common import (
     xywh_to_xyxy,
 )
 from socialtrack_plugins.data.gmc import FileCMC
-from socialtrack_plugins.motion.cmc import warp_tracks
+from socialtrack_plugins.motion.cmc import normalise_warp, warp_tracks
 
 from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT
@@ -213,11 +213,14 @@ class _SocialMixin(SubclassPickleMixin):
         """``camera_motion`` on BYTETracker: the host's ``multi_gmc`` assumes the xywh layout, so the xyah pool and
         the unconfirmed tracks (8 or 9 states) take ``motion.cmc.camera_motion(..., sizes="keep")``: centre and
         centre velocity follow the warp, aspect and height stay; the handler's history follows too."""
-        try:
-            warp = np.asarray(gmc.apply(img, results_high.xyxy), dtype=np.float64)
-        except Exception as exc:  # as the host's own camera-motion step: fall back to the identity
-            LOGGER.warning("GMC failed, using the identity warp: %s", exc)
-            warp = np.eye(2, 3)
+        if isinstance(gmc, FileCMC):  # (its length is checked in update, before the host runs)
+            warp = normalise_warp(gmc.apply(img, results_high.xyxy))
+        else:
+            try:
+                warp = normalise_warp(gmc.apply(img, results_high.xyxy))
+            except Exception as exc:  # as the host's own camera-motion step: fall back to the identity
+                LOGGER.warning("GMC failed, using the identity warp: %s", exc)
+                warp = np.eye(2, 3)
         for tracks in (strack_pool, unconfirmed):
             warp_tracks(tracks, warp, "kron", sizes="keep", skip_identity=True)
         state = get_state(self)
@@ -292,6 +295,10 @@ class _SocialMixin(SubclassPickleMixin):
                 f"{type(self).__name__}: oriented boxes (OBB results with 'xywhr') are not supported by the "
                 "SocialTrack plug-ins (VACKF, GMCS and STMP model axis-aligned boxes); use the host tracker"
             )
+        gmc = getattr(self, "gmc", None)
+        if isinstance(gmc, FileCMC) and img is not None and gmc.index >= len(gmc) and not isinstance(self, BOTSORT):
+            raise ValueError(f"camera_motion: the warps have {len(gmc)} lines and this update needs line "
+                             f"{gmc.index}; is it the right sequence / half? (nothing was tracked)")
         state = get_state(self)
         keep = None if state is None or not len(results) else state.screen_detections(
             xywh_to_xyxy(results.xywh), np.column_stack([np.asarray(results.conf), np.asarray(results.cls)]))

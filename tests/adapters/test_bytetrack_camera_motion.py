@@ -6,6 +6,7 @@ without camera motion, and the real MOT17-05 val-half detections with BoT-SORT's
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import pickle
 
@@ -401,3 +402,43 @@ def test_trackers_bytetrack_image_source_needs_the_frame_and_bad_sources_are_ref
     _trackers_feed(t, _rows(CENTRES), np.zeros((4, 4, 3), np.uint8))
     with pytest.raises(ValueError, match="camera_motion must be a GMC file"):
         ta.apply_protocol(ByteTrackTracker(), camera_motion=object())
+
+
+@pytest.mark.parametrize("host", ["ultralytics", "trackers"])
+def test_warps_that_run_out_are_refused_before_the_host_and_a_bad_image_warp_falls_back(host):
+    frames, warps = _pan_scene()
+    if host == "ultralytics":
+        from socialtrack_plugins.adapters import ultralytics as adapter
+
+        build, feed, img = _ultra_bytetrack, _ultra_feed, np.zeros((2, 2, 3), np.uint8)
+        nan_source = type("NanGMC", (), {"method": "x", "apply": lambda self, i, d: np.full((2, 3), np.nan),
+                                         "reset_params": lambda self: None})()
+    else:
+        pytest.importorskip("trackers")
+        from trackers import ByteTrackTracker
+
+        from socialtrack_plugins.adapters import trackers as adapter
+
+        def build():
+            return ByteTrackTracker(minimum_consecutive_frames=1)
+
+        feed, img = _trackers_feed, np.zeros((2, 2, 3), np.uint8)
+        nan_source = type("NanCMC", (), {"estimate": lambda self, f, d: np.full((2, 3), np.nan)})()
+    t = adapter.patch(build(), config="plus", camera_motion=warps[:3])
+    for f in frames[:3]:
+        feed(t, f, img)
+    tracks = t.tracked_stracks if host == "ultralytics" else t.tracks
+    before = [np.array(getattr(x, "mean", None) if host == "ultralytics" else x.state_estimator.kf.state)
+              for x in tracks]
+    with pytest.raises(ValueError, match="the warps have 3 lines and this update needs line 3"):
+        feed(t, frames[3], img)
+    tracks = t.tracked_stracks if host == "ultralytics" else t.tracks
+    after = [np.array(getattr(x, "mean", None) if host == "ultralytics" else x.state_estimator.kf.state)
+             for x in tracks]
+    assert len(before) == len(after) == 8 and all(np.array_equal(a, b) for a, b in zip(before, after))
+    bad = adapter.patch(build(), config="plus", camera_motion=nan_source)
+    # trackers warns (RuntimeWarning); ultralytics logs it, as its host does for a failing GMC
+    with pytest.warns(RuntimeWarning) if host == "trackers" else contextlib.nullcontext():
+        for f in frames[:2]:
+            out = feed(bad, f, img)
+    assert np.isfinite(out).all() and len(out) == 8
