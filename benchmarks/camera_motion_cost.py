@@ -17,8 +17,6 @@ Output: a Markdown table with the command, commit and machine in its stamp. Noth
 from __future__ import annotations
 
 import argparse
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -102,22 +100,16 @@ def main(argv=None) -> int:
                 rows.append((f"{width}x{height}", name, ms, err))
         track_ms, n = _tracker_ms(args.sequence)
 
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                    text=True).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        commit, dirty = "unknown", False
-    import boxmot
+    from socialtrack_plugins.evaluation.ablation import provenance
 
+    prov = provenance()
     lines = [
         "# Image-based camera motion for ByteTrack: cost per frame",
         "",
         f"- command: `python benchmarks/camera_motion_cost.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {commit}{' (dirty tree)' if dirty else ''}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"{platform.system()} {platform.machine()}, Python {platform.python_version()}, boxmot {boxmot.__version__}, "
-        f"OpenCV {cv2.__version__}, one thread",
+        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
+        f"{prov['machine']}, Python {prov['python']}, boxmot {prov['versions']['boxmot']}, OpenCV {cv2.__version__}, "
+        f"{prov['kernels']}, one thread",
         f"- synthetic textured scene, camera step {args.step[0]:g}, {args.step[1]:g} px per frame, {args.frames} "
         "frames per size; error = largest |recovered - true| translation over the frames",
         "",

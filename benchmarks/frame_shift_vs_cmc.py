@@ -17,10 +17,7 @@ An existing ``--out`` is replaced only with ``--exist-ok``; without ``--out`` th
 from __future__ import annotations
 
 import argparse
-import platform
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -92,19 +89,15 @@ def main(argv=None) -> int:
         label = "**all**" if name == "all" else name
         lines.append(f"| {label} | {len(rr)} | {len(moved)} | {share} | {med} | {cam} | "
                      f"{100 * sum(r[2] for r in still) / max(1, len(still)):.0f} % |")
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                    text=True).stdout.strip())
-    except (OSError, subprocess.CalledProcessError):
-        commit, dirty = "unknown", False
+    from socialtrack_plugins.evaluation.ablation import provenance
+
+    prov = provenance()
     head = [
         "# The frame shift against the camera motion (MOT17 train half, boxmot ByteTrack + plus)",
         "",
         f"- command: `python benchmarks/frame_shift_vs_cmc.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {commit}{' (dirty tree)' if dirty else ''}, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"{platform.system()} {platform.machine()}, Python {platform.python_version()}",
+        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
+        f"{prov['machine']}, Python {prov['python']}, boxmot {prov['versions']['boxmot']}",
         "- camera move: BoT-SORT's GMC warp of the frame at the voting tracks' mean centre (`W c - c`); the frame "
         "shift: `plus`'s estimate from the detections (social/frame_shift.py), where its gates passed",
         "",
