@@ -229,9 +229,8 @@ class _BoxmotMixin(ConstructorPatchMixin):
     def _track_detections(self, dets, img=None, embs=None, masks=None):
         camera = self.__dict__.get(_CAMERA_ATTR)
         if camera is not None:  # ByteTrack's camera motion reads them at the first cost
-            if isinstance(camera, _FileCMC) and camera.index >= len(camera):  # refused before the host runs
-                raise ValueError(f"camera_motion: the warps have {len(camera)} lines and this update needs line "
-                                 f"{camera.index}; is it the right sequence / half? (nothing was tracked)")
+            if isinstance(camera, _FileCMC):
+                camera.check_next()  # refused before the host runs
             self.__dict__[_CAMERA_INPUT_ATTR] = (img, dets)
             try:
                 return self._track_detections_social(dets, img, embs, masks)
@@ -323,10 +322,7 @@ class _ByteTrackMixin(_BoxmotMixin):
         """``camera_motion`` on ByteTrack: the frame's warp applied to the predicted pool and the unconfirmed
         tracks (centre and centre velocity), and to the handler's history (see the module docstring)."""
         camera = self.__dict__[_CAMERA_ATTR]
-        img, dets = self.__dict__.get(_CAMERA_INPUT_ATTR, (None, None))
-        if img is None and not isinstance(camera, _FileCMC):
-            raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
-                             "update(dets, img) with the image (or give a GMC file / warp array)")
+        img, dets = self.__dict__.get(_CAMERA_INPUT_ATTR, (None, None))  # (an image source sets _requires_frame)
         boxes = None if dets is None else np.asarray(dets)[:, :4]
         if isinstance(camera, _FileCMC):
             warp = normalise_warp(camera.apply(img, boxes))

@@ -434,9 +434,8 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         if frame is None and not isinstance(camera, _FileCMC):  # refused before the host runs
             raise ValueError(f"camera_motion source {type(camera).__name__} computes the warp from the frame: call "
                              "update(detections, frame)")
-        if isinstance(camera, _FileCMC) and camera.index >= len(camera):
-            raise ValueError(f"camera_motion: the warps have {len(camera)} lines and this update needs line "
-                             f"{camera.index}; is it the right sequence / half? (nothing was tracked)")
+        if isinstance(camera, _FileCMC):
+            camera.check_next()  # refused before the host runs
         self.__dict__[_CAMERA_INPUT_ATTR] = (frame, detections)
         try:  # (the host ByteTrackTracker ignores frames and warns about one; the camera step has it)
             return self._st_update(detections, None, timestamp)

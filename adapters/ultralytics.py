@@ -296,9 +296,8 @@ class _SocialMixin(SubclassPickleMixin):
                 "SocialTrack plug-ins (VACKF, GMCS and STMP model axis-aligned boxes); use the host tracker"
             )
         gmc = getattr(self, "gmc", None)
-        if isinstance(gmc, FileCMC) and img is not None and gmc.index >= len(gmc) and not isinstance(self, BOTSORT):
-            raise ValueError(f"camera_motion: the warps have {len(gmc)} lines and this update needs line "
-                             f"{gmc.index}; is it the right sequence / half? (nothing was tracked)")
+        if isinstance(gmc, FileCMC) and img is not None and not isinstance(self, BOTSORT):
+            gmc.check_next()  # a BYTETracker's camera motion: refused before the host runs
         state = get_state(self)
         keep = None if state is None or not len(results) else state.screen_detections(
             xywh_to_xyxy(results.xywh), np.column_stack([np.asarray(results.conf), np.asarray(results.cls)]))

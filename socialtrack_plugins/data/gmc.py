@@ -55,6 +55,13 @@ class FileCMC:
             raise ValueError(f"GMC index {index} out of range [0, {len(self.warps)})")
         self.index = int(index)
 
+    def check_next(self) -> None:
+        """``ValueError`` if no line is left for the next ``apply``: a tracker calls this before its update starts,
+        so that running out of warps refuses the frame before any track changes."""
+        if self.index >= len(self.warps):
+            raise ValueError(f"camera_motion: the warps have {len(self.warps)} lines and this update needs line "
+                             f"{self.index}; is it the right sequence / half? (nothing was tracked)")
+
     def apply(self, img: np.ndarray | None = None, dets: np.ndarray | None = None) -> np.ndarray:
         if self.index >= len(self.warps):
             where = f" ({self.path})" if self.path else ""
