@@ -11,11 +11,18 @@ as a NumPy reference, which stays in its module as the specification and the fal
 * :func:`translation_round`: one round of the frame shift's translation, i.e. the mutual-best-IoU pairs and the
   medians of their offsets (the NumPy round of ``social.frame_shift.frame_shift``; the gates stay in Python);
 * :func:`history_at`, :func:`history_window`, :func:`history_observed_run`, :func:`history_missed`,
-  :func:`history_warp`: the ring-buffer reads and the camera-motion warp of ``social.history.TrackHistory``.
+  :func:`history_warp`: the ring-buffer reads and the camera-motion warp of ``social.history.TrackHistory``;
+* :func:`stmp_forward`: STMP's cascade LSTM (``social.stmp.STMP._predict_normalised_numpy``), the one kernel that
+  is **not** equal to the bit (see below).
 
 The kernels do the reference's floating-point operations in the reference's order (numpy's pairwise summation
 included, :func:`_pairwise_sum`), so the results are equal to the bit; ``tests/test_kernels.py`` checks each with
-``np.array_equal`` and the tracking output end to end. ``ENABLED`` is True when numba imports and the environment
+``np.array_equal`` and the tracking output end to end. :func:`stmp_forward` cannot be: its reference multiplies
+float32 matrices with the BLAS (an order of summation that is the library's) and takes NumPy's float32 ``tanh``.
+The kernel multiplies with the same BLAS but computes ``tanh`` itself (:func:`_tanh_into`, below), within
+2e-7 of the exact value where NumPy's float32 ``tanh`` is within 6e-8; its predictions agree with the reference to
+about 1e-7 box heights, and the tests check the tracking output with it against the output without it (the same
+ids, boxes within 1e-3 px). ``ENABLED`` is True when numba imports and the environment
 variable ``SOCIALTRACK_KERNELS`` is not ``0``; otherwise the callers run their NumPy reference. numba caches the
 compiled code on disk (``cache=True``): the first process on a machine compiles (about 15 s), later ones load it.
 """
@@ -27,7 +34,8 @@ import os
 import numpy as np
 
 __all__ = ["ENABLED", "describe", "gmcs_compensate", "history_at", "history_missed", "history_observed_run",
-           "history_warp", "history_window", "predict_closed", "translation_round", "update_position"]
+           "history_warp", "history_window", "predict_closed", "stmp_forward", "translation_round",
+           "update_position"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
@@ -40,6 +48,7 @@ except ImportError:
     gmcs_compensate = None
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = None
+    stmp_forward = None
 else:
     ENABLED = True
 
@@ -418,6 +427,108 @@ else:
                 x, y = data[s, k, 4], data[s, k, 5]
                 data[s, k, 4] = x * a00 + y * a01
                 data[s, k, 5] = x * a10 + y * a11
+
+
+    # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
+    # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the
+    # exponential by the range reduction a = k ln2 + r, |r| <= ln2 / 2 (ln2 split in a short high part and a low
+    # part, so that k ln2 is exact), the degree-7 Taylor polynomial of exp(r) (truncation < 6e-9 relative) and 2^k
+    # from its exponent bits. Every step is a vectorisable float32 operation (no libm call per element).
+    _LN2_HI = np.float32(0.693359375)
+    _LN2_LO = np.float32(-2.12194440e-4)
+    _LOG2E = np.float32(1.4426950408889634)
+    _E2, _E3, _E4 = np.float32(1 / 2), np.float32(1 / 6), np.float32(1 / 24)
+    _E5, _E6, _E7 = np.float32(1 / 120), np.float32(1 / 720), np.float32(1 / 5040)
+
+    @njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+    def _tanh_into(x, out, poly, bits, scale):  # pragma: no cover
+        """out[i] = tanh(x[i]) for float32 (n,) ``x``; ``poly`` (n,) float32 and ``bits`` (n,) int32 are scratch,
+        ``scale`` the float32 view of ``bits``. ``out`` may be ``x``."""
+        n = x.shape[0]
+        one = np.float32(1.0)
+        for i in range(n):
+            a = np.float32(-2.0) * min(abs(x[i]), np.float32(9.0))
+            k = np.floor(a * _LOG2E + np.float32(0.5))
+            r = (a - k * _LN2_HI) - k * _LN2_LO
+            q = _E7 * r + _E6
+            q = q * r + _E5
+            q = q * r + _E4
+            q = q * r + _E3
+            q = q * r + _E2
+            q = q * r + one
+            poly[i] = q * r + one
+            bits[i] = (np.int32(k) + np.int32(127)) << np.int32(23)
+        for i in range(n):
+            t = poly[i] * scale[i]
+            out[i] = math.copysign((one - t) / (one + t), x[i])
+
+    @njit(cache=True, nogil=True)
+    def _lstm_stage(w, col, H, z, c, poly, bits, scale, th):  # pragma: no cover
+        """One LSTM stage over ``col`` (T + 1, H + n_in + 1, B) float32, ``col[t] = [h_{t-1}; x_t; 1]``: step t
+        writes h_t into ``col[t + 1, :H]``. ``w`` (4H, H + n_in + 1) is STMP's stage matrix (gate rows i, f, o
+        pre-scaled by 1/2, then g), so that sigmoid(u) = 0.5 tanh(u / 2) + 0.5 and one tanh serves all four gates.
+        ``z`` (4H, B), ``c`` (H, B), ``th`` (H * B,) and the (4H * B,) tanh scratch are work arrays."""
+        B = z.shape[1]
+        nh = H * B
+        zf = z.reshape(-1)
+        cf = c.reshape(-1)
+        half = np.float32(0.5)
+        for t in range(col.shape[0] - 1):
+            np.dot(w, col[t], z)
+            _tanh_into(zf, zf, poly, bits, scale)
+            for i in range(3 * nh):
+                zf[i] = half * zf[i] + half  # i, f, o are sigmoids now
+            if t:
+                for i in range(nh):
+                    cf[i] = zf[nh + i] * cf[i] + zf[i] * zf[3 * nh + i]
+            else:  # c_{-1} = 0
+                for i in range(nh):
+                    cf[i] = zf[i] * zf[3 * nh + i]
+            _tanh_into(cf, th, poly, bits, scale)
+            h = col[t + 1, :H]
+            for j in range(H):
+                for b in range(B):
+                    h[j, b] = zf[2 * nh + j * B + b] * th[j * B + b]
+
+    @njit(cache=True, nogil=True)
+    def stmp_forward(w1, w2, w3, fc1_w, fc1_b, fc2_w, fc2_b, x, steps2, steps3):  # pragma: no cover
+        """STMP's network on ``x`` (T, n_in, B) float32 features (time, feature, batch): stage 1 over all T
+        steps, stage 2 over its last ``steps2`` outputs, stage 3 over the last ``steps3`` of those, then
+        FC1 + ReLU and FC2 on stage 3's last hidden state. Returns (2, B) float32 (before the residual)."""
+        T, n_in, B = x.shape
+        H = fc1_w.shape[0]
+        z = np.empty((4 * H, B), np.float32)
+        c = np.empty((H, B), np.float32)
+        poly = np.empty(4 * H * B, np.float32)
+        bits = np.empty(4 * H * B, np.int32)
+        scale = bits.view(np.float32)
+        th = np.empty(H * B, np.float32)
+        col1 = np.empty((T + 1, H + n_in + 1, B), np.float32)
+        col1[0, :H] = 0.0
+        col1[:T, H : H + n_in] = x
+        col1[:, H + n_in] = 1.0
+        _lstm_stage(w1, col1, H, z, c, poly, bits, scale, th)
+        col2 = np.empty((steps2 + 1, 2 * H + 1, B), np.float32)
+        col2[0, :H] = 0.0
+        col2[:steps2, H : 2 * H] = col1[T + 1 - steps2 :, :H]
+        col2[:, 2 * H] = 1.0
+        _lstm_stage(w2, col2, H, z, c, poly, bits, scale, th)
+        col3 = np.empty((steps3 + 1, 2 * H + 1, B), np.float32)
+        col3[0, :H] = 0.0
+        col3[:steps3, H : 2 * H] = col2[steps2 + 1 - steps3 :, :H]
+        col3[:, 2 * H] = 1.0
+        _lstm_stage(w3, col3, H, z, c, poly, bits, scale, th)
+        hidden = np.empty((H, B), np.float32)
+        hidden[:] = col3[steps3, :H]
+        u = np.dot(fc1_w, hidden)
+        for j in range(H):
+            for b in range(B):
+                u[j, b] = max(u[j, b] + fc1_b[j, 0], np.float32(0.0))
+        out = np.dot(fc2_w, u)
+        for j in range(2):
+            for b in range(B):
+                out[j, b] += fc2_b[j, 0]
+        return out
 
 
 def describe() -> str:

@@ -256,12 +256,14 @@ def _e2e_rows(out_path) -> None:
 
 
 @needs_numba
-def test_tracking_output_is_the_same_with_kernels_off(tmp_path):
-    """End to end: the rows a patched tracker outputs on real data are the same numbers with the kernels on (this
-    process) and off (a fresh process with ``SOCIALTRACK_KERNELS=0``)."""
+def test_tracking_output_is_the_same_with_kernels_off(tmp_path, monkeypatch):
+    """End to end: the rows a patched tracker outputs on real data are the same numbers with the bit-exact kernels
+    on (this process, STMP's forward in NumPy) and every kernel off (a fresh process with
+    ``SOCIALTRACK_KERNELS=0``)."""
     on, off = tmp_path / "on" / "rows.npz", tmp_path / "off" / "rows.npz"
     on.parent.mkdir()
     off.parent.mkdir()
+    monkeypatch.setattr(kernels, "stmp_forward", None)
     _e2e_rows(on)
     code = "import sys; sys.path.insert(0, 'tests'); from test_kernels import _e2e_rows; _e2e_rows(sys.argv[1])"
     env = dict(os.environ, SOCIALTRACK_KERNELS="0")
@@ -272,3 +274,73 @@ def test_tracking_output_is_the_same_with_kernels_off(tmp_path):
     for k in a.files:
         assert len(a[k]) > 500, k  # tracks were output
         assert np.array_equal(a[k], b[k]), k
+
+
+# ---- STMP's compiled forward (close, not bit-equal: see kernels' docstring) ---------------------------------------
+@needs_numba
+def test_kernel_tanh_is_within_2e7_of_the_exact_value():
+    x = np.concatenate([np.linspace(-12, 12, 400_001), [0.0, -0.0, 1e-30, -1e-30, 1e-7, 9.0, -9.0, 1e4, -1e4, 88.0]])
+    x = x.astype(np.float32)
+    out = np.empty_like(x)
+    bits = np.empty(x.size, np.int32)
+    kernels._tanh_into(x, out, np.empty_like(x), bits, bits.view(np.float32))
+    exact = np.tanh(x.astype(np.float64))
+    assert np.abs(out - exact).max() <= 2e-7
+    assert np.abs(np.tanh(x).astype(np.float64) - exact).max() <= 1e-7  # (NumPy's float32 tanh, for scale)
+    assert (np.sign(out) * np.sign(exact) >= 0).all() and np.isfinite(out).all()  # (tiny |x| give +-0: absolute accuracy)
+    assert (np.abs(out) <= 1.0).all()
+
+
+@needs_numba
+@pytest.mark.parametrize("batch", [1, 4, 17, 32])
+def test_stmp_kernel_is_close_to_numpy(batch):
+    from socialtrack_plugins.social import stmp as S
+
+    pred = S.STMP.pretrained("mot17")
+    rng = np.random.default_rng(batch)
+    c = np.cumsum(rng.normal(0, 4, (batch, 8, 2)), axis=1) + rng.uniform(100, 1500, (batch, 1, 2))
+    f = S.normalise(c, rng.uniform(30, 300, batch))
+    ref = pred._predict_normalised_numpy(f)
+    out = pred.predict_normalised(f)  # the kernel: batch <= KERNEL_MAX_BATCH
+    assert batch <= S.KERNEL_MAX_BATCH
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-6)
+    assert np.abs(ref - f[:, -1, 2:4]).max() > 1e-3  # the network's correction is not trivially small
+
+
+@needs_numba
+def test_stmp_batches_past_the_kernel_limit_take_numpy():
+    from socialtrack_plugins.social import stmp as S
+
+    pred = S.STMP.pretrained("mot17")
+    rng = np.random.default_rng(0)
+    n = S.KERNEL_MAX_BATCH + 1
+    f = S.normalise(np.cumsum(rng.normal(0, 4, (n, 8, 2)), axis=1) + 500, rng.uniform(30, 300, n))
+    assert np.array_equal(pred.predict_normalised(f), pred._predict_normalised_numpy(f))
+
+
+@needs_numba
+def test_tracking_output_with_the_stmp_kernel(tmp_path, monkeypatch):
+    """End to end on real data: with STMP's compiled forward the trackers output the same tracks (frames, ids,
+    scores) as with its NumPy pass, the boxes within 1e-3 px."""
+    with_k, without = tmp_path / "k" / "rows.npz", tmp_path / "np" / "rows.npz"
+    with_k.parent.mkdir()
+    without.parent.mkdir()
+    calls = []
+    real = kernels.stmp_forward
+
+    def counted(*a):
+        calls.append(a[7].shape[2])
+        return real(*a)
+
+    monkeypatch.setattr(kernels, "stmp_forward", counted)
+    _e2e_rows(with_k)
+    assert len(calls) > 20  # STMP ran, through the kernel
+    monkeypatch.setattr(kernels, "stmp_forward", None)
+    _e2e_rows(without)
+    a, b = np.load(with_k), np.load(without)
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        assert a[k].shape == b[k].shape and len(a[k]) > 500, k
+        # columns: frame, id, x, y, w, h, score
+        assert np.array_equal(a[k][:, [0, 1, 6]], b[k][:, [0, 1, 6]]), k
+        np.testing.assert_allclose(a[k][:, 2:6], b[k][:, 2:6], rtol=0, atol=1e-3, err_msg=k)

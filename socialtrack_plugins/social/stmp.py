@@ -32,8 +32,10 @@ hold exactly up to float rounding and are tested. The box height is used rather 
 pedestrian's width changes with the gait while its height is stable. Training minimises Eq. 10's MSE in this
 normalised space (units: box heights squared), so a 1080p sequence does not dominate a 480p one.
 
-Inference runs a pure-numpy float32 forward pass of the trained torch module (``build_module``, used for
-training); the two agree to ~1e-6 in normalised units (tested). Measured on the 2-core dev machine, one thread, batch
+Inference runs a float32 forward pass of the trained torch module (``build_module``, used for training) outside
+torch: the compiled ``kernels.stmp_forward`` where numba is installed, else the NumPy pass
+``STMP._predict_normalised_numpy``; each agrees with the torch module to ~1e-6 in normalised units, and the two
+with each other to ~1e-7 (tested). Measured on the 2-core dev machine, one thread, batch
 16 (see ``benchmarks/results/stmp.md``): ``nn.LSTM`` modules under ``torch.inference_mode`` took ~350 us per call,
 direct ``torch.lstm`` calls ~225 us, this numpy forward ~150 us, because at these sizes per-op overhead dominates;
 torch wins only for large batches (~1 ms vs ~1.1 ms at 256), which the tracker never sends.
@@ -54,6 +56,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.social.stmp_weights import (  # noqa: F401  (WEIGHTS_DIR, SHIPPED, sha256_file: public here)
     SHIPPED,
     WEIGHTS_DIR,
@@ -71,6 +74,9 @@ CHECKPOINT_VERSION = 1
 NORMALISER = "offset_from_last_centre/box_height"
 #: smallest box width / height (pixels) ``predict`` accepts
 MIN_SIZE = 1e-3
+#: largest batch sent to the compiled forward ``kernels.stmp_forward``; larger batches take the NumPy pass, which
+#: is faster from about 40 tracks on (benchmarks/results/stmp_kernel.md)
+KERNEL_MAX_BATCH = 32
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -296,7 +302,22 @@ class STMP:
         return col[1:, :H]
 
     def predict_normalised(self, feats: np.ndarray) -> np.ndarray:
-        """(B, 8, 4) normalised features -> (B, 2) normalised next offsets (the trained network, in numpy float32)."""
+        """(B, 8, 4) normalised features -> (B, 2) normalised next offsets (the trained network, in float32):
+        the compiled ``kernels.stmp_forward`` where the kernels run and B <= ``KERNEL_MAX_BATCH``, else
+        :meth:`_predict_normalised_numpy`."""
+        kernel = _kernels.stmp_forward if _kernels.ENABLED else None
+        if kernel is None or len(feats) > KERNEL_MAX_BATCH:
+            return self._predict_normalised_numpy(feats)
+        x = np.ascontiguousarray(np.asarray(feats).transpose(1, 2, 0), dtype=np.float32)
+        s1, s2, s3 = self._stages
+        out = kernel(s1, s2, s3, self._fc1_w, self._fc1_b, self._fc2_w, self._fc2_b, x, STAGE_STEPS[1],
+                     STAGE_STEPS[2]).T.astype(np.float64)
+        if self.residual:
+            out += feats[:, -1, 2:4]
+        return out
+
+    def _predict_normalised_numpy(self, feats: np.ndarray) -> np.ndarray:
+        """:meth:`predict_normalised` in NumPy: the reference of ``kernels.stmp_forward``."""
         x = np.ascontiguousarray(np.asarray(feats).transpose(1, 2, 0), dtype=np.float32)
         y1 = self._lstm(0, x)
         y2 = self._lstm(1, y1[-STAGE_STEPS[1] :])

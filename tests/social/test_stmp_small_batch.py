@@ -1,4 +1,5 @@
-"""STMP's numpy forward against the torch module at the batch sizes the tracker sends (1..8) and a large one."""
+"""STMP's forward passes (the compiled kernel where numba is installed, and the NumPy pass) against the torch
+module at the batch sizes the tracker sends (1..8), at the kernel's largest batch and past it, and a large one."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 from socialtrack_plugins.social.stmp import STMP, build_module, normalise
 
 
-@pytest.mark.parametrize("batch", [1, 2, 3, 5, 8, 300])
+@pytest.mark.parametrize("batch", [1, 2, 3, 5, 8, 32, 33, 300])
 def test_small_batches_match_the_torch_module(batch):
     import torch
 
@@ -24,5 +25,6 @@ def test_small_batches_match_the_torch_module(batch):
         ref = m(torch.as_tensor(f, dtype=torch.float32)).numpy().astype(np.float64)
     assert np.abs(ref - f[:, -1, 2:4]).max() > 0.1  # the network's correction is not trivially small
     np.testing.assert_allclose(pred.predict_normalised(f), ref, rtol=0, atol=2e-5)
+    np.testing.assert_allclose(pred._predict_normalised_numpy(f), ref, rtol=0, atol=2e-5)
     # one row alone gives what it gives inside a batch (no cross-talk between columns of the batch)
     np.testing.assert_allclose(pred.predict_normalised(f[-1:]), pred.predict_normalised(f)[-1:], rtol=0, atol=1e-6)
