@@ -11,7 +11,8 @@ as a NumPy reference, which stays in its module as the specification and the fal
 * :func:`translation_round`: one round of the frame shift's translation, i.e. the mutual-best-IoU pairs and the
   medians of their offsets (the NumPy round of ``social.frame_shift.frame_shift``; the gates stay in Python);
 * :func:`history_at`, :func:`history_window`, :func:`history_observed_run`, :func:`history_missed`,
-  :func:`history_warp`: the ring-buffer reads and the camera-motion warp of ``social.history.TrackHistory``;
+  :func:`history_warp`, :func:`history_write`: the ring-buffer reads, the camera-motion warp and the per-frame
+  write of ``social.history.TrackHistory``;
 * :func:`stmp_forward`: STMP's cascade LSTM (``social.stmp.STMP._predict_normalised_numpy``), the one kernel that
   is **not** equal to the bit (see below).
 
@@ -34,7 +35,7 @@ import os
 import numpy as np
 
 __all__ = ["ENABLED", "describe", "gmcs_compensate", "history_at", "history_missed", "history_observed_run",
-           "history_warp", "history_window", "predict_closed", "stmp_forward", "translation_round",
+           "history_warp", "history_window", "history_write", "predict_closed", "stmp_forward", "translation_round",
            "update_position"]
 
 try:  # numba is optional
@@ -47,7 +48,7 @@ except ImportError:
     translation_round = None
     gmcs_compensate = None
     update_position = None
-    history_at = history_window = history_observed_run = history_missed = history_warp = None
+    history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
     stmp_forward = None
 else:
     ENABLED = True
@@ -428,6 +429,27 @@ else:
                 data[s, k, 4] = x * a00 + y * a01
                 data[s, k, 5] = x * a10 + y * a11
 
+
+    @njit(cache=True, nogil=True)
+    def history_write(slots, frame, values, observed, frames, data, obs_ring, last_frame, last_observed, run,
+                      segment_start, capacity):  # pragma: no cover
+        """The per-frame write of ``TrackHistory._record_rows`` for held, distinct ``slots`` (N,): each slot's
+        segment start, observed run, last observed / last recorded frame, and its ring entry at ``frame``
+        (``values`` (N, 6), ``observed`` (N,))."""
+        pos = frame % capacity
+        for i in range(slots.shape[0]):
+            s = slots[i]
+            contiguous = last_frame[s] == frame - 1
+            if not contiguous:
+                segment_start[s] = frame
+            if observed[i]:
+                run[s] = run[s] + 1 if contiguous and last_observed[s] == frame - 1 else 1
+                last_observed[s] = frame
+            last_frame[s] = frame
+            frames[s, pos] = frame
+            for k in range(6):
+                data[s, pos, k] = values[i, k]
+            obs_ring[s, pos] = observed[i]
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

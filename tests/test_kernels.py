@@ -204,6 +204,32 @@ def test_history_kernels_equal_numpy(monkeypatch):
 
 
 @needs_numba
+def test_history_write_kernel_equals_numpy(monkeypatch):
+    """``TrackHistory.record`` over a stream with births, gaps, unobserved frames and pruning: two histories, one
+    written by the compiled kernel and one by NumPy, hold the same arrays after every frame."""
+    from socialtrack_plugins.social.history import TrackHistory
+
+    rng = np.random.default_rng(7)
+    fast, ref = TrackHistory(capacity=12, prune_after=5), TrackHistory(capacity=12, prune_after=5)
+    fields = ("_ids", "_used", "_frames", "_data", "_observed", "_last_frame", "_last_observed", "_run",
+              "_segment_start")
+    runs = 0
+    for frame in range(1, 150):
+        ids = np.flatnonzero(rng.uniform(size=90) < 0.6).astype(np.int64) + 1 + 3 * frame // 10  # births, deaths
+        rng.shuffle(ids)
+        v = rng.normal(0, 50, (ids.size, 6))
+        obs = rng.uniform(size=ids.size) < 0.7
+        fast.record(ids, frame, v[:, 0:2], v[:, 2:4], v[:, 4:6], obs)
+        with monkeypatch.context() as mp:
+            mp.setattr(kernels, "ENABLED", False)
+            ref.record(ids, frame, v[:, 0:2], v[:, 2:4], v[:, 4:6], obs)
+        for name in fields:
+            assert np.array_equal(getattr(fast, name), getattr(ref, name)), (frame, name)
+        runs += int((fast._run >= 3).sum())
+    assert runs > 100 and fast._ids.size > 64  # long observed runs occurred, and the store grew
+
+
+@needs_numba
 def test_history_camera_motion_kernel_equals_numpy(monkeypatch):
     from socialtrack_plugins.social.history import TrackHistory
 

@@ -250,6 +250,11 @@ class TrackHistory:
             self._invalidate()
         if n == 0:
             return
+        if _kernels.ENABLED:  # the same writes, compiled
+            _kernels.history_write(slots, frame, values, observed, self._frames, self._data, self._observed,
+                                   self._last_frame, self._last_observed, self._run, self._segment_start,
+                                   self.capacity)
+            return
 
         contiguous = self._last_frame[slots] == frame - 1
         self._segment_start[slots] = np.where(contiguous, self._segment_start[slots], frame)
