@@ -13,8 +13,12 @@ as a NumPy reference, which stays in its module as the specification and the fal
 * :func:`history_at`, :func:`history_window`, :func:`history_observed_run`, :func:`history_missed`,
   :func:`history_warp`, :func:`history_write`: the ring-buffer reads, the camera-motion warp and the per-frame
   write of ``social.history.TrackHistory``;
-* :func:`stmp_forward`: STMP's cascade LSTM (``social.stmp.STMP._predict_normalised_numpy``), the one kernel that
-  is **not** equal to the bit (see below).
+* :func:`handler_select`: the selection part of ``LowQualityHandler.step`` (which low tracks get a GMCS centre,
+  which go to STMP with which window) in one call, for the configurations its docstring names; it calls the GMCS
+  and history kernels above, so it is equal to the bit too;
+* :func:`stmp_forward`: STMP's cascade LSTM (``social.stmp.STMP._predict_normalised_numpy``), and
+  :func:`stmp_centres`, the whole pixel prediction around it (``STMP._predict_screened``): the kernels that are
+  **not** equal to the bit (see below).
 
 The kernels do the reference's floating-point operations in the reference's order (numpy's pairwise summation
 included, :func:`_pairwise_sum`), so the results are equal to the bit; ``tests/test_kernels.py`` checks each with
@@ -34,9 +38,9 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "describe", "gmcs_compensate", "history_at", "history_missed", "history_observed_run",
-           "history_warp", "history_window", "history_write", "predict_closed", "stmp_forward", "translation_round",
-           "update_position"]
+__all__ = ["ENABLED", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
+           "history_observed_run", "history_slots", "history_warp", "history_window", "history_write",
+           "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
@@ -49,7 +53,7 @@ except ImportError:
     gmcs_compensate = None
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
-    stmp_forward = None
+    stmp_forward = stmp_centres = handler_select = history_slots = None
 else:
     ENABLED = True
 
@@ -450,6 +454,136 @@ else:
             for k in range(6):
                 data[s, pos, k] = values[i, k]
             obs_ring[s, pos] = observed[i]
+
+    @njit(cache=True, nogil=True)
+    def stmp_centres(centres, heights, residual, w1, w2, w3, fc1_w, fc1_b, fc2_w, fc2_b, steps2,
+                     steps3):  # pragma: no cover
+        """``STMP._predict_screened`` of screened float64 ``centres`` (B, L, 2) and box ``heights`` (B,): the
+        normalised features of ``social.stmp.normalise`` (the same float64 operations), :func:`stmp_forward`,
+        the residual, and the next centres in pixels (B, 2) (``c_last + h * output``)."""
+        B, L = centres.shape[0], centres.shape[1]
+        x = np.empty((L, 4, B), np.float32)
+        last = np.empty((B, 2))  # the last step's displacement features, added back with the residual
+        for b in range(B):
+            inv = 1.0 / heights[b]
+            for t in range(L):
+                for a in range(2):
+                    x[t, a, b] = (centres[b, t, a] - centres[b, L - 1, a]) * inv
+                    d = (centres[b, t, a] - centres[b, t - 1, a]) * inv if t else 0.0
+                    x[t, 2 + a, b] = d
+                    if t == L - 1:
+                        last[b, a] = d
+        out = stmp_forward(w1, w2, w3, fc1_w, fc1_b, fc2_w, fc2_b, x, steps2, steps3)
+        res = np.empty((B, 2))
+        for b in range(B):
+            for a in range(2):
+                o = np.float64(out[a, b])
+                if residual:
+                    o += last[b, a]
+                res[b, a] = centres[b, L - 1, a] + o * heights[b]
+        return res
+
+    @njit(cache=True, nogil=True)
+    def history_slots(ids, keys, key_slots):  # pragma: no cover
+        """``TrackHistory._lookup`` without its memo: the slot of each id (-1: not held), by binary search of the
+        sorted held ``keys`` (their slots ``key_slots``)."""
+        out = np.full(ids.shape[0], -1, np.int64)
+        if keys.shape[0] == 0:
+            return out
+        pos = np.searchsorted(keys, ids)
+        for i in range(ids.shape[0]):
+            p = min(pos[i], keys.shape[0] - 1)
+            if keys[p] == ids[i]:
+                out[i] = key_slots[p]
+        return out
+
+    @njit(cache=True, nogil=True)
+    def handler_select(low_means, low_ids, high_means, high_ids, keys, key_slots, xyah, frame, gmcs, stmp, threshold,
+                       min_speed, min_distance, length, min_size, frames, data, observed, run, last_frame,
+                       last_observed, segment_start, capacity, never):  # pragma: no cover
+        """GMCS and STMP selection of ``LowQualityHandler.step`` with the prediction anchor, no eligibility limit
+        (``lowq_max_missed`` 0), no decay and no group compensation: the NumPy path's values from the same
+        operations (GMCS by :func:`gmcs_compensate`, the history by :func:`history_at`, :func:`history_observed_run`,
+        :func:`history_window`).
+
+        ``low_means`` (N, 9) and ``high_means`` (M, 9) checked finite, ``low_ids`` / ``high_ids`` their ids, looked up
+        in the history's index ``keys`` / ``key_slots`` (:func:`history_slots`); ``xyah``: the means' size layout
+        (else xywh); ``gmcs`` / ``stmp``: the config's switches;
+        ``min_size``: STMP's smallest box side (-inf: none). Returns (use_gmcs (N,), GMCS centres (G, 2) of the
+        True rows in order, STMP rows (R,) (indices into the low tracks), their windows (R, length, 2) and sizes
+        (R, 2), the first low row with a width <= 0 where GMCS ran (-1: none; then nothing else was computed))."""
+        n, m = low_means.shape[0], high_means.shape[0]
+        low_slots = history_slots(low_ids, keys, key_slots)
+        pos = np.empty((n, 2))
+        size = np.empty((n, 2))
+        vel = np.empty((n, 2))
+        for i in range(n):
+            h = low_means[i, 3]
+            pos[i, 0], pos[i, 1] = low_means[i, 0], low_means[i, 1]
+            size[i, 0] = low_means[i, 2] * h if xyah else low_means[i, 2]
+            size[i, 1] = h
+            vel[i, 0], vel[i, 1] = low_means[i, 4], low_means[i, 5]
+        use_gmcs = np.zeros(n, np.bool_)
+        gmcs_centres = np.empty((0, 2))
+        no_rows = np.empty(0, np.int64)
+        if gmcs and m > 0 and n > 0:
+            width = np.empty(n)
+            for i in range(n):
+                width[i] = size[i, 0]
+                if not width[i] > 0:
+                    return use_gmcs, gmcs_centres, no_rows, np.empty((0, length, 2)), np.empty((0, 2)), i
+            h_pos = np.empty((m, 2))
+            h_vel = np.empty((m, 2))
+            h_prev_vel = np.empty((m, 2))
+            e, _, valid = history_at(frames, data, observed, history_slots(high_ids, keys, key_slots), frame - 1,
+                                     capacity)
+            for j in range(m):
+                h_pos[j, 0], h_pos[j, 1] = high_means[j, 0], high_means[j, 1]
+                h_vel[j, 0], h_vel[j, 1] = high_means[j, 4], high_means[j, 5]
+                if valid[j]:
+                    h_prev_vel[j, 0], h_prev_vel[j, 1] = e[j, 4], e[j, 5]
+                else:
+                    h_prev_vel[j, 0], h_prev_vel[j, 1] = h_vel[j, 0], h_vel[j, 1]
+            prev_pos = np.empty((n, 2))
+            for i in range(n):
+                prev_pos[i, 0] = pos[i, 0] - vel[i, 0]
+                prev_pos[i, 1] = pos[i, 1] - vel[i, 1]
+            centres, has, _, _ = gmcs_compensate(pos, vel, width, prev_pos, vel, h_pos, h_vel, h_prev_vel,
+                                                 threshold, min_speed, min_distance)
+            k = 0
+            for i in range(n):
+                if has[i]:
+                    k += 1
+            gmcs_centres = np.empty((k, 2))
+            k = 0
+            for i in range(n):
+                if has[i]:
+                    use_gmcs[i] = True
+                    gmcs_centres[k, 0], gmcs_centres[k, 1] = centres[i, 0], centres[i, 1]
+                    k += 1
+        if not stmp:
+            return use_gmcs, gmcs_centres, no_rows, np.empty((0, length, 2)), np.empty((0, 2)), -1
+        cand = np.flatnonzero(~use_gmcs)
+        runs = history_observed_run(low_slots[cand], frame, run, last_frame, last_observed, segment_start, never)
+        if not (runs >= length).any():
+            return use_gmcs, gmcs_centres, no_rows, np.empty((0, length, 2)), np.empty((0, 2)), -1
+        e, _, _, complete = history_window(frames, data, observed, low_slots[cand], frame, length, capacity)
+        ready = np.zeros(cand.size, np.bool_)
+        for c in range(cand.size):
+            i = cand[c]
+            ready[c] = runs[c] >= length and complete[c] and size[i, 0] >= min_size and size[i, 1] >= min_size
+        rows = cand[ready]
+        r = rows.size
+        win = np.empty((r, length, 2))
+        sizes = np.empty((r, 2))
+        k = 0
+        for c in range(cand.size):
+            if ready[c]:
+                for t in range(length):
+                    win[k, t, 0], win[k, t, 1] = e[c, t, 0], e[c, t, 1]
+                sizes[k, 0], sizes[k, 1] = size[cand[c], 0], size[cand[c], 1]
+                k += 1
+        return use_gmcs, gmcs_centres, rows, win, sizes, -1
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

@@ -290,6 +290,7 @@ def test_tracking_output_is_the_same_with_kernels_off(tmp_path, monkeypatch):
     on.parent.mkdir()
     off.parent.mkdir()
     monkeypatch.setattr(kernels, "stmp_forward", None)
+    monkeypatch.setattr(kernels, "stmp_centres", None)
     _e2e_rows(on)
     code = "import sys; sys.path.insert(0, 'tests'); from test_kernels import _e2e_rows; _e2e_rows(sys.argv[1])"
     env = dict(os.environ, SOCIALTRACK_KERNELS="0")
@@ -313,7 +314,8 @@ def test_kernel_tanh_is_within_2e7_of_the_exact_value():
     exact = np.tanh(x.astype(np.float64))
     assert np.abs(out - exact).max() <= 2e-7
     assert np.abs(np.tanh(x).astype(np.float64) - exact).max() <= 1e-7  # (NumPy's float32 tanh, for scale)
-    assert (np.sign(out) * np.sign(exact) >= 0).all() and np.isfinite(out).all()  # (tiny |x| give +-0: absolute accuracy)
+    # never the wrong sign (tiny |x| give +-0: the accuracy is absolute)
+    assert (np.sign(out) * np.sign(exact) >= 0).all() and np.isfinite(out).all()
     assert (np.abs(out) <= 1.0).all()
 
 
@@ -352,16 +354,17 @@ def test_tracking_output_with_the_stmp_kernel(tmp_path, monkeypatch):
     with_k.parent.mkdir()
     without.parent.mkdir()
     calls = []
-    real = kernels.stmp_forward
+    real = kernels.stmp_centres
 
     def counted(*a):
-        calls.append(a[7].shape[2])
+        calls.append(a[0].shape[0])
         return real(*a)
 
-    monkeypatch.setattr(kernels, "stmp_forward", counted)
+    monkeypatch.setattr(kernels, "stmp_centres", counted)
     _e2e_rows(with_k)
     assert len(calls) > 20  # STMP ran, through the kernel
     monkeypatch.setattr(kernels, "stmp_forward", None)
+    monkeypatch.setattr(kernels, "stmp_centres", None)
     _e2e_rows(without)
     a, b = np.load(with_k), np.load(without)
     assert sorted(a.files) == sorted(b.files)
@@ -370,3 +373,23 @@ def test_tracking_output_with_the_stmp_kernel(tmp_path, monkeypatch):
         # columns: frame, id, x, y, w, h, score
         assert np.array_equal(a[k][:, [0, 1, 6]], b[k][:, [0, 1, 6]]), k
         np.testing.assert_allclose(a[k][:, 2:6], b[k][:, 2:6], rtol=0, atol=1e-3, err_msg=k)
+
+
+@needs_numba
+@pytest.mark.parametrize("residual", [True, False])
+def test_stmp_pixel_kernel_equals_the_forward_kernel_path(residual):
+    """``kernels.stmp_centres`` (features, network and pixels in one call) gives to the bit what ``normalise``, the
+    forward kernel and the pixel arithmetic give one after another."""
+    import torch
+
+    from socialtrack_plugins.social import stmp as S
+
+    torch.manual_seed(1)
+    pred = S.STMP.from_module(S.build_module(16, residual=residual).eval())
+    rng = np.random.default_rng(3)
+    for b in (1, 5, S.KERNEL_MAX_BATCH):
+        c = np.cumsum(rng.normal(0, 4, (b, 8, 2)), axis=1) + rng.uniform(100, 1500, (b, 1, 2))
+        s = np.c_[rng.uniform(10, 80, b), rng.uniform(30, 300, b)]
+        steps = c[:, -1, :] + pred.predict_normalised(S.normalise(c, s[:, 1])) * s[:, 1:2]
+        assert np.array_equal(pred._predict_screened(c, s), steps)
+        np.testing.assert_array_equal(pred.predict(c, s), steps)

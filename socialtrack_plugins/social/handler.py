@@ -91,6 +91,7 @@ from typing import Any, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.gmcs import compensate
 from socialtrack_plugins.social.group_comp import group_shift
@@ -251,6 +252,12 @@ class LowQualityHandler:
         self.history = TrackHistory(capacity=history_capacity)
         #: decay-only configuration: the history is each track's last observed frame (module docstring)
         self._decay_only = not (config.gmcs or config.stmp or config.group_comp or config.reupdate)
+        #: the configurations whose GMCS / STMP selection ``kernels.handler_select`` computes in one call
+        self._compiled_select = (
+            _kernels.ENABLED and (config.gmcs or config.stmp) and not config.group_comp
+            and config.lost_velocity_decay == 1.0 and config.lowq_max_missed <= 0
+            and config.gmcs_anchor == "prediction" and config.gmcs_velocity == "kalman" and config.pseudo_gate <= 0
+        )
         self._last_observed: dict[int, int] = {}
         self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
                                       "group_comp": 0, "gated": 0, "reupdate": 0, "decayed": 0}
@@ -449,6 +456,10 @@ class LowQualityHandler:
             shared = both[1:][both[1:] == both[:-1]]  # each list is unique, so a repeat is in both
             if shared.size:
                 raise ValueError(f"a track cannot be both low and high quality: ids {np.unique(shared).tolist()}")
+        if self._compiled_select and _kernels.ENABLED:
+            selected = self._select_compiled(low_ids, low_means, high_ids, high_means, frame_id)
+            if selected is not None:
+                return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, *selected)
 
         if cfg.group_comp and innovations is not None and m:
             low_means = self._group_comp(low, low_means, high_means, innovations)
@@ -532,7 +543,16 @@ class LowQualityHandler:
             use_stmp, stmp_centres, _ = self._gate(use_stmp, stmp_centres, None, pos, low_means, low_covs,
                                                    cfg.stmp_noise_scale)
 
-        # ---- one batched pseudo-update (position only) ----
+        return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, use_gmcs, gmcs_centres, group_vel,
+                                   use_stmp, stmp_centres)
+
+    def _pseudo_update(self, low: Sequence[TrackView], low_ids: np.ndarray, low_means: np.ndarray,
+                       low_covs: np.ndarray, frame_id: int, use_gmcs: np.ndarray, gmcs_centres: np.ndarray,
+                       group_vel: np.ndarray, use_stmp: np.ndarray, stmp_centres: np.ndarray) -> HandlerStepResult:
+        """The end of ``step``: one batched position-only pseudo-update of the selected low tracks (GMCS rows
+        first), written to the tracks, the stats, and the step's result."""
+        cfg = self.config
+        n = low_ids.size
         g_idx = np.flatnonzero(use_gmcs)
         s_idx = np.flatnonzero(use_stmp)
         n_g, n_s = g_idx.size, s_idx.size
@@ -572,6 +592,39 @@ class LowQualityHandler:
         stats["none"] += n_none
         none_ids = low_ids if n_none == n else low_ids[~(use_gmcs | use_stmp)]
         return HandlerStepResult(frame_id, low_ids[g_idx], low_ids[s_idx], none_ids, gmcs_centres, stmp_centres)
+
+    def _select_compiled(self, low_ids: np.ndarray, low_means: np.ndarray, high_ids: np.ndarray,
+                         high_means: np.ndarray, frame_id: int):
+        """GMCS / STMP selection by ``kernels.handler_select`` (the NumPy path's values; the configurations of
+        ``_compiled_select``), then STMP's prediction; returns ``(use_gmcs, gmcs_centres, group_vel, use_stmp,
+        stmp_centres)`` for ``_pseudo_update``, or None where the NumPy path must run (an STMP window longer than
+        the history keeps: it raises there)."""
+        cfg = self.config
+        history = self.history
+        pred = self.stmp if cfg.stmp else None
+        length = int(pred.history_length) if pred is not None else 1
+        if not 1 <= length <= history.capacity:
+            return None
+        min_size = getattr(pred, "min_size", None) if pred is not None else None
+        ring = history._ring()
+        use_gmcs, gmcs_centres, rows, windows, sizes, bad = _kernels.handler_select(
+            low_means, low_ids, high_means, high_ids, *history._index(), self.measurement == "xyah", frame_id,
+            bool(cfg.gmcs), bool(cfg.stmp), float(cfg.gmcs_similarity_threshold), float(cfg.gmcs_min_speed),
+            float(cfg.gmcs_min_distance), length, -np.inf if min_size is None else float(min_size), *ring)
+        if bad >= 0:
+            _, size, _ = _geometry(low_means, self.measurement)
+            w = size[:, 0]
+            raise ValueError(f"low_width must be > 0 pixels; got {w[w <= 0][:5].tolist()}")
+        use_stmp = np.zeros(low_ids.size, bool)
+        stmp_centres = _EMPTY2
+        if rows.size:
+            out = np.asarray(_screened_predict(pred)(windows, sizes), float)
+            if out.shape != (rows.size, 2):
+                raise ValueError(f"STMP predict returned shape {out.shape}; expected ({rows.size}, 2)")
+            finite = np.isfinite(out).all(axis=1)
+            use_stmp[rows[finite]] = True
+            stmp_centres = out[finite]
+        return use_gmcs, gmcs_centres, _EMPTY2, use_stmp, stmp_centres
 
     # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------
     def _group_comp(self, low: Sequence[TrackView], low_means: np.ndarray, high_means: np.ndarray,

@@ -160,12 +160,7 @@ class TrackHistory:
         hit = self._memo.get(key)
         if hit is not None:
             return hit
-        if self._lookup_cache is None:
-            used = np.flatnonzero(self._used)
-            keys = self._ids[used]
-            order = np.argsort(keys, kind="stable")
-            self._lookup_cache = (keys[order], used[order])
-        keys, slots = self._lookup_cache
+        keys, slots = self._index()
         if keys.size == 0 or ids.size == 0:
             out = np.full(ids.shape, -1, np.int64)
         else:
@@ -176,6 +171,21 @@ class TrackHistory:
             self._memo.clear()
         self._memo[key] = out
         return out
+
+    def _index(self) -> tuple[np.ndarray, np.ndarray]:
+        """(held ids sorted, their slots): the index ``_lookup`` searches (rebuilt after the held ids change)."""
+        if self._lookup_cache is None:
+            used = np.flatnonzero(self._used)
+            keys = self._ids[used]
+            order = np.argsort(keys, kind="stable")
+            self._lookup_cache = (keys[order], used[order])
+        return self._lookup_cache
+
+    def _ring(self) -> tuple:
+        """The arrays the compiled readers take, in ``kernels.handler_select``'s order: (frames, data, observed, run,
+        last_frame, last_observed, segment_start, capacity, NEVER)."""
+        return (self._frames, self._data, self._observed, self._run, self._last_frame, self._last_observed,
+                self._segment_start, self.capacity, NEVER)
 
     def __len__(self) -> int:
         return int(self._used.sum())

@@ -340,6 +340,11 @@ class STMP:
         if c.shape[0] == 0:
             return np.zeros((0, 2))
         h = s[:, 1]
+        if _kernels.ENABLED and _kernels.stmp_centres is not None and c.shape[0] <= KERNEL_MAX_BATCH:
+            s1, s2, s3 = self._stages
+            return _kernels.stmp_centres(np.ascontiguousarray(c), np.ascontiguousarray(h), self.residual, s1, s2, s3,
+                                         self._fc1_w, self._fc1_b, self._fc2_w, self._fc2_b, STAGE_STEPS[1],
+                                         STAGE_STEPS[2])
         return c[:, -1, :] + self.predict_normalised(normalise(c, h)) * h[:, None]
 
     def rollout(self, centres: np.ndarray, sizes: np.ndarray, steps: int) -> np.ndarray:

@@ -6,7 +6,8 @@
 * ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
   ``box_geometry``;
 * ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs a per-track reference;
-* the decay-only handler (last observed frames only) vs the full history path on the same configuration.
+* the decay-only handler (last observed frames only) vs the full history path on the same configuration;
+* the compiled GMCS / STMP selection (``kernels.handler_select``) vs the NumPy selection.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import copy
 import numpy as np
 import pytest
 
+import socialtrack_plugins.kernels as kernels
 from socialtrack_plugins.adapters._common import SocialTrackState, make_views
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion import VACKF
@@ -278,3 +280,53 @@ def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
     # the decay-only path kept no history, the full path did
     assert (h_a.history._last_observed == NEVER).all() and not (h_b.history._last_observed == NEVER).all()
     _assert_same_runs(*runs, ("gmcs_ids", "stmp_ids", "none_ids"))
+
+
+needs_numba = pytest.mark.skipif(not kernels.ENABLED, reason="numba not installed (pip install .[fast])")
+
+
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("options", [{}, {"gmcs": False}, {"stmp": False}, {"pseudo_update_covariance": "kalman"},
+                                     {"gmcs_similarity_threshold": 0.2, "gmcs_min_speed": 0.0}])
+def test_compiled_selection_equals_numpy_selection(measurement, options):
+    cfg = SocialTrackConfig(**options)
+    runs, handlers = [], []
+    for compiled in (True, False):
+        kf = VACKF(measurement=measurement, adaptive=True)
+        h = LowQualityHandler(kf, cfg, stmp=STMP.pretrained("mot17") if cfg.stmp else None)
+        assert h._compiled_select
+        h._compiled_select = compiled
+        handlers.append(h)
+        runs.append(_run(h, kf, cfg, 23, 40, 30))
+    res = runs[0][0]
+    assert sum(r.n_stmp for r in res) > (10 if cfg.stmp else -1)  # each module that is on was exercised
+    assert sum(r.n_gmcs for r in res) > (10 if cfg.gmcs else -1)
+    _assert_same_runs(*runs, ("gmcs_ids", "stmp_ids", "none_ids", "gmcs_centres", "stmp_centres"))
+    assert handlers[0].stats == handlers[1].stats
+
+
+@pytest.mark.parametrize("options", [{"gmcs_anchor": "history"}, {"gmcs_velocity": "group"}, {"pseudo_gate": 9.0},
+                                     {"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5}, {"group_comp": True},
+                                     {"gmcs": False, "stmp": False}])
+def test_compiled_selection_is_not_used_where_it_does_not_apply(options):
+    h = LowQualityHandler(VACKF("xyah"), SocialTrackConfig(**options, **({} if "stmp" in options else {"stmp": False})))
+    assert not h._compiled_select
+
+
+@needs_numba
+def test_compiled_selection_refuses_a_zero_width_as_numpy_does():
+    msgs = []
+    for compiled in (True, False):
+        kf = VACKF("xywh")
+        h = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
+        h._compiled_select = compiled
+        m, P = kf.initiate(np.array([100.0, 100.0, 40.0, 100.0]))
+        bad = m.copy()
+        bad[2] = 0.0
+        low, high = [HostTrack(1, bad, P)], [HostTrack(2, m.copy(), P.copy())]
+        with pytest.raises(ValueError, match="low_width must be > 0") as err:
+            h.step(low, high, 1, id_attr="id")
+        msgs.append(str(err.value))
+        assert low[0].mean[2] == 0.0 and h.stats["steps"] == 1 and h.stats["gmcs"] == 0  # nothing written
+    assert msgs[0] == msgs[1]
