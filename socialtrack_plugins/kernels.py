@@ -6,7 +6,9 @@ as a NumPy reference, which stays in its module as the specification and the fal
 
 * :func:`predict_closed`: VACKF's closed-form time update for one frame with the cubature moments of the dead
   zone (reference ``VACKF._predict_closed_numpy``);
-* :func:`update_position`: the position-only pseudo-update of GMCS / STMP (``VACKF._update_position_numpy``);
+* :func:`update_position`: the position-only pseudo-update of GMCS / STMP (``VACKF._update_position_numpy``), and
+  :func:`update_position_checked`, the same with the input checks and measurement variances of
+  ``VACKF.update_position_own`` in one call;
 * :func:`gmcs_compensate`: Eq. 7-9 (the NumPy body of ``social.gmcs.compensate``);
 * :func:`translation_round`: one round of the frame shift's translation, i.e. the mutual-best-IoU pairs and the
   medians of their offsets (the NumPy round of ``social.frame_shift.frame_shift``; the gates stay in Python);
@@ -40,7 +42,8 @@ import numpy as np
 
 __all__ = ["ENABLED", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
            "history_observed_run", "history_slots", "history_warp", "history_window", "history_write",
-           "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position"]
+           "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
+           "update_position_checked"]
 
 try:  # numba is optional
     if os.environ.get("SOCIALTRACK_KERNELS", "1") == "0":
@@ -53,7 +56,7 @@ except ImportError:
     gmcs_compensate = None
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
-    stmp_forward = stmp_centres = handler_select = history_slots = None
+    stmp_forward = stmp_centres = handler_select = history_slots = update_position_checked = None
 else:
     ENABLED = True
 
@@ -454,6 +457,46 @@ else:
             for k in range(6):
                 data[s, pos, k] = values[i, k]
             obs_ring[s, pos] = observed[i]
+
+    @njit(cache=True, nogil=True)
+    def update_position_checked(means, covs, centres, scales, xyah, sp, f, fixed_r, min_size):  # pragma: no cover
+        """``VACKF.update_position_own`` in one call: the checks (finite means, covariances and centres, sizes > 0,
+        noise scales finite and > 0), the centre variances of ``VACKF._meas_var`` (``(sp * h)^2`` per axis, or
+        ``fixed_r`` (2,) where it is not empty, times ``f``, times the squared scale: the same operations) and
+        :func:`update_position`. ``scales`` (N,). Returns (ok, means, covariances); not ok: nothing was
+        computed (the NumPy path raises the error)."""
+        n = means.shape[0]
+        r = np.empty((n, 2))
+        for t in range(n):
+            if not (math.isfinite(centres[t, 0]) and math.isfinite(centres[t, 1])):
+                return False, means, covs
+            ns = scales[t]
+            if not (math.isfinite(ns) and ns > 0):
+                return False, means, covs
+            for k in range(9):
+                if not math.isfinite(means[t, k]):
+                    return False, means, covs
+                for j in range(9):
+                    if not math.isfinite(covs[t, k, j]):
+                        return False, means, covs
+            if not (means[t, 2] > 0 and means[t, 3] > 0):
+                return False, means, covs
+            ns2 = ns * ns
+            if fixed_r.shape[0]:
+                r[t, 0] = (fixed_r[0] * f) * ns2
+                r[t, 1] = (fixed_r[1] * f) * ns2
+            else:
+                vy = sp * means[t, 3]
+                vy = vy * vy
+                if xyah:
+                    vx = vy
+                else:
+                    vx = sp * means[t, 2]
+                    vx = vx * vx
+                r[t, 0] = (vx * f) * ns2
+                r[t, 1] = (vy * f) * ns2
+        m, P = update_position(means, covs, centres, r, min_size)
+        return True, m, P
 
     @njit(cache=True, nogil=True)
     def stmp_centres(centres, heights, residual, w1, w2, w3, fc1_w, fc1_b, fc2_w, fc2_b, steps2,

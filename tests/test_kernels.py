@@ -90,6 +90,41 @@ def test_update_position_kernel_equals_numpy():
         assert np.all(np.linalg.eigvalsh(got[1]) > 0)
 
 
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("fixed", [False, True])
+def test_checked_update_position_kernel_equals_numpy(measurement, fixed, monkeypatch):
+    """``update_position_own`` through ``kernels.update_position_checked`` gives the NumPy path's arrays, for scalar
+    and per-row noise scales, host-scaled and fixed noise; bad input gets the NumPy path's errors."""
+    kw = {"fixed_noise": (np.full(8, 4.0), np.full(8, 0.5), np.array([9.0, 16.0, 1.0, 4.0]))} if fixed else {}
+    kf = VACKF(measurement, **kw)
+    rng = np.random.default_rng(12)
+    for n in (1, 4, 30):
+        M, P = _states(kf, rng, n)
+        c = M[:, :2] + rng.normal(0, 4, (n, 2))
+        for scale in (2.0, rng.uniform(0.5, 3.0, n)):
+            got = kf.update_position_own(M, P, c, scale)
+            ns = np.broadcast_to(np.asarray(scale, float), (n,))
+            r = kf._meas_var(M, 0.0)[:, :2] * (ns * ns)[:, None]
+            ref = VACKF._update_position_numpy(M, P, c, r)
+            assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1]), (n, np.ndim(scale))
+    M, P = _states(kf, rng, 3)
+    c = M[:, :2].copy()
+    for bad_m, bad_c, bad_s, match in ((None, np.nan, 1.0, "centres"), (0.0, None, 1.0, "> 0|size"),
+                                       (np.inf, None, 1.0, "finite|NaN"), (None, None, -1.0, "noise_scale")):
+        m2, c2 = M.copy(), c.copy()
+        if bad_m is not None:
+            m2[1, 3] = bad_m
+        if bad_c is not None:
+            c2[2, 0] = bad_c
+        with pytest.raises(ValueError, match=match):
+            kf.update_position_own(m2, P, c2, bad_s)
+        with monkeypatch.context() as mp:
+            mp.setattr(kernels, "ENABLED", False)
+            with pytest.raises(ValueError, match=match):
+                kf.update_position_own(m2, P, c2, bad_s)
+
+
 def _gmcs_case(rng, n, m):
     lp = rng.uniform(0, 800, (n, 2))
     lv = rng.normal(0, 2, (n, 2)) * (rng.uniform(size=(n, 1)) < 0.8)  # some standing

@@ -72,6 +72,7 @@ MIN_SIZE = 1e-4
 _XYAH_POS_CONST = 1e-2  # host constants for the aspect ratio (P0 / Q position entry)
 _XYAH_VEL_CONST = 1e-5  # (P0 / Q velocity entry)
 _XYAH_MEAS_CONST = 1e-1  # (R entry)
+_NO_FIXED_R = np.zeros(0)  # (kernels.update_position_checked: no fixed R)
 
 _SQRT9 = 3.0
 
@@ -698,7 +699,25 @@ class VACKF:
         """:meth:`update_position` of states this filter produced (the handler's low tracks): the same result;
         shapes, finiteness and sizes are checked, positive definiteness is not re-checked (as
         :meth:`multi_predict_own`). The centres and noise scales are checked as there."""
-        means, covs = self._check_states(means, covariances, pd=False)
+        kernel = _kernels.update_position_checked if _kernels.ENABLED else None
+        if (kernel is not None and type(means) is np.ndarray and means.dtype == np.float64 and means.ndim == 2
+                and means.shape[1] == 9 and type(covariances) is np.ndarray and covariances.dtype == np.float64
+                and covariances.shape == (means.shape[0], 9, 9) and type(centres) is np.ndarray
+                and centres.dtype == np.float64 and centres.shape == (means.shape[0], 2)):
+            n = means.shape[0]
+            ns = np.asarray(noise_scale, dtype=np.float64)
+            if ns.ndim == 0:
+                ns = np.full(n, float(ns))
+            if ns.shape == (n,) and n:
+                # the variances of _meas_var at confidence 0: f = (1 - 0)^2 * _r_scale, as there
+                f = (1.0 - np.float64(0.0)) ** 2 * self._r_scale
+                fixed = self._fixed_r[:2] if self.fixed_noise is not None else _NO_FIXED_R
+                ok, m, P = kernel(np.ascontiguousarray(means), np.ascontiguousarray(covariances),
+                                  np.ascontiguousarray(centres), ns, self._xyah, float(self._std_weight_position),
+                                  float(f), np.ascontiguousarray(fixed, dtype=np.float64), MIN_SIZE)
+                if ok:
+                    return m, P
+        means, covs = self._check_states(means, covariances, pd=False)  # raises what the kernel refused
         return self._update_position(means, covs, centres, noise_scale)
 
     def _update_position(self, means: np.ndarray, covs: np.ndarray, centres: Any, noise_scale: Any,

@@ -87,6 +87,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Any, Protocol, Sequence, runtime_checkable
 
 import numpy as np
@@ -190,7 +191,7 @@ def _gather(tracks: Sequence[Any], what: str, covariances: bool = True, id_attr:
     if n == 0:
         return np.zeros(0, np.int64), np.zeros((0, 9)), (np.zeros((0, 9, 9)) if covariances else None)
     try:
-        ids = np.array([int(getattr(t, id_attr)) for t in tracks], np.int64)
+        ids = np.fromiter(map(attrgetter(id_attr), tracks), np.int64, n)
         means = np.array([t.mean for t in tracks], dtype=np.float64)
         covs = np.array([t.covariance for t in tracks], dtype=np.float64) if covariances else None
     except (AttributeError, ValueError, TypeError) as exc:
@@ -203,10 +204,8 @@ def _gather(tracks: Sequence[Any], what: str, covariances: bool = True, id_attr:
     if not math.isfinite(means.sum()) and not np.isfinite(means).all():  # (the sum can overflow: then look)
         bad = ids[~np.isfinite(means).all(axis=1)]
         raise ValueError(f"{what} tracks must have finite means; got NaN or inf for ids {bad.tolist()}")
-    if n > 1:
-        srt = np.sort(ids)
-        if (srt[1:] == srt[:-1]).any():
-            raise ValueError(f"{what} track ids must be unique; got {ids.tolist()}")
+    if n > 1 and len(set(ids.tolist())) != n:
+        raise ValueError(f"{what} track ids must be unique; got {ids.tolist()}")
     return ids, means, covs
 
 
