@@ -13,8 +13,8 @@ as a NumPy reference, which stays in its module as the specification and the fal
 * :func:`translation_round`: one round of the frame shift's translation, i.e. the mutual-best-IoU pairs and the
   medians of their offsets (the NumPy round of ``social.frame_shift.frame_shift``; the gates stay in Python);
 * :func:`history_at`, :func:`history_window`, :func:`history_observed_run`, :func:`history_missed`,
-  :func:`history_warp`, :func:`history_write`: the ring-buffer reads, the camera-motion warp and the per-frame
-  write of ``social.history.TrackHistory``;
+  :func:`history_warp`, :func:`history_write`, :func:`history_slots`, :func:`history_record_held`: the ring-buffer
+  reads, the camera-motion warp, the per-frame write and the id lookup of ``social.history.TrackHistory``;
 * :func:`handler_select`: the selection part of ``LowQualityHandler.step`` (which low tracks get a GMCS centre,
   which go to STMP with which window) in one call, for the configurations its docstring names; it calls the GMCS
   and history kernels above, so it is equal to the bit too;
@@ -41,7 +41,7 @@ import os
 import numpy as np
 
 __all__ = ["ENABLED", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
-           "history_observed_run", "history_slots", "history_warp", "history_window", "history_write",
+           "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window", "history_write",
            "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
 
@@ -57,6 +57,7 @@ except ImportError:
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
     stmp_forward = stmp_centres = handler_select = history_slots = update_position_checked = None
+    history_record_held = None
 else:
     ENABLED = True
 
@@ -627,6 +628,29 @@ else:
                 sizes[k, 0], sizes[k, 1] = size[cand[c], 0], size[cand[c], 1]
                 k += 1
         return use_gmcs, gmcs_centres, rows, win, sizes, -1
+
+    @njit(cache=True, nogil=True)
+    def history_record_held(ids, frame, means, xyah, observed, keys, key_slots, frames, data, obs_ring, last_frame,
+                            last_observed, run, segment_start, capacity):  # pragma: no cover
+        """``LowQualityHandler.record``'s write when every id is held already (the common frame): the entries
+        ``[cx, cy, w, h, vx, vy]`` from (N, 9) ``means`` (w = a * h for xyah, as there) written by
+        :func:`history_write`. Returns False, having written nothing, where the general path must run (an id not
+        held, a frame not after a track's last one, a non-finite width)."""
+        n = ids.shape[0]
+        slots = history_slots(ids, keys, key_slots)
+        values = np.empty((n, 6))
+        for i in range(n):
+            if slots[i] < 0 or last_frame[slots[i]] >= frame:
+                return False
+            for k in range(6):
+                values[i, k] = means[i, k]
+            if xyah:
+                values[i, 2] = values[i, 2] * values[i, 3]
+                if not math.isfinite(values[i, 2]):
+                    return False
+        history_write(slots, frame, values, observed, frames, data, obs_ring, last_frame, last_observed, run,
+                      segment_start, capacity)
+        return True
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

@@ -265,6 +265,48 @@ def test_history_write_kernel_equals_numpy(monkeypatch):
 
 
 @needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_handler_record_kernel_equals_numpy(measurement, monkeypatch):
+    """``LowQualityHandler.record`` (``kernels.history_record_held`` on frames where every id is held) leaves the
+    history arrays of the NumPy path, over a stream with births, deaths and unobserved frames; a repeated frame
+    is refused by both, with nothing written."""
+    from socialtrack_plugins.social.handler import LowQualityHandler
+
+    class Track:
+        def __init__(self, tid, mean):
+            self.track_id, self.mean, self.covariance = tid, mean, np.eye(9)
+
+    rng = np.random.default_rng(8)
+    handlers = [LowQualityHandler(VACKF(measurement), SocialTrackConfig(stmp=False)) for _ in range(2)]
+    fields = ("_ids", "_used", "_frames", "_data", "_observed", "_last_frame", "_last_observed", "_run",
+              "_segment_start")
+    tracks = [Track(i + 1, np.r_[rng.uniform(50, 900, 2), 0.4 if measurement == "xyah" else 40.0,
+                                 rng.uniform(50, 200), rng.normal(0, 2, 2), 0, 0, 0]) for i in range(30)]
+    next_id, held_frames = 31, 0
+    for f in range(1, 120):
+        if f % 7 == 0:  # a death and a birth
+            tracks.pop(int(rng.integers(len(tracks))))
+            tracks.append(Track(next_id, tracks[0].mean.copy()))
+            next_id += 1
+        for t in tracks:
+            t.mean = t.mean.copy()
+            t.mean[0:2] += t.mean[4:6]
+        obs = rng.uniform(size=len(tracks)) < 0.7
+        handlers[0].record(tracks, f, obs)
+        with monkeypatch.context() as mp:
+            mp.setattr(kernels, "ENABLED", False)
+            handlers[1].record(tracks, f, obs)
+        for name in fields:
+            assert np.array_equal(getattr(handlers[0].history, name), getattr(handlers[1].history, name)), (f, name)
+        held_frames += f % 7 != 0
+    before = [getattr(handlers[0].history, k).copy() for k in fields]
+    with pytest.raises(ValueError, match="not after the last recorded frame"):
+        handlers[0].record(tracks, 119, np.ones(len(tracks), bool))
+    assert all(np.array_equal(a, getattr(handlers[0].history, k)) for a, k in zip(before, fields))
+    assert held_frames > 90
+
+
+@needs_numba
 def test_history_camera_motion_kernel_equals_numpy(monkeypatch):
     from socialtrack_plugins.social.history import TrackHistory
 

@@ -333,13 +333,15 @@ class LowQualityHandler:
         observed = np.asarray(observed, dtype=bool).reshape(-1)
         if observed.shape != (ids.size,):
             raise ValueError(f"observed must have one flag per track ({ids.size}); got shape {observed.shape}")
-        # the history's entry layout [cx, cy, w, h, vx, vy] is mean[0:6] with a -> w = a * h for xyah
-        values = means[:, 0:6].copy()
-        if self.measurement == "xyah":
-            values[:, 2] *= values[:, 3]
-            if not np.isfinite(values[:, 2]).all():  # (a * h can overflow)
-                raise ValueError(f"record: box widths a * h must be finite; got {values[:, 2].tolist()}")
-        self.history._record_rows(ids, _frame(frame_id), values, observed)
+        frame = _frame(frame_id)
+        if not self.history._record_held(ids, frame, means, self.measurement == "xyah", observed):
+            # the history's entry layout [cx, cy, w, h, vx, vy] is mean[0:6] with a -> w = a * h for xyah
+            values = means[:, 0:6].copy()
+            if self.measurement == "xyah":
+                values[:, 2] *= values[:, 3]
+                if not np.isfinite(values[:, 2]).all():  # (a * h can overflow)
+                    raise ValueError(f"record: box widths a * h must be finite; got {values[:, 2].tolist()}")
+            self.history._record_rows(ids, frame, values, observed)
         self.stats["frames"] += 1
         if self.config.reupdate:
             live = set(ids.tolist())

@@ -279,6 +279,17 @@ class TrackHistory:
         self._data[slots, pos] = values
         self._observed[slots, pos] = observed
 
+    def _record_held(self, ids: np.ndarray, frame: int, means: np.ndarray, xyah: bool, observed: np.ndarray) -> bool:
+        """``_record_rows`` of (N, 9) track ``means`` (the entry from ``mean[0:6]``, w = a * h for ``xyah``) by the
+        compiled ``kernels.history_record_held`` when every id is held: True when written, False (nothing written)
+        where the caller must take ``_record_rows`` (or the kernels are off)."""
+        if not _kernels.ENABLED or ids.size == 0:
+            return False
+        self._prune(frame)
+        return _kernels.history_record_held(ids, frame, means, xyah, observed, *self._index(), self._frames,
+                                            self._data, self._observed, self._last_frame, self._last_observed,
+                                            self._run, self._segment_start, self.capacity)
+
     def _prune(self, frame: int) -> None:
         stale = self._last_frame < frame - self.prune_after  # free slots hold _FREE, never stale
         if stale.any():
