@@ -41,8 +41,8 @@ import os
 import numpy as np
 
 __all__ = ["ENABLED", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
-           "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window", "history_write",
-           "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
+           "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window",
+           "history_write", "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
 
 try:  # numba is optional
