@@ -40,7 +40,7 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
+__all__ = ["ENABLED", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
            "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window",
            "history_write", "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
@@ -57,7 +57,7 @@ except ImportError:
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
     stmp_forward = stmp_centres = handler_select = history_slots = update_position_checked = None
-    history_record_held = None
+    history_record_held = camera_motion9 = None
 else:
     ENABLED = True
 
@@ -651,6 +651,60 @@ else:
         history_write(slots, frame, values, observed, frames, data, obs_ring, last_frame, last_observed, run,
                       segment_start, capacity)
         return True
+
+    @njit(cache=True, nogil=True)
+    def camera_motion9(means, covs, R, t, B):  # pragma: no cover
+        """``motion.cmc.camera_motion`` of (N, 9) means and (N, 9, 9) covariances (N >= 1): ``T = blockdiag(R, B,
+        R, B, c)`` with ``B`` the (2, 2) size block (R, |R| or I), ``c = |R u|`` (``sqrt|det R|`` for a standing
+        track); ``mean <- T mean + [t, 0...]``, ``P <- sym(T P T^T)``, using T's 2x2 block structure (not equal to
+        the bit to the NumPy products, whose summation order is the BLAS's)."""
+        n = means.shape[0]
+        m_out = np.empty((n, 9))
+        p_out = np.empty((n, 9, 9))
+        T = np.zeros((9, 9))
+        for b in range(4):
+            blk = R if b % 2 == 0 else B
+            for r in range(2):
+                for k in range(2):
+                    T[2 * b + r, 2 * b + k] = blk[r, k]
+        still = math.sqrt(abs(R[0, 0] * R[1, 1] - R[0, 1] * R[1, 0]))
+        TP = np.empty((9, 9))
+        A = np.empty((9, 9))
+        for i in range(n):
+            m = means[i]
+            P = covs[i]
+            vx, vy = m[4], m[5]
+            speed = math.hypot(vx, vy)
+            if speed > 0:
+                ux, uy = vx / speed, vy / speed
+                T[8, 8] = math.hypot(R[0, 0] * ux + R[0, 1] * uy, R[1, 0] * ux + R[1, 1] * uy)
+            else:
+                T[8, 8] = still
+            for r in range(8):
+                lo = r - r % 2
+                m_out[i, r] = T[r, lo] * m[lo] + T[r, lo + 1] * m[lo + 1]
+            m_out[i, 8] = T[8, 8] * m[8]
+            m_out[i, 0] += t[0]
+            m_out[i, 1] += t[1]
+            for r in range(9):  # T P: row r of T is nonzero in its own block only
+                if r == 8:
+                    for j in range(9):
+                        TP[8, j] = T[8, 8] * P[8, j]
+                else:
+                    lo = r - r % 2
+                    for j in range(9):
+                        TP[r, j] = T[r, lo] * P[lo, j] + T[r, lo + 1] * P[lo + 1, j]
+            for r in range(9):  # (T P) T^T
+                for j in range(9):
+                    if j == 8:
+                        A[r, 8] = TP[r, 8] * T[8, 8]
+                    else:
+                        lo = j - j % 2
+                        A[r, j] = TP[r, lo] * T[j, lo] + TP[r, lo + 1] * T[j, lo + 1]
+            for r in range(9):
+                for j in range(9):
+                    p_out[i, r, j] = 0.5 * (A[r, j] + A[j, r])
+        return m_out, p_out
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

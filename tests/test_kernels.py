@@ -470,3 +470,30 @@ def test_stmp_pixel_kernel_equals_the_forward_kernel_path(residual):
         steps = c[:, -1, :] + pred.predict_normalised(S.normalise(c, s[:, 1])) * s[:, 1:2]
         assert np.array_equal(pred._predict_screened(c, s), steps)
         np.testing.assert_array_equal(pred.predict(c, s), steps)
+
+
+@needs_numba
+@pytest.mark.parametrize("sizes", ["rotate", "abs", "keep"])
+def test_camera_motion_kernel_is_close_to_numpy(sizes, monkeypatch):
+    """9-state ``camera_motion`` through ``kernels.camera_motion9`` (T's block structure) against the NumPy
+    products: equal to 1e-14 relative, covariances exactly symmetric and positive definite; standing tracks take
+    ``sqrt|det R|``."""
+    from socialtrack_plugins.motion.cmc import camera_motion
+
+    kf = VACKF("xywh")
+    rng = np.random.default_rng(21)
+    M, P = _states(kf, rng, 40)
+    assert (np.hypot(M[:, 4], M[:, 5]) == 0).any()  # standing tracks included
+    for th, scale in ((0.0, 1.0), (0.02, 1.0), (-0.05, 1.03)):
+        R = scale * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        W = np.c_[R, rng.normal(0, 5, 2)]
+        got = camera_motion(M, P, W, sizes=sizes)
+        with monkeypatch.context() as mp:
+            mp.setattr(kernels, "ENABLED", False)
+            ref = camera_motion(M, P, W, sizes=sizes)
+        np.testing.assert_allclose(got[0], ref[0], rtol=1e-14, atol=1e-12)
+        np.testing.assert_allclose(got[1], ref[1], rtol=1e-13, atol=1e-12 * np.abs(ref[1]).max())
+        assert np.array_equal(got[1], np.swapaxes(got[1], 1, 2))
+        assert np.all(np.linalg.eigvalsh(got[1]) > 0)
+        still = np.hypot(M[:, 4], M[:, 5]) == 0
+        np.testing.assert_allclose(got[0][still, 8], np.sqrt(abs(np.linalg.det(R))) * M[still, 8], rtol=1e-15)

@@ -33,6 +33,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.motion.cubature import _sym
 
 __all__ = ["CMC_FORMULAS", "aabb_camera_motion", "camera_motion", "kron_camera_motion", "normalise_warp",
@@ -89,6 +90,18 @@ def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rota
         new_means = means @ M.T
         new_means[:, :2] += t
         return new_means, M @ covs @ M.T
+    if _kernels.ENABLED:  # the same map by T's block structure, compiled (equal to ~1e-16, not to the bit)
+        return _kernels.camera_motion9(np.ascontiguousarray(means), np.ascontiguousarray(covs),
+                                       np.ascontiguousarray(R), np.ascontiguousarray(t),
+                                       np.ascontiguousarray(M[2:4, 2:4]))
+    return _camera_motion9_numpy(means, covs, M, R, t)
+
+
+def _camera_motion9_numpy(means: np.ndarray, covs: np.ndarray, M: np.ndarray, R: np.ndarray, t: np.ndarray,
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """The 9-state branch of :func:`camera_motion` in NumPy (checked input, N >= 1; ``M`` the 8-state map): the
+    reference of ``kernels.camera_motion9``."""
+    n = means.shape[0]
     v = means[:, 4:6]
     s = np.hypot(v[:, 0], v[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
