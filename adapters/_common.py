@@ -111,7 +111,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.motion.cmc import normalise_warp
+from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
 __all__ = [
     "OPTIONS_ATTR",
@@ -748,7 +748,7 @@ class SocialTrackState:
         if self.handler is None and self.directions is None:
             return
         warp = normalise_warp(warp)
-        if np.array_equal(warp, np.eye(2, 3)):
+        if is_identity(warp):
             return
         if self.directions is not None:
             self.directions.apply_camera_motion(warp)

@@ -128,7 +128,7 @@ from socialtrack_plugins.adapters._common import (
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
 from socialtrack_plugins.data.protocols import PROTOCOLS
-from socialtrack_plugins.motion.cmc import camera_motion, normalise_warp
+from socialtrack_plugins.motion.cmc import camera_motion, is_identity, normalise_warp
 
 __all__ = [
     "FileCMC",
@@ -389,7 +389,7 @@ class _CMCSeam:
         warp = normalise_warp(warp)
         tracks = self.tracker.tracks
         state = get_state(self.tracker)
-        if tracks and not np.array_equal(warp, np.eye(2, 3)):
+        if tracks and not is_identity(warp):
             ests = _estimators(tracks, type(self.tracker).__name__)
             means, covs = camera_motion(np.stack([e.mean for e in ests]), np.stack([e.covariance for e in ests]),
                                         warp, sizes="keep")
@@ -523,7 +523,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
                 warp = None
         if warp is None:
             return
-        if not tracklets or np.array_equal(warp, np.eye(2, 3)):
+        if not tracklets or is_identity(warp):
             return
         state = get_state(self)
         if state is not None and state.kf is not None:

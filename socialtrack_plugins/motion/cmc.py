@@ -36,13 +36,21 @@ import numpy as np
 import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.motion.cubature import _sym
 
-__all__ = ["CMC_FORMULAS", "aabb_camera_motion", "camera_motion", "kron_camera_motion", "normalise_warp",
-           "warp_tracks"]
+__all__ = ["CMC_FORMULAS", "aabb_camera_motion", "camera_motion", "is_identity", "kron_camera_motion",
+           "normalise_warp", "warp_tracks"]
 
 #: the formulas :func:`warp_tracks` knows: "kron" = :func:`camera_motion`, "aabb" = :func:`aabb_camera_motion`
 CMC_FORMULAS = ("kron", "aabb")
 
 _CORNER_SIGNS = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])  # (x1,y1) (x2,y1) (x2,y2) (x1,y2)
+
+
+_IDENTITY = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+
+
+def is_identity(warp: np.ndarray) -> bool:
+    """Whether a (2, 3) warp is exactly the identity (``np.array_equal(warp, np.eye(2, 3))``, cheaper)."""
+    return warp.shape == (2, 3) and warp.tolist() == _IDENTITY
 
 
 def normalise_warp(warp: Any) -> np.ndarray:
@@ -51,7 +59,8 @@ def normalise_warp(warp: Any) -> np.ndarray:
     ``ValueError`` for a projective homography, any other shape, or non-finite entries."""
     W = np.asarray(warp, dtype=np.float64)
     if W.shape == (3, 3):
-        if not np.allclose(W[2], [0.0, 0.0, 1.0]):
+        a, b, c = W[2].tolist()  # np.allclose(W[2], [0, 0, 1]) written out (it costs ~10 us per call)
+        if not (abs(a) <= 1e-8 and abs(b) <= 1e-8 and abs(c - 1.0) <= 1e-8 + 1e-5):
             raise ValueError("this camera-motion step follows an affine warp only, not a projective homography")
         W = W[:2]
     if W.shape != (2, 3):
@@ -205,7 +214,7 @@ def warp_tracks(tracks: Iterable[Any], warp: Any, formula: str = "kron", *, size
     covs = np.stack([np.asarray(t.covariance, dtype=np.float64) for t in live])
     if formula == "kron":
         warp = normalise_warp(warp)
-        if skip_identity and np.array_equal(warp, np.eye(2, 3)):
+        if skip_identity and is_identity(warp):
             return
         means, covs = camera_motion(means, covs, warp, sizes=sizes)
     else:

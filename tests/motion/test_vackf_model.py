@@ -396,3 +396,21 @@ def test_update_position_own_equals_update_position_and_checks_all_but_pd(measur
     with pytest.raises(ValueError, match="positive definite|variance"):
         kf.update_position(means, not_pd, centres)
     kf.update_position_own(means, not_pd, centres)  # left to the checks of update and the public methods
+
+
+def test_normalise_warp_and_is_identity_read_as_numpy_does():
+    from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
+
+    eye = np.eye(3)
+    for last, ok in (([0, 0, 1], True), ([5e-9, -5e-9, 1 + 9e-6], True), ([2e-8, 0, 1], False),
+                     ([0, 0, 1 + 2e-5], False), ([np.nan, 0, 1], False)):
+        W = eye.copy()
+        W[2] = last
+        assert ok == bool(np.allclose(W[2], [0, 0, 1]))
+        if ok:
+            assert normalise_warp(W).shape == (2, 3)
+        else:
+            with pytest.raises(ValueError, match="projective"):
+                normalise_warp(W)
+    for W, same in ((np.eye(2, 3), True), (-0.0 + np.eye(2, 3), True), (np.eye(2, 3) + 1e-300, False)):
+        assert is_identity(W) is same is bool(np.array_equal(W, np.eye(2, 3)))
