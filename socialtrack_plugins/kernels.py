@@ -42,7 +42,7 @@ import numpy as np
 
 __all__ = ["ENABLED", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
            "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window",
-           "history_write", "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
+           "history_write", "kalman_update4", "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
 
 try:  # numba is optional
@@ -57,7 +57,7 @@ except ImportError:
     update_position = None
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
     stmp_forward = stmp_centres = handler_select = history_slots = update_position_checked = None
-    history_record_held = camera_motion9 = None
+    history_record_held = camera_motion9 = kalman_update4 = None
 else:
     ENABLED = True
 
@@ -705,6 +705,57 @@ else:
                 for j in range(9):
                     p_out[i, r, j] = 0.5 * (A[r, j] + A[j, r])
         return m_out, p_out
+
+    @njit(cache=True, nogil=True)
+    def kalman_update4(mean, cov, z, r, min_size):  # pragma: no cover
+        """``VACKF.update`` of one checked state: (9,) ``mean``, (9, 9) ``cov``, the box ``z`` (4,) measuring
+        ``mean[:4]`` with variances ``r`` (4,). ``S = P[:4, :4] + diag(r)`` by its Cholesky factor (not LAPACK's
+        ``dposv``: equal to ~1e-16 relative, not to the bit), ``K^T = S^-1 P[:4, :]``, ``mean + (z - mean[:4]) K^T``,
+        ``P - P[:, :4] K^T`` symmetrised, sizes floored at ``min_size``. Returns (ok, mean, cov); not ok (S not
+        positive definite in floating point): nothing computed."""
+        L = np.zeros((4, 4))
+        for j in range(4):
+            d = cov[j, j] + r[j]
+            for k in range(j):
+                d -= L[j, k] * L[j, k]
+            if not d > 0:
+                return False, mean, cov
+            L[j, j] = math.sqrt(d)
+            for i in range(j + 1, 4):
+                t = cov[i, j]
+                for k in range(j):
+                    t -= L[i, k] * L[j, k]
+                L[i, j] = t / L[j, j]
+        Kt = np.empty((4, 9))
+        for c in range(9):  # L L^T x = P[:4, c]
+            for i in range(4):
+                t = cov[i, c]
+                for k in range(i):
+                    t -= L[i, k] * Kt[k, c]
+                Kt[i, c] = t / L[i, i]
+            for i in range(3, -1, -1):
+                t = Kt[i, c]
+                for k in range(i + 1, 4):
+                    t -= L[k, i] * Kt[k, c]
+                Kt[i, c] = t / L[i, i]
+        y0, y1, y2, y3 = z[0] - mean[0], z[1] - mean[1], z[2] - mean[2], z[3] - mean[3]
+        m_out = np.empty(9)
+        for c in range(9):
+            m_out[c] = mean[c] + (y0 * Kt[0, c] + y1 * Kt[1, c] + y2 * Kt[2, c] + y3 * Kt[3, c])
+        A = np.empty((9, 9))
+        for i in range(9):
+            for c in range(9):
+                A[i, c] = cov[i, c] - (cov[i, 0] * Kt[0, c] + cov[i, 1] * Kt[1, c] + cov[i, 2] * Kt[2, c]
+                                       + cov[i, 3] * Kt[3, c])
+        p_out = np.empty((9, 9))
+        for i in range(9):
+            for c in range(9):
+                p_out[i, c] = (A[i, c] + A[c, i]) * 0.5
+        if m_out[2] < min_size:
+            m_out[2] = min_size
+        if m_out[3] < min_size:
+            m_out[3] = min_size
+        return True, m_out, p_out
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

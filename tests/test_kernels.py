@@ -23,6 +23,9 @@ from socialtrack_plugins.social import gmcs
 
 needs_numba = pytest.mark.skipif(not kernels.ENABLED, reason="numba not installed (pip install .[fast])")
 
+#: the kernels that are close to their NumPy reference but not equal to the bit (kernels' module docstring)
+CLOSE_KERNELS = ("stmp_forward", "stmp_centres", "camera_motion9", "kalman_update4")
+
 
 def _states(kf, rng, n, acc_sd=2.0):
     """n track states of ``kf`` after a few predict / update cycles, with a non-zero acceleration state."""
@@ -361,13 +364,13 @@ def _e2e_rows(out_path) -> None:
 @needs_numba
 def test_tracking_output_is_the_same_with_kernels_off(tmp_path, monkeypatch):
     """End to end: the rows a patched tracker outputs on real data are the same numbers with the bit-exact kernels
-    on (this process, STMP's forward in NumPy) and every kernel off (a fresh process with
+    on (this process, the ``CLOSE_KERNELS`` off) and every kernel off (a fresh process with
     ``SOCIALTRACK_KERNELS=0``)."""
     on, off = tmp_path / "on" / "rows.npz", tmp_path / "off" / "rows.npz"
     on.parent.mkdir()
     off.parent.mkdir()
-    monkeypatch.setattr(kernels, "stmp_forward", None)
-    monkeypatch.setattr(kernels, "stmp_centres", None)
+    for name in CLOSE_KERNELS:
+        monkeypatch.setattr(kernels, name, None)
     _e2e_rows(on)
     code = "import sys; sys.path.insert(0, 'tests'); from test_kernels import _e2e_rows; _e2e_rows(sys.argv[1])"
     env = dict(os.environ, SOCIALTRACK_KERNELS="0")
@@ -424,24 +427,26 @@ def test_stmp_batches_past_the_kernel_limit_take_numpy():
 
 
 @needs_numba
-def test_tracking_output_with_the_stmp_kernel(tmp_path, monkeypatch):
-    """End to end on real data: with STMP's compiled forward the trackers output the same tracks (frames, ids,
-    scores) as with its NumPy pass, the boxes within 1e-3 px."""
+def test_tracking_output_with_the_close_kernels(tmp_path, monkeypatch):
+    """End to end on real data: with the ``CLOSE_KERNELS`` (STMP's network, the 9-state camera motion, the one-track
+    Kalman update) the trackers output the same tracks (frames, ids, scores) as with their NumPy references, the
+    boxes within 1e-3 px."""
     with_k, without = tmp_path / "k" / "rows.npz", tmp_path / "np" / "rows.npz"
     with_k.parent.mkdir()
     without.parent.mkdir()
-    calls = []
-    real = kernels.stmp_centres
+    calls = {"stmp_centres": 0, "kalman_update4": 0}
+    for name in calls:
+        real = getattr(kernels, name)
 
-    def counted(*a):
-        calls.append(a[0].shape[0])
-        return real(*a)
+        def counted(*a, _real=real, _name=name):
+            calls[_name] += 1
+            return _real(*a)
 
-    monkeypatch.setattr(kernels, "stmp_centres", counted)
+        monkeypatch.setattr(kernels, name, counted)
     _e2e_rows(with_k)
-    assert len(calls) > 20  # STMP ran, through the kernel
-    monkeypatch.setattr(kernels, "stmp_forward", None)
-    monkeypatch.setattr(kernels, "stmp_centres", None)
+    assert calls["stmp_centres"] > 20 and calls["kalman_update4"] > 1000  # the kernels ran
+    for name in CLOSE_KERNELS:
+        monkeypatch.setattr(kernels, name, None)
     _e2e_rows(without)
     a, b = np.load(with_k), np.load(without)
     assert sorted(a.files) == sorted(b.files)
@@ -497,3 +502,32 @@ def test_camera_motion_kernel_is_close_to_numpy(sizes, monkeypatch):
         assert np.all(np.linalg.eigvalsh(got[1]) > 0)
         still = np.hypot(M[:, 4], M[:, 5]) == 0
         np.testing.assert_allclose(got[0][still, 8], np.sqrt(abs(np.linalg.det(R))) * M[still, 8], rtol=1e-15)
+
+
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_one_track_update_kernel_is_close_to_lapack(measurement, monkeypatch):
+    """``VACKF.update`` through ``kernels.kalman_update4`` against the LAPACK path: equal to 1e-12 relative,
+    symmetric, positive definite, for host-scaled and fixed noise and a detection confidence."""
+    rng = np.random.default_rng(31)
+    for kw in ({}, {"fixed_noise": (np.full(8, 4.0), np.full(8, 0.5), np.array([9.0, 16.0, 1.0, 4.0]))}):
+        kf = VACKF(measurement, own_states=True, **kw)
+        M, P = _states(kf, rng, 60)
+        for m, C in zip(M, P):
+            z = m[:4] + rng.normal(0, 3, 4) * [1, 1, 1e-3 if measurement == "xyah" else 1, 1]
+            for conf in (0.0, 0.7):
+                got = kf.update(m, C, z, conf)
+                with monkeypatch.context() as mp:
+                    mp.setattr(kernels, "ENABLED", False)
+                    ref = kf.update(m, C, z, conf)
+                np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12 * np.abs(ref[0]).max())
+                np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=1e-12 * np.abs(ref[1]).max())
+                assert np.array_equal(got[1], got[1].T) and np.all(np.linalg.eigvalsh(got[1]) > 0)
+
+
+@needs_numba
+def test_one_track_update_kernel_declines_an_indefinite_system():
+    cov = np.eye(9)
+    cov[0, 1] = cov[1, 0] = 3.0  # S = P[:4, :4] + R indefinite for small R
+    ok, m, P = kernels.kalman_update4(np.ones(9), cov, np.ones(4), np.full(4, 1e-3), 1e-4)
+    assert not ok and m is not None

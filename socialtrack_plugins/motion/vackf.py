@@ -629,6 +629,19 @@ class VACKF:
             c = self._check_confidence(confidence)
             f = (1.0 - c) ** 2 * self._r_scale
         sp = self._std_weight_position
+        kernel = _kernels.kalman_update4 if _kernels.ENABLED else None
+        if kernel is not None:  # the same update by a compiled 4x4 Cholesky solve (equal to ~1e-16, not the bit)
+            if self.fixed_noise is not None:
+                r = self._fixed_r * f
+            elif self._xyah:
+                rp = (sp * h) ** 2 * f
+                r = np.array([rp, rp, _XYAH_MEAS_CONST**2 * f, rp])
+            else:
+                rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
+                r = np.array([rw, rh, rw, rh])
+            ok, new_mean, new_cov = kernel(mean, cov, z, r, MIN_SIZE)
+            if ok:
+                return new_mean, new_cov
         S = cov[:4, :4].copy()
         if self.fixed_noise is not None:
             S[range(4), range(4)] += self._fixed_r * f
