@@ -24,14 +24,23 @@ as a NumPy reference, which stays in its module as the specification and the fal
 
 The kernels do the reference's floating-point operations in the reference's order (numpy's pairwise summation
 included, :func:`_pairwise_sum`), so the results are equal to the bit; ``tests/test_kernels.py`` checks each with
-``np.array_equal`` and the tracking output end to end. :func:`stmp_forward` cannot be: its reference multiplies
-float32 matrices with the BLAS (an order of summation that is the library's) and takes NumPy's float32 ``tanh``.
-The kernel multiplies with the same BLAS but computes ``tanh`` itself (:func:`_tanh_into`, below), within
-2e-7 of the exact value where NumPy's float32 ``tanh`` is within 6e-8; its predictions agree with the reference to
-about 1e-7 box heights, and the tests check the tracking output with it against the output without it (the same
-ids, boxes within 1e-3 px). ``ENABLED`` is True when numba imports and the environment
+``np.array_equal`` and the tracking output end to end. Four cannot be, because their references' order of
+summation is a library's:
+
+* :func:`stmp_forward` and :func:`stmp_centres`: the reference multiplies float32 matrices with the BLAS and takes
+  NumPy's float32 ``tanh``; the kernels multiply with the same BLAS but compute ``tanh`` themselves
+  (:func:`_tanh_into`, within 2e-7 of the exact value where NumPy's float32 ``tanh`` is within 6e-8). The
+  predictions agree with the reference to about 1e-7 box heights;
+* :func:`camera_motion9`: the reference's ``T P T^T`` is a BLAS product; the kernel uses T's 2x2 block structure
+  (within ~1e-16 relative);
+* :func:`kalman_update4`: the reference solves with LAPACK's ``dposv``; the kernel by its own 4x4 Cholesky factor
+  (within ~1e-14 relative).
+
+Their tests bound the difference and check the tracking output with them against the output without them (the
+same frames, ids and scores, boxes within 1e-3 px); ``benchmarks/kernels_same_metrics.py`` checks that the MOT17
+val ablation reads the same to the digit with the kernels on and off. ``ENABLED`` is True when numba imports and the environment
 variable ``SOCIALTRACK_KERNELS`` is not ``0``; otherwise the callers run their NumPy reference. numba caches the
-compiled code on disk (``cache=True``): the first process on a machine compiles (about 15 s), later ones load it.
+compiled code on disk (``cache=True``): the first process on a machine compiles (about 25 s), later ones load it.
 """
 from __future__ import annotations
 
