@@ -531,3 +531,29 @@ def test_one_track_update_kernel_declines_an_indefinite_system():
     cov[0, 1] = cov[1, 0] = 3.0  # S = P[:4, :4] + R indefinite for small R
     ok, m, P = kernels.kalman_update4(np.ones(9), cov, np.ones(4), np.full(4, 1e-3), 1e-4)
     assert not ok and m is not None
+
+
+@needs_numba
+def test_each_close_kernel_can_be_switched_off_alone(monkeypatch):
+    """With one of the ``CLOSE_KERNELS`` set to None (as the end-to-end tests do) its caller runs the NumPy
+    reference: the 9-state camera motion, the one-track update and STMP give the kernels-off arrays exactly."""
+    from socialtrack_plugins.motion.cmc import camera_motion
+    from socialtrack_plugins.social import stmp as S
+
+    kf = VACKF("xywh", own_states=True)
+    rng = np.random.default_rng(5)
+    M, P = _states(kf, rng, 6)
+    W = np.array([[1.0, 0.01, 3.0], [-0.01, 1.0, -2.0]])
+    z = M[0, :4] + 1.0
+    pred = S.STMP.pretrained("mot17")
+    c = np.cumsum(rng.normal(0, 3, (3, 8, 2)), axis=1) + 500
+    s = np.c_[rng.uniform(20, 60, 3), rng.uniform(60, 200, 3)]
+    with monkeypatch.context() as mp:
+        mp.setattr(kernels, "ENABLED", False)
+        ref = camera_motion(M, P, W, sizes="abs"), kf.update(M[0], P[0], z), pred.predict(c, s)
+    for name in CLOSE_KERNELS:
+        monkeypatch.setattr(kernels, name, None)
+    got = camera_motion(M, P, W, sizes="abs"), kf.update(M[0], P[0], z), pred.predict(c, s)
+    for g, r in zip(got[:2], ref[:2]):
+        assert np.array_equal(g[0], r[0]) and np.array_equal(g[1], r[1])
+    assert np.array_equal(got[2], ref[2])

@@ -99,7 +99,7 @@ def camera_motion(means: Any, covariances: Any, warp: Any, *, sizes: str = "rota
         new_means = means @ M.T
         new_means[:, :2] += t
         return new_means, M @ covs @ M.T
-    if _kernels.ENABLED:  # the same map by T's block structure, compiled (equal to ~1e-16, not to the bit)
+    if _kernels.ENABLED and _kernels.camera_motion9 is not None:  # T's block structure, compiled (~1e-16)
         return _kernels.camera_motion9(np.ascontiguousarray(means), np.ascontiguousarray(covs),
                                        np.ascontiguousarray(R), np.ascontiguousarray(t),
                                        np.ascontiguousarray(M[2:4, 2:4]))
