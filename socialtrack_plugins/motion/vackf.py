@@ -605,9 +605,11 @@ class VACKF:
     def update(self, mean: Any, covariance: Any, measurement: Any, confidence: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """One-track measurement update (Eq. 5-6; exact for the linear box measurement ``z = x[:4]``).
 
-        This is the hosts' per-track hot path, so it is written with scalar noise terms and one LAPACK
-        ``dposv`` call (S = H P H^T + R is symmetric positive definite); it computes the same
-        ``K = P H^T S^-1``, ``x + K (z - H x)``, ``P - K S K^T`` as :meth:`multi_update`.
+        This is the hosts' per-track hot path, so it is written with scalar noise terms and one solve of
+        S = H P H^T + R (symmetric positive definite): the compiled ``kernels.kalman_update4`` (its own 4x4
+        Cholesky factor, equal to LAPACK's result to ~1e-14 relative) where the kernels run, else one LAPACK
+        ``dposv`` call; it computes the same ``K = P H^T S^-1``, ``x + K (z - H x)``, ``P - K S K^T`` as
+        :meth:`multi_update`.
         """
         mean = np.asarray(mean, dtype=np.float64)
         cov = np.asarray(covariance, dtype=np.float64)

@@ -33,12 +33,11 @@ pedestrian's width changes with the gait while its height is stable. Training mi
 normalised space (units: box heights squared), so a 1080p sequence does not dominate a 480p one.
 
 Inference runs a float32 forward pass of the trained torch module (``build_module``, used for training) outside
-torch: the compiled ``kernels.stmp_forward`` where numba is installed, else the NumPy pass
-``STMP._predict_normalised_numpy``; each agrees with the torch module to ~1e-6 in normalised units, and the two
-with each other to ~1e-7 (tested). Measured on the 2-core dev machine, one thread, batch
-16 (see ``benchmarks/results/stmp.md``): ``nn.LSTM`` modules under ``torch.inference_mode`` took ~350 us per call,
-direct ``torch.lstm`` calls ~225 us, this numpy forward ~150 us, because at these sizes per-op overhead dominates;
-torch wins only for large batches (~1 ms vs ~1.1 ms at 256), which the tracker never sends.
+torch: for up to ``KERNEL_MAX_BATCH`` tracks the compiled ``kernels.stmp_forward`` / ``kernels.stmp_centres``
+where numba is installed, else the NumPy pass ``STMP._predict_normalised_numpy``; each agrees with the torch module
+to ~1e-6 in normalised units, and the two with each other to ~1e-7 (tested). At the tracker's batch sizes per-call
+overhead dominates, which is why neither is a torch call: ``benchmarks/results/stmp.md`` times torch against the
+NumPy pass, ``benchmarks/results/stmp_kernel.md`` the kernel against the NumPy pass.
 
 Weights: ``STMP.pretrained("mot17" | "uavdt")`` loads ``socialtrack_plugins/weights/stmp_<name>.pt`` with
 ``torch.load(weights_only=True)`` and checks its sha256 against the JSON model card next to it
