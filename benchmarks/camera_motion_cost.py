@@ -17,11 +17,11 @@ Output: a Markdown table with the command, commit and machine in its stamp. Noth
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
+
+from _report import add_out_options, check_out, emit, stamp_lines
 
 
 def _scene(width: int, height: int, frames: int, step: tuple[float, float], seed: int = 0):
@@ -76,11 +76,9 @@ def main(argv=None) -> int:
     p.add_argument("--frames", type=int, default=30, help="synthetic frames per size (default 30)")
     p.add_argument("--step", type=float, nargs=2, default=(6.0, 2.0), help="camera step, px per frame (x y)")
     p.add_argument("--sequence", default="MOT17-04-FRCNN", help="bundled MOT17 val-half sequence for the tracker")
-    p.add_argument("--out", default=None)
-    p.add_argument("--exist-ok", action="store_true")
+    add_out_options(p)
     args = p.parse_args(argv)
-    if args.out and Path(args.out).exists() and not args.exist_ok:
-        p.error(f"--out {args.out} exists; pass --exist-ok to replace it")
+    check_out(p, args)
 
     import cv2
     from boxmot.motion.cmc.ecc import ECC
@@ -103,13 +101,12 @@ def main(argv=None) -> int:
     from socialtrack_plugins.evaluation.ablation import provenance
 
     prov = provenance()
+    command, commit = stamp_lines("camera_motion_cost.py", argv, prov)
     lines = [
         "# Image-based camera motion for ByteTrack: cost per frame",
         "",
-        f"- command: `python benchmarks/camera_motion_cost.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
-        f"{prov['machine']}, Python {prov['python']}, boxmot {prov['versions']['boxmot']}, OpenCV {cv2.__version__}, "
-        f"{prov['kernels']}, one thread",
+        command,
+        f"{commit}, boxmot {prov['versions']['boxmot']}, OpenCV {cv2.__version__}, {prov['kernels']}, one thread",
         f"- synthetic textured scene, camera step {args.step[0]:g}, {args.step[1]:g} px per frame, {args.frames} "
         "frames per size; error = largest |recovered - true| translation over the frames",
         "",
@@ -120,10 +117,7 @@ def main(argv=None) -> int:
     lines += ["", f"For scale, in the same run: boxmot ByteTrack + `plus` with the file warps, {args.sequence} "
                   f"(val half, {n} frames): **{track_ms:.2f} ms per frame** (tracker `update` only).", ""]
     text = "\n".join(lines)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+    emit(text, args.out)
     return 0
 
 

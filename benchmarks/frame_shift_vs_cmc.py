@@ -17,10 +17,10 @@ An existing ``--out`` is replaced only with ``--exist-ok``; without ``--out`` th
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 import numpy as np
+
+from _report import add_out_options, check_out, emit, stamp_lines
 
 
 def _records(moving: float):
@@ -68,11 +68,9 @@ def _records(moving: float):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--moving", type=float, default=2.0, help="camera displacement (px) above which it moved")
-    p.add_argument("--out", default=None)
-    p.add_argument("--exist-ok", action="store_true")
+    add_out_options(p)
     args = p.parse_args(argv)
-    if args.out and Path(args.out).exists() and not args.exist_ok:
-        p.error(f"--out {args.out} exists; pass --exist-ok to replace it")
+    check_out(p, args)
     names, recs = _records(args.moving)
     lines = ["| sequence | frames with a frame-shift estimate | camera moved > {m:g} px | shift applied there | "
              "median shift - camera (px) | median camera move (px) | shift applied, camera still |".format(
@@ -92,21 +90,18 @@ def main(argv=None) -> int:
     from socialtrack_plugins.evaluation.ablation import provenance
 
     prov = provenance()
+    command, commit = stamp_lines("frame_shift_vs_cmc.py", argv, prov)
     head = [
         "# The frame shift against the camera motion (MOT17 train half, boxmot ByteTrack + plus)",
         "",
-        f"- command: `python benchmarks/frame_shift_vs_cmc.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
-        f"{prov['machine']}, Python {prov['python']}, boxmot {prov['versions']['boxmot']}",
+        command,
+        f"{commit}, boxmot {prov['versions']['boxmot']}",
         "- camera move: BoT-SORT's GMC warp of the frame at the voting tracks' mean centre (`W c - c`); the frame "
         "shift: `plus`'s estimate from the detections (social/frame_shift.py), where its gates passed",
         "",
     ]
     text = "\n".join(head + lines) + "\n"
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+    emit(text, args.out)
     return 0
 
 

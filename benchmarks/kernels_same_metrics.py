@@ -27,6 +27,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _report import add_out_options, check_out, emit, stamp_lines
+
 
 def _metrics(row: dict) -> dict:
     """The compared values of one ablation row: the summary, the per-sequence metrics and the module counts."""
@@ -50,11 +52,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--hosts", default="boxmot,ultralytics,trackers")
     p.add_argument("--rows", default="baseline,vackf,full,plus,plus_cmc")
-    p.add_argument("--out", default=None)
-    p.add_argument("--exist-ok", action="store_true")
+    add_out_options(p)
     args = p.parse_args(argv)
-    if args.out and Path(args.out).exists() and not args.exist_ok:
-        p.error(f"--out {args.out} exists; pass --exist-ok to replace it")
+    check_out(p, args)
 
     import socialtrack_plugins.kernels as kernels
     from socialtrack_plugins.evaluation.ablation import provenance
@@ -77,12 +77,12 @@ def main(argv=None) -> int:
                     print(host, r_on["label"], len(a), "values,", len(differ), "differ", flush=True)
 
     prov = provenance()
+    command, commit = stamp_lines("kernels_same_metrics.py", argv, prov)
     lines = [
         "# MOT17 val-half ablation with the compiled kernels on and off",
         "",
-        f"- command: `python benchmarks/kernels_same_metrics.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
-        f"{prov['machine']}, Python {prov['python']}, numpy {prov['versions']['numpy']}, {prov['kernels']}",
+        command,
+        f"{commit}, numpy {prov['versions']['numpy']}, {prov['kernels']}",
         f"- each host's `socialtrack ablation --rows {args.rows}` (bundled detections, TrackEval) run in a fresh "
         "process as installed and with `SOCIALTRACK_KERNELS=0`; compared: every metric over the val half and per "
         "sequence, and the GMCS / STMP counts (timings not compared)",
@@ -95,10 +95,7 @@ def main(argv=None) -> int:
     lines += [f"| {h} | {lab} | {hi} | {n} | {d} | {w or '–'} |" for h, lab, hi, n, d, w in table]
     lines.append("")
     text = "\n".join(lines)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+    emit(text, args.out)
     return 0 if all_same else 1
 
 
