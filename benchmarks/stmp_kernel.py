@@ -18,11 +18,11 @@ Nothing is written without ``--out`` (the table is printed); an existing ``--out
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
+
+from _report import add_out_options, check_out, emit, stamp_lines
 
 
 def _time(fn, feats, calls: int) -> float:
@@ -37,11 +37,9 @@ def main(argv=None) -> int:
     p.add_argument("--batches", type=int, nargs="+", default=[1, 2, 4, 8, 16, 32, 48, 64, 128])
     p.add_argument("--calls", type=int, default=300)
     p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--out", default=None)
-    p.add_argument("--exist-ok", action="store_true")
+    add_out_options(p)
     args = p.parse_args(argv)
-    if args.out and Path(args.out).exists() and not args.exist_ok:
-        p.error(f"--out {args.out} exists; pass --exist-ok to replace it")
+    check_out(p, args)
     if min(args.batches) < 1 or args.calls < 1 or args.repeats < 1:
         p.error("--batches, --calls and --repeats must be >= 1")
 
@@ -55,13 +53,7 @@ def main(argv=None) -> int:
 
     pred = S.STMP.pretrained("mot17")
     rng = np.random.default_rng(0)
-    s1, s2, s3 = pred._stages
-
-    def kernel(f):  # the kernel at every batch size (predict_normalised routes large batches to NumPy)
-        x = np.ascontiguousarray(f.transpose(1, 2, 0), dtype=np.float32)
-        out = kernels.stmp_forward(s1, s2, s3, pred._fc1_w, pred._fc1_b, pred._fc2_w, pred._fc2_b, x,
-                                   S.STAGE_STEPS[1], S.STAGE_STEPS[2]).T.astype(np.float64)
-        return out + f[:, -1, 2:4]
+    kernel = pred._predict_normalised_kernel  # at every batch size (predict_normalised routes large ones to NumPy)
 
     rows = []
     with threadpool_limits(1):
@@ -78,13 +70,12 @@ def main(argv=None) -> int:
             print(f"B={b}: kernel {tk:.1f} us, numpy {tn:.1f} us, max diff {diff:.1e}", flush=True)
 
     prov = provenance()
+    command, commit = stamp_lines("stmp_kernel.py", argv, prov)
     lines = [
         "# STMP forward: compiled kernel against the NumPy pass",
         "",
-        f"- command: `python benchmarks/stmp_kernel.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
-        f"- commit {prov['commit']}{' (uncommitted changes)' if prov['dirty'] else ''}, {prov['date_utc']} UTC, "
-        f"{prov['machine']}, Python {prov['python']}, numpy {prov['versions']['numpy']}, {prov['kernels']}, "
-        "one thread",
+        command,
+        f"{commit}, numpy {prov['versions']['numpy']}, {prov['kernels']}, one thread",
         f"- time per call: minimum over {args.repeats} repeats of the mean over {args.calls} calls; shipped MOT17 "
         "weights; difference in box heights (the network's unit; x 100 px box = pixels / 100)",
         f"- `STMP.predict_normalised` takes the kernel up to `KERNEL_MAX_BATCH` = {S.KERNEL_MAX_BATCH} tracks",
@@ -95,10 +86,7 @@ def main(argv=None) -> int:
     lines += [f"| {b} | {tk:.1f} | {tn:.1f} | {tk / tn:.2f} | {d:.1e} |" for b, tk, tn, d in rows]
     lines.append("")
     text = "\n".join(lines)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+    emit(text, args.out)
     return 0
 
 

@@ -73,6 +73,7 @@ _XYAH_POS_CONST = 1e-2  # host constants for the aspect ratio (P0 / Q position e
 _XYAH_VEL_CONST = 1e-5  # (P0 / Q velocity entry)
 _XYAH_MEAS_CONST = 1e-1  # (R entry)
 _NO_FIXED_R = np.zeros(0)  # (kernels.update_position_checked: no fixed R)
+_DIAG4 = np.arange(4)
 
 _SQRT9 = 3.0
 
@@ -631,34 +632,21 @@ class VACKF:
             c = self._check_confidence(confidence)
             f = (1.0 - c) ** 2 * self._r_scale
         sp = self._std_weight_position
+        if self.fixed_noise is not None:  # the diagonal of R
+            r = self._fixed_r * f
+        elif self._xyah:
+            rp = (sp * h) ** 2 * f
+            r = np.array([rp, rp, _XYAH_MEAS_CONST**2 * f, rp])
+        else:
+            rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
+            r = np.array([rw, rh, rw, rh])
         kernel = _kernels.kalman_update4 if _kernels.ENABLED else None
-        if kernel is not None:  # the same update by a compiled 4x4 Cholesky solve (equal to ~1e-16, not the bit)
-            if self.fixed_noise is not None:
-                r = self._fixed_r * f
-            elif self._xyah:
-                rp = (sp * h) ** 2 * f
-                r = np.array([rp, rp, _XYAH_MEAS_CONST**2 * f, rp])
-            else:
-                rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
-                r = np.array([rw, rh, rw, rh])
+        if kernel is not None:  # the same update by a compiled 4x4 Cholesky solve (equal to ~1e-14, not the bit)
             ok, new_mean, new_cov = kernel(mean, cov, z, r, MIN_SIZE)
             if ok:
                 return new_mean, new_cov
         S = cov[:4, :4].copy()
-        if self.fixed_noise is not None:
-            S[range(4), range(4)] += self._fixed_r * f
-        elif self._xyah:
-            rp = (sp * h) ** 2 * f
-            S[0, 0] += rp
-            S[1, 1] += rp
-            S[2, 2] += _XYAH_MEAS_CONST**2 * f
-            S[3, 3] += rp
-        else:
-            rw, rh = (sp * w) ** 2 * f, (sp * h) ** 2 * f
-            S[0, 0] += rw
-            S[1, 1] += rh
-            S[2, 2] += rw
-            S[3, 3] += rh
+        S[_DIAG4, _DIAG4] += r
         _, Kt, info = _dposv(S, cov[:4, :], lower=1)  # Kt = S^-1 H P = K^T, (4, 9)
         if info != 0:
             Kt = _solve_spd(S, cov[:4, :])

@@ -170,6 +170,18 @@ def _screened_predict(pred: Any) -> Any:
     return pred._predict_screened if shipped is not None and type(pred).predict is shipped else pred.predict
 
 
+def _stmp_predict(pred: Any, windows: np.ndarray, sizes: np.ndarray, rows: np.ndarray,
+                  use_stmp: np.ndarray) -> np.ndarray:
+    """STMP's next centres for the low tracks ``rows`` from their ``windows`` (R, L, 2) and ``sizes`` (R, 2):
+    marks the rows with a finite prediction in ``use_stmp`` (in place) and returns those predictions (K, 2)."""
+    out = np.asarray(_screened_predict(pred)(windows, sizes), float)
+    if out.shape != (rows.size, 2):
+        raise ValueError(f"STMP predict returned shape {out.shape}; expected ({rows.size}, 2)")
+    finite = np.isfinite(out).all(axis=1)
+    use_stmp[rows[finite]] = True
+    return out[finite]
+
+
 def _frame(frame_id: Any) -> int:
     if isinstance(frame_id, (bool, np.bool_)) or not isinstance(frame_id, (int, np.integer)):
         raise ValueError(f"frame_id must be an int; got {frame_id!r}")
@@ -531,12 +543,7 @@ class LowQualityHandler:
                         ready &= (size[cidx] >= min_size).all(axis=1)
                     if ready.any():
                         sel = cidx[ready]
-                        out = np.asarray(_screened_predict(pred)(win.centres[ready], size[sel]), float)
-                        if out.shape != (sel.size, 2):
-                            raise ValueError(f"STMP predict returned shape {out.shape}; expected ({sel.size}, 2)")
-                        finite = np.isfinite(out).all(axis=1)
-                        use_stmp[sel[finite]] = True
-                        stmp_centres = out[finite]
+                        stmp_centres = _stmp_predict(pred, win.centres[ready], size[sel], sel, use_stmp)
 
         if cfg.pseudo_gate > 0:
             use_gmcs, gmcs_centres, group_vel = self._gate(use_gmcs, gmcs_centres, group_vel, pos, low_means,
@@ -619,12 +626,7 @@ class LowQualityHandler:
         use_stmp = np.zeros(low_ids.size, bool)
         stmp_centres = _EMPTY2
         if rows.size:
-            out = np.asarray(_screened_predict(pred)(windows, sizes), float)
-            if out.shape != (rows.size, 2):
-                raise ValueError(f"STMP predict returned shape {out.shape}; expected ({rows.size}, 2)")
-            finite = np.isfinite(out).all(axis=1)
-            use_stmp[rows[finite]] = True
-            stmp_centres = out[finite]
+            stmp_centres = _stmp_predict(pred, windows, sizes, rows, use_stmp)
         return use_gmcs, gmcs_centres, _EMPTY2, use_stmp, stmp_centres
 
     # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------

@@ -217,6 +217,8 @@ class STMP:
         if bad:
             raise STMPWeightsError(f"STMP weights contain NaN or inf (in float32) in {', '.join(bad)} (a diverged "
                                    "training run?)")
+        #: the weights in the compiled kernels' argument order (three stage matrices, FC1, FC2)
+        self._weights = (*self._stages, self._fc1_w, self._fc1_b, self._fc2_w, self._fc2_b)
 
     # ---- construction --------------------------------------------------------------------------------------
     @classmethod
@@ -304,13 +306,14 @@ class STMP:
         """(B, 8, 4) normalised features -> (B, 2) normalised next offsets (the trained network, in float32):
         the compiled ``kernels.stmp_forward`` where the kernels run and B <= ``KERNEL_MAX_BATCH``, else
         :meth:`_predict_normalised_numpy`."""
-        kernel = _kernels.stmp_forward if _kernels.ENABLED else None
-        if kernel is None or len(feats) > KERNEL_MAX_BATCH:
+        if not _kernels.ENABLED or _kernels.stmp_forward is None or len(feats) > KERNEL_MAX_BATCH:
             return self._predict_normalised_numpy(feats)
+        return self._predict_normalised_kernel(feats)
+
+    def _predict_normalised_kernel(self, feats: np.ndarray) -> np.ndarray:
+        """:meth:`predict_normalised` through ``kernels.stmp_forward`` at any batch size (the kernels must run)."""
         x = np.ascontiguousarray(np.asarray(feats).transpose(1, 2, 0), dtype=np.float32)
-        s1, s2, s3 = self._stages
-        out = kernel(s1, s2, s3, self._fc1_w, self._fc1_b, self._fc2_w, self._fc2_b, x, STAGE_STEPS[1],
-                     STAGE_STEPS[2]).T.astype(np.float64)
+        out = _kernels.stmp_forward(*self._weights, x, STAGE_STEPS[1], STAGE_STEPS[2]).T.astype(np.float64)
         if self.residual:
             out += feats[:, -1, 2:4]
         return out
@@ -340,10 +343,8 @@ class STMP:
             return np.zeros((0, 2))
         h = s[:, 1]
         if _kernels.ENABLED and _kernels.stmp_centres is not None and c.shape[0] <= KERNEL_MAX_BATCH:
-            s1, s2, s3 = self._stages
-            return _kernels.stmp_centres(np.ascontiguousarray(c), np.ascontiguousarray(h), self.residual, s1, s2, s3,
-                                         self._fc1_w, self._fc1_b, self._fc2_w, self._fc2_b, STAGE_STEPS[1],
-                                         STAGE_STEPS[2])
+            return _kernels.stmp_centres(np.ascontiguousarray(c), np.ascontiguousarray(h), self.residual,
+                                         *self._weights, STAGE_STEPS[1], STAGE_STEPS[2])
         return c[:, -1, :] + self.predict_normalised(normalise(c, h)) * h[:, None]
 
     def rollout(self, centres: np.ndarray, sizes: np.ndarray, steps: int) -> np.ndarray:
