@@ -13,7 +13,8 @@ Stable API (other adapters import these names; signatures do not change without 
     and ``adaptive`` not given -> the host's own filter is left in place (output identical to unpatched).
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
     ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
-    VACKF is off, because the pseudo-updates need ``VACKF.update_position``, and for VACKF on a host that
+    VACKF is off, because the pseudo-updates need ``VACKF.update_position``, when VACKF is off but the
+    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's (the host's filter would ignore them), and for VACKF on a host that
     compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
     False) forces the VACKF kind regardless of the config.
 
@@ -21,8 +22,8 @@ Stable API (other adapters import these names; signatures do not change without 
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
     ``frame_shift_with_cmc`` is False, ``lost_velocity_decay`` replaced by
-    ``lost_velocity_decay_with_cmc`` when that is set (non-zero). Without ``host_cmc`` the config itself. ``kf_mode`` applies
-    ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
+    ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
+    set (non-zero). Without ``host_cmc`` the config itself. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
@@ -188,8 +189,10 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
         return "adaptive" if adaptive else "linear"
     if config.vackf:
         return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
-    if needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0:
-        return "linear"
+    if (needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0
+            or config.std_weight_position != _DEFAULTS.std_weight_position
+            or config.std_weight_velocity != _DEFAULTS.std_weight_velocity):
+        return "linear"  # the host's filter cannot take the handler's pseudo-updates or other noise weights
     return "host"
 
 
@@ -222,6 +225,9 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     if config.lost_velocity_decay_with_cmc:
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
+    if config.std_weight_velocity_with_cmc:
+        changes["std_weight_velocity"] = config.std_weight_velocity_with_cmc
+        changes["std_weight_velocity_with_cmc"] = 0.0
     return config.replace(**changes) if changes else config
 
 
@@ -229,7 +235,7 @@ _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
-                        "lost_velocity_decay_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
+                        "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
                         "direction_with_cmc", "mahalanobis_weight", "mahalanobis_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")

@@ -84,7 +84,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
                  "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
-                 "lost_velocity_decay_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
+                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain")
@@ -248,6 +248,12 @@ class SocialTrackConfig:
     """The ``lost_velocity_decay`` of hosts that compensate camera motion (decided at patch time), so that a study
     can set the decay of BoT-SORT with CMC apart from ByteTrack's. Unitless, in (0, 1]; 0 (default) = the same as
     ``lost_velocity_decay``; "plus": 1 = off (plus2-botsort chose 0.89; set to 1 after the val half, see PRESETS)."""
+    std_weight_velocity_with_cmc: float = 0.0
+    """The ``std_weight_velocity`` (Q's velocity std, a fraction of the box size per frame) of hosts that compensate
+    camera motion (decided at patch time; the patched filter, VACKF, runs there whatever else is on). With the
+    camera's motion removed, what is left of a track's velocity changes less from frame to frame than the
+    uncompensated velocity the host's 1/160 was set for. 0 (default) = the same as ``std_weight_velocity``;
+    "plus": see PRESETS (the eighth step, docs/plus.md)."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""
@@ -431,6 +437,9 @@ class SocialTrackConfig:
         if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
             raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
                              f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
+        if not (self.std_weight_velocity_with_cmc == 0 or 1e-6 <= self.std_weight_velocity_with_cmc <= 10.0):
+            raise ValueError("std_weight_velocity_with_cmc must be 0 (= std_weight_velocity) or in [1e-06, 10] (box "
+                             f"sizes per frame; the host's is 1/160); got {self.std_weight_velocity_with_cmc!r}")
         if self.stmp:  # last: the one check that reads files (once per file version)
             from socialtrack_plugins.social.stmp_weights import verify
 

@@ -222,12 +222,24 @@ def test_camera_aware_switches_decided_at_patch_time(driver):
     assert plain.socialtrack.mode == "adaptive" and plain.socialtrack.config.stmp
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
     assert driver.build(decay).socialtrack.config.lost_velocity_decay == plus.lost_velocity_decay
+    noise = plus.replace(std_weight_velocity_with_cmc=1 / 480)
+    kept = driver.build(noise).socialtrack
+    assert kept.config.std_weight_velocity == kept.kf._std_weight_velocity == 1 / 160
+    assert driver.build(SocialTrackConfig(vackf=False, gmcs=False, stmp=False,
+                                          std_weight_velocity_with_cmc=1 / 480)).socialtrack.mode == "host"
     if driver.kind == "bytetrack":
         return
     for source in (dict(cmc_on=True), dict(warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))):
         cmc = driver.build(plus, **source)
         assert cmc.socialtrack.mode == "linear" and not cmc.socialtrack.config.stmp, source
         assert driver.build(decay, **source).socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
+        st = driver.build(noise, **source).socialtrack
+        assert st.config.std_weight_velocity == st.kf._std_weight_velocity == 1 / 480, source
+        assert st.config.std_weight_velocity_with_cmc == 0.0
+        # with every module off the weight still reaches a filter: the host's own would ignore it
+        bare = driver.build(SocialTrackConfig(vackf=False, gmcs=False, stmp=False,
+                                              std_weight_velocity_with_cmc=1 / 480), **source).socialtrack
+        assert bare.mode == "linear" and bare.kf._std_weight_velocity == 1 / 480, source
 
 
 def test_ultralytics_constructor_decides_the_camera_switches_from_gmc_method():
