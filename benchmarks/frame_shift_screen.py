@@ -32,6 +32,12 @@ the host's CMC: ``mahalanobis_with_cmc`` is True by default).
 ``--study step5_host --host ultralytics|official``: the shipped preset without and with the bonus on that host
 (whether ``mahalanobis_hosts`` should name it).
 
+``--study step8`` (the eighth step, hosts without camera-motion compensation): the shipped ``plus`` preset, then
+its velocity process noise ``std_weight_velocity`` lowered from the hosts' 1/160 (the weights the eighth step's
+camera-motion screen had run, ``benchmarks/results/tune_plus8/``).
+
+    python benchmarks/frame_shift_screen.py --study step8 --out benchmarks/results/tune_plus8/screen.md
+
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
 over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
@@ -111,6 +117,11 @@ STEP5_HOST: dict[str, dict | None] = {
     "plus without the bonus": dict(mahalanobis_weight=0.0),
     "plus with the bonus (0.25)": dict(mahalanobis_hosts=""),
 }
+#: the eighth step's rows: the velocity process noise of the shipped ``plus`` (hosts' 1/160) lowered
+STEP8: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"velocity noise 1/{d}": dict(std_weight_velocity=1 / d) for d in (240, 320, 480, 640)},
+}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -120,6 +131,7 @@ STUDIES = {
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
     "step5": ({}, STEP5, "plus (shipped)", "Fifth-step screen: Mahalanobis bonus"),
     "step5_host": ({}, STEP5_HOST, "plus without the bonus", "Fifth-step check: the Mahalanobis bonus on this host"),
+    "step8": ({}, STEP8, "plus (shipped)", "Eighth-step screen: velocity process noise without camera motion"),
 }
 
 
