@@ -23,7 +23,7 @@ Stable API (other adapters import these names; signatures do not change without 
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
     ``frame_shift_with_cmc`` is False, ``lost_velocity_decay`` replaced by
     ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
-    set (non-zero). Without ``host_cmc`` the config itself. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
+    set (non-zero; the latter on the hosts ``std_weight_velocity_with_cmc_hosts`` names). Without ``host_cmc`` the config itself. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
@@ -202,15 +202,19 @@ def needs_handler(config: SocialTrackConfig) -> bool:
                 or config.lost_velocity_decay != 1.0)
 
 
+def _names_host(names: tuple[str, ...], host: str | None) -> bool:
+    """Whether a host list (adapter or ``<adapter>.<class>`` names; empty = every host) includes ``host`` (None:
+    unknown, included)."""
+    return not names or host is None or host in names or host.partition(".")[0] in names
+
+
 def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = None) -> SocialTrackConfig:
     """The config a patch runs with on a host that does (``host_cmc``) or does not compensate camera motion; on a
     ``host`` (``<adapter>.<class>``) that ``config.host_own_on`` names, every option off (the host's own tracking)."""
     if host is not None and host in config.host_own_names:
         return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
     changes: dict[str, Any] = {}
-    names = config.mahalanobis_host_names
-    if (config.mahalanobis_weight > 0 and host is not None and names
-            and host not in names and host.partition(".")[0] not in names):
+    if config.mahalanobis_weight > 0 and not _names_host(config.mahalanobis_host_names, host):
         changes["mahalanobis_weight"] = 0.0  # not one of the hosts the bonus is meant for
     if not host_cmc:
         return config.replace(**changes) if changes else config
@@ -226,7 +230,8 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
     if config.std_weight_velocity_with_cmc:
-        changes["std_weight_velocity"] = config.std_weight_velocity_with_cmc
+        if _names_host(config.std_weight_velocity_with_cmc_host_names, host):
+            changes["std_weight_velocity"] = config.std_weight_velocity_with_cmc
         changes["std_weight_velocity_with_cmc"] = 0.0
     return config.replace(**changes) if changes else config
 
@@ -235,8 +240,9 @@ _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
-                        "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift", "frame_shift_with_cmc", "direction_weight",
-                        "direction_with_cmc", "mahalanobis_weight", "mahalanobis_with_cmc")
+                        "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
+                        "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
+                        "mahalanobis_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
 

@@ -66,6 +66,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the adapters whose training-data check (tune_plus5/check_*.md, the same rule) kept the bonus; on ultralytics
     # it lost 0.03 HOTA on UAVDT train against the preset without it (MOT17 +0.54, DanceTrack +0.78), so the rule
     # left it off there; trackers does not wire it.
+    # Eighth step (benchmarks/results/tune_plus8/, runs at commit 5dc3160): std_weight_velocity_with_cmc 1/640 on
+    # the BoT-SORT hosts (std_weight_velocity_with_cmc_hosts), chosen by benchmarks/cmc_noise_screen.py's rule per
+    # tracker family over 1/240 .. 1/960 on the MOT17 train half, clean and degraded detections, four hosts: every
+    # BoT-SORT cell +0.31 .. +1.08 HOTA over the hosts' 1/160; ByteTrack given camera motion lost up to 0.13 on the
+    # clean train half at every weight, so it keeps 1/160.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -77,6 +82,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         "frame_shift": True, "frame_shift_with_cmc": False,
         "host_own_on": "trackers.ByteTrackTracker",
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
+        "std_weight_velocity_with_cmc": 1 / 640,
+        "std_weight_velocity_with_cmc_hosts":
+            "boxmot.BotSort,ultralytics.BOTSORT,official.BoTSORT,trackers.BoTSORTTracker",
     },
 }
 
@@ -84,7 +92,8 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
                  "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
                  "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
-                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "lost_buffer_scale", "pseudo_gate", "frame_shift_min_iou",
+                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "lost_buffer_scale", "pseudo_gate",
+                 "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain")
@@ -253,7 +262,13 @@ class SocialTrackConfig:
     camera motion (decided at patch time; the patched filter, VACKF, runs there whatever else is on). With the
     camera's motion removed, what is left of a track's velocity changes less from frame to frame than the
     uncompensated velocity the host's 1/160 was set for. 0 (default) = the same as ``std_weight_velocity``;
-    "plus": see PRESETS (the eighth step, docs/plus.md)."""
+    "plus": 1/640 on the BoT-SORT hosts (``std_weight_velocity_with_cmc_hosts``), chosen by the eighth step's screen
+    on the MOT17 train half (benchmarks/results/tune_plus8/screen_cmc.md)."""
+    std_weight_velocity_with_cmc_hosts: str = ""
+    """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
+    names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host.
+    "plus": the four BoT-SORT hosts (ByteTrack given camera motion lost on the clean train half at every weight
+    screened: benchmarks/results/tune_plus8/screen_cmc.md)."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""
@@ -414,14 +429,16 @@ class SocialTrackConfig:
                              f"{self.mahalanobis_weight!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
-        if not isinstance(self.mahalanobis_hosts, str):
-            raise ValueError("mahalanobis_hosts must be a string of comma-separated adapter or host names; got "
-                             f"{self.mahalanobis_hosts!r}")
-        for name in self.mahalanobis_host_names:
-            family, dot, cls = name.partition(".")
-            if family not in HOST_FAMILIES or (dot and not cls.isidentifier()):
-                raise ValueError(f"mahalanobis_hosts: {name!r} is not an adapter name or host name "
-                                 f"'<adapter>.<class>' with the adapter one of {HOST_FAMILIES}")
+        for field_name in ("mahalanobis_hosts", "std_weight_velocity_with_cmc_hosts"):
+            value = getattr(self, field_name)
+            if not isinstance(value, str):
+                raise ValueError(f"{field_name} must be a string of comma-separated adapter or host names; got "
+                                 f"{value!r}")
+            for name in _names(value):
+                family, dot, cls = name.partition(".")
+                if family not in HOST_FAMILIES or (dot and not cls.isidentifier()):
+                    raise ValueError(f"{field_name}: {name!r} is not an adapter name or host name "
+                                     f"'<adapter>.<class>' with the adapter one of {HOST_FAMILIES}")
         if not isinstance(self.host_own_on, str):
             raise ValueError(f"host_own_on must be a string of comma-separated host names; got {self.host_own_on!r}")
         for name in self.host_own_names:
@@ -453,6 +470,11 @@ class SocialTrackConfig:
     def mahalanobis_host_names(self) -> tuple[str, ...]:
         """``mahalanobis_hosts`` as a tuple of adapter or host names."""
         return _names(self.mahalanobis_hosts)
+
+    @property
+    def std_weight_velocity_with_cmc_host_names(self) -> tuple[str, ...]:
+        """``std_weight_velocity_with_cmc_hosts`` as a tuple of adapter or host names."""
+        return _names(self.std_weight_velocity_with_cmc_hosts)
 
     @property
     def host_own_names(self) -> tuple[str, ...]:
