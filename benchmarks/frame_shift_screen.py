@@ -38,6 +38,9 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``).
 
     python benchmarks/frame_shift_screen.py --study step8 --out benchmarks/results/tune_plus8/screen.md
 
+``--study step8_host --host ultralytics|official``: the shipped preset against it with the velocity noise the
+``step8`` screen chose (1/640) on that host, the same rule.
+
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
 over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
@@ -122,6 +125,11 @@ STEP8: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"velocity noise 1/{d}": dict(std_weight_velocity=1 / d) for d in (240, 320, 480, 640)},
 }
+#: the eighth step on the other hosts (``--host ultralytics|official``): the shipped preset and the weight step8 chose
+STEP8_HOST: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "velocity noise 1/640": dict(std_weight_velocity=1 / 640),
+}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -132,6 +140,7 @@ STUDIES = {
     "step5": ({}, STEP5, "plus (shipped)", "Fifth-step screen: Mahalanobis bonus"),
     "step5_host": ({}, STEP5_HOST, "plus without the bonus", "Fifth-step check: the Mahalanobis bonus on this host"),
     "step8": ({}, STEP8, "plus (shipped)", "Eighth-step screen: velocity process noise without camera motion"),
+    "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
 }
 
 
