@@ -66,11 +66,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the adapters whose training-data check (tune_plus5/check_*.md, the same rule) kept the bonus; on ultralytics
     # it lost 0.03 HOTA on UAVDT train against the preset without it (MOT17 +0.54, DanceTrack +0.78), so the rule
     # left it off there; trackers does not wire it.
-    # Eighth step (benchmarks/results/tune_plus8/, runs at commit 5dc3160): std_weight_velocity_with_cmc 1/640 on
-    # the BoT-SORT hosts (std_weight_velocity_with_cmc_hosts), chosen by benchmarks/cmc_noise_screen.py's rule per
-    # tracker family over 1/240 .. 1/960 on the MOT17 train half, clean and degraded detections, four hosts: every
-    # BoT-SORT cell +0.31 .. +1.08 HOTA over the hosts' 1/160; ByteTrack given camera motion lost up to 0.13 on the
-    # clean train half at every weight, so it keeps 1/160.
+    # Eighth step (benchmarks/results/tune_plus8/, runs at commit 5dc3160): benchmarks/cmc_noise_screen.py's rule
+    # chose std_weight_velocity_with_cmc 1/640 on the four BoT-SORT hosts (every training cell +0.31 .. +1.08 HOTA,
+    # clean and degraded train-half detections). Labelled, chosen after seeing val figures: the preset leaves it at
+    # 0 (the hosts' 1/160). At the eighth val look (mot17_plus8*.md) 1/640 cost BoT-SORT 0.12 .. 0.25 HOTA on all
+    # four hosts, as the decay had (the second step's label above).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -82,9 +82,6 @@ PRESETS: dict[str, dict[str, Any]] = {
         "frame_shift": True, "frame_shift_with_cmc": False,
         "host_own_on": "trackers.ByteTrackTracker",
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
-        "std_weight_velocity_with_cmc": 1 / 640,
-        "std_weight_velocity_with_cmc_hosts":
-            "boxmot.BotSort,ultralytics.BOTSORT,official.BoTSORT,trackers.BoTSORTTracker",
     },
 }
 
@@ -262,13 +259,13 @@ class SocialTrackConfig:
     camera motion (decided at patch time; the patched filter, VACKF, runs there whatever else is on). With the
     camera's motion removed, what is left of a track's velocity changes less from frame to frame than the
     uncompensated velocity the host's 1/160 was set for. 0 (default) = the same as ``std_weight_velocity``;
-    "plus": 1/640 on the BoT-SORT hosts (``std_weight_velocity_with_cmc_hosts``), chosen by the eighth step's screen
-    on the MOT17 train half (benchmarks/results/tune_plus8/screen_cmc.md)."""
+    "plus": 0. The eighth step's screen on the MOT17 train half chose 1/640 on the BoT-SORT hosts
+    (benchmarks/results/tune_plus8/screen_cmc.md); it cost 0.12-0.25 HOTA on the val half, so the preset leaves it
+    off (a choice made after seeing val figures, see PRESETS)."""
     std_weight_velocity_with_cmc_hosts: str = ""
     """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
     names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host.
-    "plus": the four BoT-SORT hosts (ByteTrack given camera motion lost on the clean train half at every weight
-    screened: benchmarks/results/tune_plus8/screen_cmc.md)."""
+    "plus": "" (its weight is off)."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""

@@ -102,12 +102,12 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
 
     results = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
     plus = SocialTrackConfig.preset("plus")
-    # the eighth step's two fields (benchmarks/results/tune_plus8/screen_cmc.md): its screen's weight 1/640 on the
-    # hosts its rule named, on the shipped preset its runs started from
-    step8 = dict(std_weight_velocity_with_cmc=1 / 640, std_weight_velocity_with_cmc_hosts=(
-        "boxmot.BotSort,ultralytics.BOTSORT,official.BoTSORT,trackers.BoTSORTTracker"))
-    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8) == plus
+    # the eighth step: its screen chose 1/640 (benchmarks/results/tune_plus8/screen_cmc.md) on the preset its runs
+    # started from; the preset leaves it off (labelled in config.PRESETS: the val half read it as a loss)
     assert "**1/640**" in (results / "tune_plus8" / "screen_cmc.md").read_text()
+    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(
+        std_weight_velocity_with_cmc=0.0) == plus
+    step8 = {}
     fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
     assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8) == plus
     fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
