@@ -14,16 +14,20 @@ Stable API (other adapters import these names; signatures do not change without 
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
     ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
     VACKF is off, because the pseudo-updates need ``VACKF.update_position``, when VACKF is off but the
-    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's (the host's filter would ignore them), and for VACKF on a host that
-    compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
-    False) forces the VACKF kind regardless of the config.
+    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's (the host's filter would ignore them),
+    and for VACKF on a host that compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is
+    False. ``adaptive`` (True / False) forces the VACKF kind regardless of the config.
 
 ``camera_aware(config, host_cmc) -> SocialTrackConfig``
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
     ``frame_shift_with_cmc`` is False, ``lost_velocity_decay`` replaced by
     ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
-    set (non-zero; the latter on the hosts ``std_weight_velocity_with_cmc_hosts`` names). Without ``host_cmc`` the config itself. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as ``state.config``.
+    set (non-zero; the latter on the hosts ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
+    without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, and
+    ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
+    hosts get every option off. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as
+    ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
@@ -216,6 +220,9 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     changes: dict[str, Any] = {}
     if config.mahalanobis_weight > 0 and not _names_host(config.mahalanobis_host_names, host):
         changes["mahalanobis_weight"] = 0.0  # not one of the hosts the bonus is meant for
+    if (config.std_weight_velocity != _DEFAULTS.std_weight_velocity
+            and not _names_host(config.std_weight_velocity_host_names, host)):
+        changes["std_weight_velocity"] = _DEFAULTS.std_weight_velocity  # not a host the weight is meant for
     if not host_cmc:
         return config.replace(**changes) if changes else config
     if config.stmp and not config.stmp_with_cmc:

@@ -71,6 +71,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # clean and degraded train-half detections). Labelled, chosen after seeing val figures: the preset leaves it at
     # 0 (the hosts' 1/160). At the eighth val look (mot17_plus8*.md) 1/640 cost BoT-SORT 0.12 .. 0.25 HOTA on all
     # four hosts, as the decay had (the second step's label above).
+    # Ninth step (the same benchmarks/results/tune_plus8/): std_weight_velocity 1/640 with std_weight_velocity_hosts
+    # "boxmot,official", kept by the screens' standing rule (frame_shift_screen.py --study step8 on boxmot ByteTrack:
+    # +0.08 MOT17 train half, +0.58 UAVDT, +0.19 DanceTrack HOTA over the preset; --study step8_host: official
+    # passes, ultralytics loses 0.62 on the MOT17 train half, as mahalanobis_hosts was decided). On camera-motion
+    # hosts std_weight_velocity_with_cmc 1/160 keeps the hosts' weight (the eighth step's choice for both families).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -82,6 +87,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "frame_shift": True, "frame_shift_with_cmc": False,
         "host_own_on": "trackers.ByteTrackTracker",
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
+        "std_weight_velocity": 1 / 640, "std_weight_velocity_hosts": "boxmot,official",
+        "std_weight_velocity_with_cmc": 1 / 160,
     },
 }
 
@@ -151,7 +158,9 @@ class SocialTrackConfig:
     std_weight_position: float = 1.0 / 20
     """Host Kalman noise weight for positions (fraction of box height / width). Host default."""
     std_weight_velocity: float = 1.0 / 160
-    """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default."""
+    """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default; "plus":
+    1/640 on the hosts ``std_weight_velocity_hosts`` names, chosen by the ninth step's screen
+    (benchmarks/results/tune_plus8/screen.md, check_*.md)."""
     std_weight_acceleration: float = 1.0 / 640
     """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
     (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md); "plus": 7.3e-4
@@ -254,14 +263,20 @@ class SocialTrackConfig:
     """The ``lost_velocity_decay`` of hosts that compensate camera motion (decided at patch time), so that a study
     can set the decay of BoT-SORT with CMC apart from ByteTrack's. Unitless, in (0, 1]; 0 (default) = the same as
     ``lost_velocity_decay``; "plus": 1 = off (plus2-botsort chose 0.89; set to 1 after the val half, see PRESETS)."""
+    std_weight_velocity_hosts: str = ""
+    """Hosts on which a ``std_weight_velocity`` other than the default (the hosts' 1/160) applies: comma-separated
+    adapter names (``"boxmot"``) or host names (``<adapter>.<class>``); on the other hosts a patch resolves it to
+    1/160. "" = every host. "plus": "boxmot,official" (the adapters whose training-data check kept 1/640:
+    benchmarks/results/tune_plus8/check_*.md)."""
     std_weight_velocity_with_cmc: float = 0.0
     """The ``std_weight_velocity`` (Q's velocity std, a fraction of the box size per frame) of hosts that compensate
     camera motion (decided at patch time; the patched filter, VACKF, runs there whatever else is on). With the
     camera's motion removed, what is left of a track's velocity changes less from frame to frame than the
     uncompensated velocity the host's 1/160 was set for. 0 (default) = the same as ``std_weight_velocity``;
-    "plus": 0. The eighth step's screen on the MOT17 train half chose 1/640 on the BoT-SORT hosts
-    (benchmarks/results/tune_plus8/screen_cmc.md); it cost 0.12-0.25 HOTA on the val half, so the preset leaves it
-    off (a choice made after seeing val figures, see PRESETS)."""
+    "plus": 1/160, the hosts' own. The eighth step's screen on the MOT17 train half chose 1/640 on the BoT-SORT hosts
+    and 1/160 for ByteTrack given camera motion (benchmarks/results/tune_plus8/screen_cmc.md); 1/640 cost BoT-SORT
+    0.12-0.25 HOTA on the val half, so the preset keeps 1/160 there (a choice made after seeing val figures, see
+    PRESETS)."""
     std_weight_velocity_with_cmc_hosts: str = ""
     """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
     names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host.
@@ -426,7 +441,7 @@ class SocialTrackConfig:
                              f"{self.mahalanobis_weight!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
-        for field_name in ("mahalanobis_hosts", "std_weight_velocity_with_cmc_hosts"):
+        for field_name in ("mahalanobis_hosts", "std_weight_velocity_hosts", "std_weight_velocity_with_cmc_hosts"):
             value = getattr(self, field_name)
             if not isinstance(value, str):
                 raise ValueError(f"{field_name} must be a string of comma-separated adapter or host names; got "
@@ -467,6 +482,11 @@ class SocialTrackConfig:
     def mahalanobis_host_names(self) -> tuple[str, ...]:
         """``mahalanobis_hosts`` as a tuple of adapter or host names."""
         return _names(self.mahalanobis_hosts)
+
+    @property
+    def std_weight_velocity_host_names(self) -> tuple[str, ...]:
+        """``std_weight_velocity_hosts`` as a tuple of adapter or host names."""
+        return _names(self.std_weight_velocity_hosts)
 
     @property
     def std_weight_velocity_with_cmc_host_names(self) -> tuple[str, ...]:

@@ -105,9 +105,12 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     # the eighth step: its screen chose 1/640 (benchmarks/results/tune_plus8/screen_cmc.md) on the preset its runs
     # started from; the preset leaves it off (labelled in config.PRESETS: the val half read it as a loss)
     assert "**1/640**" in (results / "tune_plus8" / "screen_cmc.md").read_text()
-    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(
-        std_weight_velocity_with_cmc=0.0) == plus
-    step8 = {}
+    # the ninth step: the step8 screen's row (its choice, tune_plus8/screen.md) on the hosts its checks kept, and
+    # the hosts' own weight on camera-motion hosts
+    assert "**velocity noise 1/640**" in (results / "tune_plus8" / "screen.md").read_text()
+    step8 = dict(std_weight_velocity=1 / 640, std_weight_velocity_hosts="boxmot,official",
+                 std_weight_velocity_with_cmc=1 / 160)
+    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8) == plus
     fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
     assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8) == plus
     fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")

@@ -52,6 +52,7 @@ socialtrack:
   # reupdate_max_gap:             longest gap re-updated, frames (0 = any)
   # lost_velocity_decay:          per-frame factor on a low track's velocity from its 2nd missed frame, (0, 1]
   # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
+  # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
   # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)

@@ -47,6 +47,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("frame_shift", False),)),
     RowSpec("plus_no_mahalanobis", "{host}+plus-mahalanobis", patched=True, preset="plus",
             overrides=(("mahalanobis_weight", 0.0),)),
+    RowSpec("plus_no_velocity_noise", "{host}+plus-velocity_noise", patched=True, preset="plus",
+            overrides=(("std_weight_velocity", 1.0 / 160),)),
     # with the sequence's camera motion (BoT-SORT's GMC files) on a host whose protocol has none (ByteTrack on
     # boxmot); on BoT-SORT the same as baseline / plus
     RowSpec("baseline_cmc", "{host}+CMC", patched=False, camera_motion=True),

@@ -227,6 +227,14 @@ def test_camera_aware_switches_decided_at_patch_time(driver):
     assert kept.config.std_weight_velocity == kept.kf._std_weight_velocity == 1 / 160
     assert driver.build(SocialTrackConfig(vackf=False, gmcs=False, stmp=False,
                                           std_weight_velocity_with_cmc=1 / 480)).socialtrack.mode == "host"
+    # std_weight_velocity_hosts: the weight on the hosts it names (by adapter or host name), 1/160 elsewhere
+    here = driver.build(plus).socialtrack.host
+    for hosts, weight in ((here, 1 / 640), (here.partition(".")[0], 1 / 640), ("", 1 / 640),
+                          ("ultralytics.BOTSORT" if not here.startswith("ultralytics.") else "boxmot", 1 / 160)):
+        cfg = plus.replace(std_weight_velocity=1 / 640, std_weight_velocity_hosts=hosts,
+                           std_weight_velocity_with_cmc=0.0)
+        st = driver.build(cfg).socialtrack
+        assert st.config.std_weight_velocity == st.kf._std_weight_velocity == weight, hosts
     if driver.kind == "bytetrack":
         return
     for source in (dict(cmc_on=True), dict(warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))):
