@@ -255,9 +255,11 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
         ad.patch(tracker, config=plus.replace(**option))
     assert not ad.is_patched(tracker)
     ad.patch(tracker, config=plus)
-    # the preset's mahalanobis_hosts ("boxmot") resolves the bonus off on the adapters that do not wire it
+    # the preset's mahalanobis_hosts and std_weight_velocity_hosts ("boxmot,official") resolve the bonus off and the
+    # velocity noise to the hosts' 1/160 on the adapters they do not name
     assert plus.mahalanobis_weight > 0 and "ultralytics" not in plus.mahalanobis_hosts
-    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0)
+    assert plus.std_weight_velocity != 1 / 160 and "ultralytics" not in plus.std_weight_velocity_hosts
+    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160)
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,

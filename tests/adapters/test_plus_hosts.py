@@ -222,7 +222,7 @@ def test_camera_aware_switches_decided_at_patch_time(driver):
     assert plain.socialtrack.mode == "adaptive" and plain.socialtrack.config.stmp
     decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
     assert driver.build(decay).socialtrack.config.lost_velocity_decay == plus.lost_velocity_decay
-    noise = plus.replace(std_weight_velocity_with_cmc=1 / 480)
+    noise = plus.replace(std_weight_velocity=1 / 160, std_weight_velocity_with_cmc=1 / 480)
     kept = driver.build(noise).socialtrack
     assert kept.config.std_weight_velocity == kept.kf._std_weight_velocity == 1 / 160
     assert driver.build(SocialTrackConfig(vackf=False, gmcs=False, stmp=False,
