@@ -68,9 +68,9 @@ PRESETS: dict[str, dict[str, Any]] = {
     # left it off there; trackers does not wire it.
     # Eighth step (benchmarks/results/tune_plus8/, runs at commit 5dc3160): benchmarks/cmc_noise_screen.py's rule
     # chose std_weight_velocity_with_cmc 1/640 on the four BoT-SORT hosts (every training cell +0.31 .. +1.08 HOTA,
-    # clean and degraded train-half detections). Labelled, chosen after seeing val figures: the preset leaves it at
-    # 0 (the hosts' 1/160). At the eighth val look (mot17_plus8*.md) 1/640 cost BoT-SORT 0.12 .. 0.25 HOTA on all
-    # four hosts, as the decay had (the second step's label above).
+    # clean and degraded train-half detections). Labelled, chosen after seeing val figures: the preset keeps the
+    # hosts' 1/160 on camera-motion hosts. At the eighth val look (mot17_plus8*.md) 1/640 cost BoT-SORT 0.12 .. 0.25
+    # HOTA on all four hosts, as the decay had (the second step's label above).
     # Ninth step (the same benchmarks/results/tune_plus8/): std_weight_velocity 1/640 with std_weight_velocity_hosts
     # "boxmot,official", kept by the screens' standing rule (frame_shift_screen.py --study step8 on boxmot ByteTrack:
     # +0.08 MOT17 train half, +0.58 UAVDT, +0.19 DanceTrack HOTA over the preset; --study step8_host: official
@@ -270,17 +270,14 @@ class SocialTrackConfig:
     benchmarks/results/tune_plus8/check_*.md)."""
     std_weight_velocity_with_cmc: float = 0.0
     """The ``std_weight_velocity`` (Q's velocity std, a fraction of the box size per frame) of hosts that compensate
-    camera motion (decided at patch time; the patched filter, VACKF, runs there whatever else is on). With the
-    camera's motion removed, what is left of a track's velocity changes less from frame to frame than the
-    uncompensated velocity the host's 1/160 was set for. 0 (default) = the same as ``std_weight_velocity``;
-    "plus": 1/160, the hosts' own. The eighth step's screen on the MOT17 train half chose 1/640 on the BoT-SORT hosts
-    and 1/160 for ByteTrack given camera motion (benchmarks/results/tune_plus8/screen_cmc.md); 1/640 cost BoT-SORT
-    0.12-0.25 HOTA on the val half, so the preset keeps 1/160 there (a choice made after seeing val figures, see
-    PRESETS)."""
+    camera motion (decided at patch time). 0 (default) = the same as ``std_weight_velocity``. "plus": 1/160, the
+    hosts' own: the eighth step's train-half screen chose it for ByteTrack given camera motion and 1/640 for
+    BoT-SORT, which lost on the val half (benchmarks/results/tune_plus8/screen_cmc.md; a choice made after seeing
+    val figures, see PRESETS)."""
     std_weight_velocity_with_cmc_hosts: str = ""
     """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
-    names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host.
-    "plus": "" (its weight is off)."""
+    names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host
+    ("plus")."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""
