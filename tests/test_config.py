@@ -103,7 +103,7 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     results = Path(__file__).resolve().parents[1] / "benchmarks" / "results"
     plus = SocialTrackConfig.preset("plus")
     # the eighth step: its screen chose 1/640 (benchmarks/results/tune_plus8/screen_cmc.md) on the preset its runs
-    # started from; the preset leaves it off (labelled in config.PRESETS: the val half read it as a loss)
+    # started from; the preset keeps the hosts' 1/160 there (labelled in config.PRESETS: the val half read a loss)
     assert "**1/640**" in (results / "tune_plus8" / "screen_cmc.md").read_text()
     # the ninth step: the step8 screen's row (its choice, tune_plus8/screen.md) on the hosts its checks kept, and
     # the hosts' own weight on camera-motion hosts
