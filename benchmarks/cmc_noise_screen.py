@@ -33,15 +33,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-for _p in (ROOT, ROOT / "benchmarks"):
-    if str(_p) not in sys.path:
-        sys.path.insert(0, str(_p))
-
-from _report import add_out_options, check_out, emit, stamp_lines  # noqa: E402
+from _report import add_out_options, check_out, emit, stamp_lines
 
 #: host -> (trackers, the row of its tables)
 HOSTS = {"boxmot": (("bytetrack", "botsort"), "plus_cmc"), "ultralytics": (("bytetrack", "botsort"), "plus_cmc"),
@@ -55,36 +49,32 @@ WEIGHTS = (240, 320, 480, 640, 960)  # 1/N; the preset's is the hosts' 1/160
 METRICS = ("HOTA", "IDF1", "IDSW")
 
 
-def load(runs: list[Path]) -> dict[tuple[str, str, str], dict[str, dict[str, float]]]:
-    """``res[(host, detections, tracker)][variant] = {HOTA, IDF1, IDSW}``, variant ``preset`` or ``svN``."""
+def load(runs: list[Path]) -> tuple[dict[tuple[str, str, str], dict[str, dict[str, float]]], set[str]]:
+    """``res[(host, detections, tracker)][variant] = {HOTA, IDF1, IDSW}`` (variant ``preset`` or ``svN``) and the
+    commits (with a dirty mark) the tables were made at."""
     res: dict = {}
+    commits: set[str] = set()
     for host, (trackers, key) in HOSTS.items():
         for det in DETECTIONS:
             for variant in ("preset", *(f"sv{n}" for n in WEIGHTS)):
-                found = [r / f"{host}_{det}_{variant}.json" for r in runs if (r / f"{host}_{det}_{variant}.json").is_file()]
-                path = found[0] if found else runs[0] / f"{host}_{det}_{variant}.json"
+                name = f"{host}_{det}_{variant}.json"
+                found = [r / name for r in runs if (r / name).is_file()]
                 if len(found) > 1:
-                    raise SystemExit(f"{host}_{det}_{variant}.json is in more than one --runs folder")
-                if not path.is_file():
-                    raise SystemExit(f"missing run table {path} (see the module docstring for the commands)")
+                    raise SystemExit(f"{name} is in more than one --runs folder")
+                if not found:
+                    raise SystemExit(f"missing run table {runs[0] / name} (see the module docstring for the commands)")
+                path = found[0]
                 table = json.loads(path.read_text(encoding="utf-8"))
-                if table["meta"].get("split") != "train-half":
+                meta = table["meta"]
+                if meta.get("split") != "train-half":
                     raise SystemExit(f"{path}: not a train-half run")
-                if (det == "degraded") != ("--degrade-dets" in table["meta"]["command"].split()):
+                if (det == "degraded") != ("--degrade-dets" in meta["command"].split()):
                     raise SystemExit(f"{path}: its detections are not {det}")
+                commits.add(meta["commit"] + (" (uncommitted changes)" if meta.get("dirty") else ""))
                 for tracker in trackers:
                     (row,) = [r for r in table["trackers"][tracker] if r["row"]["key"] == key]
                     res.setdefault((host, det, tracker), {})[variant] = {k: float(row["summary"][k]) for k in METRICS}
-    return res
-
-
-def load_commits(runs: list[Path]) -> set[str]:
-    """The commits (with a dirty mark) the run tables were made at."""
-    out = set()
-    for path in (p for r in runs for p in r.glob("*_*_*.json")):
-        meta = json.loads(path.read_text(encoding="utf-8"))["meta"]
-        out.add(meta["commit"] + (" (uncommitted changes)" if meta.get("dirty") else ""))
-    return out
+    return res, commits
 
 
 def choose(res: dict, cells: list) -> tuple[str, float]:
@@ -104,7 +94,7 @@ def main(argv=None) -> int:
     add_out_options(ap)
     args = ap.parse_args(argv)
     check_out(ap, args)
-    res = load([Path(r) for r in args.runs])
+    res, commits = load([Path(r) for r in args.runs])
     label = {"preset": "1/160 (the shipped preset, the hosts' own)", **{f"sv{n}": f"1/{n}" for n in WEIGHTS}}
     family = {t: [c for c in res if c[2] == t] for t in HOST_NAMES}
     choice = {t: choose(res, cells) for t, cells in family.items()}
@@ -115,15 +105,16 @@ def main(argv=None) -> int:
 
     prov = provenance()
     command, commit = stamp_lines("cmc_noise_screen.py", argv, prov)
-    commits = sorted({res_meta for res_meta in load_commits([Path(r) for r in args.runs])})
     lines = ["# Eighth-step screen: velocity process noise with camera motion (SocialTrack+, training data only)", "",
-             command, commit, f"- the runs' commits: {', '.join(commits)}"]
+             command, commit, f"- the runs' commits: {', '.join(sorted(commits))}"]
     lines += ["- runs: `socialtrack ablation --split train-half --rows plus_cmc` per host, detections and weight "
               "(module docstring); each table's own stamp names its commit",
               "- cells: HOTA / IDF1 / IDSW of `plus` with camera motion (ByteTrack: the GMC warps; BoT-SORT: its own "
               "compensation); d = change against the preset", ""]
     for t, cells in family.items():
-        lines += [f"## {'ByteTrack given camera motion (xyah filter)' if t == 'bytetrack' else 'BoT-SORT with its own compensation (xywh filter)'}", ""]
+        title = ("ByteTrack given camera motion (xyah filter)" if t == "bytetrack"
+                 else "BoT-SORT with its own compensation (xywh filter)")
+        lines += [f"## {title}", ""]
         head = [f"{h}, {d}" for (h, d, _) in cells]
         lines += ["| std_weight_velocity_with_cmc | " + " | ".join(head) + " | mean dHOTA | min dHOTA |",
                   "|---" * (3 + len(cells)) + "|"]
