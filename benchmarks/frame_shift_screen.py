@@ -34,7 +34,8 @@ the host's CMC: ``mahalanobis_with_cmc`` is True by default).
 
 ``--study step8`` (the eighth step, hosts without camera-motion compensation): the shipped ``plus`` preset, then
 its velocity process noise ``std_weight_velocity`` lowered from the hosts' 1/160 (the weights the eighth step's
-camera-motion screen had run, ``benchmarks/results/tune_plus8/``).
+camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the ninth step the shipped preset holds
+1/640 itself on boxmot and the official layout, so the committed tables come from the commit in their stamps.
 
     python benchmarks/frame_shift_screen.py --study step8 --out benchmarks/results/tune_plus8/screen.md
 
