@@ -95,10 +95,11 @@ def register(subparsers) -> None:
     a.add_argument("--sim-seed", type=int, default=0,
                    help="seed of the simulated (dancetrack, mot) / degraded detections (default 0; UAVDT: "
                         "--uavdt-seed)")
-    a.add_argument("--degrade-dets", action="store_true",
-                   help="make real detections worse (drop 10 %%, jitter, false positives; evaluation.simulator."
-                        "DegradeParams) so the MOT17 train half stands in for unseen data; --split train-half or "
-                        "--dataset mot only")
+    a.add_argument("--degrade-dets", nargs="?", const="iid", default=False, choices=("iid", "correlated"),
+                   help="make real detections worse so the MOT17 train half stands in for unseen data (evaluation."
+                        "simulator.DegradeParams.preset): iid (the bare flag; drop 10 %%, white jitter, false "
+                        "positives) or correlated (drops and jitter persistent along each ground-truth object, "
+                        "fitted to unseen-frame detection statistics); --split train-half or --dataset mot only")
     for flag, field, kind in (("--track-high-thresh", "track_high_thresh", unit_float),
                               ("--track-low-thresh", "track_low_thresh", unit_float),
                               ("--new-track-thresh", "new_track_thresh", unit_float),

@@ -47,7 +47,8 @@ class DataOptions:
     sim_preset: str | None = None
     sim_seed: int = 0
     """Seed of the simulated (dancetrack, mot) and degraded detections."""
-    degrade_dets: bool = False
+    degrade_dets: bool | str = False
+    """False, or the ``DegradeParams.preset`` that makes real detections worse: "iid" (also True) or "correlated"."""
     uavdt_root: str | None = None
     uavdt_frames: int | None = None
     uavdt_seed: int = 0
@@ -141,9 +142,10 @@ def load_dataset(name: str, split: str, trackers: Sequence[str], opts: DataOptio
         if not has_gmc:
             out.meta["camera_motion"] = "no camera-motion files: BoT-SORT runs without file camera motion"
     if opts.degrade_dets:
-        out.sequences = degrade_sequences(out.sequences, opts.sim_seed)
+        model = "iid" if opts.degrade_dets is True else str(opts.degrade_dets)
+        out.sequences = degrade_sequences(out.sequences, opts.sim_seed, model)
         out.simulated = "degraded"
-        out.meta["degraded_detections"] = DegradeParams(seed=opts.sim_seed).to_dict()
+        out.meta["degraded_detections"] = {"model": model, **DegradeParams.preset(model, seed=opts.sim_seed).to_dict()}
     if opts.frames:
         out.sequences = [slice_sequence(s, min(opts.frames, s.length), workdir / f"{name}_slices")
                          for s in out.sequences]

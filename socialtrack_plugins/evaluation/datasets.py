@@ -244,12 +244,16 @@ def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: st
     return out
 
 
-def degrade_sequences(seqs: Sequence[SequenceData], seed: int = 0) -> list[SequenceData]:
-    """The sequences with their real detections made worse (``--degrade-dets``; :func:`.simulator.degrade` with
-    ``DegradeParams(seed=seed)``)."""
+def degrade_sequences(seqs: Sequence[SequenceData], seed: int = 0, model: str = "iid") -> list[SequenceData]:
+    """The sequences with their real detections made worse (``--degrade-dets``, ``--degrade-model``:
+    :func:`.simulator.degrade` with ``DegradeParams.preset(model, seed=seed)``; the correlated model reads each
+    sequence's ground truth from its ``gt_folder``)."""
     import dataclasses
 
+    from .detection_stats import read_gt
     from .simulator import DegradeParams, degrade
 
-    params = DegradeParams(seed=seed)
-    return [dataclasses.replace(s, detections=degrade(s.detections, params, s.name, s.width, s.height)) for s in seqs]
+    params = DegradeParams.preset(model, seed=seed)
+    return [dataclasses.replace(s, detections=degrade(s.detections, params, s.name, s.width, s.height,
+                                                      gt=read_gt(s.gt_folder, s.name) if params.correlated else None))
+            for s in seqs]

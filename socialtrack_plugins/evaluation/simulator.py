@@ -195,46 +195,149 @@ class DegradeParams:
     """How :func:`degrade` worsens real detections (``--degrade-dets``), so that the MOT17 train half, whose frames
     the YOLOX-X ablation detector was trained on, is a closer stand-in for unseen data.
 
-    Defaults: the bundled halves' detection quality (benchmarks/data/README.md) is recall 0.922 / precision 0.974
-    on the train half and 0.832 / 0.939 on the val half, so ``drop`` = 1 - 0.832 / 0.922 = 0.10 and false positives
-    are added at ``fp_fraction`` = 0.04 of each frame's detections (precision 0.974 -> about 0.94); the jitter is a
-    small localisation error of the same form as the simulator's."""
+    Defaults (``preset("iid")``): the bundled halves' detection quality (benchmarks/data/README.md) is recall 0.922 /
+    precision 0.974 on the train half and 0.832 / 0.939 on the val half, so ``drop`` = 1 - 0.832 / 0.922 = 0.10 and
+    false positives are added at ``fp_fraction`` = 0.04 of each frame's detections (precision 0.974 -> about 0.94);
+    the jitter is a small localisation error of the same form as the simulator's, independent per detection.
+
+    ``preset("correlated")``: the detector's errors on unseen frames are persistent per object
+    (``benchmarks/results/detection_errors.md``): val-half misses come in runs (P(miss | missed before) 0.81, mean
+    run 5.1 frames, against 0.65 / 2.8 on the train half) and its box errors have a lag-1 autocorrelation of
+    0.82-0.91. Independent drops and white jitter make the train half *less* like that (mean miss run 1.3 frames,
+    autocorrelation 0.43-0.70). The correlated preset drops and jitters along each ground-truth object instead
+    (``drop_persistence``, ``jitter_rho``; :func:`degrade` then needs the ground truth), with per-axis jitter
+    fitted to the val half's error spreads (the fit and the figures: ``docs/simulator.md``)."""
 
     seed: int = 0
     drop: float = 0.10
-    """Probability that a detection is removed (independently)."""
+    """Probability that a detection is removed (the marginal; independently unless ``drop_persistence`` > 0)."""
+    drop_persistence: float = 0.0
+    """Persistence rho of the drops of one ground-truth object's detections, a two-state Markov chain with marginal
+    ``drop``: P(drop | dropped at t-1) = drop + rho (1 - drop) (0: independent; detections matched to no
+    ground-truth object are dropped independently)."""
     jitter_centre: float = 0.02
-    """Centre noise std as a fraction of the box width / height."""
+    """Centre noise std as a fraction of the box width (and of the height unless ``jitter_centre_y`` is set)."""
+    jitter_centre_y: float | None = None
+    """Vertical centre noise std as a fraction of the box height; None = ``jitter_centre``."""
     jitter_size: float = 0.03
-    """Log-size noise std."""
+    """Log-size noise std (of the width, and of the height unless ``jitter_size_h`` is set)."""
+    jitter_size_h: float | None = None
+    """Log-height noise std; None = ``jitter_size``."""
+    jitter_rho: float = 0.0
+    """AR(1) coefficient of the jitter along one ground-truth object's consecutive frames (stationary: each
+    component keeps its std); 0: independent per detection."""
     fp_fraction: float = 0.04
     """Mean false positives per frame, as a fraction of that frame's detections (Poisson)."""
     fp_score_mu: float = -0.8
     score_sigma: float = 1.0
 
     def __post_init__(self):
-        for name in ("drop", "jitter_centre", "jitter_size", "fp_fraction"):
+        for name in ("drop", "drop_persistence", "jitter_centre", "jitter_centre_y", "jitter_size", "jitter_size_h",
+                     "jitter_rho", "fp_fraction"):
             v = getattr(self, name)
-            if not (0.0 <= v < 1.0):
+            if v is None and name in ("jitter_centre_y", "jitter_size_h"):
+                continue
+            if not (isinstance(v, (int, float)) and 0.0 <= v < 1.0):
                 raise ValueError(f"DegradeParams.{name} must be in [0, 1); got {v!r}")
+
+    @property
+    def correlated(self) -> bool:
+        """Whether the drops or the jitter follow ground-truth objects (then :func:`degrade` needs ``gt``)."""
+        return self.drop_persistence > 0 or self.jitter_rho > 0
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> "DegradeParams":
+        """``"iid"`` (the defaults) or ``"correlated"`` (see the class docstring)."""
+        if name not in DEGRADE_PRESETS:
+            raise ValueError(f"unknown degradation preset {name!r}; known: {sorted(DEGRADE_PRESETS)}")
+        return cls(**{**DEGRADE_PRESETS[name], **overrides})
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
 
-def degrade(dets: np.ndarray, params: DegradeParams, name: str, width: int, height: int) -> np.ndarray:
+DEGRADE_PRESETS: dict[str, dict] = {
+    "iid": {},
+    # fitted to the val half's detection statistics (docs/simulator.md, "Correlated degradation")
+    "correlated": dict(drop=0.09, drop_persistence=0.92, jitter_centre=0.02, jitter_centre_y=0.008,
+                       jitter_size=0.05, jitter_size_h=0.016, jitter_rho=0.98),
+}
+"""Degradations of real detections (overrides of the :class:`DegradeParams` defaults)."""
+
+
+def _ar1(rng: np.random.Generator, n: int, new: np.ndarray, rho: float) -> np.ndarray:
+    """(n,) unit-variance noise, an AR(1) with coefficient ``rho`` restarting (from N(0, 1)) where ``new``."""
+    e = rng.normal(0.0, 1.0, n)
+    if rho == 0.0:
+        return e
+    out = np.empty(n)
+    c = np.sqrt(1.0 - rho * rho)
+    for i in range(n):  # simulator only: sequential by construction
+        out[i] = e[i] if new[i] else rho * out[i - 1] + c * e[i]
+    return out
+
+
+def _markov_drops(rng: np.random.Generator, n: int, new: np.ndarray, p: float, rho: float) -> np.ndarray:
+    """(n,) drop flags, a two-state Markov chain with marginal ``p`` and persistence ``rho``, restarting where
+    ``new``."""
+    u = rng.random(n)
+    if rho == 0.0:
+        return u < p
+    out = np.zeros(n, dtype=bool)
+    for i in range(n):
+        if new[i]:
+            out[i] = u[i] < p
+        else:
+            out[i] = u[i] < (p + rho * (1.0 - p) if out[i - 1] else p * (1.0 - rho))
+    return out
+
+
+def degrade(dets: np.ndarray, params: DegradeParams, name: str, width: int, height: int,
+            gt: np.ndarray | None = None) -> np.ndarray:
     """Real detections ``frame, idx, x, y, w, h, score`` (M, 7) made worse: dropped, jittered, plus false positives
-    (seeded per sequence name). Frames keep their numbers; ``idx`` is renumbered per frame, scores sorted."""
+    (seeded per sequence name). Frames keep their numbers; ``idx`` is renumbered per frame, scores sorted.
+
+    With ``params.correlated``, ``gt`` (the sequence's scored ground-truth rows ``frame, id, x, y, w, h``) is
+    required: each detection is matched to a ground-truth object (``detection_stats.match_sequence``, IoU >= 0.5)
+    and the drops and the jitter of one object's detections follow it in time (in frame order); unmatched
+    detections are dropped and jittered independently."""
     dets = np.asarray(dets, dtype=np.float64)
     if dets.ndim != 2 or dets.shape[1] < 7:
         raise ValueError(f"detections must be (M, >=7) rows 'frame,idx,x,y,w,h,score'; got {dets.shape}")
     rng = _rng(params.seed, f"degrade:{name}")
-    d = dets[rng.random(len(dets)) >= params.drop][:, [0, 2, 3, 4, 5, 6]].copy()  # frame, x, y, w, h, score
+    n = len(dets)
+    if params.correlated:
+        if gt is None:
+            raise ValueError("DegradeParams with drop_persistence or jitter_rho > 0 follow ground-truth objects: "
+                             "pass the sequence's ground truth (gt)")
+        from .detection_stats import match_sequence
+
+        obj = match_sequence(gt, dets).gt_of_det
+        order = np.lexsort((dets[:, 0], obj))  # each object's detections in frame order (unmatched ones: -1 first)
+        o, f = obj[order], dets[order, 0]
+        new = np.ones(n, dtype=bool)
+        new[1:] = (o[1:] != o[:-1]) | (f[1:] != f[:-1] + 1)
+        new |= o < 0
+        inv = np.empty(n, np.int64)
+        inv[order] = np.arange(n)
+        dropped = _markov_drops(rng, n, new, params.drop, params.drop_persistence)[inv]
+        noise = np.stack([_ar1(rng, n, new, params.jitter_rho)[inv] for _ in range(4)], axis=1)
+    else:
+        dropped = rng.random(n) < params.drop
+        noise = None
+    d = dets[~dropped][:, [0, 2, 3, 4, 5, 6]].copy()  # frame, x, y, w, h, score
+    m = len(d)
+    if noise is None:  # (the draws of the independent preset, in their original order)
+        noise = np.stack([rng.normal(0.0, 1.0, m) for _ in range(4)], axis=1)
+    else:
+        noise = noise[~dropped]
+    jy = params.jitter_centre if params.jitter_centre_y is None else params.jitter_centre_y
+    jh = params.jitter_size if params.jitter_size_h is None else params.jitter_size_h
     w, h = d[:, 3].copy(), d[:, 4].copy()
-    d[:, 1] += rng.normal(0.0, params.jitter_centre, len(d)) * w
-    d[:, 2] += rng.normal(0.0, params.jitter_centre, len(d)) * h
-    d[:, 3] = w * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
-    d[:, 4] = h * np.exp(rng.normal(0.0, params.jitter_size, len(d)))
+    d[:, 1] += noise[:, 0] * params.jitter_centre * w
+    d[:, 2] += noise[:, 1] * jy * h
+    d[:, 3] = w * np.exp(noise[:, 2] * params.jitter_size)
+    d[:, 4] = h * np.exp(noise[:, 3] * jh)
     d[:, 1] += (w - d[:, 3]) / 2  # keep the jittered centre
     d[:, 2] += (h - d[:, 4]) / 2
     frames, counts = np.unique(dets[:, 0], return_counts=True)

@@ -53,9 +53,9 @@ def register(subparsers) -> None:
     t.add_argument("--config", default=None, help="base config (a preset name or YAML; default: the defaults)")
     t.add_argument("--seed", type=int, default=0, help="sampler seed (default 0)")
     t.add_argument("--sim-seed", type=int, default=0, help="seed of the simulated / degraded detections (default 0)")
-    t.add_argument("--degrade-dets", action="store_true",
-                   help="mot17 / mot: make the real detections worse (evaluation.simulator.DegradeParams), so the "
-                        "MOT17 train half stands in for unseen data")
+    t.add_argument("--degrade-dets", nargs="?", const="iid", default=False, choices=("iid", "correlated"),
+                   help="mot17 / mot: make the real detections worse (evaluation.simulator.DegradeParams.preset: "
+                        "iid, the bare flag, or correlated), so the MOT17 train half stands in for unseen data")
     t.add_argument("--data", default=None, help="--dataset mot: the MOTChallenge folder")
     t.add_argument("--dets", default=None, help="--dataset mot: per-sequence detection files DIR/<seq>.txt")
     t.add_argument("--gmc", default=None, help="--dataset mot: BoT-SORT camera-motion files DIR/GMC-<seq>.txt")

@@ -177,3 +177,19 @@ def test_degrade_dets_is_refused_on_the_val_half(tmp_path):
 
     assert main(["ablation", "--degrade-dets", "--frames", "5", "--sequences", "MOT17-09-FRCNN",
                  "--out", str(tmp_path / "o")]) == 2
+
+
+@pytest.mark.parametrize("flag, model", [([], "iid"), (["correlated"], "correlated")])
+def test_degrade_dets_takes_a_model_and_stamps_it(tmp_path, flag, model):
+    import json
+
+    from socialtrack_plugins.cli import main
+
+    out = tmp_path / "o"
+    assert main(["ablation", "--split", "train-half", "--degrade-dets", *flag, "--frames", "8", "--sequences",
+                 "MOT17-09-FRCNN", "--rows", "baseline", "--trackers", "bytetrack", "--no-idsw-analysis",
+                 "--no-progress", "--out", str(out)]) == 0
+    (doc,) = [json.loads(p.read_text()) for p in out.rglob("*.json")]
+    meta = json.dumps(doc)
+    assert f'"model": "{model}"' in meta and ('"drop_persistence": 0.92' in meta) == (model == "correlated")
+    assert f"{model}" in "".join(p.read_text() for p in out.rglob("*.md"))
