@@ -1,0 +1,58 @@
+"""benchmarks/degrade_check.py and benchmarks/botsort_screen.py: their tables from the committed runs, and the
+screen's choice rule on analytic cells."""
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name):
+    sys.path.insert(0, str(ROOT / "benchmarks"))  # the scripts import their sibling _report
+    try:
+        spec = importlib.util.spec_from_file_location(f"_{name}", ROOT / "benchmarks" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    return module
+
+
+def _same_body(args, committed_path):
+    out = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, check=True)
+    committed = (ROOT / committed_path).read_text().splitlines()
+    printed = out.stdout.splitlines()
+    body = [k for k, line in enumerate(committed) if not line.startswith(("- command:", "- commit "))]
+    assert [printed[k] for k in body] == [committed[k] for k in body]
+    return committed
+
+
+def test_committed_check_is_what_the_committed_runs_give():
+    committed = _same_body(["benchmarks/degrade_check.py", "--runs", "benchmarks/results/degrade_check/runs"],
+                           "benchmarks/results/degrade_check/check.md")
+    assert any("correlated 4 of 5" in line for line in committed)
+
+
+def test_check_refuses_a_missing_run(tmp_path):
+    out = subprocess.run([sys.executable, "benchmarks/degrade_check.py", "--runs", str(tmp_path)], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert out.returncode != 0 and "missing run table" in out.stderr
+
+
+def test_screen_choice_rule():
+    screen = _load("botsort_screen")
+
+    def res(gains):  # variant -> (clean, correlated) HOTA changes over a preset at 70
+        out = {"preset": {c: {"HOTA": 70.0} for c in screen.CELLS}}
+        for v in screen.VARIANTS:
+            g = gains.get(v, (0.0, 0.0))
+            out[v] = {c: {"HOTA": 70.0 + x} for c, x in zip(screen.CELLS, g)}
+        return out
+
+    assert screen.choose(res({})) == "preset"  # nothing better
+    assert screen.choose(res({"accel": (0.5, -0.01)})) == "preset"  # loses in one cell
+    assert screen.choose(res({"accel": (0.1, 0.05)})) == "preset"  # never more than 0.1 better
+    assert screen.choose(res({"accel": (0.2, 0.0), "maha10": (0.15, 0.1), "sv80": (0.4, -0.2)})) == "maha10"
