@@ -56,3 +56,10 @@ def test_screen_choice_rule():
     assert screen.choose(res({"accel": (0.5, -0.01)})) == "preset"  # loses in one cell
     assert screen.choose(res({"accel": (0.1, 0.05)})) == "preset"  # never more than 0.1 better
     assert screen.choose(res({"accel": (0.2, 0.0), "maha10": (0.15, 0.1), "sv80": (0.4, -0.2)})) == "maha10"
+
+
+def test_committed_screen_is_what_the_committed_runs_give():
+    committed = _same_body(["benchmarks/botsort_screen.py", "--runs", "benchmarks/results/tune_plus10/runs",
+                            "--preset-runs", "benchmarks/results/degrade_check/runs"],
+                           "benchmarks/results/tune_plus10/screen.md")
+    assert "Choice rule (module docstring): **std_weight_velocity_with_cmc 1/320**." in committed
