@@ -76,6 +76,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # +0.08 MOT17 train half, +0.58 UAVDT, +0.19 DanceTrack HOTA over the preset; --study step8_host: official
     # passes, ultralytics loses 0.62 on the MOT17 train half, as mahalanobis_hosts was decided). On camera-motion
     # hosts std_weight_velocity_with_cmc 1/160 keeps the hosts' weight (the eighth step's choice for both families).
+    # Tenth step (benchmarks/results/tune_plus10/, on the train half degraded by --degrade-dets correlated): of seven
+    # camera-motion options for BoT-SORT only std_weight_velocity_with_cmc 1/320 passed the screens' rule (boxmot
+    # +0.26 HOTA clean, +0.08 correlated; the other hosts pass too). Labelled, decided with val figures: not taken,
+    # because benchmarks/results/degrade_check/check.md (which reads earlier val looks) found that stand-in too
+    # optimistic by about 0.35 HOTA for the same knob at 1/640.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,

@@ -60,6 +60,7 @@ def test_screen_choice_rule():
 
 def test_committed_screen_is_what_the_committed_runs_give():
     committed = _same_body(["benchmarks/botsort_screen.py", "--runs", "benchmarks/results/tune_plus10/runs",
-                            "--preset-runs", "benchmarks/results/degrade_check/runs"],
+                            "--preset-runs", "benchmarks/results/degrade_check/runs", "--host-runs",
+                            "benchmarks/results/tune_plus10/host_runs"],
                            "benchmarks/results/tune_plus10/screen.md")
     assert "Choice rule (module docstring): **std_weight_velocity_with_cmc 1/320**." in committed
