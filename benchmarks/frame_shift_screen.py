@@ -42,6 +42,15 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 ``--study step8_host --host ultralytics|official``: the shipped preset against it with the velocity noise the
 ``step8`` screen chose (1/640) on that host, the same rule.
 
+``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
+tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
+dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
+the mean over the seeds). Its misses come in runs, as the val half's do (docs/simulator.md); the clean train
+half, on which these modules were first switched off, rarely loses a track for long. For this study the rule's
+tie-break is the largest HOTA on ``mot17_correlated`` (set before the screen ran).
+
+    python benchmarks/frame_shift_screen.py --study step10 --out benchmarks/results/tune_plus10/screen_bytetrack.md
+
 Datasets (``--split train-half``): the MOT17 train half (bundled YOLOX-X detections, one draw), the bundled UAVDT
 and DanceTrack train subsets with simulated detections on simulator seeds 0, 1, 2 (a subset's figure is its mean
 over the seeds). Host boxmot ByteTrack, the official MOT17 settings.
@@ -131,6 +140,18 @@ STEP8_HOST: dict[str, dict | None] = {
     "plus (shipped)": None,
     "velocity noise 1/640": dict(std_weight_velocity=1 / 640),
 }
+#: the tenth step's rows (ByteTrack): the modules for lost tracks, off in the shipped ``plus``, switched on
+STEP10: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "+ STMP": dict(stmp=True),
+    "+ GMCS": dict(gmcs=True),
+    "+ GMCS + STMP": dict(gmcs=True, stmp=True),
+    "+ group compensation": dict(group_comp=True),
+    "+ re-update": dict(reupdate=True),
+}
+#: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
+#: the dataset their rule breaks ties on
+CORRELATED_STUDIES = {"step10": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -142,12 +163,22 @@ STUDIES = {
     "step5_host": ({}, STEP5_HOST, "plus without the bonus", "Fifth-step check: the Mahalanobis bonus on this host"),
     "step8": ({}, STEP8, "plus (shipped)", "Eighth-step screen: velocity process noise without camera motion"),
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
+    "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
 }
 
 
-def _data_args(seed: int) -> argparse.Namespace:
+def _data_args(seed: int, degrade: bool | str = False) -> argparse.Namespace:
     return argparse.Namespace(sequences=None, sim_seed=seed, frames=None, data=None, dets=None, gmc=None,
-                              simulate_dets=False, degrade_dets=False)
+                              simulate_dets=False, degrade_dets=degrade)
+
+
+def _correlated_mot17(tracker: str, seed: int, work: Path) -> list:
+    """The MOT17 train half degraded by ``--degrade-dets correlated`` on ``seed``, as the dataset
+    ``mot17_correlated``."""
+    import dataclasses
+
+    (ds,) = build_datasets(["mot17"], "train-half", tracker, _data_args(seed, "correlated"), work)
+    return [dataclasses.replace(ds, name="mot17_correlated")]
 
 
 def _config(base: SocialTrackConfig, changes: dict | None, common: dict | None = None) -> SocialTrackConfig:
@@ -184,15 +215,21 @@ def main(argv=None) -> int:
     base = SocialTrackConfig.preset("plus")
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
     data = ["mot17", "uavdt", "dancetrack"] if args.tracker == "bytetrack" else ["mot17"]
+    correlated = args.study in CORRELATED_STUDIES
+    if correlated:
+        data.insert(1, "mot17_correlated")
     if args.tracker == "botsort":
         seeds = seeds[:1]  # real detections: one draw
     # res[seed][row or "baseline"][dataset] = metrics
     res: dict[int, dict[str, dict]] = {}
     t0 = time.perf_counter()
     for seed in seeds:
-        names = data if seed == seeds[0] else ["uavdt", "dancetrack"]
+        names = [d for d in data if d != "mot17_correlated"] if seed == seeds[0] else ["uavdt", "dancetrack"]
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
         datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work)
+        if correlated:
+            datasets += _correlated_mot17(args.tracker, seed, work)
+            names = [*names, "mot17_correlated"]
         evaluate = T.RunnerEvaluator(args.host, datasets, work / "jobs", workers=args.workers)
         res[seed] = {"baseline": evaluate(None)}
         for row, changes in variants.items():
@@ -206,9 +243,10 @@ def main(argv=None) -> int:
         return sum(float(res[s][row][d][k]) for s in ss) / len(ss)
 
     mean_hota = {r: {d: mean(r, d, "HOTA") for d in data} for r in variants}
-    chosen = choose(mean_hota, default_row, variants=variants)
+    chosen = choose(mean_hota, default_row, first=CORRELATED_STUDIES.get(args.study, "mot17"), variants=variants)
     meta = provenance(None)
-    label = {"mot17": "MOT17 train half", "uavdt": f"UAVDT train (mean of seeds {seeds})",
+    label = {"mot17": "MOT17 train half", "mot17_correlated": f"MOT17 train half, correlated (mean of seeds {seeds})",
+             "uavdt": f"UAVDT train (mean of seeds {seeds})",
              "dancetrack": f"DanceTrack train (mean of seeds {seeds})"}
     lines = [f"# {title} (SocialTrack+, training data only)", "",
              f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
@@ -236,7 +274,7 @@ def main(argv=None) -> int:
     if len(data) > 1:
         lines += ["", "Per seed (HOTA; UAVDT, DanceTrack):", ""]
         lines += ["| row | " + " | ".join(f"{d} seed {s}" for d in data[1:] for s in seeds) + " |",
-                  "|---" * (1 + 2 * len(seeds)) + "|"]
+                  "|---" * (1 + len(data[1:]) * len(seeds)) + "|"]
         for r in rows:
             lines.append(f"| {r} | " + " | ".join(f"{float(res[s][r][d]['HOTA']):.2f}" for d in data[1:]
                                                   for s in seeds) + " |")
