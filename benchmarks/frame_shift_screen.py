@@ -272,7 +272,7 @@ def main(argv=None) -> int:
                   f"{mean(r, d, 'IDSW') - mean('baseline', d, 'IDSW'):+.1f}" for d in data]
         lines.append(f"| {'**' + r + '**' if r == chosen else r} | " + " | ".join(cells + deltas) + " |")
     if len(data) > 1:
-        lines += ["", "Per seed (HOTA; UAVDT, DanceTrack):", ""]
+        lines += ["", "Per seed (HOTA; the datasets with several draws):", ""]
         lines += ["| row | " + " | ".join(f"{d} seed {s}" for d in data[1:] for s in seeds) + " |",
                   "|---" * (1 + len(data[1:]) * len(seeds)) + "|"]
         for r in rows:
