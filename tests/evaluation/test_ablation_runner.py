@@ -172,3 +172,17 @@ def test_report_rebuilds_from_json(run, tmp_path):
     first = (tmp_path / "r.md").read_text()
     rebuild_report(tmp_path / "r.json", tmp_path / "again")
     assert (tmp_path / "again" / "r.md").read_text() == first
+
+
+def test_rows_help_names_every_row():
+    """``socialtrack ablation --help`` lists the row keys by hand (the CLI does not import the ablation module to
+    build its parser): each paper and SocialTrack+ row must be named there."""
+    import re
+
+    from socialtrack_plugins.cli import build_parser
+    from socialtrack_plugins.evaluation.ablation import PLUS_ROW_KEYS, ROW_KEYS
+
+    (action,) = [a for a in build_parser()._subparsers._group_actions[0].choices["ablation"]._actions
+                 if "--rows" in a.option_strings]
+    named = set(re.findall(r"[a-z_]+", action.help.replace("-", "_")))
+    assert set(ROW_KEYS + PLUS_ROW_KEYS) <= named, sorted(set(ROW_KEYS + PLUS_ROW_KEYS) - named)
