@@ -21,10 +21,11 @@ Stable API (other adapters import these names; signatures do not change without 
 ``camera_aware(config, host_cmc) -> SocialTrackConfig``
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
-    ``frame_shift_with_cmc`` is False, ``lost_velocity_decay`` replaced by
-    ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
+    ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
+    ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
     set (non-zero; the latter on the hosts ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
-    without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, and
+    without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
+    off on a host ``reupdate_hosts`` does not name, and
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
     hosts get every option off. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as
     ``state.config``.
@@ -223,6 +224,8 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     if (config.std_weight_velocity != _DEFAULTS.std_weight_velocity
             and not _names_host(config.std_weight_velocity_host_names, host)):
         changes["std_weight_velocity"] = _DEFAULTS.std_weight_velocity  # not a host the weight is meant for
+    if config.reupdate and not _names_host(config.reupdate_host_names, host):
+        changes["reupdate"] = False  # not a host the re-update is meant for
     if not host_cmc:
         return config.replace(**changes) if changes else config
     if config.stmp and not config.stmp_with_cmc:
@@ -233,6 +236,8 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
         changes["direction_weight"] = 0.0
     if config.mahalanobis_weight > 0 and not config.mahalanobis_with_cmc:
         changes["mahalanobis_weight"] = 0.0
+    if config.reupdate and not config.reupdate_with_cmc:
+        changes["reupdate"] = False
     if config.lost_velocity_decay_with_cmc:
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0

@@ -81,6 +81,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # +0.26 HOTA clean, +0.08 correlated; the other hosts pass too). Labelled, decided with val figures: not taken,
     # because benchmarks/results/degrade_check/check.md (which reads earlier val looks) found that stand-in too
     # optimistic by about 0.35 HOTA for the same knob at 1/640.
+    # Tenth step, ByteTrack (tune_plus10/screen_bytetrack.md, frame_shift_screen.py --study step10, commit 873c085):
+    # of the modules for lost tracks (STMP, GMCS, both, group_comp, reupdate) only the re-update passed the
+    # screens' rule (MOT17 train half +0.11 HOTA, its correlated stand-in +0.00, UAVDT +0.08, DanceTrack +0.25);
+    # reupdate_with_cmc False (BoT-SORT screen above: -0.00), reupdate_hosts "boxmot" (the adapter that wires it).
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -94,6 +98,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
         "std_weight_velocity": 1 / 640, "std_weight_velocity_hosts": "boxmot,official",
         "std_weight_velocity_with_cmc": 1 / 160,
+        "reupdate": True, "reupdate_with_cmc": False, "reupdate_hosts": "boxmot",
     },
 }
 
@@ -107,6 +112,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+                "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
@@ -257,9 +263,20 @@ class SocialTrackConfig:
     reupdate: bool = False
     """Observation-centric re-update (OC-SORT's ORU): a track matched to a real detection after missed frames is
     rebuilt from its state at its last real detection, through the same filter, along boxes linearly
-    interpolated to the new detection. boxmot adapter only. Chosen: off (-0.4 HOTA on top of group_comp)."""
+    interpolated to the new detection. boxmot adapter only. Default off (the paper); "plus": True, chosen by the
+    tenth step's screen on boxmot ByteTrack (benchmarks/results/tune_plus10/screen_bytetrack.md: +0.11 HOTA on the
+    MOT17 train half, +0.00 on its correlated stand-in, +0.08 UAVDT, +0.25 DanceTrack over the ninth step's
+    preset). On top of group_comp it had lost 0.4 HOTA (docs/plus.md)."""
     reupdate_max_gap: int = 0
     """Re-update only gaps of at most this many frames. Unit: frames; 0 = any gap."""
+    reupdate_with_cmc: bool = True
+    """False: no re-update on a host that compensates camera motion itself (decided at patch time). "plus": False
+    (on boxmot BoT-SORT with CMC it moved HOTA by +0.02 clean and -0.03 on the correlated stand-in,
+    benchmarks/results/tune_plus10/screen.md)."""
+    reupdate_hosts: str = ""
+    """Adapters on which the re-update runs: comma-separated adapter names (``"boxmot"``) or host names
+    (``<adapter>.<class>``); on other hosts a patch resolves ``reupdate`` to False. "" = every host (an adapter
+    that does not wire it then refuses ``reupdate``). "plus": "boxmot" (the one adapter that wires it)."""
     lost_velocity_decay: float = 1.0
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
     GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Default 1 (the paper); "plus": 0.990
@@ -443,7 +460,8 @@ class SocialTrackConfig:
                              f"{self.mahalanobis_weight!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
-        for field_name in ("mahalanobis_hosts", "std_weight_velocity_hosts", "std_weight_velocity_with_cmc_hosts"):
+        for field_name in ("mahalanobis_hosts", "std_weight_velocity_hosts", "std_weight_velocity_with_cmc_hosts",
+                           "reupdate_hosts"):
             value = getattr(self, field_name)
             if not isinstance(value, str):
                 raise ValueError(f"{field_name} must be a string of comma-separated adapter or host names; got "
@@ -494,6 +512,11 @@ class SocialTrackConfig:
     def std_weight_velocity_with_cmc_host_names(self) -> tuple[str, ...]:
         """``std_weight_velocity_with_cmc_hosts`` as a tuple of adapter or host names."""
         return _names(self.std_weight_velocity_with_cmc_hosts)
+
+    @property
+    def reupdate_host_names(self) -> tuple[str, ...]:
+        """``reupdate_hosts`` as a tuple of adapter or host names."""
+        return _names(self.reupdate_hosts)
 
     @property
     def host_own_names(self) -> tuple[str, ...]:

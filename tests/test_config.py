@@ -110,12 +110,16 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     assert "**velocity noise 1/640**" in (results / "tune_plus8" / "screen.md").read_text()
     step8 = dict(std_weight_velocity=1 / 640, std_weight_velocity_hosts="boxmot,official",
                  std_weight_velocity_with_cmc=1 / 160)
-    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8) == plus
+    # the tenth step: the step10 screen's row (its choice, tune_plus10/screen_bytetrack.md) on the adapter that
+    # wires it, off with camera motion (its BoT-SORT screen, tune_plus10/screen.md, found no gain)
+    assert "**+ re-update**" in (results / "tune_plus10" / "screen_bytetrack.md").read_text()
+    step10 = dict(reupdate=True, reupdate_with_cmc=False, reupdate_hosts="boxmot")
+    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **step10) == plus
     fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
-    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8) == plus
+    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8, **step10) == plus
     fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
     step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official")
-    assert fourth.replace(**step5, **step8) == plus
+    assert fourth.replace(**step5, **step8, **step10) == plus
     third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
-    assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8) == plus
+    assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **step10) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc

@@ -50,6 +50,8 @@ socialtrack:
   # stmp_with_cmc:                false = STMP off on hosts that compensate camera motion
   # reupdate:                     OC-SORT observation-centric re-update on re-association (boxmot only)
   # reupdate_max_gap:             longest gap re-updated, frames (0 = any)
+  # reupdate_with_cmc:            false = no re-update on hosts that compensate camera motion
+  # reupdate_hosts:               adapters / hosts the re-update runs on ('' = all); elsewhere resolved off
   # lost_velocity_decay:          per-frame factor on a low track's velocity from its 2nd missed frame, (0, 1]
   # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)

@@ -196,7 +196,7 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     if config != "plus":  # every option of the preset on, its group compensation and STMP included
         cfg = cfg.replace(group_comp=True, stmp=True)
     if config == "plus_reupdate":
-        cfg = cfg.replace(reupdate=True, pseudo_gate=9.21, lost_velocity_decay=0.9, gmcs=True)
+        cfg = cfg.replace(reupdate=True, reupdate_with_cmc=True, pseudo_gate=9.21, lost_velocity_decay=0.9, gmcs=True)
     if kind == "bytetrack":
         t = ad.patch(ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30, min_conf=0.1), config=cfg)
     else:
@@ -214,8 +214,9 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
     assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
     assert (t.socialtrack.stats.get("group_comp", 0) > 0) == cfg.group_comp
-    if config == "plus_reupdate":
-        assert t.socialtrack.stats["reupdate"] > 0
+    # the re-update runs where the resolved config keeps it ("plus": not on a camera-motion host)
+    assert (t.socialtrack.stats.get("reupdate", 0) > 0) == t.socialtrack.config.reupdate
+    assert t.socialtrack.config.reupdate == (kind == "bytetrack" or config == "plus_reupdate")
     for other in (b, c):
         again = run(other, frames[100:])
         assert all(np.array_equal(x, y) for x, y in zip(rest, again))
