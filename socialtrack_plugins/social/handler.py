@@ -71,7 +71,8 @@ docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
   the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
 
-Decay-only configurations (GMCS, STMP, ``group_comp`` and ``reupdate`` all off, as ``preset("plus")``) read
+Decay-only configurations (GMCS, STMP, ``group_comp`` and ``reupdate`` all off, as ``preset("plus")`` resolves on
+the hosts its ``reupdate_hosts`` does not name) read
 nothing of the history but each track's last observed frame: ``record`` then keeps only that (a dict id ->
 frame) and ``step`` applies the decay track by track without gathering the low and high tracks' states. The
 result (means, stats) is the same as the full path's; ``history`` stays empty.
