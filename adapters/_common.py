@@ -676,7 +676,8 @@ class SocialTrackState:
 
     def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
         """``config.frame_shift``: estimate the frame shift from the voting tracks' predicted boxes (``boxes_xyxy``
-        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place); returns the
+        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place; ``mean[4:6]``
+        by ``frame_shift_velocity`` times it); returns the
         shift (2,) in pixels (a similarity: each track's move, (N, 2)), or ``None`` where the gates did not pass
         (social/frame_shift.py)."""
         from socialtrack_plugins.social.frame_shift import frame_shift
@@ -691,17 +692,24 @@ class SocialTrackState:
         if not res.applied:
             return None
         self.shifted_frames += 1
+        gain = cfg.frame_shift_velocity  # the part of the move carried into the velocity
         if res.scale_rotation == 1:
             dx, dy = float(res.shift[0]), float(res.shift[1])
             for t in tracks:
                 t.mean[0] += dx
                 t.mean[1] += dy
+                if gain:
+                    t.mean[4] += gain * dx
+                    t.mean[5] += gain * dy
             return res.shift
         self.similarity_frames += 1
         moves = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
         for t, (dx, dy) in zip(tracks, moves.tolist()):
             t.mean[0] += dx
             t.mean[1] += dy
+            if gain:
+                t.mean[4] += gain * dx
+                t.mean[5] += gain * dy
         return moves
 
     def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:

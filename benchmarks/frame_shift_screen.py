@@ -42,6 +42,11 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 ``--study step8_host --host ultralytics|official``: the shipped preset against it with the velocity noise the
 ``step8`` screen chose (1/640) on that host, the same rule.
 
+``--study step11`` (the eleventh step, ByteTrack): the shipped ``plus``, then ``frame_shift_velocity`` 0.1, 0.25,
+0.5 and 1.0 (a grid set before any figure was read), on the same four datasets as step10, with its tie-break.
+
+    python benchmarks/frame_shift_screen.py --study step11 --out benchmarks/results/tune_plus11/screen.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -149,9 +154,15 @@ STEP10: dict[str, dict | None] = {
     "+ group compensation": dict(group_comp=True),
     "+ re-update": dict(reupdate=True),
 }
+#: the eleventh step's rows (ByteTrack): part of the frame shift carried into the velocity (``frame_shift_velocity``;
+#: the grid set before any figure was read)
+STEP11: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"shift into velocity {g}": dict(frame_shift_velocity=g) for g in (0.1, 0.25, 0.5, 1.0)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
-CORRELATED_STUDIES = {"step10": "mot17_correlated"}
+CORRELATED_STUDIES = {"step10": "mot17_correlated", "step11": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -164,6 +175,7 @@ STUDIES = {
     "step8": ({}, STEP8, "plus (shipped)", "Eighth-step screen: velocity process noise without camera motion"),
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
+    "step11": ({}, STEP11, "plus (shipped)", "Eleventh-step screen: the frame shift carried into the velocity"),
 }
 
 

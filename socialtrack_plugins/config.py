@@ -110,7 +110,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
-                 "frame_shift_similarity_gain")
+                 "frame_shift_similarity_gain", "frame_shift_velocity")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
@@ -133,12 +133,12 @@ _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
-           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0)}
+           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0), "frame_shift_velocity": (0.0, 1.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
                "lost_buffer_scale": "times the host's lost-track buffer",
-               "group_comp_velocity": "a fraction of the shift"}
+               "group_comp_velocity": "a fraction of the shift", "frame_shift_velocity": "a fraction of the shift"}
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
@@ -338,6 +338,11 @@ class SocialTrackConfig:
     translation's. Unitless, in (0, 1]."""
     frame_shift_similarity_min_pairs: int = 8
     """Pairs a round needs before a similarity is fitted. Unit: pairs, >= 2."""
+    frame_shift_velocity: float = 0.0
+    """Fraction of each track's frame-shift move also added to its centre velocity (``mean[4:6]``), so that a
+    camera that keeps moving is carried into the next prediction: the shift removes the innovation from which the
+    host's Kalman update would have learnt part of that motion. Unit: 1 / frame, in [0, 1]; 0 = position only
+    (the default, the frame shift as the third step built it)."""
     frame_shift_with_cmc: bool = True
     """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
     (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""

@@ -138,3 +138,32 @@ def test_trackers_tentative_tracks_do_not_vote():
             drv.feed(t, f)
         counts[confirm] = t.socialtrack.stats["frame_shift"]
     assert counts[3] >= 1 and counts[20] == 0
+
+
+@pytest.mark.parametrize("gain", [0.0, 0.5, 1.0])
+def test_frame_shift_velocity_carries_that_part_of_the_shift_into_the_velocity(gain):
+    """``shift_pool`` (every adapter's frame shift): each track's centre moves by the shift, its centre velocity by
+    ``frame_shift_velocity`` times it, and nothing else of the state changes."""
+    from types import SimpleNamespace
+
+    from socialtrack_plugins.adapters._common import SocialTrackState
+
+    state = SocialTrackState(config=_cfg(frame_shift_velocity=gain), mode="linear", host="test")
+    rng = np.random.default_rng(3)
+    tracks = [SimpleNamespace(mean=np.array([*c, 0.5, H, *rng.normal(0, 2, 4), 0.0])) for c in CENTRES]
+    before = np.array([t.mean for t in tracks])
+    boxes = _rows(CENTRES)[:, :4]
+    dets = _rows(CENTRES + [JUMP / 3, -5.0])[:, :4]  # a shift the boxes still overlap (IoU ~0.6)
+    shift = state.shift_pool(tracks, boxes, np.ones(len(tracks), bool), dets)
+    assert shift is not None and np.allclose(shift, [JUMP / 3, -5.0])
+    after = np.array([t.mean for t in tracks])
+    expect = before.copy()
+    expect[:, 0:2] += shift
+    expect[:, 4:6] += gain * np.asarray(shift)
+    np.testing.assert_allclose(after, expect, rtol=0, atol=1e-12)
+
+
+def test_frame_shift_velocity_outside_its_range_is_named():
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="frame_shift_velocity"):
+            SocialTrackConfig(frame_shift_velocity=bad)
