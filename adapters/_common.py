@@ -600,6 +600,7 @@ class SocialTrackState:
     directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
     direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
     mahalanobis_frames: int = 0  # first associations whose cost got a Mahalanobis bonus (cumulative over resets)
+    last_shift: Any = None  # the previous ``shift_pool`` call's applied shift (2,), None where none was applied
 
     def __post_init__(self) -> None:
         if self.directions is None and self.config.direction_weight > 0:
@@ -689,25 +690,32 @@ class SocialTrackState:
                           significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds,
                           model=cfg.frame_shift_model, similarity_gain=cfg.frame_shift_similarity_gain,
                           similarity_min_pairs=cfg.frame_shift_similarity_min_pairs)
+        previous, self.last_shift = self.last_shift, (np.array(res.shift, dtype=np.float64) if res.applied else None)
         if not res.applied:
             return None
         self.shifted_frames += 1
-        gain = cfg.frame_shift_velocity  # the part of the move carried into the velocity
+        # the part of the move carried into the velocity, and the tracks it reaches (``frame_shift_velocity_on``)
+        gain = cfg.frame_shift_velocity
+        if gain and cfg.frame_shift_velocity_on == "persistent" and (
+                previous is None or float(np.dot(previous, self.last_shift)) <= 0.0):
+            gain = 0.0
+        carry = (np.asarray(voting, dtype=bool).reshape(-1) if cfg.frame_shift_velocity_on == "voters"
+                 else np.ones(len(tracks), dtype=bool))
         if res.scale_rotation == 1:
             dx, dy = float(res.shift[0]), float(res.shift[1])
-            for t in tracks:
+            for t, c in zip(tracks, carry.tolist()):
                 t.mean[0] += dx
                 t.mean[1] += dy
-                if gain:
+                if gain and c:
                     t.mean[4] += gain * dx
                     t.mean[5] += gain * dy
             return res.shift
         self.similarity_frames += 1
         moves = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
-        for t, (dx, dy) in zip(tracks, moves.tolist()):
+        for t, (dx, dy), c in zip(tracks, moves.tolist(), carry.tolist()):
             t.mean[0] += dx
             t.mean[1] += dy
-            if gain:
+            if gain and c:
                 t.mean[4] += gain * dx
                 t.mean[5] += gain * dy
         return moves
@@ -791,6 +799,7 @@ class SocialTrackState:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
         self.frames = 0
         self.first_cost_frame = -1
+        self.last_shift = None
         if self.directions is not None:
             self.directions.reset()
         if self.handler is not None:

@@ -47,6 +47,12 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 
     python benchmarks/frame_shift_screen.py --study step11 --out benchmarks/results/tune_plus11/screen.md
 
+``--study step11b``: the carry (0.1, 0.25) restricted by ``frame_shift_velocity_on`` to the voting tracks or to
+frames whose shift points the way the previous one did; built after the step11 screen had been read (its 0.1 and
+0.25 gained on both MOT17 cells and lost on DanceTrack), the same datasets and rule.
+
+    python benchmarks/frame_shift_screen.py --study step11b --out benchmarks/results/tune_plus11/screen_b.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -160,9 +166,17 @@ STEP11: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"shift into velocity {g}": dict(frame_shift_velocity=g) for g in (0.1, 0.25, 0.5, 1.0)},
 }
+#: the eleventh step's second screen: the carry restricted to the voting tracks or to persistent shifts
+#: (``frame_shift_velocity_on``, built after the step11 screen had been read: 0.1 and 0.25 gained on the MOT17
+#: cells and lost on DanceTrack)
+STEP11B: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"shift into velocity {g}, {on}": dict(frame_shift_velocity=g, frame_shift_velocity_on=on)
+       for on in ("voters", "persistent") for g in (0.1, 0.25)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
-CORRELATED_STUDIES = {"step10": "mot17_correlated", "step11": "mot17_correlated"}
+CORRELATED_STUDIES = {"step10": "mot17_correlated", "step11": "mot17_correlated", "step11b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -176,6 +190,8 @@ STUDIES = {
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
     "step11": ({}, STEP11, "plus (shipped)", "Eleventh-step screen: the frame shift carried into the velocity"),
+    "step11b": ({}, STEP11B, "plus (shipped)",
+                "Eleventh-step second screen: the carry into the velocity for voters only, or persistent shifts"),
 }
 
 

@@ -124,6 +124,8 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(n.strip() for n in text.split(",") if n.strip())
 
 
+#: the tracks ``frame_shift_velocity_on`` may name
+FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
@@ -343,6 +345,11 @@ class SocialTrackConfig:
     camera that keeps moving is carried into the next prediction: the shift removes the innovation from which the
     host's Kalman update would have learnt part of that motion. Unit: 1 / frame, in [0, 1]; 0 = position only
     (the default, the frame shift as the third step built it)."""
+    frame_shift_velocity_on: str = "all"
+    """Which tracks the ``frame_shift_velocity`` carry reaches. "all": every track the shift moves. "voters": only
+    the tracks that voted (Tracked, matched in the previous frame), so that lost tracks keep their own velocity.
+    "persistent": every track, but only in frames whose shift points the same way as the previous frame's applied
+    shift (positive dot product; a camera that keeps moving, not a one-frame jerk). Default "all"."""
     frame_shift_with_cmc: bool = True
     """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
     (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""
@@ -447,6 +454,9 @@ class SocialTrackConfig:
             raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
         if self.frame_shift_rounds < 1:
             raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
+        if self.frame_shift_velocity_on not in FRAME_SHIFT_VELOCITY_ON:
+            raise ValueError(f"frame_shift_velocity_on must be one of {FRAME_SHIFT_VELOCITY_ON}; got "
+                             f"{self.frame_shift_velocity_on!r}")
         if self.frame_shift_model not in ("translation", "similarity"):
             raise ValueError(f"frame_shift_model must be 'translation' or 'similarity'; got {self.frame_shift_model!r}")
         if not 0 < self.frame_shift_similarity_gain <= 1:

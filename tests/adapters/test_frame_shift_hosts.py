@@ -167,3 +167,34 @@ def test_frame_shift_velocity_outside_its_range_is_named():
     for bad in (-0.1, 1.5, float("nan")):
         with pytest.raises(ValueError, match="frame_shift_velocity"):
             SocialTrackConfig(frame_shift_velocity=bad)
+
+
+def test_frame_shift_velocity_on_voters_and_persistent():
+    """``frame_shift_velocity_on``: "voters" carries the shift into the voting tracks' velocities only;
+    "persistent" only from the second frame in a row whose shift points the same way."""
+    from types import SimpleNamespace
+
+    from socialtrack_plugins.adapters._common import SocialTrackState
+
+    boxes = _rows(CENTRES)[:, :4]
+    voting = np.arange(len(CENTRES)) < 6  # six voters (the gate needs five pairs)
+
+    def run(on, shifts):
+        state = SocialTrackState(config=_cfg(frame_shift_velocity=0.5, frame_shift_velocity_on=on), mode="linear",
+                                 host="test")
+        out = []
+        for s in shifts:
+            tracks = [SimpleNamespace(mean=np.array([*c, 0.5, H, 0.0, 0.0, 0.0, 0.0, 0.0])) for c in CENTRES]
+            assert state.shift_pool(tracks, boxes, voting, _rows(CENTRES + s)[:, :4]) is not None
+            out.append(np.array([t.mean[4:6] for t in tracks]))
+        return out
+
+    s1, s2 = np.array([8.0, -3.0]), np.array([6.0, 2.0])
+    (v,) = run("voters", [s1])
+    np.testing.assert_allclose(v[voting], np.tile(0.5 * s1, (voting.sum(), 1)), atol=1e-12)
+    assert not v[~voting].any()
+    first, same, back = run("persistent", [s1, s2, -s2])
+    assert not first.any() and not back.any()  # no previous shift; a reversal
+    np.testing.assert_allclose(same, np.tile(0.5 * s2, (len(CENTRES), 1)), atol=1e-12)
+    with pytest.raises(ValueError, match="frame_shift_velocity_on"):
+        SocialTrackConfig(frame_shift_velocity_on="lost")

@@ -225,6 +225,7 @@ def _value(name: str):
                    "ordering": ["before_second", "after_second"], "pseudo_update_covariance": ["keep", "kalman"],
                    "group_comp_neighbours": ["all", "knn", "similarity"],
                    "frame_shift_model": ["translation", "similarity"],
+                   "frame_shift_velocity_on": ["all", "voters", "persistent"],
                    "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
