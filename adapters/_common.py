@@ -22,8 +22,9 @@ Stable API (other adapters import these names; signatures do not change without 
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
     ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
-    ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by ``std_weight_velocity_with_cmc`` when those are
-    set (non-zero; the latter on the hosts ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
+    ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by
+    ``std_weight_velocity_with_cmc`` when those are set (non-zero; the latter on the hosts
+    ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
     without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
     off on a host ``reupdate_hosts`` does not name, and
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
@@ -677,9 +678,9 @@ class SocialTrackState:
 
     def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
         """``config.frame_shift``: estimate the frame shift from the voting tracks' predicted boxes (``boxes_xyxy``
-        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place; ``mean[4:6]``
-        by ``frame_shift_velocity`` times it); returns the
-        shift (2,) in pixels (a similarity: each track's move, (N, 2)), or ``None`` where the gates did not pass
+        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place; the
+        ``mean[4:6]`` of the tracks ``frame_shift_velocity_on`` names by ``frame_shift_velocity`` times it); returns
+        the shift (2,) in pixels (a similarity: each track's move, (N, 2)), or ``None`` where the gates did not pass
         (social/frame_shift.py)."""
         from socialtrack_plugins.social.frame_shift import frame_shift
 
