@@ -123,6 +123,7 @@ from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 __all__ = [
     "OPTIONS_ATTR",
     "BOXMOT_ONLY_OPTIONS",
+    "ULTRALYTICS_WIRES",
     "tlwh_to_measurement",
     "PLUS_ADAPTER_OPTIONS",
     "STATE_ATTR",
@@ -256,8 +257,11 @@ PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_ac
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc")
-#: the options of ``PLUS_ADAPTER_OPTIONS`` that only the boxmot adapter wires (the others refuse them)
+#: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
+#: ``ULTRALYTICS_WIRES`` names
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
+#: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
+ULTRALYTICS_WIRES = ("reupdate",)
 
 
 def tlwh_to_measurement(tlwh: Any, measurement: str) -> np.ndarray:

@@ -45,8 +45,10 @@ host seam (``byte_tracker.py``)    what the subclass does
 
 Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``, ``lost_velocity_decay_with_cmc``): a BOTSORT
 counts as compensating camera motion when its GMC has a method (``args.gmc_method`` not "none" / None, or a
-``camera_motion`` source), decided at patch / construction time (also ``frame_shift_with_cmc``). ``reupdate`` and
-``lost_buffer_scale`` are boxmot-only and refused here.
+``camera_motion`` source), decided at patch / construction time (also ``frame_shift_with_cmc``). ``reupdate``:
+after the host's ``update``, the tracks updated this frame are re-updated with their detection (the row ``idx``
+names); with the host's GMC the snapshots do not follow the warp and are dropped, so it acts only without camera
+motion. ``lost_buffer_scale`` and ``direction_weight`` are boxmot-only and refused here.
 
 State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for
 ``BOTSORT``), acceleration at index 8, so every host index (``mean[:4]``, ``mean[6]``, ``mean[7]``,
@@ -71,6 +73,7 @@ import numpy as np
 
 from socialtrack_plugins.adapters._common import (
     BOXMOT_ONLY_OPTIONS,
+    ULTRALYTICS_WIRES,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -98,6 +101,9 @@ from socialtrack_plugins.motion.cmc import normalise_warp, warp_tracks
 from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT
 from ultralytics.trackers.byte_tracker import BYTETracker
+
+#: the SocialTrack+ options this adapter does not wire (``refuse_options``)
+_REFUSED = tuple(o for o in BOXMOT_ONLY_OPTIONS if o not in ULTRALYTICS_WIRES)
 
 __all__ = [
     "SocialBYTETracker",
@@ -161,7 +167,7 @@ class _SocialMixin(SubclassPickleMixin):
         host_cmc = _gmc_method_on(getattr(args, "gmc_method", None))  # BYTETracker too: below
         cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
                            f"ultralytics.{self._st_host_class.__name__}")
-        refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
+        refuse_options(cfg, "ultralytics", _REFUSED)
         state = _new_state(cfg, kf_mode(cfg, adaptive, host_cmc=host_cmc), self._st_measurement,
                            self._st_host_class, stmp_model)
         state.host_class = self._st_host_class
@@ -309,7 +315,14 @@ class _SocialMixin(SubclassPickleMixin):
         if state is not None:
             state.seam.clear()
             live = list(self.tracked_stracks) + list(self.lost_stracks)
-            state.record(live, self.frame_id, observed_mask(live, self.frame_id))
+            observed = observed_mask(live, self.frame_id)
+            if state.config.reupdate and observed.any() and len(results):
+                # the tracks updated this frame, re-updated with their detection (``idx``: its row in ``results``)
+                seen = [t for t, o in zip(live, observed) if o]
+                xywh = np.asarray(results.xywh, dtype=np.float64).reshape(-1, 4)[[int(t.idx) for t in seen]]
+                tlwh = np.column_stack([xywh[:, :2] - xywh[:, 2:] / 2, xywh[:, 2:]])
+                state.reupdate(seen, self.frame_id, tlwh_to_measurement(tlwh, self._st_measurement))
+            state.record(live, self.frame_id, observed)
         if keep is not None and len(out):
             out = np.array(out, copy=True)
             out[:, -1] = np.flatnonzero(keep)[out[:, -1].astype(np.int64)]
@@ -525,7 +538,7 @@ def patch(
         base is BOTSORT and _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
     cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
                        f"ultralytics.{base.__name__}")
-    refuse_options(cfg, "ultralytics", BOXMOT_ONLY_OPTIONS)
+    refuse_options(cfg, "ultralytics", _REFUSED)
     mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:

@@ -42,6 +42,11 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 ``--study step8_host --host ultralytics|official``: the shipped preset against it with the velocity noise the
 ``step8`` screen chose (1/640) on that host, the same rule.
 
+``--study step10_host --host ultralytics``: the shipped preset against it with the re-update on that host too
+(``reupdate_hosts`` ""), on the four datasets of step10, the same rule.
+
+    python benchmarks/frame_shift_screen.py --study step10_host --host ultralytics --out benchmarks/results/tune_plus10/check_ultralytics.md
+
 ``--study step11`` (the eleventh step, ByteTrack): the shipped ``plus``, then ``frame_shift_velocity`` 0.1, 0.25,
 0.5 and 1.0 (a grid set before any figure was read), on the same four datasets as step10, with its tie-break.
 
@@ -160,6 +165,12 @@ STEP10: dict[str, dict | None] = {
     "+ group compensation": dict(group_comp=True),
     "+ re-update": dict(reupdate=True),
 }
+#: the tenth step on another host (``--host ultralytics``): the shipped preset (the re-update resolved off there by
+#: ``reupdate_hosts`` "boxmot") against it with the re-update on that host too
+STEP10_HOST: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "+ re-update": dict(reupdate_hosts=""),
+}
 #: the eleventh step's rows (ByteTrack): part of the frame shift carried into the velocity (``frame_shift_velocity``;
 #: the grid set before any figure was read)
 STEP11: dict[str, dict | None] = {
@@ -176,7 +187,8 @@ STEP11B: dict[str, dict | None] = {
 }
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
-CORRELATED_STUDIES = {"step10": "mot17_correlated", "step11": "mot17_correlated", "step11b": "mot17_correlated"}
+CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
+                      "step11b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -189,6 +201,7 @@ STUDIES = {
     "step8": ({}, STEP8, "plus (shipped)", "Eighth-step screen: velocity process noise without camera motion"),
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
+    "step10_host": ({}, STEP10_HOST, "plus (shipped)", "Tenth-step check: the re-update on this host"),
     "step11": ({}, STEP11, "plus (shipped)", "Eleventh-step screen: the frame shift carried into the velocity"),
     "step11b": ({}, STEP11B, "plus (shipped)",
                 "Eleventh-step second screen: the carry into the velocity for voters only, or persistent shifts"),

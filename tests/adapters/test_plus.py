@@ -247,20 +247,27 @@ def _trackers_bytetrack():
 
 
 @pytest.mark.parametrize("make", [_ultralytics_bytetracker, _trackers_bytetrack])
-@pytest.mark.parametrize("option", [dict(reupdate=True), dict(lost_buffer_scale=2.0)])
+@pytest.mark.parametrize("option", [dict(reupdate=True, reupdate_hosts=""), dict(lost_buffer_scale=2.0)])
 def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, option):
     ad, tracker = make()
     name = next(iter(option))
     plus = SocialTrackConfig.preset("plus").replace(host_own_on="")  # the preset's options, on every host
-    with pytest.raises(ValueError, match=name):
+    if make is _ultralytics_bytetracker and name == "reupdate":  # wired there (adapters._common.ULTRALYTICS_WIRES)
         ad.patch(tracker, config=plus.replace(**option))
-    assert not ad.is_patched(tracker)
+        assert tracker.socialtrack.config.reupdate
+        ad, tracker = make()
+    else:
+        with pytest.raises(ValueError, match=name):
+            ad.patch(tracker, config=plus.replace(**option))
+        assert not ad.is_patched(tracker)
     ad.patch(tracker, config=plus)
     # the preset's mahalanobis_hosts and std_weight_velocity_hosts ("boxmot,official") resolve the bonus off and the
-    # velocity noise to the hosts' 1/160 on the adapters they do not name
+    # velocity noise to the hosts' 1/160 on the adapters they do not name; reupdate_hosts the re-update
     assert plus.mahalanobis_weight > 0 and "ultralytics" not in plus.mahalanobis_hosts
     assert plus.std_weight_velocity != 1 / 160 and "ultralytics" not in plus.std_weight_velocity_hosts
-    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160)
+    family = ad.__name__.rpartition(".")[2]
+    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160,
+                                                      reupdate=family in plus.reupdate_host_names)
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
