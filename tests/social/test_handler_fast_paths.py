@@ -265,7 +265,9 @@ def test_group_shift_equals_the_reference(neighbours):
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
 @pytest.mark.parametrize("cfg", [SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.9),
                                  SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.95, lowq_max_missed=3),
-                                 SocialTrackConfig.preset("plus")], ids=["decay", "decay_max_missed", "plus"])
+                                 # "plus" as it resolves where reupdate_hosts leaves the re-update out
+                                 SocialTrackConfig.preset("plus").replace(reupdate=False)],
+                         ids=["decay", "decay_max_missed", "plus"])
 def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
     runs, handlers = [], []
     for full in (False, True):
