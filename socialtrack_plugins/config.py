@@ -84,7 +84,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Tenth step, ByteTrack (tune_plus10/screen_bytetrack.md, frame_shift_screen.py --study step10, commit 873c085):
     # of the modules for lost tracks (STMP, GMCS, both, group_comp, reupdate) only the re-update passed the
     # screens' rule (MOT17 train half +0.11 HOTA, its correlated stand-in +0.00, UAVDT +0.08, DanceTrack +0.25);
-    # reupdate_with_cmc False (BoT-SORT screen above: -0.00), reupdate_hosts "boxmot" (the adapter that wires it).
+    # reupdate_with_cmc False (BoT-SORT screen above: -0.00), reupdate_hosts "boxmot": on ultralytics, which wires it
+    # too, its check (tune_plus10/check_ultralytics.md, --study step10_host) lost 0.19 HOTA on the MOT17 train half.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -265,7 +266,7 @@ class SocialTrackConfig:
     reupdate: bool = False
     """Observation-centric re-update (OC-SORT's ORU): a track matched to a real detection after missed frames is
     rebuilt from its state at its last real detection, through the same filter, along boxes linearly
-    interpolated to the new detection. boxmot adapter only. Default off (the paper); "plus": True, chosen by the
+    interpolated to the new detection. boxmot and ultralytics adapters. Default off (the paper); "plus": True, chosen by the
     tenth step's screen on boxmot ByteTrack (benchmarks/results/tune_plus10/screen_bytetrack.md: +0.11 HOTA on the
     MOT17 train half, +0.00 on its correlated stand-in, +0.08 UAVDT, +0.25 DanceTrack over the ninth step's
     preset). On top of group_comp it had lost 0.4 HOTA (docs/plus.md)."""
@@ -278,7 +279,8 @@ class SocialTrackConfig:
     reupdate_hosts: str = ""
     """Adapters on which the re-update runs: comma-separated adapter names (``"boxmot"``) or host names
     (``<adapter>.<class>``); on other hosts a patch resolves ``reupdate`` to False. "" = every host (an adapter
-    that does not wire it then refuses ``reupdate``). "plus": "boxmot" (the one adapter that wires it)."""
+    that does not wire it then refuses ``reupdate``). "plus": "boxmot" (on ultralytics the training-data check,
+    benchmarks/results/tune_plus10/check_ultralytics.md, lost 0.19 HOTA on the MOT17 train half)."""
     lost_velocity_decay: float = 1.0
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
     GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Default 1 (the paper); "plus": 0.990

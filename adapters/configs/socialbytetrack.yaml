@@ -48,7 +48,7 @@ socialtrack:
   # group_comp_velocity:          fraction of the shift added to the velocity (0 = position only)
   # vackf_accel_with_cmc:         false = VACKF linear on hosts that compensate camera motion
   # stmp_with_cmc:                false = STMP off on hosts that compensate camera motion
-  # reupdate:                     OC-SORT observation-centric re-update on re-association (boxmot only)
+  # reupdate:                     OC-SORT observation-centric re-update on re-association (boxmot, ultralytics)
   # reupdate_max_gap:             longest gap re-updated, frames (0 = any)
   # reupdate_with_cmc:            false = no re-update on hosts that compensate camera motion
   # reupdate_hosts:               adapters / hosts the re-update runs on ('' = all); elsewhere resolved off
