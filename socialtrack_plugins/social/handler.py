@@ -71,11 +71,10 @@ docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
   the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
 
-Decay-only configurations (GMCS, STMP, ``group_comp`` and ``reupdate`` all off, as ``preset("plus")`` resolves on
-the hosts its ``reupdate_hosts`` does not name) read
-nothing of the history but each track's last observed frame: ``record`` then keeps only that (a dict id ->
-frame) and ``step`` applies the decay track by track without gathering the low and high tracks' states. The
-result (means, stats) is the same as the full path's; ``history`` stays empty.
+Decay-only configurations (GMCS, STMP and ``group_comp`` off, as in ``preset("plus")``) read nothing of the
+history but each track's last observed frame: ``record`` then keeps only that (a dict id -> frame), and with
+``reupdate`` the observed tracks' snapshots, and ``step`` applies the decay track by track without gathering the
+low and high tracks' states. The result (means, stats) is the same as the full path's; ``history`` stays empty.
 
 Camera motion: hosts that warp their tracks each frame (BoT-SORT's global motion compensation) must also call
 ``apply_camera_motion(warp)`` before ``step``, so the history (GMCS's previous-frame states, STMP's windows) is in
@@ -263,7 +262,7 @@ class LowQualityHandler:
         self._stmp = stmp
         self.history = TrackHistory(capacity=history_capacity)
         #: decay-only configuration: the history is each track's last observed frame (module docstring)
-        self._decay_only = not (config.gmcs or config.stmp or config.group_comp or config.reupdate)
+        self._decay_only = not (config.gmcs or config.stmp or config.group_comp)
         #: the configurations whose GMCS / STMP selection ``kernels.handler_select`` computes in one call
         self._compiled_select = (
             _kernels.ENABLED and (config.gmcs or config.stmp) and not config.group_comp
@@ -341,6 +340,8 @@ class LowQualityHandler:
         """
         if self._decay_only:
             self._record_last_observed(tracks, _frame(frame_id), observed, id_attr)
+            if self.config.reupdate:
+                self._record_snapshots(tracks, int(frame_id), observed, id_attr)
             return
         ids, means, covs = _gather(tracks, "record", covariances=self.config.reupdate, id_attr=id_attr)
         observed = np.asarray(observed, dtype=bool).reshape(-1)
@@ -381,6 +382,24 @@ class LowQualityHandler:
         except (AttributeError, ValueError, TypeError) as exc:
             raise ValueError(f"record tracks must have an int {id_attr}: {exc}") from exc
         self.stats["frames"] += 1
+
+    def _record_snapshots(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str) -> None:
+        """``record`` of a decay-only handler with ``config.reupdate``: the full path's snapshots (frame, mean,
+        covariance) of the observed tracks, read track by track; ids no longer live are dropped."""
+        flags = np.asarray(observed, dtype=bool).reshape(-1)  # (checked by _record_last_observed)
+        ids = [int(getattr(t, id_attr)) for t in tracks]
+        live = set(ids)
+        snaps = self._snapshots
+        for k in [k for k in snaps if k not in live]:
+            del snaps[k]
+        for t, k, seen in zip(tracks, ids, flags.tolist()):
+            if seen:
+                mean = np.array(t.mean, dtype=np.float64)
+                cov = np.array(t.covariance, dtype=np.float64)
+                if mean.shape != (9,) or cov.shape != (9, 9):
+                    raise ValueError(f"record: track {k} must carry a (9,) mean and a (9, 9) covariance; got "
+                                     f"{mean.shape} and {cov.shape}")
+                snaps[k] = (frame_id, mean, cov)
 
     def _step_decay_only(self, low: Sequence[Any], frame_id: int, id_attr: str) -> "HandlerStepResult":
         """``step`` of a decay-only handler: the full path's decay (and stats) on the tracks one by one."""

@@ -75,9 +75,13 @@ def _drive(state: SocialTrackState, kf, tracks, rng, frames, ref_steps):
         low_mask = rng.random(len(tracks)) < (0.5 if f > 9 else 0.05)
         high = [t for t, lo in zip(tracks, low_mask) if not lo]
         low = [t for t, lo in zip(tracks, low_mask) if lo]
+        zs = []
         for t in high:
             z = t.mean[:4] + rng.normal(0, 1, 4) * [1, 1, 0.001, 1]
             t.mean, t.covariance = kf.update(t.mean, t.covariance, z)
+            zs.append(z)
+        if state.config.reupdate and high:
+            state.reupdate(high, f, np.array(zs), id_attr="id")
         out.append(state.step(low, high, f, id_attr="id"))
         state.record(tracks, f, ~low_mask, id_attr="id")
         ref_steps.append([(t.mean.copy(), t.covariance.copy()) for t in tracks])
@@ -265,9 +269,10 @@ def test_group_shift_equals_the_reference(neighbours):
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
 @pytest.mark.parametrize("cfg", [SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.9),
                                  SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.95, lowq_max_missed=3),
+                                 SocialTrackConfig.preset("plus"),
                                  # "plus" as it resolves where reupdate_hosts leaves the re-update out
                                  SocialTrackConfig.preset("plus").replace(reupdate=False)],
-                         ids=["decay", "decay_max_missed", "plus"])
+                         ids=["decay", "decay_max_missed", "plus", "plus_without_reupdate"])
 def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
     runs, handlers = [], []
     for full in (False, True):
@@ -279,6 +284,8 @@ def test_decay_only_handler_equals_the_full_history_path(measurement, cfg):
         runs.append(_run(handler, kf, cfg, 23, 30, 40))
     h_a, h_b = handlers
     assert h_a.stats["decayed"] > 50 and h_a.stats == h_b.stats
+    assert (h_a.stats["reupdate"] > 20) == cfg.reupdate  # re-updates rebuilt states on both paths alike
+    assert h_a._snapshots.keys() == h_b._snapshots.keys()
     # the decay-only path kept no history, the full path did
     assert (h_a.history._last_observed == NEVER).all() and not (h_b.history._last_observed == NEVER).all()
     _assert_same_runs(*runs, ("gmcs_ids", "stmp_ids", "none_ids"))
