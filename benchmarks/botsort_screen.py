@@ -33,30 +33,21 @@ rule for the chosen variant on each other host (a host where it fails keeps the 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from _report import add_out_options, check_out, emit, stamp_lines
+from degrade_check import METRICS, read_run, row_metrics
 
 VARIANTS = {"accel": "vackf_accel_with_cmc true", "maha10": "Mahalanobis bonus 0.1 with camera motion",
             "maha25": "Mahalanobis bonus 0.25 with camera motion", "reupdate": "reupdate (OC-SORT's ORU)",
             "decay095": "lost_velocity_decay_with_cmc 0.95", "sv320": "std_weight_velocity_with_cmc 1/320",
             "sv80": "std_weight_velocity_with_cmc 1/80"}
 CELLS = {"clean": ["clean"], "correlated": ["correlated0", "correlated1", "correlated2"]}
-METRICS = ("HOTA", "IDF1", "IDSW")
 
 
 def _plus_row(path: Path, det: str) -> dict[str, float]:
-    if not path.is_file():
-        raise SystemExit(f"missing run table {path} (see the module docstring for the commands)")
-    table = json.loads(path.read_text(encoding="utf-8"))
-    meta = table["meta"]
-    words = meta["command"].split()
-    model = words[words.index("--degrade-dets") + 1] if "--degrade-dets" in words else "clean"
-    if meta.get("split") != "train-half" or model != det.rstrip("0123456789"):
-        raise SystemExit(f"{path}: not a train-half run on {det} detections")
-    (row,) = [r for r in table["trackers"]["botsort"] if r["row"]["key"] == "plus"]
-    return {k: float(row["summary"][k]) for k in METRICS}
+    """BoT-SORT's ``plus`` row of the train-half run table at ``path`` on detections ``det``."""
+    return row_metrics(read_run(path, det), "botsort", "plus")
 
 
 def cell_means(runs: Path, preset_runs: Path) -> dict[str, dict[str, dict[str, float]]]:

@@ -59,9 +59,24 @@ CASES = {
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def _row(table: dict, tracker: str, key: str) -> dict[str, float]:
+def row_metrics(table: dict, tracker: str, key: str) -> dict[str, float]:
+    """``METRICS`` of row ``key`` of ``tracker`` in an ablation run table."""
     (row,) = [r for r in table["trackers"][tracker] if r["row"]["key"] == key]
     return {k: float(row["summary"][k]) for k in METRICS}
+
+
+def read_run(path: Path, det: str) -> dict:
+    """The ablation run table at ``path``, checked to be a train-half run on detections ``det`` (clean, iid0,
+    correlated1, ...: the ``--degrade-dets`` model, then the seed)."""
+    if not path.is_file():
+        raise SystemExit(f"missing run table {path} (see the module docstring for the commands)")
+    table = json.loads(path.read_text(encoding="utf-8"))
+    meta = table["meta"]
+    words = meta["command"].split()
+    model = words[words.index("--degrade-dets") + 1] if "--degrade-dets" in words else "clean"
+    if meta.get("split") != "train-half" or model != det.rstrip("0123456789"):
+        raise SystemExit(f"{path}: not a train-half run on {det} detections")
+    return table
 
 
 def _diff(a: dict, b: dict) -> dict[str, float]:
@@ -75,15 +90,8 @@ def load_runs(runs: Path) -> tuple[dict, set[str]]:
     for dets in DETECTIONS.values():
         for det in dets:
             for run in ("rows", "cmc640", "decay089"):
-                path = runs / f"boxmot_{det}_{run}.json"
-                if not path.is_file():
-                    raise SystemExit(f"missing run table {path} (see the module docstring for the commands)")
-                table = json.loads(path.read_text(encoding="utf-8"))
+                table = read_run(runs / f"boxmot_{det}_{run}.json", det)
                 meta = table["meta"]
-                words = meta["command"].split()
-                model = words[words.index("--degrade-dets") + 1] if "--degrade-dets" in words else "clean"
-                if meta.get("split") != "train-half" or model != det.rstrip("0123456789"):
-                    raise SystemExit(f"{path}: not a train-half run on {det} detections")
                 commits.add(meta["commit"] + (" (uncommitted changes)" if meta.get("dirty") else ""))
                 res.setdefault(det, {})[run] = table
     return res, commits
@@ -114,10 +122,10 @@ def main(argv=None) -> int:
     lines += ["| comparison | " + " | ".join(head) + " |", "|---" * (1 + len(head)) + "|"]
     hits = {d: 0 for d in DETECTIONS}
     for name, (tracker, cfg, ref, vcfg, vref, what) in CASES.items():
-        v = _diff(_row(val_tables[vcfg[0]], tracker, vcfg[1]), _row(val_tables[vref[0]], tracker, vref[1]))
+        v = _diff(row_metrics(val_tables[vcfg[0]], tracker, vcfg[1]), row_metrics(val_tables[vref[0]], tracker, vref[1]))
         cells = [f"{v['HOTA']:+.2f} / {v['IDF1']:+.2f} / {v['IDSW']:+.0f} ({vcfg[0]})"]
         for d, dets in DETECTIONS.items():
-            ds = [_diff(_row(res[x][cfg[0]], tracker, cfg[1]), _row(res[x][ref[0]], tracker, ref[1])) for x in dets]
+            ds = [_diff(row_metrics(res[x][cfg[0]], tracker, cfg[1]), row_metrics(res[x][ref[0]], tracker, ref[1])) for x in dets]
             m = {k: sum(x[k] for x in ds) / len(ds) for k in METRICS}
             ok = abs(m["HOTA"]) >= 0.1 and (m["HOTA"] > 0) == (v["HOTA"] > 0)
             hits[d] += ok
