@@ -1,5 +1,4 @@
 """benchmarks/cmc_noise_screen.py: its choice rule on analytic cells, and its table from the committed runs."""
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -10,15 +9,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def screen():
-    sys.path.insert(0, str(ROOT / "benchmarks"))  # the script imports its sibling _report
-    try:
-        spec = importlib.util.spec_from_file_location("_cmc_noise_screen", ROOT / "benchmarks" / "cmc_noise_screen.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
-    return module
+def screen(load_benchmark):
+    return load_benchmark("cmc_noise_screen")
 
 
 def _cells(screen, gains):

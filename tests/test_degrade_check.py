@@ -1,24 +1,10 @@
 """benchmarks/degrade_check.py and benchmarks/botsort_screen.py: their tables from the committed runs, and the
 screen's choice rule on analytic cells."""
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load(name):
-    sys.path.insert(0, str(ROOT / "benchmarks"))  # the scripts import their sibling _report
-    try:
-        spec = importlib.util.spec_from_file_location(f"_{name}", ROOT / "benchmarks" / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
-    return module
 
 
 def _same_body(args, committed_path):
@@ -42,8 +28,8 @@ def test_check_refuses_a_missing_run(tmp_path):
     assert out.returncode != 0 and "missing run table" in out.stderr
 
 
-def test_screen_choice_rule():
-    screen = _load("botsort_screen")
+def test_screen_choice_rule(load_benchmark):
+    screen = load_benchmark("botsort_screen")
 
     def res(gains):  # variant -> (clean, correlated) HOTA changes over a preset at 70
         out = {"preset": {c: {"HOTA": 70.0} for c in screen.CELLS}}
