@@ -699,31 +699,24 @@ class SocialTrackState:
         if not res.applied:
             return None
         self.shifted_frames += 1
-        # the part of the move carried into the velocity, and the tracks it reaches (``frame_shift_velocity_on``)
-        gain = cfg.frame_shift_velocity
-        if gain and cfg.frame_shift_velocity_on == "persistent" and (
-                previous is None or float(np.dot(previous, self.last_shift)) <= 0.0):
-            gain = 0.0
-        carry = (np.asarray(voting, dtype=bool).reshape(-1) if cfg.frame_shift_velocity_on == "voters"
-                 else np.ones(len(tracks), dtype=bool))
         if res.scale_rotation == 1:
-            dx, dy = float(res.shift[0]), float(res.shift[1])
-            for t, c in zip(tracks, carry.tolist()):
-                t.mean[0] += dx
-                t.mean[1] += dy
-                if gain and c:
-                    t.mean[4] += gain * dx
-                    t.mean[5] += gain * dy
-            return res.shift
-        self.similarity_frames += 1
-        moves = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
-        for t, (dx, dy), c in zip(tracks, moves.tolist(), carry.tolist()):
+            shift, moves = res.shift, [(float(res.shift[0]), float(res.shift[1]))] * len(tracks)
+        else:
+            self.similarity_frames += 1
+            shift = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
+            moves = shift.tolist()
+        for t, (dx, dy) in zip(tracks, moves):
             t.mean[0] += dx
             t.mean[1] += dy
-            if gain and c:
-                t.mean[4] += gain * dx
-                t.mean[5] += gain * dy
-        return moves
+        # the part of the move carried into the velocity, and the tracks it reaches (``frame_shift_velocity_on``)
+        gain, on = cfg.frame_shift_velocity, cfg.frame_shift_velocity_on
+        if gain and (on != "persistent" or (previous is not None and float(np.dot(previous, self.last_shift)) > 0)):
+            carry = np.asarray(voting, dtype=bool).reshape(-1) if on == "voters" else np.ones(len(tracks), dtype=bool)
+            for t, (dx, dy), c in zip(tracks, moves, carry.tolist()):
+                if c:
+                    t.mean[4] += gain * dx
+                    t.mean[5] += gain * dy
+        return shift
 
     def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:
         """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the
