@@ -58,6 +58,13 @@ frames whose shift points the way the previous one did; built after the step11 s
 
     python benchmarks/frame_shift_screen.py --study step11b --out benchmarks/results/tune_plus11/screen_b.md
 
+``--study step12`` (the twelfth step, ByteTrack): the shipped ``plus``, then ``velocity_noise_adapt`` 4, 16, 64
+(the cap of the factor on the velocity process variance after a surprising update; set before any figure was
+read), on the four datasets of step10; ``--study step12_host --host ultralytics|official`` the same rows on
+another host::
+
+    python benchmarks/frame_shift_screen.py --study step12 --out benchmarks/results/tune_plus12/screen.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -185,10 +192,16 @@ STEP11B: dict[str, dict | None] = {
     **{f"shift into velocity {g}, {on}": dict(frame_shift_velocity=g, frame_shift_velocity_on=on)
        for on in ("voters", "persistent") for g in (0.1, 0.25)},
 }
+#: the twelfth step's rows (ByteTrack): the innovation-adaptive velocity noise (``velocity_noise_adapt``: the cap of
+#: the factor on the velocity process variance; the grid set before any figure was read)
+STEP12: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"adaptive velocity noise, cap {c:g}": dict(velocity_noise_adapt=c) for c in (4.0, 16.0, 64.0)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
-                      "step11b": "mot17_correlated"}
+                      "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -205,6 +218,9 @@ STUDIES = {
     "step11": ({}, STEP11, "plus (shipped)", "Eleventh-step screen: the frame shift carried into the velocity"),
     "step11b": ({}, STEP11B, "plus (shipped)",
                 "Eleventh-step second screen: the carry into the velocity for voters only, or persistent shifts"),
+    "step12": ({}, STEP12, "plus (shipped)", "Twelfth-step screen: the innovation-adaptive velocity noise"),
+    "step12_host": ({}, STEP12, "plus (shipped)",
+                    "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }
 
 

@@ -111,7 +111,8 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
-                 "frame_shift_similarity_gain", "frame_shift_velocity")
+                 "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
+                 "velocity_noise_adapt_with_cmc")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
@@ -304,6 +305,17 @@ class SocialTrackConfig:
     """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
     names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host
     ("plus")."""
+    velocity_noise_adapt: float = 1.0
+    """Innovation-adaptive velocity noise (beyond the paper; motion/vackf.py, ``VACKF.update``): after a measurement
+    update whose normalised innovation squared ``NIS = y^T S^-1 y`` (chi-square with 4 dof, mean 4) exceeds 4, the
+    posterior velocity variances grow by ``(min(NIS / 4, this) - 1)`` times the per-frame velocity process variance,
+    so the next predict runs with its velocity noise scaled by that factor (a scalar fading factor, as in the
+    strong-tracking filters). A track whose motion changed (a turn, a camera pan) then learns its new velocity
+    faster; a track the filter predicts well is left as it was. Unit: a factor on a variance, in [1, 1000]; 1 =
+    off (default; the paper). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
+    velocity_noise_adapt_with_cmc: float = 0.0
+    """The ``velocity_noise_adapt`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
+    the same as ``velocity_noise_adapt``; 1 = off there."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""
@@ -506,6 +518,13 @@ class SocialTrackConfig:
         if not (self.std_weight_velocity_with_cmc == 0 or 1e-6 <= self.std_weight_velocity_with_cmc <= 10.0):
             raise ValueError("std_weight_velocity_with_cmc must be 0 (= std_weight_velocity) or in [1e-06, 10] (box "
                              f"sizes per frame; the host's is 1/160); got {self.std_weight_velocity_with_cmc!r}")
+        if not 1.0 <= self.velocity_noise_adapt <= 1e3:
+            raise ValueError("velocity_noise_adapt must be in [1, 1000] (a factor on the velocity process variance; "
+                             f"1 = off); got {self.velocity_noise_adapt!r}")
+        if not (self.velocity_noise_adapt_with_cmc == 0 or 1.0 <= self.velocity_noise_adapt_with_cmc <= 1e3):
+            raise ValueError("velocity_noise_adapt_with_cmc must be 0 (= velocity_noise_adapt) or in [1, 1000] (a "
+                             f"factor on the velocity process variance; 1 = off); got "
+                             f"{self.velocity_noise_adapt_with_cmc!r}")
         if self.stmp:  # last: the one check that reads files (once per file version)
             from socialtrack_plugins.social.stmp_weights import verify
 

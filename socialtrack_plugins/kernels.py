@@ -720,15 +720,16 @@ else:
         """``VACKF.update`` of one checked state: (9,) ``mean``, (9, 9) ``cov``, the box ``z`` (4,) measuring
         ``mean[:4]`` with variances ``r`` (4,). ``S = P[:4, :4] + diag(r)`` by its Cholesky factor (not LAPACK's
         ``dposv``: equal to ~1e-16 relative, not to the bit), ``K^T = S^-1 P[:4, :]``, ``mean + (z - mean[:4]) K^T``,
-        ``P - P[:, :4] K^T`` symmetrised, sizes floored at ``min_size``. Returns (ok, mean, cov); not ok (S not
-        positive definite in floating point): nothing computed."""
+        ``P - P[:, :4] K^T`` symmetrised, sizes floored at ``min_size``. Returns (ok, mean, cov, nis), ``nis`` the
+        normalised innovation squared ``y^T S^-1 y`` of ``y = z - mean[:4]``; not ok (S not positive definite in
+        floating point): nothing computed."""
         L = np.zeros((4, 4))
         for j in range(4):
             d = cov[j, j] + r[j]
             for k in range(j):
                 d -= L[j, k] * L[j, k]
             if not d > 0:
-                return False, mean, cov
+                return False, mean, cov, 0.0
             L[j, j] = math.sqrt(d)
             for i in range(j + 1, 4):
                 t = cov[i, j]
@@ -748,6 +749,11 @@ else:
                     t -= L[k, i] * Kt[k, c]
                 Kt[i, c] = t / L[i, i]
         y0, y1, y2, y3 = z[0] - mean[0], z[1] - mean[1], z[2] - mean[2], z[3] - mean[3]
+        u0 = y0 / L[0, 0]  # L u = y; nis = |u|^2
+        u1 = (y1 - L[1, 0] * u0) / L[1, 1]
+        u2 = (y2 - L[2, 0] * u0 - L[2, 1] * u1) / L[2, 2]
+        u3 = (y3 - L[3, 0] * u0 - L[3, 1] * u1 - L[3, 2] * u2) / L[3, 3]
+        nis = u0 * u0 + u1 * u1 + u2 * u2 + u3 * u3
         m_out = np.empty(9)
         for c in range(9):
             m_out[c] = mean[c] + (y0 * Kt[0, c] + y1 * Kt[1, c] + y2 * Kt[2, c] + y3 * Kt[3, c])
@@ -764,7 +770,7 @@ else:
             m_out[2] = min_size
         if m_out[3] < min_size:
             m_out[3] = min_size
-        return True, m_out, p_out
+        return True, m_out, p_out, nis
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

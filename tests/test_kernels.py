@@ -529,7 +529,7 @@ def test_one_track_update_kernel_is_close_to_lapack(measurement, monkeypatch):
 def test_one_track_update_kernel_declines_an_indefinite_system():
     cov = np.eye(9)
     cov[0, 1] = cov[1, 0] = 3.0  # S = P[:4, :4] + R indefinite for small R
-    ok, m, P = kernels.kalman_update4(np.ones(9), cov, np.ones(4), np.full(4, 1e-3), 1e-4)
+    ok, m, P, nis = kernels.kalman_update4(np.ones(9), cov, np.ones(4), np.full(4, 1e-3), 1e-4)
     assert not ok and m is not None
 
 
