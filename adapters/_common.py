@@ -714,6 +714,13 @@ class SocialTrackState:
         for t, (dx, dy) in zip(tracks, moves):
             t.mean[0] += dx
             t.mean[1] += dy
+        if cfg.frame_shift_velocity_noise > 1.0 and self.kf is not None and len(tracks):
+            # shared motion this frame: every moved track's velocity variances grow (frame_shift_velocity_noise)
+            covs = np.array([t.covariance for t in tracks], dtype=np.float64)
+            self.kf.grow_velocity_variance(np.array([t.mean for t in tracks], dtype=np.float64), covs,
+                                           cfg.frame_shift_velocity_noise - 1.0)
+            for t, c in zip(tracks, covs):
+                t.covariance = c
         # the part of the move carried into the velocity, and the tracks it reaches (``frame_shift_velocity_on``)
         gain, on = cfg.frame_shift_velocity, cfg.frame_shift_velocity_on
         if gain and (on != "persistent" or (previous is not None and float(np.dot(previous, self.last_shift)) > 0)):

@@ -65,6 +65,11 @@ another host::
 
     python benchmarks/frame_shift_screen.py --study step12 --out benchmarks/results/tune_plus12/screen.md
 
+``--study step12b``: ``frame_shift_velocity_noise`` 4 and 16 (the velocity noise grown in the frames whose frame
+shift passed its gates; built after the step12 screen had been read), the same datasets and rule::
+
+    python benchmarks/frame_shift_screen.py --study step12b --out benchmarks/results/tune_plus12/screen_b.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -198,10 +203,17 @@ STEP12: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"adaptive velocity noise, cap {c:g}": dict(velocity_noise_adapt=c) for c in (4.0, 16.0, 64.0)},
 }
+#: the twelfth step's second screen (ByteTrack): the velocity noise grown only in frames whose frame shift passed its
+#: gates (``frame_shift_velocity_noise``; built after the step12 screen had been read, grid set before this one ran)
+STEP12B: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"velocity noise x{c:g} in shifted frames": dict(frame_shift_velocity_noise=c) for c in (4.0, 16.0)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
-                      "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated"}
+                      "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
+                      "step12b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -219,6 +231,8 @@ STUDIES = {
     "step11b": ({}, STEP11B, "plus (shipped)",
                 "Eleventh-step second screen: the carry into the velocity for voters only, or persistent shifts"),
     "step12": ({}, STEP12, "plus (shipped)", "Twelfth-step screen: the innovation-adaptive velocity noise"),
+    "step12b": ({}, STEP12B, "plus (shipped)",
+                "Twelfth-step second screen: the velocity noise grown in frames with a frame shift"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

@@ -112,7 +112,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
-                 "velocity_noise_adapt_with_cmc")
+                 "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
@@ -313,6 +313,12 @@ class SocialTrackConfig:
     strong-tracking filters). A track whose motion changed (a turn, a camera pan) then learns its new velocity
     faster; a track the filter predicts well is left as it was. Unit: a factor on a variance, in [1, 1000]; 1 =
     off (default; the paper). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
+    frame_shift_velocity_noise: float = 1.0
+    """In a frame whose frame shift passed its gates (shared motion detected: a camera pan or turn, a crowd moving
+    together), every track the shift moves gets its velocity variances grown by (this - 1) times the per-frame
+    velocity process variance, so its velocity follows the shared motion faster (adapters/_common.py,
+    ``SocialTrackState.shift_pool``). Unit: a factor on the velocity process variance, in [1, 1000]; 1 = off
+    (default). 16 with ``std_weight_velocity`` 1/640 is the hosts' 1/160 in those frames."""
     velocity_noise_adapt_with_cmc: float = 0.0
     """The ``velocity_noise_adapt`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
     the same as ``velocity_noise_adapt``; 1 = off there."""
@@ -521,6 +527,9 @@ class SocialTrackConfig:
         if not 1.0 <= self.velocity_noise_adapt <= 1e3:
             raise ValueError("velocity_noise_adapt must be in [1, 1000] (a factor on the velocity process variance; "
                              f"1 = off); got {self.velocity_noise_adapt!r}")
+        if not 1.0 <= self.frame_shift_velocity_noise <= 1e3:
+            raise ValueError("frame_shift_velocity_noise must be in [1, 1000] (a factor on the velocity process "
+                             f"variance; 1 = off); got {self.frame_shift_velocity_noise!r}")
         if not (self.velocity_noise_adapt_with_cmc == 0 or 1.0 <= self.velocity_noise_adapt_with_cmc <= 1e3):
             raise ValueError("velocity_noise_adapt_with_cmc must be 0 (= velocity_noise_adapt) or in [1, 1000] (a "
                              f"factor on the velocity process variance; 1 = off); got "

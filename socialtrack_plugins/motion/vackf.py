@@ -712,7 +712,12 @@ class VACKF:
         """The innovation-adaptive velocity noise (``SocialTrackConfig.velocity_noise_adapt``), in place on posterior
         ``covs`` (N, 9, 9) at ``means`` (N, 9): velocity variances += ``(min(nis / 4, cap) - 1)`` x the per-frame
         velocity process variance, for the rows whose ``nis`` exceeds 4 (the chi-square(4) mean)."""
-        grow = np.minimum(np.asarray(nis, dtype=np.float64) / 4.0, self._adapt) - 1.0
+        self.grow_velocity_variance(means, covs, np.minimum(np.asarray(nis, dtype=np.float64) / 4.0, self._adapt) - 1.0)
+
+    def grow_velocity_variance(self, means: np.ndarray, covs: np.ndarray, grow: Any) -> None:
+        """In place on ``covs`` (N, 9, 9) at ``means`` (N, 9): the velocity variances (states 4-7) += ``grow`` (scalar
+        or (N,), rows <= 0 untouched) times the per-frame velocity process variance at each mean."""
+        grow = np.broadcast_to(np.asarray(grow, dtype=np.float64), (means.shape[0],))
         rows = np.flatnonzero(grow > 0.0)
         if rows.size == 0:
             return

@@ -198,3 +198,50 @@ def test_frame_shift_velocity_on_voters_and_persistent():
     np.testing.assert_allclose(same, np.tile(0.5 * s2, (len(CENTRES), 1)), atol=1e-12)
     with pytest.raises(ValueError, match="frame_shift_velocity_on"):
         SocialTrackConfig(frame_shift_velocity_on="lost")
+
+
+@pytest.mark.parametrize("factor", [1.0, 16.0])
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_frame_shift_velocity_noise_grows_the_moved_tracks_velocity_variances(factor, measurement):
+    """``frame_shift_velocity_noise``: in a frame whose shift passed its gates, every moved track's velocity variances
+    grow by (factor - 1) times the per-frame velocity process variance (the host's (sigma_v h)^2, or (sigma_v w)^2
+    for xywh x / w, and 1e-5^2 for the xyah aspect), nothing else of the covariance changes; where the gates close,
+    nothing changes at all."""
+    from types import SimpleNamespace
+
+    from socialtrack_plugins.adapters._common import SocialTrackState
+    from socialtrack_plugins.motion.vackf import VACKF
+
+    cfg = _cfg(frame_shift_velocity_noise=factor)
+    kf = VACKF(measurement, False, config=cfg)
+    state = SocialTrackState(config=cfg, mode="linear", host="test", kf=kf)
+    size = 0.5 if measurement == "xyah" else 0.5 * H
+
+    def tracks():
+        rng = np.random.default_rng(4)
+        out = []
+        for c in CENTRES:
+            a = rng.normal(0, 1, (9, 9))
+            out.append(SimpleNamespace(mean=np.array([*c, size, H, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                                       covariance=a @ a.T + 9 * np.eye(9)))
+        return out
+
+    moved, still = tracks(), tracks()
+    before = np.array([t.covariance for t in moved])
+    boxes = _rows(CENTRES)[:, :4]
+    assert state.shift_pool(moved, boxes, np.ones(len(moved), bool), _rows(CENTRES + [8.0, -3.0])[:, :4]) is not None
+    sv = cfg.std_weight_velocity
+    w = size if measurement == "xywh" else H
+    q = [(sv * H) ** 2, (sv * H) ** 2, 1e-5**2, (sv * H) ** 2] if measurement == "xyah" else \
+        [(sv * w) ** 2, (sv * H) ** 2, (sv * w) ** 2, (sv * H) ** 2]
+    expect = before.copy()
+    for i in range(4):
+        expect[:, 4 + i, 4 + i] += (factor - 1.0) * q[i]
+    np.testing.assert_allclose(np.array([t.covariance for t in moved]), expect, rtol=1e-14, atol=0)
+    rng = np.random.default_rng(8)
+    incoherent = _rows(CENTRES + rng.uniform(-30, 30, (len(CENTRES), 2)))[:, :4]
+    ref = np.array([t.covariance for t in still])
+    assert state.shift_pool(still, boxes, np.ones(len(still), bool), incoherent) is None
+    np.testing.assert_array_equal(np.array([t.covariance for t in still]), ref)
+    with pytest.raises(ValueError, match="frame_shift_velocity_noise must be in"):
+        SocialTrackConfig(frame_shift_velocity_noise=0.9)
