@@ -70,6 +70,13 @@ shift passed its gates; built after the step12 screen had been read), the same d
 
     python benchmarks/frame_shift_screen.py --study step12b --out benchmarks/results/tune_plus12/screen_b.md
 
+``--study step13`` (ByteTrack): ``measurement_noise_scale`` 0.5, 0.25, 0.125 and 0.25 with ``std_weight_velocity``
+1/1280, the grid set from benchmarks/results/innovation_stats.md; ``--study step13_cmc --tracker botsort``: the
+scales through ``measurement_noise_scale_with_cmc`` on BoT-SORT with its camera-motion files::
+
+    python benchmarks/frame_shift_screen.py --study step13 --out benchmarks/results/tune_plus13/screen.md
+    python benchmarks/frame_shift_screen.py --study step13_cmc --tracker botsort --out benchmarks/results/tune_plus13/screen_botsort.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -209,11 +216,24 @@ STEP12B: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"velocity noise x{c:g} in shifted frames": dict(frame_shift_velocity_noise=c) for c in (4.0, 16.0)},
 }
+#: the thirteenth step's rows: the detections' measurement noise R scaled (``measurement_noise_scale``; the grid set
+#: from benchmarks/results/innovation_stats.md, before any tracking figure of it was read), the last one keeping the
+#: ninth step's ratio of velocity noise to R (R x 0.25 and the velocity std / 2)
+STEP13: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"R x {c:g}": dict(measurement_noise_scale=c) for c in (0.5, 0.25, 0.125)},
+    "R x 0.25, velocity noise 1/1280": dict(measurement_noise_scale=0.25, std_weight_velocity=1 / 1280),
+}
+#: the thirteenth step on a camera-motion host (``--tracker botsort``): the same rows through the *_with_cmc fields
+STEP13_CMC: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"R x {c:g} with camera motion": dict(measurement_noise_scale_with_cmc=c) for c in (0.5, 0.25, 0.125)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
-                      "step12b": "mot17_correlated"}
+                      "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -233,6 +253,9 @@ STUDIES = {
     "step12": ({}, STEP12, "plus (shipped)", "Twelfth-step screen: the innovation-adaptive velocity noise"),
     "step12b": ({}, STEP12B, "plus (shipped)",
                 "Twelfth-step second screen: the velocity noise grown in frames with a frame shift"),
+    "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
+    "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
+                   "Thirteenth-step screen with camera motion: the detections' measurement noise"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

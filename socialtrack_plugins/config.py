@@ -112,7 +112,8 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
-                 "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise")
+                 "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
+                 "measurement_noise_scale", "measurement_noise_scale_with_cmc")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
@@ -313,6 +314,16 @@ class SocialTrackConfig:
     strong-tracking filters). A track whose motion changed (a turn, a camera pan) then learns its new velocity
     faster; a track the filter predicts well is left as it was. Unit: a factor on a variance, in [1, 1000]; 1 =
     off (default; the paper). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
+    measurement_noise_scale: float = 1.0
+    """A factor on the variances of R, the detections' measurement noise (the hosts' position std of
+    ``std_weight_position`` box heights / widths; on boxmot times its ``measurement_noise_scale``), leaving Q and P0
+    as they are; the pseudo-measurements' R (GMCS / STMP ``*_noise_scale``) scales with it. Unit: a factor on a
+    variance, in [0.01, 100]; 1 = the hosts' R (default). benchmarks/results/innovation_stats.md: on the MOT17 train
+    half the updates' normalised innovation squared has mean 0.29 (0.63 on the correlated stand-in) where the
+    model says 4, i.e. the hosts' S overstates the detections' error."""
+    measurement_noise_scale_with_cmc: float = 0.0
+    """The ``measurement_noise_scale`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
+    the same as ``measurement_noise_scale``."""
     frame_shift_velocity_noise: float = 1.0
     """In a frame whose frame shift passed its gates (shared motion detected: a camera pan or turn, a crowd moving
     together), every track the shift moves gets its velocity variances grown by (this - 1) times the per-frame
@@ -527,6 +538,12 @@ class SocialTrackConfig:
         if not 1.0 <= self.velocity_noise_adapt <= 1e3:
             raise ValueError("velocity_noise_adapt must be in [1, 1000] (a factor on the velocity process variance; "
                              f"1 = off); got {self.velocity_noise_adapt!r}")
+        if not 0.01 <= self.measurement_noise_scale <= 100.0:
+            raise ValueError("measurement_noise_scale must be in [0.01, 100] (a factor on the detections' "
+                             f"measurement noise variance; 1 = the host's); got {self.measurement_noise_scale!r}")
+        if not (self.measurement_noise_scale_with_cmc == 0 or 0.01 <= self.measurement_noise_scale_with_cmc <= 100.0):
+            raise ValueError("measurement_noise_scale_with_cmc must be 0 (= measurement_noise_scale) or in [0.01, "
+                             f"100]; got {self.measurement_noise_scale_with_cmc!r}")
         if not 1.0 <= self.frame_shift_velocity_noise <= 1e3:
             raise ValueError("frame_shift_velocity_noise must be in [1, 1000] (a factor on the velocity process "
                              f"variance; 1 = off); got {self.frame_shift_velocity_noise!r}")

@@ -207,7 +207,7 @@ class VACKF:
         else:
             self._q_cont = self._q_disc
             self._p0 = np.array([nz.ip] * 4 + [nz.iv] * 5)
-        self._r_scale = nz.ms
+        self._r_scale = nz.ms * float(config.measurement_noise_scale)  # SocialTrackConfig.measurement_noise_scale
         self._A_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         # coefficient vectors of the host process variances: q = h^2 * _qc_h (+ w^2 * _qc_w) + _qc_0
         sp2, sv2 = self._std_weight_position**2, self._std_weight_velocity**2

@@ -1,6 +1,8 @@
-"""The innovation-adaptive velocity noise (``SocialTrackConfig.velocity_noise_adapt``) against a reference built
-here: the filter without it, the normalised innovation squared computed by ``numpy.linalg.solve``, and the
-velocity variances grown by ``(min(NIS / 4, cap) - 1)`` times the per-frame velocity process variance."""
+"""The SocialTrack+ noise fields of VACKF. ``velocity_noise_adapt`` (innovation-adaptive velocity noise) against a
+reference built here: the filter without it, the normalised innovation squared computed by ``numpy.linalg.solve``,
+and the velocity variances grown by ``(min(NIS / 4, cap) - 1)`` times the per-frame velocity process variance.
+``measurement_noise_scale`` against the same filter given boxmot's ``measurement_noise_scale`` (an independent path
+through ``noise_config``)."""
 from __future__ import annotations
 
 import numpy as np
@@ -133,10 +135,42 @@ def test_config_range_and_camera_motion_field():
         SocialTrackConfig(velocity_noise_adapt_with_cmc=0.5)
     with pytest.raises(ValueError, match="finite"):
         SocialTrackConfig(velocity_noise_adapt=float("nan"))
-    from adapters._common import camera_aware, kf_mode
+    from socialtrack_plugins.adapters._common import camera_aware, kf_mode
 
     cfg = SocialTrackConfig(velocity_noise_adapt=16.0, velocity_noise_adapt_with_cmc=1.0)
     assert camera_aware(cfg, host_cmc=True).velocity_noise_adapt == 1.0
     assert camera_aware(cfg, host_cmc=False).velocity_noise_adapt == 16.0
     assert kf_mode(SocialTrackConfig(vackf=False, gmcs=False, stmp=False, velocity_noise_adapt=4.0)) == "linear"
     assert kf_mode(SocialTrackConfig(vackf=False, gmcs=False, stmp=False)) == "host"
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("adaptive", [True, False])
+def test_measurement_noise_scale_is_boxmots_measurement_noise_scale(measurement, adaptive):
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(2)
+    scaled = VACKF(measurement, adaptive, config=SocialTrackConfig(measurement_noise_scale=0.25))
+    via_host = VACKF(measurement, adaptive, noise_config=SimpleNamespace(measurement_noise_scale=0.25))
+    plain = VACKF(measurement, adaptive)
+    for _ in range(10):
+        m, P = _track(plain, rng)
+        z = m[:4] + rng.normal(0, 2, 4) * [1, 1, 0.01 if measurement == "xyah" else 1, 1]
+        for a, b in zip(scaled.update(m, P, z), via_host.update(m, P, z)):
+            np.testing.assert_array_equal(a, b)
+        S1, S = plain.project(m, P)[1], scaled.project(m, P)[1]
+        R = np.diag(S1 - P[:4, :4])
+        np.testing.assert_allclose(np.diag(S - P[:4, :4]), 0.25 * R, rtol=1e-12)
+        u1, u2 = plain.update_position(m[None], P[None], m[None, :2] + 3.0), scaled.update_position(
+            m[None], P[None], m[None, :2] + 3.0)
+        assert np.all(np.diag(u2[1][0])[:2] < np.diag(u1[1][0])[:2])  # the pseudo-measurement's R scales too
+    with pytest.raises(ValueError, match="measurement_noise_scale must be in"):
+        SocialTrackConfig(measurement_noise_scale=0.0)
+    with pytest.raises(ValueError, match="measurement_noise_scale_with_cmc must be 0"):
+        SocialTrackConfig(measurement_noise_scale_with_cmc=1000.0)
+    from socialtrack_plugins.adapters._common import camera_aware, kf_mode
+
+    cfg = SocialTrackConfig(measurement_noise_scale=0.5, measurement_noise_scale_with_cmc=0.25)
+    assert camera_aware(cfg, host_cmc=True).measurement_noise_scale == 0.25
+    assert camera_aware(cfg, host_cmc=False).measurement_noise_scale == 0.5
+    assert kf_mode(SocialTrackConfig(vackf=False, gmcs=False, stmp=False, measurement_noise_scale=0.5)) == "linear"
