@@ -119,6 +119,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from socialtrack_plugins import kernels as _kernels
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
@@ -326,6 +327,10 @@ def build_handler(kf: Any, config: SocialTrackConfig, stmp: Any = None):
 # ---------------------------------------------------------------------------------------------------------------
 # detections at the boundary
 # ---------------------------------------------------------------------------------------------------------------
+#: ``extra`` of ``kernels.boxes_valid`` when there are no score columns
+_NO_EXTRA = np.empty((0, 0))
+
+
 def valid_detection_mask(xyxy: Any, scores: Any = None) -> np.ndarray:
     """(N,) bool: row ``i`` of the (N, 4) ``x1, y1, x2, y2`` boxes is finite with ``x2 > x1`` and ``y2 > y1``, and
     its ``scores`` entry (an (N,) array or (N, k) columns, e.g. score and class) is finite."""
@@ -739,6 +744,12 @@ class SocialTrackState:
         """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the
         rejected rows are counted in ``stats["dropped_detections"]`` and the first time they occur in this tracker
         a ``RuntimeWarning`` names how many and why."""
+        if _kernels.ENABLED:  # the common case, every row valid, in one compiled pass (kernels.boxes_valid)
+            boxes = np.asarray(xyxy, dtype=np.float64).reshape(-1, 4)
+            extra = (_NO_EXTRA if scores is None or not len(boxes)
+                     else np.asarray(scores, dtype=np.float64).reshape(len(boxes), -1))
+            if _kernels.boxes_valid(boxes, extra):
+                return None
         keep = valid_detection_mask(xyxy, scores)
         if keep.all():
             return None

@@ -5,7 +5,11 @@ overhead of each call, not the arithmetic. Each function here is one compiled lo
 as a NumPy reference, which stays in its module as the specification and the fallback:
 
 * :func:`predict_closed`: VACKF's closed-form time update for one frame with the cubature moments of the dead
-  zone (reference ``VACKF._predict_closed_numpy``);
+  zone (reference ``VACKF._predict_closed_numpy``), and :func:`process_var_disc`, its process variances
+  (``VACKF._base_process_var`` times the per-frame scales);
+* :func:`kalman_update4_box`: the input checks and measurement variances of ``VACKF.update`` around
+  :func:`kalman_update4` in one call;
+* :func:`boxes_valid`: whether every detection row passes ``adapters._common.valid_detection_mask``;
 * :func:`update_position`: the position-only pseudo-update of GMCS / STMP (``VACKF._update_position_numpy``), and
   :func:`update_position_checked`, the same with the input checks and measurement variances of
   ``VACKF.update_position_own`` in one call;
@@ -24,7 +28,7 @@ as a NumPy reference, which stays in its module as the specification and the fal
 
 The kernels do the reference's floating-point operations in the reference's order (numpy's pairwise summation
 included, :func:`_pairwise_sum`), so the results are equal to the bit; ``tests/test_kernels.py`` checks each with
-``np.array_equal`` and the tracking output end to end. Four cannot be, because their references' order of
+``np.array_equal`` and the tracking output end to end. Five cannot be, because their references' order of
 summation is a library's:
 
 * :func:`stmp_forward` and :func:`stmp_centres`: the reference multiplies float32 matrices with the BLAS and takes
@@ -33,8 +37,8 @@ summation is a library's:
   predictions agree with the reference to about 1e-7 box heights;
 * :func:`camera_motion9`: the reference's ``T P T^T`` is a BLAS product; the kernel uses T's 2x2 block structure
   (within ~1e-16 relative);
-* :func:`kalman_update4`: the reference solves with LAPACK's ``dposv``; the kernel by its own 4x4 Cholesky factor
-  (within ~1e-14 relative).
+* :func:`kalman_update4` (and :func:`kalman_update4_box`, which calls it): the reference solves with LAPACK's
+  ``dposv``; the kernel by its own 4x4 Cholesky factor (within ~1e-14 relative).
 
 Their tests bound the difference and check the tracking output with them against the output without them (the
 same frames, ids and scores, boxes within 1e-3 px); ``benchmarks/kernels_same_metrics.py`` checks that the MOT17
@@ -49,9 +53,9 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
+__all__ = ["ENABLED", "boxes_valid", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
            "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window",
-           "history_write", "kalman_update4", "predict_closed", "stmp_centres", "stmp_forward", "translation_round", "update_position",
+           "history_write", "kalman_update4", "kalman_update4_box", "predict_closed", "process_var_disc", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
 
 try:  # numba is optional
@@ -67,6 +71,7 @@ except ImportError:
     history_at = history_window = history_observed_run = history_missed = history_warp = history_write = None
     stmp_forward = stmp_centres = handler_select = history_slots = update_position_checked = None
     history_record_held = camera_motion9 = kalman_update4 = None
+    kalman_update4_box = process_var_disc = boxes_valid = None
 else:
     ENABLED = True
 
@@ -771,6 +776,108 @@ else:
         if m_out[3] < min_size:
             m_out[3] = min_size
         return True, m_out, p_out, nis
+
+    @njit(cache=True, nogil=True)
+    def kalman_update4_box(mean, cov, z, xyah, fixed, fixed_r, sp, f, aspect_var, min_size):  # pragma: no cover
+        """``VACKF.update`` in one call: the input checks (every entry of ``mean`` (9,), ``cov`` (9, 9), ``z`` (4,)
+        finite; the mean's and the box's sizes > 0), R's diagonal as ``VACKF.update`` builds it (``fixed``:
+        ``fixed_r f``; else ``(sp h)^2 f`` for the xyah position entries and ``aspect_var f`` for the aspect,
+        ``(sp w)^2 f``, ``(sp h)^2 f`` for xywh), then :func:`kalman_update4`. Returns (status, mean, cov, nis):
+        status 0 done, 1 S not positive definite in floating point, 2 an input failed its checks (nothing
+        computed for 1 and 2; the caller's reference path names the problem)."""
+        for i in range(9):
+            if not math.isfinite(mean[i]):
+                return 2, mean, cov, 0.0
+            for j in range(9):
+                if not math.isfinite(cov[i, j]):
+                    return 2, mean, cov, 0.0
+        for i in range(4):
+            if not math.isfinite(z[i]):
+                return 2, mean, cov, 0.0
+        w, h = mean[2], mean[3]
+        if not (w > 0 and h > 0 and z[2] > 0 and z[3] > 0):
+            return 2, mean, cov, 0.0
+        r = np.empty(4)
+        if fixed:
+            for i in range(4):
+                r[i] = fixed_r[i] * f
+        elif xyah:
+            t = sp * h
+            rp = t * t * f
+            r[0] = rp
+            r[1] = rp
+            r[2] = aspect_var * f
+            r[3] = rp
+        else:
+            tw = sp * w
+            th = sp * h
+            r[0] = tw * tw * f
+            r[1] = th * th * f
+            r[2] = r[0]
+            r[3] = r[1]
+        ok, m_out, p_out, nis = kalman_update4(mean, cov, z, r, min_size)
+        return (0 if ok else 1), m_out, p_out, nis
+
+    @njit(cache=True, nogil=True)
+    def process_var_disc(means, xyah, adaptive, fixed, qc_h, qc_w, qc_0, fixed_q9, q_disc, sa):  # pragma: no cover
+        """``VACKF._base_process_var(means) * VACKF._q_disc`` (N, 9): the host-scaled noise, or (``fixed``) the
+        constant ``fixed_q9`` with the acceleration's ``(sa r)^2``; the same operations in the same order, so equal
+        to the bit."""
+        n = means.shape[0]
+        out = np.empty((n, 9))
+        for t in range(n):
+            w = means[t, 2]
+            h = means[t, 3]
+            h2 = h * h
+            if fixed:
+                for j in range(9):
+                    out[t, j] = fixed_q9[j] * q_disc[j]
+                if adaptive:
+                    if xyah:
+                        a = sa * h
+                    else:
+                        vx = means[t, 4]
+                        vy = means[t, 5]
+                        s2 = vx * vx + vy * vy
+                        if s2 > 0:
+                            r2 = (w * w * vx * vx + h * h * vy * vy) / max(s2, 1e-300)
+                        else:
+                            r2 = 0.5 * (w * w + h * h)
+                        a = sa * math.sqrt(r2)
+                    out[t, 8] = (a * a) * q_disc[8]
+            elif xyah:
+                for j in range(9):
+                    out[t, j] = (h2 * qc_h[j] + qc_0[j]) * q_disc[j]
+            else:
+                w2 = w * w
+                for j in range(9):
+                    out[t, j] = (w2 * qc_w[j] + h2 * qc_h[j]) * q_disc[j]
+                if adaptive:
+                    vx = means[t, 4]
+                    vy = means[t, 5]
+                    s2 = vx * vx + vy * vy
+                    if s2 > 0:
+                        r2 = (w * w * vx * vx + h * h * vy * vy) / max(s2, 1e-300)
+                    else:
+                        r2 = 0.5 * (w * w + h * h)
+                    a = sa * math.sqrt(r2)
+                    out[t, 8] = (a * a) * q_disc[8]
+        return out
+
+    @njit(cache=True, nogil=True)
+    def boxes_valid(boxes, extra):  # pragma: no cover
+        """Whether every row of the (N, 4) ``x1, y1, x2, y2`` boxes is finite with ``x2 > x1`` and ``y2 > y1`` and
+        every entry of ``extra`` (N, k) (scores, classes) is finite: ``valid_detection_mask(boxes, extra).all()``."""
+        for i in range(boxes.shape[0]):
+            x1, y1, x2, y2 = boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3]
+            if not (math.isfinite(x1) and math.isfinite(y1) and math.isfinite(x2) and math.isfinite(y2)):
+                return False
+            if not (x2 > x1 and y2 > y1):
+                return False
+            for j in range(extra.shape[1]):
+                if not math.isfinite(extra[i, j]):
+                    return False
+        return True
 
     # ---- STMP's cascade LSTM ------------------------------------------------------------------------------------
     # tanh(x) = sign(x) (1 - t) / (1 + t) with t = exp(-2 min(|x|, 9)) (tanh(9) is 1 in float32 to 3e-8); the

@@ -24,7 +24,7 @@ from socialtrack_plugins.social import gmcs
 needs_numba = pytest.mark.skipif(not kernels.ENABLED, reason="numba not installed (pip install .[fast])")
 
 #: the kernels that are close to their NumPy reference but not equal to the bit (kernels' module docstring)
-CLOSE_KERNELS = ("stmp_forward", "stmp_centres", "camera_motion9", "kalman_update4")
+CLOSE_KERNELS = ("stmp_forward", "stmp_centres", "camera_motion9", "kalman_update4", "kalman_update4_box")
 
 
 def _states(kf, rng, n, acc_sd=2.0):
@@ -434,7 +434,7 @@ def test_tracking_output_with_the_close_kernels(tmp_path, monkeypatch):
     with_k, without = tmp_path / "k" / "rows.npz", tmp_path / "np" / "rows.npz"
     with_k.parent.mkdir()
     without.parent.mkdir()
-    calls = {"stmp_centres": 0, "kalman_update4": 0}
+    calls = {"stmp_centres": 0, "kalman_update4": 0, "kalman_update4_box": 0}
     for name in calls:
         real = getattr(kernels, name)
 
@@ -444,7 +444,7 @@ def test_tracking_output_with_the_close_kernels(tmp_path, monkeypatch):
 
         monkeypatch.setattr(kernels, name, counted)
     _e2e_rows(with_k)
-    assert calls["stmp_centres"] > 20 and calls["kalman_update4"] > 1000  # the kernels ran
+    assert calls["stmp_centres"] > 20 and calls["kalman_update4"] + calls["kalman_update4_box"] > 1000  # they ran
     for name in CLOSE_KERNELS:
         monkeypatch.setattr(kernels, name, None)
     _e2e_rows(without)
@@ -557,3 +557,89 @@ def test_each_close_kernel_can_be_switched_off_alone(monkeypatch):
     for g, r in zip(got[:2], ref[:2]):
         assert np.array_equal(g[0], r[0]) and np.array_equal(g[1], r[1])
     assert np.array_equal(got[2], ref[2])
+
+
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+@pytest.mark.parametrize("adaptive", [True, False])
+def test_process_variances_kernel_equals_numpy(measurement, adaptive):
+    """``kernels.process_var_disc`` against ``VACKF._base_process_var * _q_disc`` (with boxmot noise scales too),
+    standing and moving tracks."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(12)
+    fixed = (np.full(8, 4.0), np.array([0.5, 0.6, 0.7, 0.8, 0.1, 0.2, 0.3, 0.4]), np.array([9.0, 16.0, 1.0, 4.0]))
+    for kw in ({}, {"noise_config": SimpleNamespace(process_position_scale=2.0, process_velocity_scale=0.5)},
+               {"fixed_noise": fixed}):
+        kf = VACKF(measurement, adaptive, config=SocialTrackConfig.preset("plus"), **kw)
+        M, _ = _states(kf, rng, 40)
+        got = kernels.process_var_disc(M, kf._xyah, kf.adaptive, kf.fixed_noise is not None, kf._qc_h, kf._qc_w,
+                                       kf._qc_0, kf._fixed_q9, kf._q_disc, kf._std_weight_acceleration)
+        assert np.array_equal(got, kf._base_process_var(M) * kf._q_disc), kw
+
+
+@needs_numba
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_checked_update_kernel_is_the_reference_update_and_refuses_bad_input(measurement, monkeypatch):
+    """``VACKF.update`` of a patched tracker's filter (``own_states``) goes through ``kernels.kalman_update4_box``:
+    the same result as the reference path (kernels off) to 1e-12, and status 2 (nothing computed) for a NaN, an
+    inf or a size <= 0 in the mean, the covariance or the box, which ``update`` then names."""
+    rng = np.random.default_rng(21)
+    fixed = (np.full(8, 4.0), np.full(8, 0.5), np.array([9.0, 16.0, 1.0, 4.0]))
+    for kw in ({"fixed_noise": fixed}, {}):  # the fixed-noise filter first (the checks below use the other)
+        kf = VACKF(measurement, own_states=True, **kw)
+        M, P = _states(kf, rng, 30)
+        for m, C in zip(M, P):
+            z = m[:4] + rng.normal(0, 3, 4) * [1, 1, 1e-3 if measurement == "xyah" else 1, 1]
+            for conf in (0.0, 0.6):
+                got = kf.update(m, C, z, conf)
+                with monkeypatch.context() as mp:
+                    mp.setattr(kernels, "ENABLED", False)
+                    ref = kf.update(m, C, z, conf)
+                np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12 * np.abs(ref[0]).max())
+                np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=1e-12 * np.abs(ref[1]).max())
+    sp, a_var, no_fixed = kf._std_weight_position, 1e-1**2, np.zeros(9)
+    m, C = M[1], P[1]
+    z = m[:4].copy()
+    for where, idx in (("mean", 0), ("mean", 3), ("cov", (4, 4)), ("z", 1)):
+        for bad in (np.nan, np.inf):
+            mm, cc, zz = m.copy(), C.copy(), z.copy()
+            {"mean": mm, "cov": cc, "z": zz}[where][idx] = bad
+            status, _, _, _ = kernels.kalman_update4_box(mm, cc, zz, measurement == "xyah", False, no_fixed, sp, 1.0,
+                                                         a_var, 1e-4)
+            assert status == 2
+            with pytest.raises(ValueError, match="NaN|inf|finite"):
+                kf.update(mm, cc, zz)
+    for where, idx in (("mean", 3), ("z", 2), ("z", 3)):
+        mm, zz = m.copy(), z.copy()
+        {"mean": mm, "z": zz}[where][idx] = 0.0
+        assert kernels.kalman_update4_box(mm, C, zz, measurement == "xyah", False, no_fixed, sp, 1.0, a_var,
+                                          1e-4)[0] == 2
+        with pytest.raises(ValueError):
+            kf.update(mm, C, zz)
+
+
+@needs_numba
+def test_boxes_valid_kernel_is_the_mask_all():
+    from socialtrack_plugins.adapters._common import _NO_EXTRA, valid_detection_mask
+
+    rng = np.random.default_rng(17)
+    for trial in range(300):
+        n = int(rng.integers(1, 9))
+        xy = rng.uniform(0, 500, (n, 2))
+        boxes = np.hstack([xy, xy + rng.uniform(1, 80, (n, 2))])
+        scores = rng.uniform(0, 1, (n, 2))
+        k = int(rng.integers(0, 6))
+        i = int(rng.integers(n))
+        if k == 1:
+            boxes[i, rng.integers(4)] = np.nan
+        elif k == 2:
+            boxes[i, rng.integers(4)] = -np.inf
+        elif k == 3:
+            boxes[i, 2] = boxes[i, 0]  # zero width
+        elif k == 4:
+            scores[i, rng.integers(2)] = np.nan
+        elif k == 5:
+            boxes[i, 1], boxes[i, 3] = boxes[i, 3], boxes[i, 1]  # y2 < y1
+        assert kernels.boxes_valid(boxes, scores) == bool(valid_detection_mask(boxes, scores).all()), (trial, k)
+        assert kernels.boxes_valid(boxes, _NO_EXTRA) == bool(valid_detection_mask(boxes).all()), (trial, k)

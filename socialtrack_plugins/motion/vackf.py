@@ -74,6 +74,8 @@ _XYAH_VEL_CONST = 1e-5  # (P0 / Q velocity entry)
 _XYAH_MEAS_CONST = 1e-1  # (R entry)
 _NO_FIXED_R = np.zeros(0)  # (kernels.update_position_checked: no fixed R)
 _DIAG4 = np.arange(4)
+#: what the compiled kernels take for the fixed-noise vectors of a filter without ``fixed_noise``
+_NO_FIXED = np.zeros(9)
 
 _SQRT9 = 3.0
 
@@ -222,6 +224,7 @@ class VACKF:
             self._qc_0 = np.zeros(9)
         self._diag9 = np.arange(9)
         self.fixed_noise = None if fixed_noise is None else _check_fixed_noise(fixed_noise)
+        self._fixed_q9 = self._fixed_r = _NO_FIXED  # (placeholders the compiled kernels take)
         if self.fixed_noise is not None:
             p0, q, r = self.fixed_noise
             self._fixed_q9 = np.append(q, 0.0)  # + the acceleration's (sigma_a r)^2 when adaptive
@@ -472,7 +475,9 @@ class VACKF:
         if (_kernels.ENABLED and dt is None and (not self.adaptive or self.acc_moments != "gaussian")
                 and means.dtype == np.float64 and covs.dtype == np.float64):
             phi1, phi2, decay = self._phi(1.0) if self.adaptive else (0.0, 0.0, 0.0)
-            qd = self._base_process_var(means) * self._q_disc
+            qd = _kernels.process_var_disc(means, self._xyah, self.adaptive, self.fixed_noise is not None, self._qc_h,
+                                           self._qc_w, self._qc_0, self._fixed_q9, self._q_disc,
+                                           self._std_weight_acceleration)
             return _kernels.predict_closed(np.ascontiguousarray(means), np.ascontiguousarray(covs), 1.0,
                                            bool(self.adaptive), phi1, phi2, decay, float(self.accel_threshold),
                                            qd, MIN_SIZE)
@@ -619,6 +624,20 @@ class VACKF:
         if mean.shape != (9,) or cov.shape != (9, 9) or z.shape != (4,):
             self._check_state(mean, cov)
             self._check_z(z)
+        box = _kernels.kalman_update4_box if _kernels.ENABLED else None
+        if box is not None and self.own_states:
+            # the patched trackers' hot path: checks, R and the update in one compiled call (kernels.kalman_update4_box);
+            # an input it refuses (status 2) or an S it cannot factor (1) goes the reference way below
+            if confidence is None or confidence == 0.0:
+                f = self._r_scale
+            else:
+                f = (1.0 - self._check_confidence(confidence)) ** 2 * self._r_scale
+            status, new_mean, new_cov, nis = box(mean, cov, z, self._xyah, self.fixed_noise is not None, self._fixed_r,
+                                                 self._std_weight_position, f, _XYAH_MEAS_CONST**2, MIN_SIZE)
+            if status == 0:
+                if nis > 4.0 and self._adapt > 1.0:
+                    self._inflate_velocity(new_mean[None], new_cov[None], np.array([nis]))
+                return new_mean, new_cov
         ml, zl = mean.tolist(), z.tolist()
         w, h = ml[2], ml[3]
         if not (math.isfinite(sum(ml) + sum(zl) + cov.sum()) and w > 0 and h > 0 and zl[2] > 0 and zl[3] > 0):
