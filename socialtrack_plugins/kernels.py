@@ -832,27 +832,17 @@ else:
             if fixed:
                 for j in range(9):
                     out[t, j] = fixed_q9[j] * q_disc[j]
-                if adaptive:
-                    if xyah:
-                        a = sa * h
-                    else:
-                        vx = means[t, 4]
-                        vy = means[t, 5]
-                        s2 = vx * vx + vy * vy
-                        if s2 > 0:
-                            r2 = (w * w * vx * vx + h * h * vy * vy) / max(s2, 1e-300)
-                        else:
-                            r2 = 0.5 * (w * w + h * h)
-                        a = sa * math.sqrt(r2)
-                    out[t, 8] = (a * a) * q_disc[8]
-            elif xyah:
+            elif xyah:  # (the acceleration's h^2 coefficient is in qc_h when adaptive)
                 for j in range(9):
                     out[t, j] = (h2 * qc_h[j] + qc_0[j]) * q_disc[j]
             else:
                 w2 = w * w
                 for j in range(9):
                     out[t, j] = (w2 * qc_w[j] + h2 * qc_h[j]) * q_disc[j]
-                if adaptive:
+            if adaptive and (fixed or not xyah):  # the acceleration's (sa r)^2, r of VACKF._acc_scale
+                if xyah:
+                    a = sa * h
+                else:
                     vx = means[t, 4]
                     vy = means[t, 5]
                     s2 = vx * vx + vy * vy
@@ -861,7 +851,7 @@ else:
                     else:
                         r2 = 0.5 * (w * w + h * h)
                     a = sa * math.sqrt(r2)
-                    out[t, 8] = (a * a) * q_disc[8]
+                out[t, 8] = (a * a) * q_disc[8]
         return out
 
     @njit(cache=True, nogil=True)

@@ -616,7 +616,10 @@ class VACKF:
         S = H P H^T + R (symmetric positive definite): the compiled ``kernels.kalman_update4`` (its own 4x4
         Cholesky factor, equal to LAPACK's result to ~1e-14 relative) where the kernels run, else one LAPACK
         ``dposv`` call; it computes the same ``K = P H^T S^-1``, ``x + K (z - H x)``, ``P - K S K^T`` as
-        :meth:`multi_update`.
+        :meth:`multi_update`. For a filter with ``own_states`` (a patched tracker's) the input checks and R are
+        part of the compiled call too (``kernels.kalman_update4_box``); an input it refuses takes the checked
+        path, which names the problem. ``config.velocity_noise_adapt`` then grows the velocity variances after a
+        surprising update (:meth:`_inflate_velocity`).
         """
         mean = np.asarray(mean, dtype=np.float64)
         cov = np.asarray(covariance, dtype=np.float64)
