@@ -119,7 +119,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from socialtrack_plugins import kernels as _kernels
+import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
