@@ -14,10 +14,10 @@ Stable API (other adapters import these names; signatures do not change without 
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
     ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
     VACKF is off, because the pseudo-updates need ``VACKF.update_position``, when VACKF is off but the
-    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's, ``velocity_noise_adapt`` is on or ``measurement_noise_scale`` is not 1 (the
-    host's filter would ignore them),
-    and for VACKF on a host that compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is
-    False. ``adaptive`` (True / False) forces the VACKF kind regardless of the config.
+    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's, ``velocity_noise_adapt`` is on or
+    ``measurement_noise_scale`` is not 1 (the host's filter would ignore them), and for VACKF on a host that
+    compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
+    False) forces the VACKF kind regardless of the config.
 
 ``camera_aware(config, host_cmc) -> SocialTrackConfig``
     The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter

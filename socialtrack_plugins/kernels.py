@@ -53,9 +53,10 @@ import os
 
 import numpy as np
 
-__all__ = ["ENABLED", "boxes_valid", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at", "history_missed",
-           "history_observed_run", "history_record_held", "history_slots", "history_warp", "history_window",
-           "history_write", "kalman_update4", "kalman_update4_box", "predict_closed", "process_var_disc", "stmp_centres", "stmp_forward", "translation_round", "update_position",
+__all__ = ["ENABLED", "boxes_valid", "camera_motion9", "describe", "gmcs_compensate", "handler_select", "history_at",
+           "history_missed", "history_observed_run", "history_record_held", "history_slots", "history_warp",
+           "history_window", "history_write", "kalman_update4", "kalman_update4_box", "predict_closed",
+           "process_var_disc", "stmp_centres", "stmp_forward", "translation_round", "update_position",
            "update_position_checked"]
 
 try:  # numba is optional

@@ -629,8 +629,9 @@ class VACKF:
             self._check_z(z)
         box = _kernels.kalman_update4_box if _kernels.ENABLED else None
         if box is not None and self.own_states:
-            # the patched trackers' hot path: checks, R and the update in one compiled call (kernels.kalman_update4_box);
-            # an input it refuses (status 2) or an S it cannot factor (1) goes the reference way below
+            # the patched trackers' hot path: checks, R and the update in one compiled call
+            # (kernels.kalman_update4_box); an input it refuses (status 2) or an S it cannot factor (1) goes the
+            # reference way below
             if confidence is None or confidence == 0.0:
                 f = self._r_scale
             else:
