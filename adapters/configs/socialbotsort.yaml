@@ -63,6 +63,10 @@ socialtrack:
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
   # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
+  # velocity_noise_adapt:         cap of the velocity-noise growth after an update whose NIS > 4, [1, 1000] (1 = off)
+  # velocity_noise_adapt_with_cmc: that cap on hosts that compensate camera motion (0 = same)
+  # measurement_noise_scale:      factor on the detections' measurement noise variances R, [0.01, 100] (1 = host's)
+  # measurement_noise_scale_with_cmc: that factor on hosts that compensate camera motion (0 = same)
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)
   # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)
   # frame_shift:                  move the pool by the gated median offset to the detections before association 1
@@ -76,6 +80,7 @@ socialtrack:
   # frame_shift_similarity_min_pairs: pairs a round needs before a similarity is fitted, >= 2
   # frame_shift_velocity:         fraction of the frame shift added to the velocity, [0, 1] (0 = position only)
   # frame_shift_velocity_on:      tracks the carry reaches: all, voters (Tracked) or persistent (same way as last frame)
+  # frame_shift_velocity_noise:   velocity-noise factor for the moved tracks in frames with a frame shift (1 = off)
   # frame_shift_with_cmc:         false = no frame shift on hosts that compensate camera motion
   # direction_weight:             first-association bonus toward the track's heading (0 = off; boxmot only)
   # direction_delta_t:            frames between the observations that give the heading, [1, 8]

@@ -229,7 +229,8 @@ def _value(name: str):
                    "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
-                   "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"]}[name]
+                   "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"],
+                   "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"]}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
 
