@@ -313,14 +313,14 @@ class SocialTrackConfig:
     so the next predict runs with its velocity noise scaled by that factor (a scalar fading factor, as in the
     strong-tracking filters). A track whose motion changed (a turn, a camera pan) then learns its new velocity
     faster; a track the filter predicts well is left as it was. Unit: a factor on a variance, in [1, 1000]; 1 =
-    off (default; the paper). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
+    off (default; the paper; "plus" too: the twelfth step's screen of 4 / 16 / 64 kept it off,
+    benchmarks/results/tune_plus12/screen.md). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
     measurement_noise_scale: float = 1.0
     """A factor on the variances of R, the detections' measurement noise (the hosts' position std of
     ``std_weight_position`` box heights / widths; on boxmot times its ``measurement_noise_scale``), leaving Q and P0
     as they are; the pseudo-measurements' R (GMCS / STMP ``*_noise_scale``) scales with it. Unit: a factor on a
-    variance, in [0.01, 100]; 1 = the hosts' R (default). benchmarks/results/innovation_stats.md: on the MOT17 train
-    half the updates' normalised innovation squared has mean 0.29 (0.63 on the correlated stand-in) where the
-    model says 4, i.e. the hosts' S overstates the detections' error."""
+    variance, in [0.01, 100]; 1 = the hosts' R (default; "plus" too: the thirteenth step's screen of 0.5 / 0.25 /
+    0.125, set from benchmarks/results/innovation_stats.md, kept 1; benchmarks/results/tune_plus13/)."""
     measurement_noise_scale_with_cmc: float = 0.0
     """The ``measurement_noise_scale`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
     the same as ``measurement_noise_scale``."""
@@ -329,7 +329,8 @@ class SocialTrackConfig:
     together), every track the shift moves gets its velocity variances grown by (this - 1) times the per-frame
     velocity process variance, so its velocity follows the shared motion faster (adapters/_common.py,
     ``SocialTrackState.shift_pool``). Unit: a factor on the velocity process variance, in [1, 1000]; 1 = off
-    (default). 16 with ``std_weight_velocity`` 1/640 is the hosts' 1/160 in those frames."""
+    (default; "plus" too: the screen of 4 / 16 kept it off, benchmarks/results/tune_plus12/screen_b.md). 16 with
+    ``std_weight_velocity`` 1/640 is the hosts' 1/160 in those frames."""
     velocity_noise_adapt_with_cmc: float = 0.0
     """The ``velocity_noise_adapt`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
     the same as ``velocity_noise_adapt``; 1 = off there."""
