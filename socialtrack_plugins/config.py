@@ -138,12 +138,20 @@ _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
-           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0), "frame_shift_velocity": (0.0, 1.0)}
+           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0), "frame_shift_velocity": (0.0, 1.0),
+           "velocity_noise_adapt": (1.0, 1e3), "frame_shift_velocity_noise": (1.0, 1e3),
+           "measurement_noise_scale": (0.01, 100.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
                "lost_buffer_scale": "times the host's lost-track buffer",
-               "group_comp_velocity": "a fraction of the shift", "frame_shift_velocity": "a fraction of the shift"}
+               "group_comp_velocity": "a fraction of the shift", "frame_shift_velocity": "a fraction of the shift",
+               **dict.fromkeys(("velocity_noise_adapt", "frame_shift_velocity_noise"),
+                               "a factor on the velocity process variance; 1 = off"),
+               "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
+#: the ``<field>_with_cmc`` values of hosts that compensate camera motion: 0 (= ``<field>``) or in ``<field>``'s range
+_WITH_CMC_BOUNDED = ("std_weight_velocity_with_cmc", "velocity_noise_adapt_with_cmc",
+                     "measurement_noise_scale_with_cmc")
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
@@ -533,25 +541,12 @@ class SocialTrackConfig:
         if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
             raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
                              f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
-        if not (self.std_weight_velocity_with_cmc == 0 or 1e-6 <= self.std_weight_velocity_with_cmc <= 10.0):
-            raise ValueError("std_weight_velocity_with_cmc must be 0 (= std_weight_velocity) or in [1e-06, 10] (box "
-                             f"sizes per frame; the host's is 1/160); got {self.std_weight_velocity_with_cmc!r}")
-        if not 1.0 <= self.velocity_noise_adapt <= 1e3:
-            raise ValueError("velocity_noise_adapt must be in [1, 1000] (a factor on the velocity process variance; "
-                             f"1 = off); got {self.velocity_noise_adapt!r}")
-        if not 0.01 <= self.measurement_noise_scale <= 100.0:
-            raise ValueError("measurement_noise_scale must be in [0.01, 100] (a factor on the detections' "
-                             f"measurement noise variance; 1 = the host's); got {self.measurement_noise_scale!r}")
-        if not (self.measurement_noise_scale_with_cmc == 0 or 0.01 <= self.measurement_noise_scale_with_cmc <= 100.0):
-            raise ValueError("measurement_noise_scale_with_cmc must be 0 (= measurement_noise_scale) or in [0.01, "
-                             f"100]; got {self.measurement_noise_scale_with_cmc!r}")
-        if not 1.0 <= self.frame_shift_velocity_noise <= 1e3:
-            raise ValueError("frame_shift_velocity_noise must be in [1, 1000] (a factor on the velocity process "
-                             f"variance; 1 = off); got {self.frame_shift_velocity_noise!r}")
-        if not (self.velocity_noise_adapt_with_cmc == 0 or 1.0 <= self.velocity_noise_adapt_with_cmc <= 1e3):
-            raise ValueError("velocity_noise_adapt_with_cmc must be 0 (= velocity_noise_adapt) or in [1, 1000] (a "
-                             f"factor on the velocity process variance; 1 = off); got "
-                             f"{self.velocity_noise_adapt_with_cmc!r}")
+        for name in _WITH_CMC_BOUNDED:
+            base = name.removesuffix("_with_cmc")
+            (low, top), v = _BOUNDS[base], getattr(self, name)
+            if not (v == 0 or low <= v <= top):
+                raise ValueError(f"{name} must be 0 (= {base}) or in [{low:g}, {top:g}] ({_BOUNDS_WHY[base]}); "
+                                 f"got {v!r}")
         if self.stmp:  # last: the one check that reads files (once per file version)
             from socialtrack_plugins.social.stmp_weights import verify
 

@@ -507,8 +507,17 @@ def test_camera_motion_kernel_is_close_to_numpy(sizes, monkeypatch):
 @needs_numba
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
 def test_one_track_update_kernel_is_close_to_lapack(measurement, monkeypatch):
-    """``VACKF.update`` through ``kernels.kalman_update4`` against the LAPACK path: equal to 1e-12 relative,
-    symmetric, positive definite, for host-scaled and fixed noise and a detection confidence."""
+    """``VACKF.update`` through the compiled kernels (an ``own_states`` filter's: ``kernels.kalman_update4_box``,
+    which calls ``kalman_update4``) against the LAPACK path: equal to 1e-12 relative, symmetric, positive definite,
+    for host-scaled and fixed noise and a detection confidence."""
+    calls = {"n": 0}
+    real = kernels.kalman_update4_box
+
+    def counted(*a):
+        calls["n"] += 1
+        return real(*a)
+
+    monkeypatch.setattr(kernels, "kalman_update4_box", counted)
     rng = np.random.default_rng(31)
     for kw in ({}, {"fixed_noise": (np.full(8, 4.0), np.full(8, 0.5), np.array([9.0, 16.0, 1.0, 4.0]))}):
         kf = VACKF(measurement, own_states=True, **kw)
@@ -516,7 +525,9 @@ def test_one_track_update_kernel_is_close_to_lapack(measurement, monkeypatch):
         for m, C in zip(M, P):
             z = m[:4] + rng.normal(0, 3, 4) * [1, 1, 1e-3 if measurement == "xyah" else 1, 1]
             for conf in (0.0, 0.7):
+                before = calls["n"]
                 got = kf.update(m, C, z, conf)
+                assert calls["n"] == before + 1  # through the checked kernel
                 with monkeypatch.context() as mp:
                     mp.setattr(kernels, "ENABLED", False)
                     ref = kf.update(m, C, z, conf)
@@ -580,24 +591,13 @@ def test_process_variances_kernel_equals_numpy(measurement, adaptive):
 
 @needs_numba
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-def test_checked_update_kernel_is_the_reference_update_and_refuses_bad_input(measurement, monkeypatch):
-    """``VACKF.update`` of a patched tracker's filter (``own_states``) goes through ``kernels.kalman_update4_box``:
-    the same result as the reference path (kernels off) to 1e-12, and status 2 (nothing computed) for a NaN, an
-    inf or a size <= 0 in the mean, the covariance or the box, which ``update`` then names."""
+def test_checked_update_kernel_refuses_bad_input(measurement):
+    """``kernels.kalman_update4_box`` (its results: ``test_one_track_update_kernel_is_close_to_lapack``) returns
+    status 2 (nothing computed) for a NaN, an inf or a size <= 0 in the mean, the covariance or the box, which
+    ``VACKF.update`` then names."""
     rng = np.random.default_rng(21)
-    fixed = (np.full(8, 4.0), np.full(8, 0.5), np.array([9.0, 16.0, 1.0, 4.0]))
-    for kw in ({"fixed_noise": fixed}, {}):  # the fixed-noise filter first (the checks below use the other)
-        kf = VACKF(measurement, own_states=True, **kw)
-        M, P = _states(kf, rng, 30)
-        for m, C in zip(M, P):
-            z = m[:4] + rng.normal(0, 3, 4) * [1, 1, 1e-3 if measurement == "xyah" else 1, 1]
-            for conf in (0.0, 0.6):
-                got = kf.update(m, C, z, conf)
-                with monkeypatch.context() as mp:
-                    mp.setattr(kernels, "ENABLED", False)
-                    ref = kf.update(m, C, z, conf)
-                np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-12 * np.abs(ref[0]).max())
-                np.testing.assert_allclose(got[1], ref[1], rtol=0, atol=1e-12 * np.abs(ref[1]).max())
+    kf = VACKF(measurement, own_states=True)
+    M, P = _states(kf, rng, 3)
     sp, a_var, no_fixed = kf._std_weight_position, 1e-1**2, np.zeros(9)
     m, C = M[1], P[1]
     z = m[:4].copy()

@@ -309,6 +309,13 @@ class VACKF:
         return c
 
     # ------------------------------------------------------------------ noise models
+    def _r_factor(self, confidence: Any) -> float:
+        """The factor on the host R of one update: ``noise_config``'s scale (and ``measurement_noise_scale``), NSA's
+        ``(1 - confidence)^2`` for a confidence other than None / 0 (checked)."""
+        if confidence is None or confidence == 0.0:
+            return self._r_scale
+        return (1.0 - self._check_confidence(confidence)) ** 2 * self._r_scale
+
     def _scales(self, means: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Host scale of the x- and y-like entries: (h, h) for xyah, (w, h) for xywh. Shapes (N,)."""
         h = means[:, 3]
@@ -632,10 +639,7 @@ class VACKF:
             # the patched trackers' hot path: checks, R and the update in one compiled call
             # (kernels.kalman_update4_box); an input it refuses (status 2) or an S it cannot factor (1) goes the
             # reference way below
-            if confidence is None or confidence == 0.0:
-                f = self._r_scale
-            else:
-                f = (1.0 - self._check_confidence(confidence)) ** 2 * self._r_scale
+            f = self._r_factor(confidence)
             status, new_mean, new_cov, nis = box(mean, cov, z, self._xyah, self.fixed_noise is not None, self._fixed_r,
                                                  self._std_weight_position, f, _XYAH_MEAS_CONST**2, MIN_SIZE)
             if status == 0:
@@ -650,11 +654,7 @@ class VACKF:
             z = self._check_z(z)
         elif not self.own_states:
             _check_pd1(cov)
-        if confidence is None or confidence == 0.0:
-            f = self._r_scale
-        else:
-            c = self._check_confidence(confidence)
-            f = (1.0 - c) ** 2 * self._r_scale
+        f = self._r_factor(confidence)
         sp = self._std_weight_position
         if self.fixed_noise is not None:  # the diagonal of R
             r = self._fixed_r * f
