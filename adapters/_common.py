@@ -243,6 +243,11 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
         changes["direction_weight"] = 0.0
     if config.mahalanobis_weight > 0 and not config.mahalanobis_with_cmc:
         changes["mahalanobis_weight"] = 0.0
+    if not config.confidence_with_cmc:
+        if config.confidence_weight > 0:
+            changes["confidence_weight"] = 0.0
+        if config.confidence_weight_second > 0:
+            changes["confidence_weight_second"] = 0.0
     if config.reupdate and not config.reupdate_with_cmc:
         changes["reupdate"] = False
     if config.lost_velocity_decay_with_cmc:
@@ -267,10 +272,11 @@ _DEFAULTS = SocialTrackConfig()
 PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc")
+                        "mahalanobis_with_cmc", "confidence_weight", "confidence_weight_second", "confidence_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "confidence_weight",
+                       "confidence_weight_second")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 
@@ -621,17 +627,26 @@ class SocialTrackState:
     direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
     mahalanobis_frames: int = 0  # first associations whose cost got a Mahalanobis bonus (cumulative over resets)
     last_shift: Any = None  # the previous ``shift_pool`` call's applied shift (2,), None where none was applied
+    confidences: Any = None  # a ``confidence_weight*`` > 0: the ConfidenceMemory (social/confidence.py)
+    confidence_frames: int = 0  # associations whose cost got the confidence term (cumulative over resets)
+    cost_depth: int = 0  # > 0 inside the host's fused first / unconfirmed cost call (boxmot ByteTrack)
+    second_cost_frame: int = -1  # the host frame whose second association cost call has run (boxmot ByteTrack)
 
     def __post_init__(self) -> None:
         if self.directions is None and self.config.direction_weight > 0:
             from socialtrack_plugins.social.direction import DirectionMemory
 
             self.directions = DirectionMemory(self.config.direction_delta_t, self.config.direction_min_speed)
+        if self.confidences is None and (self.config.confidence_weight > 0 or self.config.confidence_weight_second > 0):
+            from socialtrack_plugins.social.confidence import ConfidenceMemory
+
+            self.confidences = ConfidenceMemory(self.config.confidence_predict)
 
     @property
     def records(self) -> bool:
-        """Whether the adapter must call ``record`` every frame (a handler or the direction memory is on)."""
-        return self.handler is not None or self.directions is not None
+        """Whether the adapter must call ``record`` every frame (a handler, the direction or the confidence memory
+        is on)."""
+        return self.handler is not None or self.directions is not None or self.confidences is not None
 
     @property
     def key(self) -> tuple:
@@ -655,7 +670,25 @@ class SocialTrackState:
             out["direction"] = self.direction_frames
         if self.config.mahalanobis_weight > 0:
             out["mahalanobis"] = self.mahalanobis_frames
+        if self.confidences is not None:
+            out["confidence"] = self.confidence_frames
         return out
+
+    def confidence_cost(self, tracks: Sequence[Any], cost: Any, det_scores: Any, thresh: float, weight: float,
+                        id_attr: str = "track_id") -> Any:
+        """``config.confidence_weight`` (``weight``): an association's ``cost`` (len(tracks), len(detections))
+        with ``weight * |c_hat - s|`` added inside the host's gate ``thresh`` (social/confidence.py); ``cost``
+        itself where the memory is off, the weight is 0 or no track has an observed score."""
+        if self.confidences is None or weight <= 0 or not len(tracks) or not len(det_scores):
+            return cost
+        from socialtrack_plugins.social.confidence import confidence_bonus
+        from socialtrack_plugins.social.direction import apply_bonus
+
+        expected, known = self.confidences.query([getattr(t, id_attr) for t in tracks])
+        if not known.any():
+            return cost
+        self.confidence_frames += 1
+        return apply_bonus(cost, confidence_bonus(expected, known, det_scores, weight), thresh)
 
     def mahalanobis_cost(self, tracks: Sequence[Any], cost: Any, det_boxes: Any, thresh: float) -> Any:
         """``config.mahalanobis_weight``: the first association's ``cost`` (len(tracks), len(detections)) with the
@@ -789,14 +822,17 @@ class SocialTrackState:
         return self.handler.reupdate(make_views(tracks, id_attr), int(frame_id), measurements)
 
     def record(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str = "track_id") -> None:
-        """Feed the handler's history (and the direction memory) once per frame with every live track (Tracked and
-        Lost)."""
+        """Feed the handler's history (and the direction and confidence memories) once per frame with every live
+        track (Tracked and Lost)."""
         self.frames += 1
-        if self.handler is None and self.directions is None:
+        if self.handler is None and self.directions is None and self.confidences is None:
             return
         observed = np.asarray(observed, dtype=bool)
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
+        if self.confidences is not None:  # (the tracks' ``conf``: the score of their last detection, boxmot)
+            self.confidences.record([getattr(t, id_attr) for t in tracks],
+                                    [float(t.conf) if o else 0.0 for t, o in zip(tracks, observed)], observed)
         if self.directions is not None:
             means = [t.mean for t in tracks]
             self.directions.record([getattr(t, id_attr) for t in tracks], frame_id,
@@ -825,7 +861,11 @@ class SocialTrackState:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
         self.frames = 0
         self.first_cost_frame = -1
+        self.second_cost_frame = -1
+        self.cost_depth = 0
         self.last_shift = None
+        if self.confidences is not None:
+            self.confidences.reset()
         if self.directions is not None:
             self.directions.reset()
         if self.handler is not None:

@@ -181,6 +181,8 @@ _ENV_CONFIG = "SOCIALTRACK_CONFIG"
 
 #: the camera-motion formulas of the ``cmc`` host option
 CMC_FORMULAS = ("host", "official")
+#: the gate of boxmot ByteTrack's second association (its ``AssociationStage`` threshold on 1 - IoU)
+_BYTE_SECOND_THRESH = 0.5
 #: host methods the generated subclasses override (an instance attribute of the same name would shadow them)
 _OVERRIDES = ("update", "reset", "_track_detections", "_fused_association_cost", "association_distance",
               "_second_association", "_apply_aabb_camera_motion_compensation", "_first_association_cost")
@@ -311,11 +313,20 @@ class _ByteTrackMixin(_BoxmotMixin):
             state.first_cost_frame = self.frame_count
             if state.config.frame_shift:
                 _shift_pool(state, tracks, detections, _BTTrackState.Tracked, "xyah")
-        cost = self._seam_cost(tracks, detections)
+        if state is None:
+            return self._seam_cost(tracks, detections)
+        state.cost_depth += 1  # (the host's fused cost calls ``association_distance`` inside)
+        try:
+            cost = self._seam_cost(tracks, detections)
+        finally:
+            state.cost_depth -= 1
         if first and state.directions is not None:
             cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
         if first and state.config.mahalanobis_weight > 0:
             cost = state.mahalanobis_cost(tracks, cost, [d.xyah for d in detections], self.match_thresh)
+        if first and state.config.confidence_weight > 0:
+            cost = state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], self.match_thresh,
+                                         state.config.confidence_weight, id_attr="id")
         return cost
 
     def _byte_camera_motion(self, pool) -> None:
@@ -362,6 +373,17 @@ class _ByteTrackMixin(_BoxmotMixin):
             seam.depth -= 1
 
     def association_distance(self, atracks, btracks):
+        full = get_state(self)
+        if (full is not None and full.config.confidence_weight_second > 0 and full.cost_depth == 0
+                and full.first_cost_frame == self.frame_count and full.second_cost_frame != self.frame_count):
+            # the frame's one direct call after the first association: the second (low-score) association
+            full.second_cost_frame = self.frame_count
+            cost = self._association_distance_seam(atracks, btracks)
+            return full.confidence_cost(atracks, cost, [float(d.conf) for d in btracks], _BYTE_SECOND_THRESH,
+                                        full.config.confidence_weight_second, id_attr="id")
+        return self._association_distance_seam(atracks, btracks)
+
+    def _association_distance_seam(self, atracks, btracks):
         state = _handler_state(self)
         if state is not None and state.seam.depth == 0 and state.seam.stage == 1:
             # the second association's cost: the first stage's matches are updated (frame_id stamped)
@@ -388,6 +410,9 @@ class _BotSortMixin(_BoxmotMixin):
             cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
         if state is not None and state.config.mahalanobis_weight > 0:
             cost = state.mahalanobis_cost(tracks, cost, [d.xywh for d in detections], self.match_thresh)
+        if state is not None and state.config.confidence_weight > 0:
+            cost = state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], self.match_thresh,
+                                         state.config.confidence_weight, id_attr="id")
         return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
@@ -639,6 +664,9 @@ def patch(
             "GMCS / STMP are not supported with variable_dt=True (their speeds and histories are per frame); "
             "use the fixed frame step, or VACKF alone (gmcs=False, stmp=False)"
         )
+    if cfg.confidence_weight_second > 0 and host != "boxmot.ByteTrack":
+        raise ValueError(f"confidence_weight_second is wired for boxmot ByteTrack's second association only; "
+                         f"{host} has none it reaches: use confidence_weight (the first association)")
     if needs_handler(cfg) and getattr(tracker, "per_class", False):
         raise ValueError(
             "GMCS / STMP need one tracker pass per frame and are not supported with per_class=True; "

@@ -77,6 +77,14 @@ scales through ``measurement_noise_scale_with_cmc`` on BoT-SORT with its camera-
     python benchmarks/frame_shift_screen.py --study step13 --out benchmarks/results/tune_plus13/screen.md
     python benchmarks/frame_shift_screen.py --study step13_cmc --tracker botsort --out benchmarks/results/tune_plus13/screen_botsort.md
 
+``--study step14`` (ByteTrack): the tracklet-confidence term (``confidence_weight`` 0.1, 0.25, 0.5 in the first
+association, ``confidence_weight_second`` 0.25, 0.5 in the second; the grid set before any figure of it was
+read); ``--study step14_cmc --tracker botsort``: ``confidence_weight`` 0.1, 0.25, 0.5 on BoT-SORT with its
+camera-motion files::
+
+    python benchmarks/frame_shift_screen.py --study step14 --out benchmarks/results/tune_plus14/screen.md
+    python benchmarks/frame_shift_screen.py --study step14_cmc --tracker botsort --out benchmarks/results/tune_plus14/screen_botsort.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -229,11 +237,24 @@ STEP13_CMC: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"R x {c:g} with camera motion": dict(measurement_noise_scale_with_cmc=c) for c in (0.5, 0.25, 0.125)},
 }
+#: the fourteenth step's rows: the tracklet-confidence term (Hybrid-SORT's idea; social/confidence.py) in the first
+#: and in ByteTrack's second association (the grid set before any figure of it was read)
+STEP14: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
+    **{f"confidence {w:g}, second association": dict(confidence_weight_second=w) for w in (0.25, 0.5)},
+}
+#: the fourteenth step on BoT-SORT with camera motion: the first association's term (its second is not wired)
+STEP14_CMC: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
-                      "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated"}
+                      "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
+                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -256,6 +277,9 @@ STUDIES = {
     "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
     "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
                    "Thirteenth-step screen with camera motion: the detections' measurement noise"),
+    "step14": ({}, STEP14, "plus (shipped)", "Fourteenth-step screen: the tracklet-confidence term"),
+    "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
+                   "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

@@ -113,10 +113,12 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
                  "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
-                 "measurement_noise_scale", "measurement_noise_scale_with_cmc")
+                 "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
+                 "confidence_weight_second")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
-                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc")
+                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
+                "confidence_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
@@ -133,6 +135,8 @@ FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
+#: the expected-score models of ``confidence_predict`` (social/confidence.py)
+CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
@@ -426,6 +430,21 @@ class SocialTrackConfig:
     (``<adapter>.<class>``); on other hosts a patch resolves ``mahalanobis_weight`` to 0. "" = every host (an
     adapter that does not wire the bonus then refuses a weight above 0). "plus": "boxmot,official" (the adapters
     whose training-data check kept it: benchmarks/results/tune_plus5/check_*.md)."""
+    confidence_weight: float = 0.0
+    """Tracklet confidence (after Hybrid-SORT's tracklet confidence modelling): ``weight * |c_hat - s|`` added to
+    the host's first-association cost inside its gate, ``s`` the detection's score and ``c_hat`` the score the track
+    is expected to have (``confidence_predict``; social/confidence.py). Unit: cost (1 - IoU, times the score where
+    the host fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper). boxmot only. Kept at 0 by the
+    fourteenth-step screen (docs/plus.md, benchmarks/results/tune_plus14/)."""
+    confidence_weight_second: float = 0.0
+    """The same term in ByteTrack's second association (the low-score detections, the host's gate 0.5 on 1 - IoU).
+    Unit and range as ``confidence_weight``; 0 = off. boxmot ByteTrack only. Kept at 0 by the fourteenth-step
+    screen."""
+    confidence_predict: str = "linear"
+    """The expected score ``c_hat`` of a track: "linear" (the last change of its observed detection scores carried
+    one step on, clipped to [0, 1]; Hybrid-SORT's linear prediction) or "last" (its last observed score)."""
+    confidence_with_cmc: bool = True
+    """False: no confidence term on a host that compensates camera motion itself (decided at patch time)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``
@@ -513,6 +532,13 @@ class SocialTrackConfig:
         if not 0 <= self.mahalanobis_weight <= 1:
             raise ValueError("mahalanobis_weight must be in [0, 1] (cost at zero distance; 0 = off); got "
                              f"{self.mahalanobis_weight!r}")
+        for name in ("confidence_weight", "confidence_weight_second"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in [0, 1] (cost per unit of score difference; 0 = off); got "
+                                 f"{getattr(self, name)!r}")
+        if self.confidence_predict not in CONFIDENCE_PREDICTIONS:
+            raise ValueError(f"confidence_predict must be one of {CONFIDENCE_PREDICTIONS}; got "
+                             f"{self.confidence_predict!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
         for field_name in ("mahalanobis_hosts", "std_weight_velocity_hosts", "std_weight_velocity_with_cmc_hosts",

@@ -1,0 +1,102 @@
+"""SocialTrack+ ``confidence_weight`` / ``confidence_weight_second`` through the boxmot adapter (the one host that
+wires them; the others refuse them).
+
+A 60 x 80 px box stands at x = 100 for 6 frames while its detection score falls by 0.05 a frame (0.95 .. 0.70), so
+its expected score (``confidence_predict`` "linear") is 0.65. In frame 7 two detections overlap it: one 6.5 px to
+the left (IoU 0.80 with the track's box) and one 7.4 px to the right (IoU 0.78). The left one has the higher IoU;
+the right one's score is the one the track is expected to have. The unpatched host (IoU, score-fused on both
+boxmot hosts as set here) gives the track the left one; with the confidence term the right one wins. The output
+boxes are the filtered states, so each lies on the side of the detection it was updated with.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from socialtrack_plugins.config import SocialTrackConfig
+
+HERE = Path(__file__).resolve().parent
+_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_conf", HERE / "test_plus_hosts.py")
+_hosts = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_hosts)
+Driver = _hosts.Driver
+W, H = 60.0, 80.0
+OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
+
+
+def _row(cx: float, score: float, cy: float = 300.0) -> list[float]:
+    return [cx - W / 2, cy - H / 2, cx + W / 2, cy + H / 2, score, 0.0]
+
+
+def _frames(left_score: float, right_score: float) -> list[np.ndarray]:
+    walk = [np.array([_row(100.0, 0.95 - 0.05 * k)]) for k in range(6)]
+    return walk + [np.array([_row(100.0 - 6.5, left_score), _row(100.0 + 7.4, right_score)])]
+
+
+def _last_centre(drv, cfg, frames) -> tuple[float, object]:
+    t = drv.build(cfg)
+    outs = [drv.feed(t, f) for f in frames]
+    tid = int(outs[5][0, 4])
+    box = outs[6][outs[6][:, 4] == tid]
+    assert len(box) == 1
+    return float(box[0, 0] + box[0, 2]) / 2, t
+
+
+@pytest.mark.parametrize("host", ["boxmot-bytetrack", "boxmot-botsort"])
+def test_the_detection_with_the_expected_score_wins_the_first_association(host, tmp_path):
+    drv = Driver(host, None, tmp_path)
+    frames = _frames(left_score=0.99, right_score=0.65)
+    cx_off, _ = _last_centre(drv, OFF, frames)
+    cx_on, t = _last_centre(drv, OFF.replace(confidence_weight=1.0), frames)
+    assert cx_off < 100.0 < cx_on
+    assert t.socialtrack.stats["confidence"] >= 1
+    # "last" expects 0.70: the left one's cost is about 0.21 + 0.29 = 0.50, the right one's 0.49 + 0.05 = 0.54, so
+    # the left one keeps it; it is the falling trend ("linear", 0.65) that turns the choice
+    cx_last, _ = _last_centre(drv, OFF.replace(confidence_weight=1.0, confidence_predict="last"), frames)
+    assert cx_last < 100.0
+
+
+def test_a_small_weight_leaves_the_host_choice(tmp_path):
+    """0.1 x 0.34 = 0.034 of cost is less than the fused cost gap (0.285) between the two detections."""
+    drv = Driver("boxmot-bytetrack", None, tmp_path)
+    frames = _frames(left_score=0.99, right_score=0.65)
+    cx_off, _ = _last_centre(drv, OFF, frames)
+    cx_small, _ = _last_centre(drv, OFF.replace(confidence_weight=0.1), frames)
+    assert cx_small == cx_off < 100.0
+
+
+def test_the_second_association_takes_the_low_score_detection_the_track_expects(tmp_path):
+    """Frame 7's detections are both below ByteTrack's track_thresh (0.6): the second association (plain IoU, gate
+    0.5) gives the track the left one (IoU 0.80); with ``confidence_weight_second`` the right one (score 0.55, the
+    expected 0.65 is nearer than the left one's 0.15)."""
+    drv = Driver("boxmot-bytetrack", None, tmp_path)
+    frames = _frames(left_score=0.15, right_score=0.55)
+    cx_off, _ = _last_centre(drv, OFF, frames)
+    cx_first, _ = _last_centre(drv, OFF.replace(confidence_weight=1.0), frames)  # the first association's term
+    cx_on, t = _last_centre(drv, OFF.replace(confidence_weight_second=1.0), frames)
+    assert cx_off < 100.0 and cx_first == cx_off
+    assert cx_on > 100.0
+    assert t.socialtrack.stats["confidence"] == 1  # the second association of frame 7 only
+
+
+def test_botsort_refuses_the_second_association_term(tmp_path):
+    with pytest.raises(ValueError, match="confidence_weight_second"):
+        Driver("boxmot-botsort", None, tmp_path).build(OFF.replace(confidence_weight_second=0.5))
+
+
+@pytest.mark.parametrize("host", ["ultralytics-bytetrack", "trackers-bytetrack"])
+@pytest.mark.parametrize("field", ["confidence_weight", "confidence_weight_second"])
+def test_hosts_that_do_not_wire_it_refuse_it(host, field, tmp_path):
+    drv = Driver(host, None, tmp_path)
+    with pytest.raises(ValueError, match=field):
+        drv.build(OFF.replace(**{field: 0.3}))
+
+
+def test_the_term_is_off_with_host_cmc_when_asked(tmp_path):
+    """``confidence_with_cmc=False`` on a BoT-SORT given camera motion: the patch resolves the weight to 0."""
+    drv = Driver("boxmot-botsort", None, tmp_path)
+    t = drv.build(OFF.replace(confidence_weight=0.5, confidence_with_cmc=False), warps=np.tile(np.eye(2, 3), (8, 1, 1)))
+    assert t.socialtrack.config.confidence_weight == 0.0 and t.socialtrack.confidences is None
