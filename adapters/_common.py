@@ -120,7 +120,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 import socialtrack_plugins.kernels as _kernels
-from socialtrack_plugins.config import SocialTrackConfig
+from socialtrack_plugins.config import HOST_SCOPED, SocialTrackConfig
 from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
 __all__ = [
@@ -226,13 +226,10 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     if host is not None and host in config.host_own_names:
         return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
     changes: dict[str, Any] = {}
-    if config.mahalanobis_weight > 0 and not _names_host(config.mahalanobis_host_names, host):
-        changes["mahalanobis_weight"] = 0.0  # not one of the hosts the bonus is meant for
-    if (config.std_weight_velocity != _DEFAULTS.std_weight_velocity
-            and not _names_host(config.std_weight_velocity_host_names, host)):
-        changes["std_weight_velocity"] = _DEFAULTS.std_weight_velocity  # not a host the weight is meant for
-    if config.reupdate and not _names_host(config.reupdate_host_names, host):
-        changes["reupdate"] = False  # not a host the re-update is meant for
+    for option in HOST_SCOPED:  # not a host the option is meant for: its default
+        if (not option.endswith("_with_cmc") and getattr(config, option) != getattr(_DEFAULTS, option)
+                and not _names_host(config.host_names(option), host)):
+            changes[option] = getattr(_DEFAULTS, option)
     if not host_cmc:
         return config.replace(**changes) if changes else config
     if config.stmp and not config.stmp_with_cmc:
@@ -254,7 +251,7 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
         changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
         changes["lost_velocity_decay_with_cmc"] = 0.0
     if config.std_weight_velocity_with_cmc:
-        if _names_host(config.std_weight_velocity_with_cmc_host_names, host):
+        if _names_host(config.host_names("std_weight_velocity_with_cmc"), host):
             changes["std_weight_velocity"] = config.std_weight_velocity_with_cmc
         changes["std_weight_velocity_with_cmc"] = 0.0
     if config.velocity_noise_adapt_with_cmc:

@@ -135,6 +135,11 @@ FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
+#: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
+#: host). On a host the list does not name, a patch resolves the option to its default (``<option>_with_cmc``: it is
+#: not applied there)
+HOST_SCOPED = {"mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
+               "reupdate": "reupdate_hosts", "std_weight_velocity_with_cmc": "std_weight_velocity_with_cmc_hosts"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
@@ -541,8 +546,7 @@ class SocialTrackConfig:
                              f"{self.confidence_predict!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
-        for field_name in ("mahalanobis_hosts", "std_weight_velocity_hosts", "std_weight_velocity_with_cmc_hosts",
-                           "reupdate_hosts"):
+        for field_name in HOST_SCOPED.values():
             value = getattr(self, field_name)
             if not isinstance(value, str):
                 raise ValueError(f"{field_name} must be a string of comma-separated adapter or host names; got "
@@ -582,25 +586,12 @@ class SocialTrackConfig:
                 raise ValueError(f"stmp_weights={self.stmp_weights!r}: {exc}") from exc
 
     # ---- presets and (de)serialisation -----------------------------------------------------------
-    @property
-    def mahalanobis_host_names(self) -> tuple[str, ...]:
-        """``mahalanobis_hosts`` as a tuple of adapter or host names."""
-        return _names(self.mahalanobis_hosts)
-
-    @property
-    def std_weight_velocity_host_names(self) -> tuple[str, ...]:
-        """``std_weight_velocity_hosts`` as a tuple of adapter or host names."""
-        return _names(self.std_weight_velocity_hosts)
-
-    @property
-    def std_weight_velocity_with_cmc_host_names(self) -> tuple[str, ...]:
-        """``std_weight_velocity_with_cmc_hosts`` as a tuple of adapter or host names."""
-        return _names(self.std_weight_velocity_with_cmc_hosts)
-
-    @property
-    def reupdate_host_names(self) -> tuple[str, ...]:
-        """``reupdate_hosts`` as a tuple of adapter or host names."""
-        return _names(self.reupdate_hosts)
+    def host_names(self, option: str) -> tuple[str, ...]:
+        """The adapter or host names of ``option``'s host list (``HOST_SCOPED``: e.g. ``"reupdate"`` ->
+        ``reupdate_hosts``) as a tuple; () = every host."""
+        if option not in HOST_SCOPED:
+            raise KeyError(f"{option!r} has no host list; those that do: {sorted(HOST_SCOPED)}")
+        return _names(getattr(self, HOST_SCOPED[option]))
 
     @property
     def host_own_names(self) -> tuple[str, ...]:

@@ -123,3 +123,19 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
     assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **step10) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc
+
+
+def test_every_host_list_field_is_in_the_host_scope_table():
+    """A ``*_hosts`` field outside ``HOST_SCOPED`` would be neither checked nor applied by a patch."""
+    import dataclasses
+
+    from socialtrack_plugins.config import HOST_SCOPED
+
+    lists = {f.name for f in dataclasses.fields(SocialTrackConfig) if f.name.endswith("_hosts")}
+    assert lists == set(HOST_SCOPED.values())
+    plus = SocialTrackConfig.preset("plus")
+    assert plus.host_names("mahalanobis_weight") == ("boxmot", "official")
+    with pytest.raises(KeyError, match="no host list"):
+        plus.host_names("gmcs")
+    with pytest.raises(ValueError, match="reupdate_hosts"):
+        SocialTrackConfig(reupdate_hosts="boxmot,nohost")

@@ -267,7 +267,7 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
     assert plus.std_weight_velocity != 1 / 160 and "ultralytics" not in plus.std_weight_velocity_hosts
     family = ad.__name__.rpartition(".")[2]
     assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160,
-                                                      reupdate=family in plus.reupdate_host_names)
+                                                      reupdate=family in plus.host_names("reupdate"))
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,

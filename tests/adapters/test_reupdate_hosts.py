@@ -35,7 +35,7 @@ def test_reupdate_hosts_and_camera_motion_resolve_it_off():
 
 def test_plus_runs_the_reupdate_on_boxmot_bytetrack_only():
     plus = SocialTrackConfig.preset("plus")
-    assert plus.reupdate and not plus.reupdate_with_cmc and plus.reupdate_host_names == ("boxmot",)
+    assert plus.reupdate and not plus.reupdate_with_cmc and plus.host_names("reupdate") == ("boxmot",)
     resolved = {(h, cmc): camera_aware(plus, cmc, h).reupdate
                 for h in ("boxmot.ByteTrack", "boxmot.BotSort", "ultralytics.BYTETracker", "official.BYTETracker",
                           "trackers.BoTSORTTracker") for cmc in (False, True)}
