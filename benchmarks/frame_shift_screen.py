@@ -85,6 +85,12 @@ camera-motion files::
     python benchmarks/frame_shift_screen.py --study step14 --out benchmarks/results/tune_plus14/screen.md
     python benchmarks/frame_shift_screen.py --study step14_cmc --tracker botsort --out benchmarks/results/tune_plus14/screen_botsort.md
 
+``--study step14b``: the last observed score as the expected one (0.1 first association, 0.25 second), and 0.1
+first + 0.25 second with the linear prediction (built after the step14 screen had been read; the grid set before
+this one ran)::
+
+    python benchmarks/frame_shift_screen.py --study step14b --out benchmarks/results/tune_plus14/screen_b.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -244,6 +250,16 @@ STEP14: dict[str, dict | None] = {
     **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
     **{f"confidence {w:g}, second association": dict(confidence_weight_second=w) for w in (0.25, 0.5)},
 }
+#: the fourteenth step's second screen (ByteTrack; built after the step14 screen had been read: every row lost on
+#: UAVDT, whose simulated scores vary from frame to frame, which the linear prediction amplifies): the last observed
+#: score as the expected one, and the two associations' terms together
+STEP14B: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "confidence 0.1 (last score), first association": dict(confidence_weight=0.1, confidence_predict="last"),
+    "confidence 0.25 (last score), second association": dict(confidence_weight_second=0.25,
+                                                              confidence_predict="last"),
+    "confidence 0.1 first + 0.25 second": dict(confidence_weight=0.1, confidence_weight_second=0.25),
+}
 #: the fourteenth step on BoT-SORT with camera motion: the first association's term (its second is not wired)
 STEP14_CMC: dict[str, dict | None] = {
     "plus (shipped)": None,
@@ -254,7 +270,7 @@ STEP14_CMC: dict[str, dict | None] = {
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
-                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated"}
+                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -278,6 +294,8 @@ STUDIES = {
     "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
                    "Thirteenth-step screen with camera motion: the detections' measurement noise"),
     "step14": ({}, STEP14, "plus (shipped)", "Fourteenth-step screen: the tracklet-confidence term"),
+    "step14b": ({}, STEP14B, "plus (shipped)",
+                "Fourteenth-step second screen: the last score as the expected one, both associations"),
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
                    "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
     "step12_host": ({}, STEP12, "plus (shipped)",
