@@ -85,6 +85,11 @@ camera-motion files::
     python benchmarks/frame_shift_screen.py --study step14 --out benchmarks/results/tune_plus14/screen.md
     python benchmarks/frame_shift_screen.py --study step14_cmc --tracker botsort --out benchmarks/results/tune_plus14/screen_botsort.md
 
+The BoT-SORT screen was re-run with ``--correlated-seeds`` (the correlated stand-in on seeds 0, 1, 2; decided
+after the one-draw screen had been read, because its choice rested on that one draw)::
+
+    python benchmarks/frame_shift_screen.py --study step14_cmc --tracker botsort --correlated-seeds --out benchmarks/results/tune_plus14/screen_botsort_3seeds.md
+
 ``--study step14b``: the last observed score as the expected one (0.1 first association, 0.25 second), and 0.1
 first + 0.25 second with the linear prediction (built after the step14 screen had been read; the grid set before
 this one ran)::
@@ -342,6 +347,8 @@ def main(argv=None) -> int:
     ap.add_argument("--exist-ok", action="store_true")
     ap.add_argument("--study", choices=sorted(STUDIES), default="frame_shift")
     ap.add_argument("--host", choices=("boxmot", "ultralytics", "official", "trackers"), default="boxmot")
+    ap.add_argument("--correlated-seeds", action="store_true",
+                    help="botsort: score the correlated stand-in on every --seeds draw (default: the first only)")
     ap.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack",
                     help="botsort: the MOT17 train half only, with the host's camera-motion compensation")
     args = ap.parse_args(argv)
@@ -354,15 +361,16 @@ def main(argv=None) -> int:
     correlated = args.study in CORRELATED_STUDIES
     if correlated:
         data.insert(1, "mot17_correlated")
-    if args.tracker == "botsort":
+    if args.tracker == "botsort" and not (correlated and args.correlated_seeds):
         seeds = seeds[:1]  # real detections: one draw
     # res[seed][row or "baseline"][dataset] = metrics
     res: dict[int, dict[str, dict]] = {}
     t0 = time.perf_counter()
     for seed in seeds:
-        names = [d for d in data if d != "mot17_correlated"] if seed == seeds[0] else ["uavdt", "dancetrack"]
+        later = ["uavdt", "dancetrack"] if args.tracker == "bytetrack" else []  # the datasets with several draws
+        names = [d for d in data if d != "mot17_correlated"] if seed == seeds[0] else later
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
-        datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work)
+        datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work) if names else []
         if correlated:
             datasets += _correlated_mot17(args.tracker, seed, work)
             names = [*names, "mot17_correlated"]
