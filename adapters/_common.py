@@ -120,7 +120,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 import socialtrack_plugins.kernels as _kernels
-from socialtrack_plugins.config import HOST_SCOPED, SocialTrackConfig
+from socialtrack_plugins.config import CMC_SWITCHES, CMC_VALUES, HOST_SCOPED, SocialTrackConfig
 from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
 __all__ = [
@@ -232,34 +232,15 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
             changes[option] = getattr(_DEFAULTS, option)
     if not host_cmc:
         return config.replace(**changes) if changes else config
-    if config.stmp and not config.stmp_with_cmc:
-        changes["stmp"] = False
-    if config.frame_shift and not config.frame_shift_with_cmc:
-        changes["frame_shift"] = False
-    if config.direction_weight > 0 and not config.direction_with_cmc:
-        changes["direction_weight"] = 0.0
-    if config.mahalanobis_weight > 0 and not config.mahalanobis_with_cmc:
-        changes["mahalanobis_weight"] = 0.0
-    if not config.confidence_with_cmc:
-        if config.confidence_weight > 0:
-            changes["confidence_weight"] = 0.0
-        if config.confidence_weight_second > 0:
-            changes["confidence_weight_second"] = 0.0
-    if config.reupdate and not config.reupdate_with_cmc:
-        changes["reupdate"] = False
-    if config.lost_velocity_decay_with_cmc:
-        changes["lost_velocity_decay"] = config.lost_velocity_decay_with_cmc
-        changes["lost_velocity_decay_with_cmc"] = 0.0
-    if config.std_weight_velocity_with_cmc:
-        if _names_host(config.host_names("std_weight_velocity_with_cmc"), host):
-            changes["std_weight_velocity"] = config.std_weight_velocity_with_cmc
-        changes["std_weight_velocity_with_cmc"] = 0.0
-    if config.velocity_noise_adapt_with_cmc:
-        changes["velocity_noise_adapt"] = config.velocity_noise_adapt_with_cmc
-        changes["velocity_noise_adapt_with_cmc"] = 0.0
-    if config.measurement_noise_scale_with_cmc:
-        changes["measurement_noise_scale"] = config.measurement_noise_scale_with_cmc
-        changes["measurement_noise_scale_with_cmc"] = 0.0
+    for switch, offs in CMC_SWITCHES.items():
+        if not getattr(config, switch):
+            changes.update((name, off) for name, off in offs.items() if getattr(config, name) != off)
+    for field_name, option in CMC_VALUES.items():
+        value = getattr(config, field_name)
+        if value:
+            if field_name not in HOST_SCOPED or _names_host(config.host_names(field_name), host):
+                changes[option] = value
+            changes[field_name] = 0.0
     return config.replace(**changes) if changes else config
 
 

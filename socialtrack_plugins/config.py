@@ -140,6 +140,18 @@ _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: not applied there)
 HOST_SCOPED = {"mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
                "reupdate": "reupdate_hosts", "std_weight_velocity_with_cmc": "std_weight_velocity_with_cmc_hosts"}
+#: on a host that compensates camera motion itself: a switch ``<x>_with_cmc`` set False turns these options to the
+#: values given (``vackf_accel_with_cmc`` is read by the adapters' filter choice instead)
+CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
+                "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
+                "confidence_with_cmc": {"confidence_weight": 0.0, "confidence_weight_second": 0.0},
+                "reupdate_with_cmc": {"reupdate": False}}
+#: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
+#: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
+CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
+              "std_weight_velocity_with_cmc": "std_weight_velocity",
+              "velocity_noise_adapt_with_cmc": "velocity_noise_adapt",
+              "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite

@@ -139,3 +139,20 @@ def test_every_host_list_field_is_in_the_host_scope_table():
         plus.host_names("gmcs")
     with pytest.raises(ValueError, match="reupdate_hosts"):
         SocialTrackConfig(reupdate_hosts="boxmot,nohost")
+
+
+def test_every_with_cmc_field_has_its_camera_motion_rule():
+    """A ``*_with_cmc`` field outside ``CMC_SWITCHES`` / ``CMC_VALUES`` would do nothing on a camera-motion host
+    (``vackf_accel_with_cmc`` is the filter choice's)."""
+    import dataclasses
+
+    from socialtrack_plugins.config import CMC_SWITCHES, CMC_VALUES
+
+    fields = {f.name for f in dataclasses.fields(SocialTrackConfig)}
+    with_cmc = {n for n in fields if n.endswith("_with_cmc")}
+    assert with_cmc == set(CMC_SWITCHES) | set(CMC_VALUES) | {"vackf_accel_with_cmc"}
+    assert not set(CMC_SWITCHES) & set(CMC_VALUES)
+    for offs in CMC_SWITCHES.values():
+        assert set(offs) <= fields
+    assert set(CMC_VALUES.values()) <= fields
+    assert all(CMC_VALUES[n] == n.removesuffix("_with_cmc") for n in CMC_VALUES)
