@@ -90,6 +90,14 @@ after the one-draw screen had been read, because its choice rested on that one d
 
     python benchmarks/frame_shift_screen.py --study step14_cmc --tracker botsort --correlated-seeds --out benchmarks/results/tune_plus14/screen_botsort_3seeds.md
 
+``--sim-persistent`` (any study): the UAVDT and DanceTrack detections simulated with errors and scores that
+persist along each object (``evaluation.simulator.PERSISTENT``, the lag-1 autocorrelations of the real detections
+on the MOT17 train half) instead of independent frames. Built after the step14b screen had been read, when
+benchmarks/results/detection_errors.md showed the simulated scores without the persistence a real detector's
+have::
+
+    python benchmarks/frame_shift_screen.py --study step14b --sim-persistent --out benchmarks/results/tune_plus14/screen_b_persistent.md
+
 ``--study step14b``: the last observed score as the expected one (0.1 first association, 0.25 second), and 0.1
 first + 0.25 second with the linear prediction (built after the step14 screen had been read; the grid set before
 this one ran)::
@@ -308,9 +316,13 @@ STUDIES = {
 }
 
 
+#: ``--sim-persistent``: the simulator overrides every simulated dataset gets (``simulator.PERSISTENT``)
+SIM_OVERRIDES: dict = {}
+
+
 def _data_args(seed: int, degrade: bool | str = False) -> argparse.Namespace:
     return argparse.Namespace(sequences=None, sim_seed=seed, frames=None, data=None, dets=None, gmc=None,
-                              simulate_dets=False, degrade_dets=degrade)
+                              simulate_dets=False, degrade_dets=degrade, sim_overrides=dict(SIM_OVERRIDES) or None)
 
 
 def _correlated_mot17(tracker: str, seed: int, work: Path) -> list:
@@ -347,6 +359,9 @@ def main(argv=None) -> int:
     ap.add_argument("--exist-ok", action="store_true")
     ap.add_argument("--study", choices=sorted(STUDIES), default="frame_shift")
     ap.add_argument("--host", choices=("boxmot", "ultralytics", "official", "trackers"), default="boxmot")
+    ap.add_argument("--sim-persistent", action="store_true",
+                    help="simulated UAVDT / DanceTrack detections whose errors and scores persist along an object "
+                         "(evaluation.simulator.PERSISTENT) instead of independent frames")
     ap.add_argument("--correlated-seeds", action="store_true",
                     help="botsort: score the correlated stand-in on every --seeds draw (default: the first only)")
     ap.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack",
@@ -354,6 +369,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out)
     check_out_dir(out.parent, [out.name], exist_ok=args.exist_ok, task="frame-shift-screen")
+    if args.sim_persistent:
+        from socialtrack_plugins.evaluation.simulator import PERSISTENT
+
+        SIM_OVERRIDES.update(PERSISTENT)
     common, variants, default_row, title = STUDIES[args.study]
     base = SocialTrackConfig.preset("plus")
     seeds = [int(x) for x in args.seeds.split(",") if x.strip()]
@@ -405,7 +424,10 @@ def main(argv=None) -> int:
              "- base: the shipped `SocialTrackConfig.preset(\"plus\")` (docs/plus.md); each row adds the settings its "
              "label names",
              "- cells: HOTA / IDF1 / IDSW (the UAVDT and DanceTrack cells: means over the seeds); "
-             "d = change against the unpatched host", ""]
+             "d = change against the unpatched host",
+             *([f"- simulated detections with persistent errors and scores: `{SIM_OVERRIDES}` "
+                "(evaluation.simulator.PERSISTENT); not the datasets of the other screens"] if SIM_OVERRIDES else []),
+             ""]
     lines += ["| row | " + " | ".join(label[d] for d in data) + " | " + " | ".join(f"d {d}" for d in data) + " |",
               "|---" * (1 + 2 * len(data)) + "|"]
     for r in rows:

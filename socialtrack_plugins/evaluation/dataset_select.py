@@ -47,6 +47,8 @@ class DataOptions:
     sim_preset: str | None = None
     sim_seed: int = 0
     """Seed of the simulated (dancetrack, mot) and degraded detections."""
+    sim_overrides: dict | None = None
+    """``SimulatorParams`` fields set on top of the preset of every simulated dataset (uavdt, dancetrack, mot)."""
     degrade_dets: bool | str = False
     """False, or the ``DegradeParams.preset`` that makes real detections worse: "iid" (also True) or "correlated"."""
     uavdt_root: str | None = None
@@ -106,7 +108,7 @@ def load_dataset(name: str, split: str, trackers: Sequence[str], opts: DataOptio
     elif name == "uavdt":
         from .uavdt import load_uavdt_simulated
 
-        params = SimulatorParams(seed=opts.uavdt_seed)
+        params = SimulatorParams(seed=opts.uavdt_seed, **(opts.sim_overrides or {}))
         if opts.uavdt_frames:
             params = params.replace(max_frames=opts.uavdt_frames)
         uavdt_split = "train" if split == "train-half" else "test"
@@ -129,7 +131,7 @@ def load_dataset(name: str, split: str, trackers: Sequence[str], opts: DataOptio
         simulate = None
         if dance or opts.simulate_dets:
             simulate = SimulatorParams.preset(opts.sim_preset or ("dancetrack" if dance else "uavdt"),
-                                              seed=opts.sim_seed)
+                                              seed=opts.sim_seed, **(opts.sim_overrides or {}))
         root = Path(opts.data) if opts.data else dancetrack_root() / "train"
         out.sequences = load_mot_folder(root, dets=opts.dets, gmc=opts.gmc, sequences=sequences, simulate=simulate)
         has_gmc = bool(out.sequences) and all(s.warps is not None for s in out.sequences)

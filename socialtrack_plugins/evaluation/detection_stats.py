@@ -16,6 +16,10 @@ Statistics over a set of sequences (:func:`error_stats`):
   errors of partly occluded boxes) and ``ac1``, the lag-1 autocorrelation of the error along an object (both frames
   found), computed on errors clipped to the median +- 4 sd (the same robustness).
 
+The same two statistics are given for the matched detections' scores, as ``score_sd`` and ``score_ac1`` of the
+score's logit ``log(s / (1 - s))`` (scores clipped to [0.005, 0.995]): how much a found object's score varies, and
+how much of that persists from one frame to the next (a score-based association cue needs the latter).
+
 A white-noise error has ``ac1`` 0; a detector whose box sticks to the same wrong part of a person for several
 frames has ``ac1`` near 1. The Kalman filter assumes the former.
 """
@@ -29,6 +33,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 COMPONENTS = ("cx", "cy", "logw", "logh")
+#: the statistics' columns: the error components, then the matched detection's score logit
+_COLUMNS = (*COMPONENTS, "score")
 
 __all__ = ["COMPONENTS", "MatchedSequence", "read_gt", "match_sequence", "error_stats"]
 
@@ -102,9 +108,9 @@ def match_sequence(gt: np.ndarray, dets: np.ndarray, min_iou: float = 0.5, min_s
 
 
 def _errors(m: MatchedSequence, dets: np.ndarray) -> np.ndarray:
-    """(G, 4) localisation errors of the found rows (NaN where missed)."""
+    """(G, 5) localisation errors and score logit of the found rows (NaN where missed)."""
     g = m.gt
-    e = np.full((len(g), 4), np.nan)
+    e = np.full((len(g), 5), np.nan)
     f = m.det_of_gt >= 0
     d = dets[m.det_of_gt[f]]
     gw, gh = g[f, 4], g[f, 5]
@@ -112,6 +118,8 @@ def _errors(m: MatchedSequence, dets: np.ndarray) -> np.ndarray:
     e[f, 1] = ((d[:, 3] + d[:, 5] / 2) - (g[f, 3] + gh / 2)) / gh
     e[f, 2] = np.log(d[:, 4] / gw)
     e[f, 3] = np.log(d[:, 5] / gh)
+    sc = np.clip(d[:, 6], 0.005, 0.995)
+    e[f, 4] = np.log(sc / (1.0 - sc))
     return e
 
 
@@ -137,13 +145,13 @@ def error_stats(matched: Iterable[tuple[MatchedSequence, np.ndarray]]) -> dict[s
         e = _errors(m, dets)
         errs.append(e[found])
         both = same & found[:-1] & found[1:]
-        pairs.append(np.stack([e[:-1][both], e[1:][both]], axis=1))  # (P, 2, 4)
+        pairs.append(np.stack([e[:-1][both], e[1:][both]], axis=1))  # (P, 2, 5)
     out = {"gt_rows": float(total_rows), "recall": found_rows / max(total_rows, 1),
            "precision": matched_dets / max(n_dets, 1),
            "miss_persistence": miss_after_miss / max(miss_pairs, 1), "miss_run": run_frames / max(runs, 1)}
-    e = np.concatenate(errs) if errs else np.zeros((0, 4))
-    p = np.concatenate(pairs) if pairs else np.zeros((0, 2, 4))
-    for k, name in enumerate(COMPONENTS):
+    e = np.concatenate(errs) if errs else np.zeros((0, 5))
+    p = np.concatenate(pairs) if pairs else np.zeros((0, 2, 5))
+    for k, name in enumerate(_COLUMNS):
         med = np.median(e[:, k]) if len(e) else 0.0
         sd = 1.4826 * np.median(np.abs(e[:, k] - med)) if len(e) else 0.0
         out[f"{name}_sd"] = float(sd)

@@ -8,8 +8,11 @@ that matter to a tracking-by-detection tracker, with the parameters of :class:`S
    2 = medium: ``+ occl_medium``; 3 = heavy: ``+ occl_heavy``) and out-of-view (2 or 3: ``+ out_of_view``), capped at
    0.95. Misses of one object are correlated in time by a two-state Markov chain with that marginal ``p`` and
    persistence ``rho``: ``P(miss | missed before) = p + rho (1 - p)``, ``P(miss | seen before) = p (1 - rho)``.
-2. **Box jitter.** Centre ``+ N(0, (jitter_centre w, jitter_centre_y h))``, size ``* exp(N(0, jitter_size))``.
-3. **Scores.** ``score = sigmoid(N(m, score_sigma))`` with ``m = score_mu0 + score_mu_slope * tanh((s - s_half) /
+2. **Box jitter.** Centre ``+ N(0, (jitter_centre w, jitter_centre_y h))``, size ``* exp(N(0, jitter_size))``;
+   independent from frame to frame, or with ``jitter_rho`` > 0 an AR(1) along each object (over all its frames,
+   found or not: lag-1 correlation ``jitter_rho``), as a real detector's errors persist.
+3. **Scores.** ``score = sigmoid(N(m, score_sigma))`` (the normal an AR(1) along each object with ``score_rho`` > 0)
+   with ``m = score_mu0 + score_mu_slope * tanh((s - s_half) /
    s_scale)`` minus ``score_occl_penalty`` per occlusion level above 1, rounded to 0.01.
 4. **False positives.** Per frame ``Poisson(fp_rate)`` boxes at uniform positions with sizes drawn from the GT boxes
    (clipped to the image), scored ``sigmoid(N(fp_score_mu, score_sigma))``; plus ``clutter_per_seq`` static clutter
@@ -53,6 +56,10 @@ class SimulatorParams:
     """Vertical centre noise std as a fraction of the box height; None = ``jitter_centre``."""
     jitter_size: float = 0.10
     """Log-size noise std."""
+    jitter_rho: float = 0.0
+    """Lag-1 correlation of each object's box jitter from frame to frame, in [0, 1) (0 = independent frames)."""
+    score_rho: float = 0.0
+    """Lag-1 correlation of each object's score noise (in logit) from frame to frame, in [0, 1) (0 = independent)."""
     score_mu0: float = 1.2
     score_mu_slope: float = 1.0
     score_sigma: float = 1.0
@@ -64,6 +71,11 @@ class SimulatorParams:
     clutter_prob: float = 0.5
     clutter_score_mu: float = 0.3
     min_score: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("jitter_rho", "score_rho"):
+            if not 0.0 <= getattr(self, name) < 1.0:
+                raise ValueError(f"{name} must be in [0, 1) (a lag-1 correlation); got {getattr(self, name)!r}")
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "SimulatorParams":
@@ -122,14 +134,28 @@ def simulate(gt: np.ndarray, attrs: np.ndarray | None, num_frames: int, params: 
     tp = g[keep].copy()
     s_tp, at_tp = s[keep], at[keep]
     w, h = tp[:, 4], tp[:, 5]
-    cx = tp[:, 2] + w / 2 + rng.normal(0.0, params.jitter_centre, len(tp)) * w
     jy = params.jitter_centre if params.jitter_centre_y is None else params.jitter_centre_y
-    cy = tp[:, 3] + h / 2 + rng.normal(0.0, jy, len(tp)) * h
-    w2 = w * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
-    h2 = h * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
+
+    def unit(rho: float) -> np.ndarray:
+        """Unit-variance noise for the found rows: independent, or an AR(1) along each object (all its rows)."""
+        return rng.normal(0.0, 1.0, len(tp)) if rho == 0.0 else _ar1(rng, n, new_track, rho)[keep]
+
+    if params.jitter_rho == 0.0:  # (the draws of the independent model, in its order)
+        cx = tp[:, 2] + w / 2 + rng.normal(0.0, params.jitter_centre, len(tp)) * w
+        cy = tp[:, 3] + h / 2 + rng.normal(0.0, jy, len(tp)) * h
+        w2 = w * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
+        h2 = h * np.exp(rng.normal(0.0, params.jitter_size, len(tp)))
+    else:
+        cx = tp[:, 2] + w / 2 + params.jitter_centre * unit(params.jitter_rho) * w
+        cy = tp[:, 3] + h / 2 + jy * unit(params.jitter_rho) * h
+        w2 = w * np.exp(params.jitter_size * unit(params.jitter_rho))
+        h2 = h * np.exp(params.jitter_size * unit(params.jitter_rho))
     m = params.score_mu0 + params.score_mu_slope * np.tanh((s_tp - params.s_half) / params.s_scale)
     m -= params.score_occl_penalty * np.clip(at_tp[:, 1] - 1, 0, None)
-    score = _sigmoid(rng.normal(m, params.score_sigma))
+    if params.score_rho == 0.0:
+        score = _sigmoid(rng.normal(m, params.score_sigma))
+    else:
+        score = _sigmoid(m + params.score_sigma * unit(params.score_rho))
     det = [np.column_stack([tp[:, 0], cx - w2 / 2, cy - h2 / 2, w2, h2, score])]
     # random false positives
     frames = np.arange(1, num_frames + 1)
@@ -188,6 +214,14 @@ SIMULATOR_PRESETS: dict[str, dict] = {
                        jitter_size=0.06, fp_rate=0.9, clutter_per_seq=1, clutter_prob=0.3),
 }
 """Simulator calibrations per dataset (overrides of the :class:`SimulatorParams` defaults, which are UAVDT's)."""
+
+#: ``SimulatorParams`` overrides that make the simulated errors and scores persist along an object as a real
+#: detector's do: the lag-1 autocorrelations of the bundled YOLOX-X detections on the MOT17 **train** half
+#: (benchmarks/results/detection_errors.md, score >= 0.6: the four box-error components 0.77-0.83, mean 0.80; the
+#: score logit 0.965, 0.955 at >= 0.1). The presets' spreads are kept. Off unless asked for
+#: (``frame_shift_screen.py --sim-persistent``): every committed figure on simulated detections uses independent
+#: frames.
+PERSISTENT = {"jitter_rho": 0.80, "score_rho": 0.96}
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,8 @@ def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, wo
         opts = DataOptions(data=args.data if name == "mot" else None, dets=args.dets, gmc=args.gmc,
                            sequences=sequences, frames=args.frames, simulate_dets=args.simulate_dets,
                            sim_seed=args.sim_seed, degrade_dets=getattr(args, "degrade_dets", False) and name in (
-                               "mot17", "mot"), uavdt_seed=args.sim_seed)
+                               "mot17", "mot"), uavdt_seed=args.sim_seed,
+                           sim_overrides=getattr(args, "sim_overrides", None))
         ds = load_dataset(name, split, [tracker], opts, workdir)
         out.append(TuneDataset(name=name, sequences=ds.sequences, protocol=ds.protocols[tracker],
                                overrides=ds.config_overrides, simulated=ds.simulated))

@@ -110,3 +110,26 @@ def test_committed_table_is_what_the_bundled_data_give():
     committed = (root / "benchmarks" / "results" / "detection_errors.md").read_text().splitlines()
     body = [k for k, line in enumerate(committed) if not line.startswith(("- command:", "- commit "))]
     assert [out.stdout.splitlines()[k] for k in body] == [committed[k] for k in body]
+
+
+def test_simulator_persistence_gives_the_asked_autocorrelations(tmp_path):
+    """``SimulatorParams.jitter_rho`` / ``score_rho``: the simulated errors and score logits of the bundled DanceTrack
+    subset have lag-1 autocorrelations near the asked values (independent frames: near 0), spreads unchanged."""
+    from socialtrack_plugins.evaluation.dataset_select import DataOptions, load_dataset
+    from socialtrack_plugins.evaluation.simulator import PERSISTENT, SimulatorParams
+
+    def stats(overrides):
+        seqs = load_dataset("dancetrack", "train-half", ["bytetrack"], DataOptions(sim_overrides=overrides),
+                            tmp_path / str(bool(overrides))).sequences
+        return error_stats((match_sequence(read_gt(s.gt_folder, s.name), s.detections, 0.5, 0.1), s.detections)
+                           for s in seqs)
+
+    iid, per = stats(None), stats(PERSISTENT)
+    for k in ("cx", "cy", "logw", "logh"):
+        assert abs(iid[f"{k}_ac1"]) < 0.05 and abs(per[f"{k}_ac1"] - PERSISTENT["jitter_rho"]) < 0.05, k
+        assert per[f"{k}_sd"] == pytest.approx(iid[f"{k}_sd"], rel=0.1), k
+    assert abs(iid["score_ac1"]) < 0.05 and abs(per["score_ac1"] - PERSISTENT["score_rho"]) < 0.05
+    with pytest.raises(ValueError, match="jitter_rho must be in"):
+        SimulatorParams(jitter_rho=1.0)
+    with pytest.raises(ValueError, match="score_rho must be in"):
+        SimulatorParams(score_rho=-0.1)
