@@ -98,6 +98,11 @@ have::
 
     python benchmarks/frame_shift_screen.py --study step14b --sim-persistent --out benchmarks/results/tune_plus14/screen_b_persistent.md
 
+``--study step14_parts --sim-persistent``: a diagnostic, not a choice: the shipped ``plus`` with each of its parts
+removed, on the persistent simulation, where ``plus`` lost UAVDT IDF1 against the unpatched host::
+
+    python benchmarks/frame_shift_screen.py --study step14_parts --sim-persistent --out benchmarks/results/tune_plus14/parts_persistent.md
+
 ``--study step14b``: the last observed score as the expected one (0.1 first association, 0.25 second), and 0.1
 first + 0.25 second with the linear prediction (built after the step14 screen had been read; the grid set before
 this one ran)::
@@ -273,6 +278,17 @@ STEP14B: dict[str, dict | None] = {
                                                               confidence_predict="last"),
     "confidence 0.1 first + 0.25 second": dict(confidence_weight=0.1, confidence_weight_second=0.25),
 }
+#: a diagnostic after the fourteenth step: the shipped ``plus`` with each of its parts removed (the ablation's
+#: ``plus_no_*`` rows), for the persistent simulation (``--sim-persistent``), on which ``plus`` lost UAVDT IDF1
+STEP14_PARTS: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "plus without the frame shift": dict(frame_shift=False),
+    "plus without VACKF": dict(vackf=False),
+    "plus without the decay": dict(lost_velocity_decay=1.0),
+    "plus without the Mahalanobis bonus": dict(mahalanobis_weight=0.0),
+    "plus without the velocity noise": dict(std_weight_velocity=1 / 160),
+    "plus without the re-update": dict(reupdate=False),
+}
 #: the fourteenth step on BoT-SORT with camera motion: the first association's term (its second is not wired)
 STEP14_CMC: dict[str, dict | None] = {
     "plus (shipped)": None,
@@ -283,7 +299,8 @@ STEP14_CMC: dict[str, dict | None] = {
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
-                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated"}
+                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
+                      "step14_parts": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -309,6 +326,8 @@ STUDIES = {
     "step14": ({}, STEP14, "plus (shipped)", "Fourteenth-step screen: the tracklet-confidence term"),
     "step14b": ({}, STEP14B, "plus (shipped)",
                 "Fourteenth-step second screen: the last score as the expected one, both associations"),
+    "step14_parts": ({}, STEP14_PARTS, "plus (shipped)",
+                     "Diagnostic after the fourteenth step: the shipped plus with each part removed"),
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
                    "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
     "step12_host": ({}, STEP12, "plus (shipped)",
