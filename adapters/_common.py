@@ -37,7 +37,8 @@ Stable API (other adapters import these names; signatures do not change without 
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
     SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
-    wires (``reupdate``, ``lost_buffer_scale``; the ultralytics, official and trackers adapters refuse them).
+    wires (``reupdate``, ``lost_buffer_scale``, ``direction_weight``, the ``confidence_weight*`` fields; the
+    ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
 ``pair_innovations(predicted, detected, pairs) -> (K, 2)``  — detection centre minus predicted centre of the
     matched ``(track row, detection row)`` pairs of an association (adapters that see the matches as index pairs).
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and

@@ -48,6 +48,11 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
 * **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``): that cost also gets the bonus of
   ``social/mahalanobis.py`` inside ``match_thresh``, from the pool's VACKF states and the detections' boxes in
   the filter's measurement space (ByteTrack ``xyah``, BotSort ``xywh``).
+* **SocialTrack+ confidence term** (``config.confidence_weight``, boxmot only): that cost also gets
+  ``weight * |c_hat - s|`` inside ``match_thresh`` (``social/confidence.py``; the tracks' expected scores from a
+  memory of their ``conf`` fed by the per-frame ``record``). ``confidence_weight_second`` (ByteTrack only): the
+  frame's one ``association_distance`` call outside the fused cost calls (the second association, the low-score
+  detections) gets the same term inside the host's gate 0.5.
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all

@@ -66,7 +66,8 @@ the first ``tracker.iou.compute``; BoT-SORT: the first ``_get_iou_matrix``, afte
 predicted centres ``mean[:2]`` at the first ``_get_associated_indices`` (predicted, camera-compensated, not yet
 updated), whose matched ``(row, col)`` pairs give the innovations passed to the handler step. Camera-aware
 switches: a BoT-SORT with ``enable_cmc`` and a ``cmc`` (or a ``camera_motion`` source) counts as compensating
-camera motion (decided at patch time). ``reupdate`` / ``lost_buffer_scale`` are boxmot-only and refused.
+camera motion (decided at patch time). ``reupdate`` / ``lost_buffer_scale`` / ``direction_weight`` /
+``confidence_weight*`` are boxmot-only and refused.
 
 Track identity for GMCS / STMP: the host's ``tracker_id`` is -1 for every unconfirmed track, so the handler keys
 its history on a serial number of the estimator (``VACKFStateEstimator.key``), which survives ``deepcopy`` and
