@@ -52,7 +52,8 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   ``weight * |c_hat - s|`` inside ``match_thresh`` (``social/confidence.py``; the tracks' expected scores from a
   memory of their ``conf`` fed by the per-frame ``record``). ``confidence_weight_second`` (ByteTrack only): the
   frame's one ``association_distance`` call outside the fused cost calls (the second association, the low-score
-  detections) gets the same term inside the host's gate 0.5.
+  detections) gets the same term inside the host's gate 0.5. With either on, ``update`` refuses a frame whose
+  detection scores leave [0, 1], before the host runs.
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
@@ -210,6 +211,11 @@ class _BoxmotMixin(ConstructorPatchMixin):
         if state is not None and type(detections) is np.ndarray and detections.ndim == 2 and len(detections) \
                 and detections.shape[1] >= 5:
             keep = state.screen_detections(detections[:, :4], detections[:, 4:])
+            if state.confidences is not None:  # the confidence term reads scores as probabilities
+                conf = detections[:, 4] if keep is None else detections[keep, 4]
+                if ((conf < 0) | (conf > 1)).any():
+                    raise ValueError(f"{state.host}: confidence_weight needs detection scores in [0, 1] (column "
+                                     f"4); got {float(conf.min())!r} .. {float(conf.max())!r}")
         if keep is None:
             return super().update(detections, frame, **kwargs)
         out = super().update(detections[keep], frame, **kwargs)

@@ -71,13 +71,16 @@ class ConfidenceMemory:
         if not len(ids) == len(scores) == len(observed):
             raise ValueError(f"record: ids ({len(ids)}), scores {scores.shape} and observed {observed.shape} must "
                              "have one row per track")
+        rows = np.flatnonzero(observed)
+        bad = rows[~((scores[rows] >= 0.0) & (scores[rows] <= 1.0))]  # (NaN fails too); checked before any store
+        if bad.size:
+            r = int(bad[0])
+            raise ValueError(f"record: an observed track's score must be in [0, 1]; got {float(scores[r])!r} "
+                             f"(id {ids[r]})")
         table = self._scores
-        for r in np.flatnonzero(observed).tolist():
-            c = float(scores[r])
-            if not 0.0 <= c <= 1.0:  # (NaN fails too)
-                raise ValueError(f"record: an observed track's score must be in [0, 1]; got {c!r} (id {ids[r]})")
+        for r in rows.tolist():
             old = table.get(ids[r])
-            table[ids[r]] = (np.nan if old is None else old[1], c)
+            table[ids[r]] = (np.nan if old is None else old[1], float(scores[r]))
         if len(table) > 2 * len(ids) + 64:
             live = set(ids)
             for k in [k for k in table if k not in live]:

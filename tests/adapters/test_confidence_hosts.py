@@ -100,3 +100,15 @@ def test_the_term_is_off_with_host_cmc_when_asked(tmp_path):
     drv = Driver("boxmot-botsort", None, tmp_path)
     t = drv.build(OFF.replace(confidence_weight=0.5, confidence_with_cmc=False), warps=np.tile(np.eye(2, 3), (8, 1, 1)))
     assert t.socialtrack.config.confidence_weight == 0.0 and t.socialtrack.confidences is None
+
+
+def test_scores_outside_0_1_are_refused_before_the_host_runs(tmp_path):
+    """The term reads scores as probabilities: a frame with a score above 1 is refused by name, and the tracker
+    (frame count, tracks) is as it was before the call."""
+    drv = Driver("boxmot-bytetrack", None, tmp_path)
+    t = drv.build(OFF.replace(confidence_weight=0.5))
+    drv.feed(t, np.array([_row(100.0, 0.9)]))
+    frames, ids = t.frame_count, [tr.id for tr in t.active_tracks]
+    with pytest.raises(ValueError, match=r"scores in \[0, 1\]"):
+        t.update(np.array([_row(100.0, 1.7)], dtype=np.float32))
+    assert t.frame_count == frames and [tr.id for tr in t.active_tracks] == ids

@@ -43,6 +43,9 @@ def test_bad_input_is_refused_by_name():
     with pytest.raises(ValueError, match="one row per track"):
         m.record([1, 2], [0.5], [True, True])
     assert len(m) == 0  # nothing was stored by a refused call
+    with pytest.raises(ValueError, match=r"got 2\.0 \(id 9\)"):
+        m.record([8, 9], [0.5, 2.0], [True, True])
+    assert len(m) == 0  # not even the valid row before the bad one
     m.record([1], [float("nan")], [False])  # an unobserved track's score is not read
     with pytest.raises(ValueError, match="det_scores must be finite"):
         confidence_bonus(np.zeros(1), np.ones(1, bool), np.array([np.nan]), 0.3)
