@@ -809,12 +809,13 @@ class SocialTrackState:
         observed = np.asarray(observed, dtype=bool)
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
+        if self.confidences is not None or self.directions is not None:
+            ids = [getattr(t, id_attr) for t in tracks]  # (one list for both memories)
         if self.confidences is not None:  # (the tracks' ``conf``: the score of their last detection, boxmot)
-            self.confidences.record([getattr(t, id_attr) for t in tracks],
-                                    [float(t.conf) if o else 0.0 for t, o in zip(tracks, observed)], observed)
+            self.confidences.record(ids, [float(t.conf) if o else 0.0 for t, o in zip(tracks, observed)], observed)
         if self.directions is not None:
             means = [t.mean for t in tracks]
-            self.directions.record([getattr(t, id_attr) for t in tracks], frame_id,
+            self.directions.record(ids, frame_id,
                                    [m[:2] for m in means], [m[3] for m in means], observed)
         if self.handler is None:
             return

@@ -296,6 +296,24 @@ def _direction_cost(state: SocialTrackState, tracks, detections, cost, thresh: f
     return state.direction_cost(tracks, cost, centres, scores, thresh, frame, id_attr="id")
 
 
+def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str):
+    """The first association's cost with the SocialTrack+ terms that are on: the direction bonus, the Mahalanobis
+    bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the confidence term, each inside
+    ``thresh``."""
+    if state.directions is not None:
+        cost = _direction_cost(state, tracks, detections, cost, thresh, frame)
+    if state.config.mahalanobis_weight > 0:
+        cost = state.mahalanobis_cost(tracks, cost, [getattr(d, boxes) for d in detections], thresh)
+    if state.config.confidence_weight > 0:
+        cost = _confidence_cost(state, tracks, detections, cost, thresh, state.config.confidence_weight)
+    return cost
+
+
+def _confidence_cost(state: SocialTrackState, tracks, detections, cost, thresh: float, weight: float):
+    """``confidence_weight*``: an association's cost with the confidence term (social/confidence.py)."""
+    return state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], thresh, weight, id_attr="id")
+
+
 def _det_key(track: Any) -> float:
     return float(track.det_ind)
 
@@ -331,13 +349,8 @@ class _ByteTrackMixin(_BoxmotMixin):
             cost = self._seam_cost(tracks, detections)
         finally:
             state.cost_depth -= 1
-        if first and state.directions is not None:
-            cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
-        if first and state.config.mahalanobis_weight > 0:
-            cost = state.mahalanobis_cost(tracks, cost, [d.xyah for d in detections], self.match_thresh)
-        if first and state.config.confidence_weight > 0:
-            cost = state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], self.match_thresh,
-                                         state.config.confidence_weight, id_attr="id")
+        if first:
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah")
         return cost
 
     def _byte_camera_motion(self, pool) -> None:
@@ -390,8 +403,8 @@ class _ByteTrackMixin(_BoxmotMixin):
             # the frame's one direct call after the first association: the second (low-score) association
             full.second_cost_frame = self.frame_count
             cost = self._association_distance_seam(atracks, btracks)
-            return full.confidence_cost(atracks, cost, [float(d.conf) for d in btracks], _BYTE_SECOND_THRESH,
-                                        full.config.confidence_weight_second, id_attr="id")
+            return _confidence_cost(full, atracks, btracks, cost, _BYTE_SECOND_THRESH,
+                                    full.config.confidence_weight_second)
         return self._association_distance_seam(atracks, btracks)
 
     def _association_distance_seam(self, atracks, btracks):
@@ -417,13 +430,8 @@ class _BotSortMixin(_BoxmotMixin):
         if state is not None and state.handler is not None:  # after the host's predict and camera-motion step
             self._capture_first(state, tracks, detections)
         cost = super()._first_association_cost(tracks, detections)
-        if state is not None and state.directions is not None:
-            cost = _direction_cost(state, tracks, detections, cost, self.match_thresh, self.frame_count)
-        if state is not None and state.config.mahalanobis_weight > 0:
-            cost = state.mahalanobis_cost(tracks, cost, [d.xywh for d in detections], self.match_thresh)
-        if state is not None and state.config.confidence_weight > 0:
-            cost = state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], self.match_thresh,
-                                         state.config.confidence_weight, id_attr="id")
+        if state is not None:
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh")
         return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,

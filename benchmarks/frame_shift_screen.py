@@ -289,11 +289,8 @@ STEP14_PARTS: dict[str, dict | None] = {
     "plus without the velocity noise": dict(std_weight_velocity=1 / 160),
     "plus without the re-update": dict(reupdate=False),
 }
-#: the fourteenth step on BoT-SORT with camera motion: the first association's term (its second is not wired)
-STEP14_CMC: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
-}
+#: the fourteenth step on BoT-SORT with camera motion: STEP14's first-association rows (its second is not wired)
+STEP14_CMC: dict[str, dict | None] = {k: v for k, v in STEP14.items() if not v or "confidence_weight_second" not in v}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
