@@ -109,6 +109,11 @@ this one ran)::
 
     python benchmarks/frame_shift_screen.py --study step14b --out benchmarks/results/tune_plus14/screen_b.md
 
+``--study step15`` (ByteTrack): ``std_weight_velocity_init`` 1/160 (the hosts' P0) and 1/320, a new track's
+velocity prior apart from the preset's velocity process noise 1/640 (the grid set before any figure was read)::
+
+    python benchmarks/frame_shift_screen.py --study step15 --out benchmarks/results/tune_plus15/screen.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -291,13 +296,20 @@ STEP14_PARTS: dict[str, dict | None] = {
 }
 #: the fourteenth step on BoT-SORT with camera motion: STEP14's first-association rows (its second is not wired)
 STEP14_CMC: dict[str, dict | None] = {k: v for k, v in STEP14.items() if not v or "confidence_weight_second" not in v}
+#: the fifteenth step's rows (ByteTrack): a new track's velocity prior kept apart from the velocity process noise
+#: (``std_weight_velocity_init``): the hosts' 1/160 and the midpoint 1/320 under the preset's process noise 1/640
+#: (the grid set before any figure of it was read)
+STEP15: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    **{f"new-track velocity prior 1/{round(1 / w)}": dict(std_weight_velocity_init=w) for w in (1 / 160, 1 / 320)},
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
-                      "step14_parts": "mot17_correlated"}
+                      "step14_parts": "mot17_correlated", "step15": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -327,6 +339,7 @@ STUDIES = {
                      "Diagnostic after the fourteenth step: the shipped plus with each part removed"),
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
                    "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
+    "step15": ({}, STEP15, "plus (shipped)", "Fifteenth-step screen: a new track's velocity prior"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

@@ -114,7 +114,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
                  "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
-                 "confidence_weight_second")
+                 "confidence_weight_second", "std_weight_velocity_init")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
@@ -206,6 +206,12 @@ class SocialTrackConfig:
     """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default; "plus":
     1/640 on the hosts ``std_weight_velocity_hosts`` names, chosen by the ninth step's screen
     (benchmarks/results/tune_plus8/screen.md, check_*.md)."""
+    std_weight_velocity_init: float = 0.0
+    """The velocity std of a new track's initial covariance, as a fraction of the box size per frame, times 10 (the
+    hosts' convention: ``10 * std_weight_velocity * h``). 0 (default) = ``std_weight_velocity``, which is what the
+    hosts do. Beyond the paper: it keeps a new track's velocity prior apart from the velocity process noise, so
+    that a lower process noise does not also make a new track sure that it stands still (docs/plus.md, "The
+    fifteenth step")."""
     std_weight_acceleration: float = 1.0 / 640
     """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
     (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md); "plus": 7.3e-4
@@ -583,6 +589,10 @@ class SocialTrackConfig:
         if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
             raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
                              f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
+        low, top = _BOUNDS["std_weight_velocity"]
+        if not (self.std_weight_velocity_init == 0 or low <= self.std_weight_velocity_init <= top):
+            raise ValueError(f"std_weight_velocity_init must be 0 (= std_weight_velocity) or in [{low:g}, {top:g}] "
+                             f"({_BOUNDS_WHY['std_weight_velocity']}); got {self.std_weight_velocity_init!r}")
         for name in _WITH_CMC_BOUNDED:
             base = name.removesuffix("_with_cmc")
             (low, top), v = _BOUNDS[base], getattr(self, name)

@@ -174,3 +174,41 @@ def test_measurement_noise_scale_is_boxmots_measurement_noise_scale(measurement,
     assert camera_aware(cfg, host_cmc=True).measurement_noise_scale == 0.25
     assert camera_aware(cfg, host_cmc=False).measurement_noise_scale == 0.5
     assert kf_mode(SocialTrackConfig(vackf=False, gmcs=False, stmp=False, measurement_noise_scale=0.5)) == "linear"
+
+
+@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
+def test_velocity_init_sets_only_the_new_tracks_velocity_variances(measurement):
+    """``std_weight_velocity_init``: a new track's velocity variances are ``(10 * init * size)^2`` (the hosts' P0
+    with that weight), its position and acceleration variances and the process noise stay; 0 is the process
+    noise's weight, as the hosts do."""
+    base = SocialTrackConfig.preset("plus")  # std_weight_velocity 1/640
+    z = np.array([400.0, 300.0, 0.4, 120.0]) if measurement == "xyah" else np.array([400.0, 300.0, 48.0, 120.0])
+    size = [z[3], z[3], None, z[3]] if measurement == "xyah" else [z[2], z[3], z[2], z[3]]
+    off = VACKF(measurement, True, config=base)
+    on = VACKF(measurement, True, config=base.replace(std_weight_velocity_init=1 / 160))
+    same = VACKF(measurement, True, config=base.replace(std_weight_velocity_init=base.std_weight_velocity))
+    (m0, P0), (m1, P1), (m2, P2) = off.initiate(z), on.initiate(z), same.initiate(z)
+    np.testing.assert_array_equal(m0, m1)
+    np.testing.assert_array_equal(P0, P2)
+    for i, s in zip(range(4, 8), size):
+        if s is None:  # xyah's aspect-ratio velocity: a constant, not a fraction of the size
+            assert P1[i, i] == P0[i, i]
+            continue
+        np.testing.assert_allclose(P0[i, i], (10 * s / 640) ** 2 * off._p0[i], rtol=1e-12)
+        np.testing.assert_allclose(P1[i, i], (10 * s / 160) ** 2 * on._p0[i], rtol=1e-12)
+    keep = [0, 1, 2, 3, 8]
+    np.testing.assert_array_equal(np.diag(P1)[keep], np.diag(P0)[keep])
+    assert np.count_nonzero(P1 - np.diag(np.diag(P1))) == 0
+    # the process noise is the filter's own, not the new tracks' prior
+    (a, A), (b, B) = off.predict(m0, P0), on.predict(m0, P0)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(A, B, rtol=1e-12, atol=0)
+
+
+def test_velocity_init_chooses_the_filter():
+    """The host's P0 weight with the host's process noise keeps the host's filter; any other weight needs VACKF."""
+    from socialtrack_plugins.adapters._common import kf_mode
+
+    paper = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
+    assert kf_mode(paper.replace(std_weight_velocity_init=1 / 160)) == "host"
+    assert kf_mode(paper.replace(std_weight_velocity_init=1 / 80)) == "linear"
