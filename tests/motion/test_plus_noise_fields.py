@@ -187,7 +187,7 @@ def test_velocity_init_sets_only_the_new_tracks_velocity_variances(measurement):
     off = VACKF(measurement, True, config=base)
     on = VACKF(measurement, True, config=base.replace(std_weight_velocity_init=1 / 160))
     same = VACKF(measurement, True, config=base.replace(std_weight_velocity_init=base.std_weight_velocity))
-    (m0, P0), (m1, P1), (m2, P2) = off.initiate(z), on.initiate(z), same.initiate(z)
+    (m0, P0), (m1, P1), (_, P2) = off.initiate(z), on.initiate(z), same.initiate(z)
     np.testing.assert_array_equal(m0, m1)
     np.testing.assert_array_equal(P0, P2)
     for i, s in zip(range(4, 8), size):
