@@ -363,6 +363,18 @@ def _correlated_mot17(tracker: str, seed: int, work: Path) -> list:
     return [dataclasses.replace(ds, name="mot17_correlated")]
 
 
+def _panned_mot17(tracker: str, seed: int, work: Path) -> list:
+    """The MOT17 train half seen by a camera that pans (``evaluation.camera_pan``, seed ``seed``), as the dataset
+    ``mot17_pan``."""
+    import dataclasses
+
+    from socialtrack_plugins.evaluation.camera_pan import PanParams, pan_sequences
+
+    (ds,) = build_datasets(["mot17"], "train-half", tracker, _data_args(seed), work)
+    seqs = pan_sequences(ds.sequences, PanParams(seed=seed), work / "mot17_pan_gt")
+    return [dataclasses.replace(ds, name="mot17_pan", sequences=seqs)]
+
+
 def _config(base: SocialTrackConfig, changes: dict | None, common: dict | None = None) -> SocialTrackConfig:
     return base if changes is None else base.replace(**{**(A_PRIORI if common is None else common), **changes})
 
@@ -393,6 +405,12 @@ def main(argv=None) -> int:
                          "(evaluation.simulator.PERSISTENT) instead of independent frames")
     ap.add_argument("--correlated-seeds", action="store_true",
                     help="botsort: score the correlated stand-in on every --seeds draw (default: the first only)")
+    ap.add_argument("--camera-pan", action="store_true",
+                    help="also score the MOT17 train half seen by a camera that pans (evaluation.camera_pan), one "
+                         "draw per --seeds seed")
+    ap.add_argument("--datasets", default=None,
+                    help="comma list: score only these of the study's datasets (mot17, mot17_correlated, uavdt, "
+                         "dancetrack, mot17_pan); the rule then reads only them")
     ap.add_argument("--tracker", choices=("bytetrack", "botsort"), default="bytetrack",
                     help="botsort: the MOT17 train half only, with the host's camera-motion compensation")
     args = ap.parse_args(argv)
@@ -409,19 +427,32 @@ def main(argv=None) -> int:
     correlated = args.study in CORRELATED_STUDIES
     if correlated:
         data.insert(1, "mot17_correlated")
-    if args.tracker == "botsort" and not (correlated and args.correlated_seeds):
+    if args.camera_pan:
+        data.append("mot17_pan")
+    if args.datasets:
+        keep = [d.strip() for d in args.datasets.split(",") if d.strip()]
+        unknown = [d for d in keep if d not in data]
+        if unknown:
+            ap.error(f"--datasets: {unknown} not among this study's datasets {data}")
+        data = [d for d in data if d in keep]
+        correlated = correlated and "mot17_correlated" in data
+    if args.tracker == "botsort" and not (correlated and args.correlated_seeds) and not args.camera_pan:
         seeds = seeds[:1]  # real detections: one draw
     # res[seed][row or "baseline"][dataset] = metrics
     res: dict[int, dict[str, dict]] = {}
     t0 = time.perf_counter()
     for seed in seeds:
         later = ["uavdt", "dancetrack"] if args.tracker == "bytetrack" else []  # the datasets with several draws
-        names = [d for d in data if d != "mot17_correlated"] if seed == seeds[0] else later
+        derived = ("mot17_correlated", "mot17_pan")  # built from the train half per seed, below
+        names = [d for d in data if d not in derived] if seed == seeds[0] else [d for d in later if d in data]
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
         datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work) if names else []
         if correlated:
             datasets += _correlated_mot17(args.tracker, seed, work)
             names = [*names, "mot17_correlated"]
+        if args.camera_pan:
+            datasets += _panned_mot17(args.tracker, seed, work)
+            names = [*names, "mot17_pan"]
         evaluate = T.RunnerEvaluator(args.host, datasets, work / "jobs", workers=args.workers)
         res[seed] = {"baseline": evaluate(None)}
         for row, changes in variants.items():
@@ -435,11 +466,13 @@ def main(argv=None) -> int:
         return sum(float(res[s][row][d][k]) for s in ss) / len(ss)
 
     mean_hota = {r: {d: mean(r, d, "HOTA") for d in data} for r in variants}
-    chosen = choose(mean_hota, default_row, first=CORRELATED_STUDIES.get(args.study, "mot17"), variants=variants)
+    first = CORRELATED_STUDIES.get(args.study, "mot17")
+    chosen = choose(mean_hota, default_row, first=first if first in data else data[0], variants=variants)
     meta = provenance(None)
     label = {"mot17": "MOT17 train half", "mot17_correlated": f"MOT17 train half, correlated (mean of seeds {seeds})",
              "uavdt": f"UAVDT train (mean of seeds {seeds})",
-             "dancetrack": f"DanceTrack train (mean of seeds {seeds})"}
+             "dancetrack": f"DanceTrack train (mean of seeds {seeds})",
+             "mot17_pan": f"MOT17 train half, camera pan (mean of seeds {seeds})"}
     lines = [f"# {title} (SocialTrack+, training data only)", "",
              f"- command: python benchmarks/frame_shift_screen.py {' '.join(argv if argv is not None else sys.argv[1:])}",
              f"- commit: {meta['commit']}{' (+ uncommitted changes)' if meta.get('dirty') else ''}",
