@@ -722,7 +722,8 @@ class SocialTrackState:
                           min_pairs=cfg.frame_shift_min_pairs, coherence=cfg.frame_shift_coherence,
                           significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds,
                           model=cfg.frame_shift_model, similarity_gain=cfg.frame_shift_similarity_gain,
-                          similarity_min_pairs=cfg.frame_shift_similarity_min_pairs)
+                          similarity_min_pairs=cfg.frame_shift_similarity_min_pairs,
+                          prior=self.last_shift if cfg.frame_shift_prior else None)
         previous, self.last_shift = self.last_shift, (np.array(res.shift, dtype=np.float64) if res.applied else None)
         if not res.applied:
             return None

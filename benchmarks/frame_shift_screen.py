@@ -113,6 +113,16 @@ this one ran)::
 velocity prior apart from the preset's velocity process noise 1/640 (the grid set before any figure was read)::
 
     python benchmarks/frame_shift_screen.py --study step15 --out benchmarks/results/tune_plus15/screen.md
+    python benchmarks/frame_shift_screen.py --study step15 --camera-pan --datasets mot17_pan \
+        --out benchmarks/results/tune_plus15/screen_pan.md
+
+``--camera-pan`` adds the MOT17 train half seen by a camera that pans (``evaluation.camera_pan``, one draw per
+seed) as a dataset of the study and of its rule; ``--datasets`` keeps only the named ones.
+
+``--study step15b`` (ByteTrack): ``frame_shift_prior`` (each frame's search started from the previous frame's
+accepted shift), alone and with ``std_weight_velocity_init`` 1/160; built after the step15 screens::
+
+    python benchmarks/frame_shift_screen.py --study step15b --camera-pan --out benchmarks/results/tune_plus15/screen_b.md
 
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
@@ -303,13 +313,24 @@ STEP15: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"new-track velocity prior 1/{round(1 / w)}": dict(std_weight_velocity_init=w) for w in (1 / 160, 1 / 320)},
 }
+#: the fifteenth step's second screen (ByteTrack; built after the step15 screens had been read, and after
+#: benchmarks/results/tune_plus15/frame_shift_pan.md showed the frame shift missing most moving frames of the
+#: panned MOT17-13): each frame's search started from the previous frame's shift (``frame_shift_prior``), alone and
+#: with the hosts' new-track velocity prior
+STEP15B: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "frame-shift prior": dict(frame_shift_prior=True),
+    "frame-shift prior + new-track velocity prior 1/160": dict(frame_shift_prior=True,
+                                                               std_weight_velocity_init=1 / 160),
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
                       "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
-                      "step14_parts": "mot17_correlated", "step15": "mot17_correlated"}
+                      "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
+                      "step15b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -340,6 +361,8 @@ STUDIES = {
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
                    "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
     "step15": ({}, STEP15, "plus (shipped)", "Fifteenth-step screen: a new track's velocity prior"),
+    "step15b": ({}, STEP15B, "plus (shipped)",
+                "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

@@ -116,7 +116,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
                  "confidence_weight_second", "std_weight_velocity_init")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
-                "reupdate_with_cmc",
+                "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
                 "confidence_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
@@ -396,6 +396,11 @@ class SocialTrackConfig:
     zero. Unit: standard errors; 0 = gate off."""
     frame_shift_rounds: int = 2
     """Estimation rounds (each on the boxes moved by the shift so far). Unit: rounds, >= 1."""
+    frame_shift_prior: bool = False
+    """Start each frame's search from the previous frame's accepted shift (a camera that pans keeps panning): the
+    first round pairs the boxes moved by it and its gates read the whole offset; where that fails, the plain search
+    runs (social/frame_shift.py, ``prior``). ``frame_shift_model`` "translation" only. Beyond the paper; default
+    off (docs/plus.md, "The fifteenth step")."""
     frame_shift_model: str = "translation"
     """"translation": one shift for the whole pool. "similarity": where a similarity of the centres (scale, rotation
     and translation; a robust complex Theil-Sen fit over the same pairs) leaves a robust residual spread less than
@@ -589,6 +594,9 @@ class SocialTrackConfig:
         if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
             raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
                              f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
+        if self.frame_shift_prior and self.frame_shift_model != "translation":
+            raise ValueError("frame_shift_prior starts a translation search: it needs frame_shift_model "
+                             f"'translation'; got {self.frame_shift_model!r}")
         low, top = _BOUNDS["std_weight_velocity"]
         if not (self.std_weight_velocity_init == 0 or low <= self.std_weight_velocity_init <= top):
             raise ValueError(f"std_weight_velocity_init must be 0 (= std_weight_velocity) or in [{low:g}, {top:g}] "

@@ -24,6 +24,11 @@ association the shift is estimated from pairs that are unambiguous anyway:
 4. ``rounds`` > 1: the predicted boxes are moved by the accepted shift so far and steps 1-3 run again on the
    moved boxes (a large jump leaves few pairs above ``min_iou`` at first); the shifts add up.
 
+``prior`` (a translation, pixels; the previous frame's accepted shift, since a camera that pans keeps panning):
+the first round pairs the boxes moved by ``prior``, and its gates read the whole offset ``prior + m`` of those
+pairs to their unmoved predictions (the spread is the same). Where that round fails, the search runs again
+without the prior, so a prior can only add a shift that the pairs at the moved boxes support.
+
 ``model="similarity"``: in each round with at least ``similarity_min_pairs`` pairs, a similarity of the centres
 ``z ~ a p + b`` (complex numbers ``x + i y``: ``a`` scale and rotation, ``b`` translation) is also fitted, by the
 per-part median of ``(z_i - z_j) / (p_i - p_j)`` over pairs of pairs at least two half-heights apart (a complex
@@ -140,11 +145,12 @@ def _similarity(p: np.ndarray, z: np.ndarray, min_separation: np.ndarray) -> tup
 def frame_shift(
     tracks_xyxy, dets_xyxy, *, min_iou: float = 0.3, min_pairs: int = 5, coherence: float = 0.0,
     significance: float = 0.0, rounds: int = 1, model: str = "translation", similarity_gain: float = 0.7,
-    similarity_min_pairs: int = 8,
+    similarity_min_pairs: int = 8, prior=None,
 ) -> FrameShift:
     """The shared motion of the voting tracks' predicted boxes ``tracks_xyxy`` (N, 4) onto the detections
     ``dets_xyxy`` (M, 4) (module docstring; pixels): a translation, or with ``model="similarity"`` a similarity
-    (scale, rotation, translation of the centres) where that fits the pairs better (module docstring)."""
+    (scale, rotation, translation of the centres) where that fits the pairs better (module docstring); ``prior``
+    (2,) a translation to start the search from (module docstring; ``model="translation"`` only)."""
     trk = _check_boxes(tracks_xyxy, "tracks_xyxy")
     det = _check_boxes(dets_xyxy, "dets_xyxy")
     if not 0.0 < float(min_iou) <= 1.0:
@@ -153,11 +159,30 @@ def frame_shift(
         raise ValueError(f"rounds must be >= 1; got {rounds!r}")
     if model not in MODELS:
         raise ValueError(f"model must be one of {MODELS}; got {model!r}")
-    total = np.zeros(2)
+    kw = dict(min_iou=min_iou, min_pairs=min_pairs, coherence=coherence, significance=significance, rounds=rounds,
+              model=model, similarity_gain=similarity_gain, similarity_min_pairs=similarity_min_pairs)
+    if prior is not None:
+        start = np.asarray(prior, dtype=np.float64)
+        if start.shape != (2,) or not np.isfinite(start).all():
+            raise ValueError(f"prior must be a finite (2,) translation in pixels; got {prior!r}")
+        if model != "translation":
+            raise ValueError(f"a prior starts a translation search; model={model!r} takes none")
+        if start.any():
+            res = _search(trk, det, start, **kw)
+            if res.applied:
+                return res
+    return _search(trk, det, np.zeros(2), **kw)
+
+
+def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min_pairs, coherence, significance,
+            rounds, model, similarity_gain, similarity_min_pairs) -> FrameShift:
+    """The rounds of :func:`frame_shift` from the translation ``start`` (zeros: the plain search; otherwise the
+    first round's gates read ``start`` plus its median)."""
+    total = start.copy()
     a_total = 1.0 + 0.0j
     applied, pairs, spread, sim_rounds = False, 0, float("nan"), 0
     if len(trk) == 0 or len(det) == 0:
-        return FrameShift(total, applied, pairs, spread)
+        return FrameShift(np.zeros(2), applied, pairs, spread)
     kernel = _translation_kernel if model == "translation" else None
     if kernel is not None:
         trk, det = np.ascontiguousarray(trk), np.ascontiguousarray(det)
@@ -172,7 +197,7 @@ def frame_shift(
                 break
             m = np.array([m0, m1])
         else:
-            if not applied:
+            if not applied and not total.any():
                 moved = trk
             elif a_total == 1:
                 moved = trk + np.array([total[0], total[1], total[0], total[1]])
@@ -195,6 +220,8 @@ def frame_shift(
             mx, my = _median_rows(np.abs(e - m))
         spread = _MAD_TO_STD * math.hypot(mx, my)
         size = math.hypot(m[0], m[1])
+        if not applied and start.any():  # the prior's round: the gates read the whole offset
+            size = math.hypot(m[0] + start[0], m[1] + start[1])
         a, b = 1.0 + 0.0j, complex(m[0], m[1])
         if model == "similarity" and pairs >= max(2, int(similarity_min_pairs)):
             p = pc[:, 0] + 1j * pc[:, 1]
@@ -220,4 +247,4 @@ def frame_shift(
         total = np.array([b_total.real, b_total.imag])
         sim_rounds += a != 1
         applied = True
-    return FrameShift(total, applied, pairs, spread, a_total, sim_rounds)
+    return FrameShift(total if applied else np.zeros(2), applied, pairs, spread, a_total, sim_rounds)

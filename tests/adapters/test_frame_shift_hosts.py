@@ -245,3 +245,29 @@ def test_frame_shift_velocity_noise_grows_the_moved_tracks_velocity_variances(fa
     np.testing.assert_array_equal(np.array([t.covariance for t in still]), ref)
     with pytest.raises(ValueError, match="frame_shift_velocity_noise must be in"):
         SocialTrackConfig(frame_shift_velocity_noise=0.9)
+
+
+PAN_SPEEDS = [10.0, 20.0, 30.0, 40.0, 45.0, 45.0, 45.0]
+"""Pixels per frame of a camera pan that speeds up: from 40 px / frame on, a box's IoU with its position one frame
+earlier is 0 (a box is 40 px wide), below every host's gate."""
+
+
+@pytest.mark.parametrize("host", HOSTS)
+def test_a_pan_keeps_every_id_with_the_prior_and_loses_them_without(host, official_modules, tmp_path):
+    """``frame_shift_prior``: the shift moves positions only, so every frame of a pan has to be found anew; at
+    40 px / frame the plain search finds no pair, while the previous frame's shift as the start finds all 8."""
+    drv = Driver(host, official_modules, tmp_path)
+    offsets = np.cumsum(PAN_SPEEDS)
+    frames = [_rows(CENTRES)] * 6 + [_rows(CENTRES + [u, 0.0]) for u in offsets]
+    outs = {}
+    for prior in (True, False):
+        t = drv.build(_cfg(frame_shift_prior=prior), adaptive=False)
+        outs[prior] = [drv.feed(t, f) for f in frames]
+        if prior:
+            assert t.socialtrack.stats["frame_shift"] == len(PAN_SPEEDS)
+    before = _ids(outs[True][5])
+    assert len(before) == 8
+    assert _ids(outs[True][-1]) == before, "the prior must carry the ids through the pan"
+    np.testing.assert_allclose(np.sort(outs[True][-1][:, 0]), np.sort(CENTRES[:, 0] + offsets[-1] - W / 2),
+                               atol=1e-3)
+    assert not (_ids(outs[False][-1]) & _ids(outs[False][5])), "without the prior the pan loses the 8 tracks"

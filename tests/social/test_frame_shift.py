@@ -184,3 +184,76 @@ def test_similarity_rounds_compose():
 def test_unknown_model_is_refused():
     with pytest.raises(ValueError, match="model"):
         frame_shift(_boxes(_grid()), _boxes(_grid()), model="affine")
+
+
+# ---- frame_shift(prior=...) --------------------------------------------------------------------------------------
+@pytest.fixture(params=["kernel", "numpy"])
+def either_round(request, monkeypatch):
+    """The compiled translation round and the NumPy reference, both."""
+    import socialtrack_plugins.social.frame_shift as fs
+
+    if request.param == "numpy":
+        monkeypatch.setattr(fs, "_translation_kernel", None)
+    elif fs._translation_kernel is None:
+        pytest.skip("numba not installed")
+    return request.param
+
+
+def test_a_prior_finds_a_jump_the_plain_search_cannot(either_round):
+    """A pan of 52 px (more than a box width: no pair overlaps) with noise: the plain search finds no pair; started
+    from the previous frame's 48 px it recovers the jump as the median of the whole offsets."""
+    rng = np.random.default_rng(3)
+    c = _grid()
+    e = np.array([52.0, 1.0]) + rng.normal(0, 1.0, c.shape)
+    kw = dict(min_iou=0.3, min_pairs=5, coherence=1.0, significance=3.0, rounds=2)
+    assert not frame_shift(_boxes(c), _boxes(c + e), **kw).applied
+    res = frame_shift(_boxes(c), _boxes(c + e), prior=[48.0, 0.0], **kw)
+    assert res.applied and res.pairs == len(c)
+    first = np.median(e, axis=0)  # the first round's whole offset (every pair kept), then a residual round
+    assert np.abs(res.shift - first).max() < 0.5
+
+
+def test_a_prior_the_pairs_do_not_support_falls_back_to_the_plain_search(either_round):
+    """The camera has stopped: the previous frame's 30 px moves the boxes off their detections, the first round's
+    whole offset is about 0 and fails the significance gate, and the plain search finds no shift either."""
+    rng = np.random.default_rng(4)
+    c = _grid()
+    e = rng.normal(0, 1.0, c.shape)
+    kw = dict(min_iou=0.3, min_pairs=5, coherence=1.0, significance=3.0, rounds=2)
+    plain = frame_shift(_boxes(c), _boxes(c + e), **kw)
+    res = frame_shift(_boxes(c), _boxes(c + e), prior=[30.0, 0.0], **kw)
+    assert not res.applied and not plain.applied
+    np.testing.assert_array_equal(res.shift, [0.0, 0.0])
+    # a shift the plain search accepts stands whatever the prior was: the same result as without one
+    e2 = np.array([9.0, -4.0]) + rng.normal(0, 0.5, c.shape)
+    a = frame_shift(_boxes(c), _boxes(c + e2), **kw)
+    b = frame_shift(_boxes(c), _boxes(c + e2), prior=[-80.0, 0.0], **kw)
+    assert a.applied and b.applied
+    np.testing.assert_array_equal(a.shift, b.shift)
+
+
+def test_a_prior_that_is_exact_is_kept_though_the_residual_is_zero(either_round):
+    c = _grid()
+    e = np.tile([20.0, 3.0], (len(c), 1))
+    e[::2] += 0.4  # a spread, so that the gates have something to read
+    res = frame_shift(_boxes(c), _boxes(c + e), prior=[20.2, 3.0], coherence=1.0, significance=3.0, rounds=2)
+    assert res.applied
+    np.testing.assert_allclose(res.shift, np.median(e, axis=0), atol=1e-9)
+
+
+@pytest.mark.parametrize("prior, match", [([1.0], "prior must be a finite"), ([np.nan, 0.0], "prior must be a finite"),
+                                          ([[1.0, 2.0]], "prior must be a finite")])
+def test_a_bad_prior_is_refused(prior, match):
+    with pytest.raises(ValueError, match=match):
+        frame_shift(_boxes(_grid()), _boxes(_grid()), prior=prior)
+    with pytest.raises(ValueError, match="model='similarity' takes none"):
+        frame_shift(_boxes(_grid()), _boxes(_grid()), prior=[1.0, 0.0], model="similarity")
+
+
+def test_config_refuses_a_prior_with_the_similarity_model():
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    with pytest.raises(ValueError, match="frame_shift_prior"):
+        SocialTrackConfig(frame_shift_prior=True, frame_shift_model="similarity")
+    with pytest.raises(ValueError, match="frame_shift_prior"):
+        SocialTrackConfig.from_dict({"frame_shift_prior": "yes"})
