@@ -124,6 +124,9 @@ accepted shift), alone and with ``std_weight_velocity_init`` 1/160; built after 
 
     python benchmarks/frame_shift_screen.py --study step15b --camera-pan --out benchmarks/results/tune_plus15/screen_b.md
 
+``--study step15_host --host ultralytics|official --camera-pan``: the shipped preset against it with the prior on
+that host, the same datasets and rule.
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -323,6 +326,8 @@ STEP15B: dict[str, dict | None] = {
     "frame-shift prior + new-track velocity prior 1/160": dict(frame_shift_prior=True,
                                                                std_weight_velocity_init=1 / 160),
 }
+#: the fifteenth step's check on another host (``--study step15_host --host ultralytics|official``): the prior alone
+STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in ("plus (shipped)", "frame-shift prior")}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
@@ -330,7 +335,7 @@ CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correl
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
-                      "step15b": "mot17_correlated"}
+                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -363,6 +368,7 @@ STUDIES = {
     "step15": ({}, STEP15, "plus (shipped)", "Fifteenth-step screen: a new track's velocity prior"),
     "step15b": ({}, STEP15B, "plus (shipped)",
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
+    "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

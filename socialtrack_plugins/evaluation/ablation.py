@@ -51,6 +51,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("std_weight_velocity", 1.0 / 160),)),
     RowSpec("plus_no_reupdate", "{host}+plus-reupdate", patched=True, preset="plus",
             overrides=(("reupdate", False),)),
+    RowSpec("plus_no_shift_prior", "{host}+plus-shift_prior", patched=True, preset="plus",
+            overrides=(("frame_shift_prior", False),)),
     # with the sequence's camera motion (BoT-SORT's GMC files) on a host whose protocol has none (ByteTrack on
     # boxmot); on BoT-SORT the same as baseline / plus
     RowSpec("baseline_cmc", "{host}+CMC", patched=False, camera_motion=True),

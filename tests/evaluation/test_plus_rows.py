@@ -40,6 +40,7 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
     assert cfg["plus"].std_weight_velocity < 1 / 160
     assert cfg["plus_no_reupdate"] == cfg["plus"].replace(reupdate=False)
     assert cfg["plus"].reupdate
+    assert cfg["plus_no_shift_prior"] == cfg["plus"].replace(frame_shift_prior=False)
     path = tmp_path / "best.yaml"
     plus.replace(group_comp_significance=5.0).to_yaml(path)
     row = A.select_rows(["plus_no_stmp"])[0]
