@@ -148,6 +148,7 @@ after a first pass of this screen had been read (docs/plus.md says so).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -444,7 +445,8 @@ def main(argv=None) -> int:
                     help="botsort: the MOT17 train half only, with the host's camera-motion compensation")
     args = ap.parse_args(argv)
     out = Path(args.out)
-    check_out_dir(out.parent, [out.name], exist_ok=args.exist_ok, task="frame-shift-screen")
+    check_out_dir(out.parent, [out.name, out.with_suffix(".json").name], exist_ok=args.exist_ok,
+                  task="frame-shift-screen")
     if args.sim_persistent:
         from socialtrack_plugins.evaluation.simulator import PERSISTENT
 
@@ -538,6 +540,9 @@ def main(argv=None) -> int:
     lines += ["", f"Choice rule (module docstring): **{chosen}**."]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    # the unrounded means the rule read, beside the table
+    out.with_suffix(".json").write_text(json.dumps({"chosen": chosen, "mean_hota": mean_hota}, indent=1) + "\n",
+                                        encoding="utf-8")
     print(f"wrote {out}; chosen: {chosen}")
     if args.chosen_yaml:
         import yaml

@@ -86,6 +86,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # screens' rule (MOT17 train half +0.11 HOTA, its correlated stand-in +0.00, UAVDT +0.08, DanceTrack +0.25);
     # reupdate_with_cmc False (BoT-SORT screen above: -0.00), reupdate_hosts "boxmot": on ultralytics, which wires it
     # too, its check (tune_plus10/check_ultralytics.md, --study step10_host) lost 0.19 HOTA on the MOT17 train half.
+    # Fifteenth step (benchmarks/results/tune_plus15/screen_b.md, frame_shift_screen.py --study step15b
+    # --camera-pan, commit 3844c69): frame_shift_prior True, kept by the screens' standing rule over five training
+    # cells: MOT17 train half +0.38 HOTA, its correlated stand-in +0.69, UAVDT and DanceTrack train unchanged, the
+    # camera-pan stand-in +5.95. The pan stand-in was built after the val looks had shown MOT17-13 (labelled); the
+    # row passes the rule on the other four cells alone. Checks on the other adapters: tune_plus15/check_*.md.
     "plus": {
         "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
         "std_weight_acceleration": 0.0007286946773107187,
@@ -94,7 +99,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
         "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6,
         "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
-        "frame_shift": True, "frame_shift_with_cmc": False,
+        "frame_shift": True, "frame_shift_with_cmc": False, "frame_shift_prior": True,
         "host_own_on": "trackers.ByteTrackTracker",
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
         "std_weight_velocity": 1 / 640, "std_weight_velocity_hosts": "boxmot,official",
@@ -400,7 +405,8 @@ class SocialTrackConfig:
     """Start each frame's search from the previous frame's accepted shift (a camera that pans keeps panning): the
     first round pairs the boxes moved by it and its gates read the whole offset; where that fails, the plain search
     runs (social/frame_shift.py, ``prior``). ``frame_shift_model`` "translation" only. Beyond the paper; default
-    off (docs/plus.md, "The fifteenth step")."""
+    off; "plus": True, chosen by the fifteenth step's screen (benchmarks/results/tune_plus15/screen_b.md; docs/plus.md,
+    "The fifteenth step")."""
     frame_shift_model: str = "translation"
     """"translation": one shift for the whole pool. "similarity": where a similarity of the centres (scale, rotation
     and translation; a robust complex Theil-Sen fit over the same pairs) leaves a robust residual spread less than

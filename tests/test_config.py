@@ -114,14 +114,18 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     # wires it, off with camera motion (its BoT-SORT screen, tune_plus10/screen.md, found no gain)
     assert "**+ re-update**" in (results / "tune_plus10" / "screen_bytetrack.md").read_text()
     step10 = dict(reupdate=True, reupdate_with_cmc=False, reupdate_hosts="boxmot")
-    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **step10) == plus
+    # the fifteenth step: the step15b screen's row (its choice, tune_plus15/screen_b.md)
+    assert "**frame-shift prior**" in (results / "tune_plus15" / "screen_b.md").read_text()
+    step15 = dict(frame_shift_prior=True)
+    later = dict(**step10, **step15)
+    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **later) == plus
     fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
-    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8, **step10) == plus
+    assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8, **later) == plus
     fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
     step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official")
-    assert fourth.replace(**step5, **step8, **step10) == plus
+    assert fourth.replace(**step5, **step8, **later) == plus
     third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
-    assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **step10) == plus
+    assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **later) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc
 
 

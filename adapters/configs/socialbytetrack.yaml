@@ -56,6 +56,7 @@ socialtrack:
   # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
+  # std_weight_velocity_init:    a new track's velocity std weight in P0 (0 = std_weight_velocity, as the hosts)
   # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
   # velocity_noise_adapt:         cap of the velocity-noise growth after an update whose NIS > 4, [1, 1000] (1 = off)
   # velocity_noise_adapt_with_cmc: that cap on hosts that compensate camera motion (0 = same)
@@ -69,6 +70,7 @@ socialtrack:
   # frame_shift_coherence:        robust spread <= this * |median| (0 = off)
   # frame_shift_significance:     |median| >= this many standard errors (0 = off)
   # frame_shift_rounds:           estimation rounds, >= 1
+  # frame_shift_prior:            start each frame's search from the previous frame's shift (translation only)
   # frame_shift_model:            translation | similarity (a robust scale-rotation-translation of the centres)
   # frame_shift_similarity_gain:  similarity only when its residual spread < this * the translation's, (0, 1]
   # frame_shift_similarity_min_pairs: pairs a round needs before a similarity is fitted, >= 2
