@@ -24,9 +24,10 @@ from socialtrack_plugins.evaluation.hosts import RowSpec, TrackerRunner
 from socialtrack_plugins.evaluation.protocols import PROTOCOLS
 from socialtrack_plugins.evaluation.ablation import provenance
 
+#: label -> the fields changed from ``SocialTrackConfig.preset("plus")``
 CONFIGS = {
-    "plus (shipped)": {},
-    "plus + frame-shift prior": {"frame_shift_prior": True},
+    "plus without the frame-shift prior": {"frame_shift_prior": False},
+    "plus with the frame-shift prior": {"frame_shift_prior": True},
 }
 
 
