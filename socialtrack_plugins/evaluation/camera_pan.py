@@ -61,7 +61,7 @@ class PanParams:
 
 def pan_offsets(length: int, width: int, frame_rate: float, params: PanParams, name: str = "") -> np.ndarray:
     """The horizontal offsets ``U(f)`` in pixels of frames ``1..length`` (``(length,)``; ``U(1) = 0``), seeded by
-    ``params.seed`` and the sequence ``name``."""
+    ``params.seed`` and the first 16 bytes of the sequence ``name``."""
     if length < 1 or width < 1 or not frame_rate > 0:
         raise ValueError(f"pan_offsets needs length >= 1, width >= 1 and frame_rate > 0; got {length}, {width}, "
                          f"{frame_rate}")
@@ -94,15 +94,13 @@ def pan_sequence(seq: SequenceData, params: PanParams, workdir: str | Path) -> S
     workdir = Path(workdir)
     src = seq.gt_folder / seq.name / "gt" / "gt.txt"
     gt = np.loadtxt(src, delimiter=",", ndmin=2)
-    gt = gt.copy()
     gt[:, 2] += U[gt[:, 0].astype(int) - 1]
     keep = (gt[:, 2] + gt[:, 4] / 2 >= 0) & (gt[:, 2] + gt[:, 4] / 2 < seq.width)
     gt = gt[keep]
     dst = workdir / seq.name / "gt"
     dst.mkdir(parents=True, exist_ok=True)
     # frame, id, x, y, w, h, then (MOTChallenge) the consider flag, the class, the visibility
-    fmt = ["%d", "%d", "%.3f", "%.3f", "%.3f", "%.3f", "%d", "%d", "%.6g", "%.6g"][: gt.shape[1]]
-    fmt += ["%.6g"] * (gt.shape[1] - len(fmt))
+    fmt = (["%d", "%d"] + ["%.3f"] * 4 + ["%.6g"] * gt.shape[1])[: gt.shape[1]]
     np.savetxt(dst / "gt.txt", gt, delimiter=",", fmt=fmt)
     (workdir / seq.name / "seqinfo.ini").write_text(
         "[Sequence]\n"
