@@ -160,3 +160,21 @@ def test_every_with_cmc_field_has_its_camera_motion_rule():
         assert set(offs) <= fields
     assert set(CMC_VALUES.values()) <= fields
     assert all(CMC_VALUES[n] == n.removesuffix("_with_cmc") for n in CMC_VALUES)
+
+
+def test_the_frame_shift_prior_departs_from_the_rule_only_below_the_tables_precision():
+    """The prior is on for ultralytics and the official layout, whose checks chose "plus (shipped)" (labelled in
+    config.PRESETS): their unrounded means (benchmarks/results/tune_plus15/exact/) fail the rule's ">=" by less than
+    0.001 HOTA on one cell and gain or tie on the other."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for host in ("ultralytics", "official"):
+        run = json.loads((root / "benchmarks/results/tune_plus15/exact" / f"exact_{host}.json").read_text())
+        means = run["mean_hota"]
+        assert run["chosen"] == "plus (shipped)"
+        change = [means["frame-shift prior"][d] - means["plus (shipped)"][d] for d in means["plus (shipped)"]]
+        assert -1e-3 < min(change) < 0 <= max(change)
+    assert SocialTrackConfig.preset("plus").frame_shift_prior
+    assert "frame_shift_prior_hosts" not in SocialTrackConfig().to_dict()  # on every host
