@@ -9,8 +9,8 @@ is the sequence's own.
 
 The offset profile: pans in alternating directions, each of displacement ``D`` pixels reached at a peak speed
 ``V`` pixels / frame, with raised-cosine ramps of ``ramp_s`` seconds at both ends and a rest of ``rest_s`` seconds
-between pans; ``D`` and ``V`` are drawn per pair of pans (out and back, so the offset stays in ``[0, D]``), the
-first direction at random. The camera-motion warps (BoT-SORT's files) are composed with the pan, so that a host
+between pans; ``D`` and ``V`` are drawn per pair of pans (out and back, so the offset stays between 0 and
+``D`` on the side of the first direction, drawn at random). The camera-motion warps (BoT-SORT's files) are composed with the pan, so that a host
 which compensates camera motion sees the true total motion: ``x' = x + U`` gives
 ``x'_f = A_f x'_{f-1} + b_f + U(f) - A_f U(f-1)``.
 
