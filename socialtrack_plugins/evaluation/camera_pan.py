@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .datasets import SequenceData
+from .datasets import SequenceData, write_seqinfo
 
 
 @dataclass(frozen=True)
@@ -102,10 +102,7 @@ def pan_sequence(seq: SequenceData, params: PanParams, workdir: str | Path) -> S
     # frame, id, x, y, w, h, then (MOTChallenge) the consider flag, the class, the visibility
     fmt = (["%d", "%d"] + ["%.3f"] * 4 + ["%.6g"] * gt.shape[1])[: gt.shape[1]]
     np.savetxt(dst / "gt.txt", gt, delimiter=",", fmt=fmt)
-    (workdir / seq.name / "seqinfo.ini").write_text(
-        "[Sequence]\n"
-        f"name={seq.name}\nimDir=img1\nframeRate={seq.frame_rate:g}\nseqLength={seq.length}\n"
-        f"imWidth={seq.width}\nimHeight={seq.height}\nimExt=.jpg\n")
+    write_seqinfo(workdir, seq.name, seq.frame_rate, seq.length, seq.width, seq.height)
     dets = seq.detections.copy()
     dets[:, 2] += U[dets[:, 0].astype(int) - 1]
     cx = dets[:, 2] + dets[:, 4] / 2

@@ -118,6 +118,16 @@ def load_mot17(data: str | Path | None = None, sequences: Sequence[str] | None =
     return out
 
 
+def write_seqinfo(folder: str | Path, name: str, frame_rate: float, length: int, width: int, height: int) -> None:
+    """``<folder>/<name>/seqinfo.ini`` in the MOTChallenge layout, as TrackEval reads it (``seqLength``)."""
+    (Path(folder) / name).mkdir(parents=True, exist_ok=True)
+    (Path(folder) / name / "seqinfo.ini").write_text(
+        "[Sequence]\n"
+        f"name={name}\nimDir=img1\nframeRate={frame_rate:g}\nseqLength={length}\n"
+        f"imWidth={width}\nimHeight={height}\nimExt=.jpg\n"
+    )
+
+
 def slice_sequence(seq: SequenceData, num_frames: int, workdir: str | Path) -> SequenceData:
     """The first ``num_frames`` frames of ``seq``, with its ground truth cut to match and written under ``workdir``
     (TrackEval refuses GT rows beyond seqLength)."""
@@ -129,11 +139,7 @@ def slice_sequence(seq: SequenceData, num_frames: int, workdir: str | Path) -> S
     dst_dir.mkdir(parents=True, exist_ok=True)
     lines = [ln for ln in src.read_text().splitlines() if ln and int(float(ln.split(",")[0])) <= num_frames]
     (dst_dir / "gt.txt").write_text("\n".join(lines) + "\n")
-    (workdir / seq.name / "seqinfo.ini").write_text(
-        "[Sequence]\n"
-        f"name={seq.name}\nimDir=img1\nframeRate={seq.frame_rate:g}\nseqLength={num_frames}\n"
-        f"imWidth={seq.width}\nimHeight={seq.height}\nimExt=.jpg\n"
-    )
+    write_seqinfo(workdir, seq.name, seq.frame_rate, num_frames, seq.width, seq.height)
     dets = seq.detections[seq.detections[:, 0] <= num_frames]
     warps = None if seq.warps is None else seq.warps[:num_frames]
     ign = None

@@ -16,7 +16,7 @@ import numpy as np
 
 from socialtrack_plugins.data.bundled import UAVDT_BUNDLED_FRAMES, uavdt_root
 
-from .datasets import SequenceData
+from .datasets import SequenceData, write_seqinfo
 from .simulator import UAVDT_FPS, UAVDT_HEIGHT, UAVDT_WIDTH, SimulatorParams, simulate
 
 __all__ = ["SimulatorParams", "load_uavdt_simulated", "simulate"]
@@ -79,9 +79,7 @@ def load_uavdt_simulated(root: str | Path | None, workdir: str | Path, *, params
         (seq_dir / "gt").mkdir(parents=True, exist_ok=True)
         rows = np.column_stack([gt[:, :6], np.ones(len(gt)), np.ones(len(gt)), np.ones(len(gt))])
         np.savetxt(seq_dir / "gt" / "gt.txt", rows, fmt="%d,%d,%.2f,%.2f,%.2f,%.2f,%d,%d,%d")
-        (seq_dir / "seqinfo.ini").write_text(
-            f"[Sequence]\nname={name}\nimDir=img1\nframeRate={UAVDT_FPS}\nseqLength={length}\n"
-            f"imWidth={UAVDT_WIDTH}\nimHeight={UAVDT_HEIGHT}\nimExt=.jpg\n")
+        write_seqinfo(workdir, name, UAVDT_FPS, length, UAVDT_WIDTH, UAVDT_HEIGHT)
         regions = ign[ign[:, 0] <= length][:, [0, 2, 3, 4, 5]] if len(ign) else np.zeros((0, 5))
         out.append(SequenceData(name=name, length=length, frame_rate=UAVDT_FPS, width=UAVDT_WIDTH,
                                 height=UAVDT_HEIGHT, detections=dets, gt_folder=workdir, warps=None,
