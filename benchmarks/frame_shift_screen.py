@@ -467,21 +467,22 @@ def main(argv=None) -> int:
             ap.error(f"--datasets: {unknown} not among this study's datasets {data}")
         data = [d for d in data if d in keep]
         correlated = correlated and "mot17_correlated" in data
-    if args.tracker == "botsort" and not (correlated and args.correlated_seeds) and not args.camera_pan:
+    pan = "mot17_pan" in data
+    if args.tracker == "botsort" and not (correlated and args.correlated_seeds) and not pan:
         seeds = seeds[:1]  # real detections: one draw
     # res[seed][row or "baseline"][dataset] = metrics
     res: dict[int, dict[str, dict]] = {}
     t0 = time.perf_counter()
+    later = ["uavdt", "dancetrack"] if args.tracker == "bytetrack" else []  # the datasets with several draws
+    derived = ("mot17_correlated", "mot17_pan")  # built from the train half per seed, below
     for seed in seeds:
-        later = ["uavdt", "dancetrack"] if args.tracker == "bytetrack" else []  # the datasets with several draws
-        derived = ("mot17_correlated", "mot17_pan")  # built from the train half per seed, below
         names = [d for d in data if d not in derived] if seed == seeds[0] else [d for d in later if d in data]
         work = Path(tempfile.mkdtemp(prefix=f"fs-screen-{seed}-"))
         datasets = build_datasets(names, "train-half", args.tracker, _data_args(seed), work) if names else []
         if correlated:
             datasets += _correlated_mot17(args.tracker, seed, work)
             names = [*names, "mot17_correlated"]
-        if args.camera_pan:
+        if pan:
             datasets += _panned_mot17(args.tracker, seed, work)
             names = [*names, "mot17_pan"]
         evaluate = T.RunnerEvaluator(args.host, datasets, work / "jobs", workers=args.workers)
