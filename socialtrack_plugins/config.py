@@ -179,9 +179,12 @@ _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "s
                **dict.fromkeys(("velocity_noise_adapt", "frame_shift_velocity_noise"),
                                "a factor on the velocity process variance; 1 = off"),
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
-#: the ``<field>_with_cmc`` values of hosts that compensate camera motion: 0 (= ``<field>``) or in ``<field>``'s range
-_WITH_CMC_BOUNDED = ("std_weight_velocity_with_cmc", "velocity_noise_adapt_with_cmc",
-                     "measurement_noise_scale_with_cmc")
+#: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
+#: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion, a new track's velocity weight)
+_ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity",
+                    "velocity_noise_adapt_with_cmc": "velocity_noise_adapt",
+                    "measurement_noise_scale_with_cmc": "measurement_noise_scale",
+                    "std_weight_velocity_init": "std_weight_velocity"}
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
@@ -607,12 +610,7 @@ class SocialTrackConfig:
         if self.frame_shift_prior and self.frame_shift_model != "translation":
             raise ValueError("frame_shift_prior starts a translation search: it needs frame_shift_model "
                              f"'translation'; got {self.frame_shift_model!r}")
-        low, top = _BOUNDS["std_weight_velocity"]
-        if not (self.std_weight_velocity_init == 0 or low <= self.std_weight_velocity_init <= top):
-            raise ValueError(f"std_weight_velocity_init must be 0 (= std_weight_velocity) or in [{low:g}, {top:g}] "
-                             f"({_BOUNDS_WHY['std_weight_velocity']}); got {self.std_weight_velocity_init!r}")
-        for name in _WITH_CMC_BOUNDED:
-            base = name.removesuffix("_with_cmc")
+        for name, base in _ZERO_OR_BOUNDED.items():
             (low, top), v = _BOUNDS[base], getattr(self, name)
             if not (v == 0 or low <= v <= top):
                 raise ValueError(f"{name} must be 0 (= {base}) or in [{low:g}, {top:g}] ({_BOUNDS_WHY[base]}); "
