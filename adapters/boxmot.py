@@ -265,6 +265,12 @@ class _BoxmotMixin(ConstructorPatchMixin):
             rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4]
             state.reupdate(seen, self.frame_count, _xyxy_to_measurement(rows, state.kf.measurement), id_attr="id")
         state.record(live, self.frame_count, observed, id_attr="id")
+        if state.recovery is not None:  # the boxes of the detections the observed tracks were updated with
+            boxes = np.zeros((len(live), 4))
+            if observed.any():
+                boxes[observed] = np.asarray(dets, dtype=np.float64)[
+                    [int(t.det_ind) for t, o in zip(live, observed) if o], :4]
+            state.remember(live, self.frame_count, observed, boxes, id_attr="id")
         return out
 
     def _capture_first(self, state: SocialTrackState, tracks, detections) -> None:
@@ -296,10 +302,16 @@ def _direction_cost(state: SocialTrackState, tracks, detections, cost, thresh: f
     return state.direction_cost(tracks, cost, centres, scores, thresh, frame, id_attr="id")
 
 
-def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str):
-    """The first association's cost with the SocialTrack+ terms that are on: the direction bonus, the Mahalanobis
-    bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the confidence term, each inside
-    ``thresh``."""
+def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str,
+                      tracker: Any, fused: bool):
+    """The first association's cost with the SocialTrack+ terms that are on: the observation recovery (in the
+    host's IoU, ``tracker.association_similarity``, with the scores where the host ``fused`` them), then the
+    direction bonus, the Mahalanobis bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the
+    confidence term, each inside ``thresh``."""
+    if state.recovery is not None and len(tracks) and len(detections):
+        scores = np.array([float(d.conf) for d in detections]) if fused else None
+        cost = state.recovery_cost(tracks, cost, xywh_to_xyxy([d.xywh for d in detections]),
+                                   tracker.association_similarity, scores, thresh, frame, id_attr="id")
     if state.directions is not None:
         cost = _direction_cost(state, tracks, detections, cost, thresh, frame)
     if state.config.mahalanobis_weight > 0:
@@ -350,7 +362,8 @@ class _ByteTrackMixin(_BoxmotMixin):
         finally:
             state.cost_depth -= 1
         if first:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah")
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah",
+                                     self, True)
         return cost
 
     def _byte_camera_motion(self, pool) -> None:
@@ -431,7 +444,8 @@ class _BotSortMixin(_BoxmotMixin):
             self._capture_first(state, tracks, detections)
         cost = super()._first_association_cost(tracks, detections)
         if state is not None:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh")
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh",
+                                     self, bool(self.fuse_first_associate))
         return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
@@ -686,6 +700,10 @@ def patch(
     if cfg.confidence_weight_second > 0 and host != "boxmot.ByteTrack":
         raise ValueError(f"confidence_weight_second is wired for boxmot ByteTrack's second association only; "
                          f"{host} has none it reaches: use confidence_weight (the first association)")
+    if cfg.observation_recovery and host_cmc and mode == "host" and host == "boxmot.BotSort":
+        raise ValueError("observation_recovery on BotSort with camera motion needs the socialtrack filter (vackf=True, "
+                         "or adaptive=False): the host's own 8-state camera-motion step does not show its warp, "
+                         "which the last observed boxes must follow")
     if needs_handler(cfg) and getattr(tracker, "per_class", False):
         raise ValueError(
             "GMCS / STMP need one tracker pass per frame and are not supported with per_class=True; "

@@ -127,8 +127,9 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
-                "confidence_with_cmc")
+                "confidence_with_cmc", "observation_recovery", "observation_recovery_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
+               "observation_recovery_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
 
@@ -140,6 +141,8 @@ def _names(text: str) -> tuple[str, ...]:
 
 #: the tracks ``frame_shift_velocity_on`` may name
 FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
+#: the pairs ``observation_recovery_mode`` may name (social/recovery.py)
+RECOVERY_MODES = ("leftover", "compete")
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
@@ -154,7 +157,8 @@ HOST_SCOPED = {"mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity":
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
                 "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
                 "confidence_with_cmc": {"confidence_weight": 0.0, "confidence_weight_second": 0.0},
-                "reupdate_with_cmc": {"reupdate": False}}
+                "reupdate_with_cmc": {"reupdate": False},
+                "observation_recovery_with_cmc": {"observation_recovery": False}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 #: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
@@ -330,6 +334,21 @@ class SocialTrackConfig:
     (``<adapter>.<class>``); on other hosts a patch resolves ``reupdate`` to False. "" = every host (an adapter
     that does not wire it then refuses ``reupdate``). "plus": "boxmot" (on ultralytics the training-data check,
     benchmarks/results/tune_plus10/check_ultralytics.md, lost 0.19 HOTA on the MOT17 train half)."""
+    observation_recovery: bool = False
+    """Observation recovery (after OC-SORT's observation-centric recovery): in the first association a track that
+    missed the previous frame is also scored against the box of its last detection (moved by every frame shift
+    and camera-motion warp since), and the lower of the two costs is kept, in the host's cost form (1 - IoU in the
+    host's IoU, times the detection score where the host fuses it) and under its gate (social/recovery.py). boxmot
+    only. Default off (the paper)."""
+    observation_recovery_mode: str = "leftover"
+    """Which pairs the observation recovery may lower: "leftover" (only a recoverable track and a detection that
+    both have no cost within the host's gate from the predictions, as OC-SORT's recovery runs on what the main
+    association left) or "compete" (every pair of a recoverable track, which then competes with the predictions)."""
+    observation_recovery_max_gap: int = 0
+    """Recover only tracks whose last detection is at most this many frames old. Unit: frames; 0 = any (the host's
+    lost-track buffer bounds it)."""
+    observation_recovery_with_cmc: bool = True
+    """False: no observation recovery on a host that compensates camera motion itself (decided at patch time)."""
     lost_velocity_decay: float = 1.0
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
     GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Default 1 (the paper); "plus": 0.990
@@ -505,7 +524,8 @@ class SocialTrackConfig:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
         for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance", "group_comp_neighbours", "frame_shift_model"):
+                     "pseudo_update_covariance", "group_comp_neighbours", "frame_shift_model",
+                     "observation_recovery_mode"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
@@ -537,10 +557,14 @@ class SocialTrackConfig:
         for name, (low, top) in _BOUNDS.items():
             if not low <= getattr(self, name) <= top:
                 raise ValueError(f"{name} must be in [{low:g}, {top:g}] ({_BOUNDS_WHY[name]}); got {getattr(self, name)!r}")
+        if self.observation_recovery_mode not in RECOVERY_MODES:
+            raise ValueError(f"observation_recovery_mode must be one of {RECOVERY_MODES}; got "
+                             f"{self.observation_recovery_mode!r}")
         if self.group_comp_neighbours not in _GROUP_NEIGHBOURS:
             raise ValueError(f"group_comp_neighbours must be one of {_GROUP_NEIGHBOURS}; "
                              f"got {self.group_comp_neighbours!r}")
-        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap", "frame_shift_min_pairs",
+        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap", "observation_recovery_max_gap",
+                     "frame_shift_min_pairs",
                      "frame_shift_rounds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
