@@ -253,11 +253,13 @@ PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_ac
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc", "confidence_weight", "confidence_weight_second", "confidence_with_cmc",
-                        "observation_recovery", "observation_recovery_with_cmc")
+                        "observation_recovery", "observation_recovery_with_cmc", "depth_levels_second",
+                        "depth_thresh_second", "depth_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "confidence_weight",
-                       "confidence_weight_second", "observation_recovery")
+                       "confidence_weight_second", "observation_recovery", "depth_levels_second",
+                       "depth_thresh_second")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 
@@ -614,6 +616,8 @@ class SocialTrackState:
     second_cost_frame: int = -1  # the host frame whose second association cost call has run (boxmot ByteTrack)
     recovery: Any = None  # ``config.observation_recovery``: the ObservationMemory (social/recovery.py)
     recovery_pairs: int = 0  # first-association costs the observation recovery lowered (cumulative over resets)
+    depth_frames: int = 0  # second associations run as the depth cascade (cumulative over resets)
+    in_second: bool = False  # inside the host's second association (boxmot BotSort)
 
     def __post_init__(self) -> None:
         if self.directions is None and self.config.direction_weight > 0:
@@ -628,6 +632,16 @@ class SocialTrackState:
             from socialtrack_plugins.social.recovery import ObservationMemory
 
             self.recovery = ObservationMemory(self.config.observation_recovery_max_gap)
+
+    @property
+    def depth_second(self) -> bool:
+        """Whether the second association runs as the depth cascade or under its own gate (``depth_*_second``)."""
+        return self.config.depth_levels_second > 1 or self.config.depth_thresh_second > 0
+
+    @property
+    def second_terms(self) -> bool:
+        """Whether boxmot ByteTrack's second association gets a SocialTrack+ term (confidence, depth cascade)."""
+        return self.config.confidence_weight_second > 0 or self.depth_second
 
     @property
     def records(self) -> bool:
@@ -662,6 +676,8 @@ class SocialTrackState:
             out["confidence"] = self.confidence_frames
         if self.recovery is not None:
             out["observation_recovery"] = self.recovery_pairs
+        if self.depth_second:
+            out["depth_cascade"] = self.depth_frames
         return out
 
     def confidence_cost(self, tracks: Sequence[Any], cost: Any, det_scores: Any, thresh: float, weight: float,

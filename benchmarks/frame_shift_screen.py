@@ -134,6 +134,13 @@ observation recovery (``observation_recovery``) in three forms::
     python benchmarks/frame_shift_screen.py --study step16 --tracker botsort --correlated-seeds \
         --out benchmarks/results/tune_plus16/screen_botsort.md
 
+``--study step16b`` (the same hosts): the second association as SparseTrack's depth cascade
+(``depth_levels_second``) and under its gate (``depth_thresh_second``)::
+
+    python benchmarks/frame_shift_screen.py --study step16b --camera-pan --out benchmarks/results/tune_plus16/screen_b.md
+    python benchmarks/frame_shift_screen.py --study step16b --tracker botsort --correlated-seeds \
+        --out benchmarks/results/tune_plus16/screen_b_botsort.md
+
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
@@ -348,6 +355,17 @@ STEP16: dict[str, dict | None] = {
     "observation recovery, compete, gap <= 5": dict(observation_recovery=True, observation_recovery_mode="compete",
                                                     observation_recovery_max_gap=5),
 }
+#: the sixteenth step's second screen (built after the step16 screen and benchmarks/switch_kinds.py had been read;
+#: the grid is SparseTrack's own settings, set before any tracking figure of it was read): the second association
+#: as the depth cascade over 8 levels (SparseTrack's MOT17 ablation) and 3 (its MOT17 test setting), its gate 0.3
+#: alone, and both (SparseTrack's second association)
+STEP16B: dict[str, dict | None] = {
+    "plus (shipped)": None,
+    "depth cascade, 8 levels": dict(depth_levels_second=8),
+    "depth cascade, 3 levels": dict(depth_levels_second=3),
+    "second-association gate 0.3": dict(depth_thresh_second=0.3),
+    "depth cascade, 8 levels, gate 0.3": dict(depth_levels_second=8, depth_thresh_second=0.3),
+}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
@@ -355,7 +373,8 @@ CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correl
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
-                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated", "step16": "mot17_correlated"}
+                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated", "step16": "mot17_correlated",
+                      "step16b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -390,6 +409,8 @@ STUDIES = {
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),
     "step16": ({}, STEP16, "plus (shipped)", "Sixteenth-step screen: the observation recovery"),
+    "step16b": ({}, STEP16B, "plus (shipped)",
+                "Sixteenth-step second screen: the depth cascade in the second association"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }
