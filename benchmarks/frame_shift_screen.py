@@ -355,10 +355,10 @@ STEP16: dict[str, dict | None] = {
     "observation recovery, compete, gap <= 5": dict(observation_recovery=True, observation_recovery_mode="compete",
                                                     observation_recovery_max_gap=5),
 }
-#: the sixteenth step's second screen (built after the step16 screen and benchmarks/switch_kinds.py had been read;
-#: the grid is SparseTrack's own settings, set before any tracking figure of it was read): the second association
-#: as the depth cascade over 8 levels (SparseTrack's MOT17 ablation) and 3 (its MOT17 test setting), its gate 0.3
-#: alone, and both (SparseTrack's second association)
+#: the sixteenth step's second screen (built after benchmarks/switch_kinds.py had been read): the second
+#: association as the depth cascade over 8 levels (SparseTrack's MOT17 ablation) and 3 (its MOT17 test setting), its
+#: gate 0.3 alone, and both (SparseTrack's second association). The grid is SparseTrack's settings; each row's MOT17
+#: train half (ByteTrack and BoT-SORT) had been read once before this screen ran (docs/plus.md, the sixteenth step)
 STEP16B: dict[str, dict | None] = {
     "plus (shipped)": None,
     "depth cascade, 8 levels": dict(depth_levels_second=8),
