@@ -341,7 +341,8 @@ class SocialTrackConfig:
     missed the previous frame is also scored against the box of its last detection (moved by every frame shift
     and camera-motion warp since), and the lower of the two costs is kept, in the host's cost form (1 - IoU in the
     host's IoU, times the detection score where the host fuses it) and under its gate (social/recovery.py). boxmot
-    only. Default off (the paper)."""
+    only. Default off (the paper); kept off by the sixteenth-step screens (benchmarks/results/tune_plus16/screen.md,
+    screen_botsort.md: every form loses HOTA on the MOT17 train half, on ByteTrack and on BoT-SORT with CMC)."""
     observation_recovery_mode: str = "leftover"
     """Which pairs the observation recovery may lower: "leftover" (only a recoverable track and a detection that
     both have no cost within the host's gate from the predictions, as OC-SORT's recovery runs on what the main
@@ -356,11 +357,13 @@ class SocialTrackConfig:
     one of the low-score detections: the tracks and detections split into this many pseudo-depth levels by their
     boxes' bottom edges and matched level by level from the nearest, the unmatched carried to the next level
     (social/depth.py). Unit: levels, in [1, 64]; 1 = the host's one association (off, the paper). SparseTrack uses 8
-    on its MOT17 ablation (3 on MOT17 test) and 1 in the first association. boxmot ByteTrack and BotSort only."""
+    on its MOT17 ablation (3 on MOT17 test) and 1 in the first association. boxmot ByteTrack and BotSort only. Kept
+    at 1 by the sixteenth-step screens (benchmarks/results/tune_plus16/screen_b.md, screen_b_botsort.md: 8 and 3
+    levels lose 0.3-0.4 HOTA on the MOT17 train half with ByteTrack)."""
     depth_thresh_second: float = 0.0
     """The gate of the second association's matches (each level's, with ``depth_levels_second``), on the host's
     cost (1 - IoU there). Unit: cost, in [0, 1], never above the host's gate (0.5 on ByteTrack); 0 = the host's
-    gate. SparseTrack uses 0.3."""
+    gate. SparseTrack uses 0.3; kept at 0 by the same screens (0.3 loses 1.45 HOTA on UAVDT train)."""
     depth_with_cmc: bool = True
     """False: the host's own second association on a host that compensates camera motion itself (decided at patch
     time)."""
