@@ -33,7 +33,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
+from socialtrack_plugins.config import RECOVERY_MODES, SocialTrackConfig  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_prop", HERE / "test_plus_hosts.py")
@@ -231,7 +231,8 @@ def _value(name: str):
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
                    "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],
-                   "confidence_predict": ["linear", "last"]}[name]
+                   "confidence_predict": ["linear", "last"],
+                   "observation_recovery_mode": list(RECOVERY_MODES)}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
 
@@ -256,7 +257,10 @@ def test_random_configs_are_refused_at_construction_or_run(driver, config, strea
     try:
         tracker = driver.build(cfg, warps=_warps(driver, len(frames), 0))
     except ValueError as exc:
-        assert "not wired into this host's adapter" in str(exc), exc
+        # refused by the adapter: an option this host's adapter lacks, or one of the changed options that this
+        # host cannot run in this combination; either way the message names what was wrong
+        message = str(exc)
+        assert "not wired into this host's adapter" in message or any(n in message for n in changes), exc
         return
     _run_checked(driver, tracker, frames)
 
