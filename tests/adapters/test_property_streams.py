@@ -11,8 +11,8 @@ output equals the unpatched host's frame by frame on streams without bad rows.
 
 Configs: random values of random fields (the right type, strings such as ``"false"`` / ``"1e-1"`` / ``"high"``,
 NaN, inf, negative, bools, huge and tiny numbers): either ``SocialTrackConfig`` refuses them (``ValueError`` /
-``TypeError``), or an adapter that does not wire an option refuses it at patch time with a ``ValueError`` naming it,
-or the patched tracker runs a stream without error.
+``TypeError``), or an adapter that does not wire an option (or cannot run it in that combination on that host)
+refuses it at patch time with a ``ValueError`` naming it, or the patched tracker runs a stream without error.
 
 Kept small for CI (``max_examples`` of a few per host and preset, derandomised so that every run draws the same
 examples).
