@@ -260,16 +260,17 @@ class _BoxmotMixin(ConstructorPatchMixin):
         state.seam.clear()  # drop this frame's track references
         live = list(self.active_tracks) + list(self.lost_stracks)
         observed = observed_mask(live, self.frame_count)
-        if state.config.reupdate and observed.any() and len(dets):
+        if state.config.reupdate or state.recovery is not None:
             seen = [t for t, o in zip(live, observed) if o]
-            rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4]
-            state.reupdate(seen, self.frame_count, _xyxy_to_measurement(rows, state.kf.measurement), id_attr="id")
+            # the boxes x1, y1, x2, y2 of the detections the observed tracks were updated with
+            rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4] if seen else np.zeros((0, 4))
+            if state.config.reupdate and seen:
+                state.reupdate(seen, self.frame_count, _xyxy_to_measurement(rows, state.kf.measurement),
+                               id_attr="id")
         state.record(live, self.frame_count, observed, id_attr="id")
-        if state.recovery is not None:  # the boxes of the detections the observed tracks were updated with
+        if state.recovery is not None:
             boxes = np.zeros((len(live), 4))
-            if observed.any():
-                boxes[observed] = np.asarray(dets, dtype=np.float64)[
-                    [int(t.det_ind) for t, o in zip(live, observed) if o], :4]
+            boxes[observed] = rows
             state.remember(live, self.frame_count, observed, boxes, id_attr="id")
         return out
 
@@ -657,10 +658,9 @@ def unconfirmed_outputs(tracker: Any) -> np.ndarray:
     new = [t for t in tracker.active_tracks if not t.is_activated and t.mean is not None]
     if not new:
         return np.zeros((0, 8))
-    m = np.array([t.mean[:4] for t in new], dtype=np.float64)  # centre x, y, w, h
-    return np.column_stack([m[:, 0] - m[:, 2] / 2, m[:, 1] - m[:, 3] / 2, m[:, 0] + m[:, 2] / 2,
-                            m[:, 1] + m[:, 3] / 2, [t.id for t in new], [t.conf for t in new],
-                            np.zeros(len(new)), -np.ones(len(new))])
+    boxes = xywh_to_xyxy([t.mean[:4] for t in new])  # the BotSort state: centre x, y, w, h
+    return np.column_stack([boxes, [t.id for t in new], [t.conf for t in new], np.zeros(len(new)),
+                            -np.ones(len(new))])
 
 
 # ---------------------------------------------------------------------------------------------------------------

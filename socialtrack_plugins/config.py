@@ -168,6 +168,10 @@ CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
               "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
+#: the string fields that name one of a few choices: field -> the choices
+_CHOICES = {"ordering": _ORDERINGS, "observation_recovery_mode": RECOVERY_MODES,
+            "group_comp_neighbours": _GROUP_NEIGHBOURS, "frame_shift_velocity_on": FRAME_SHIFT_VELOCITY_ON,
+            "confidence_predict": CONFIDENCE_PREDICTIONS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
@@ -548,12 +552,13 @@ class SocialTrackConfig:
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
             raise ValueError(f"stmp_weights must be a weights name or a .pt path; got {self.stmp_weights!r}")
+        for name, choices in _CHOICES.items():
+            if getattr(self, name) not in choices:
+                raise ValueError(f"{name} must be one of {choices}; got {getattr(self, name)!r}")
         if self.vackf_heading not in ("mean", "point"):
             raise ValueError(f"vackf_heading must be 'mean' or 'point'; got {self.vackf_heading!r}")
         if self.vackf_acc_moments not in ("cubature", "gaussian"):
             raise ValueError(f"vackf_acc_moments must be 'cubature' or 'gaussian'; got {self.vackf_acc_moments!r}")
-        if self.ordering not in _ORDERINGS:
-            raise ValueError(f"ordering must be one of {_ORDERINGS}; got {self.ordering!r}")
         if self.gmcs_anchor not in ("history", "prediction"):
             raise ValueError(f"gmcs_anchor must be 'history' or 'prediction'; got {self.gmcs_anchor!r}")
         if self.gmcs_velocity not in ("kalman", "group"):
@@ -578,12 +583,6 @@ class SocialTrackConfig:
         if not 1 <= self.depth_levels_second <= 64:
             raise ValueError(f"depth_levels_second must be an int in [1, 64] (pseudo-depth levels; 1 = off); got "
                              f"{self.depth_levels_second!r}")
-        if self.observation_recovery_mode not in RECOVERY_MODES:
-            raise ValueError(f"observation_recovery_mode must be one of {RECOVERY_MODES}; got "
-                             f"{self.observation_recovery_mode!r}")
-        if self.group_comp_neighbours not in _GROUP_NEIGHBOURS:
-            raise ValueError(f"group_comp_neighbours must be one of {_GROUP_NEIGHBOURS}; "
-                             f"got {self.group_comp_neighbours!r}")
         for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap", "observation_recovery_max_gap",
                      "frame_shift_min_pairs",
                      "frame_shift_rounds"):
@@ -599,9 +598,6 @@ class SocialTrackConfig:
             raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
         if self.frame_shift_rounds < 1:
             raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
-        if self.frame_shift_velocity_on not in FRAME_SHIFT_VELOCITY_ON:
-            raise ValueError(f"frame_shift_velocity_on must be one of {FRAME_SHIFT_VELOCITY_ON}; got "
-                             f"{self.frame_shift_velocity_on!r}")
         if self.frame_shift_model not in ("translation", "similarity"):
             raise ValueError(f"frame_shift_model must be 'translation' or 'similarity'; got {self.frame_shift_model!r}")
         if not 0 < self.frame_shift_similarity_gain <= 1:
@@ -622,9 +618,6 @@ class SocialTrackConfig:
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1] (cost per unit of score difference; 0 = off); got "
                                  f"{getattr(self, name)!r}")
-        if self.confidence_predict not in CONFIDENCE_PREDICTIONS:
-            raise ValueError(f"confidence_predict must be one of {CONFIDENCE_PREDICTIONS}; got "
-                             f"{self.confidence_predict!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
         for field_name in HOST_SCOPED.values():

@@ -219,9 +219,8 @@ def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min
             m = _median_rows(e)
             mx, my = _median_rows(np.abs(e - m))
         spread = _MAD_TO_STD * math.hypot(mx, my)
-        size = math.hypot(m[0], m[1])
-        if not applied and start.any():  # the prior's round: the gates read the whole offset
-            size = math.hypot(m[0] + start[0], m[1] + start[1])
+        # the gates read the whole offset: in the first round from the start (the prior's), later the round's own
+        size = math.hypot(m[0], m[1]) if applied else math.hypot(m[0] + start[0], m[1] + start[1])
         a, b = 1.0 + 0.0j, complex(m[0], m[1])
         if model == "similarity" and pairs >= max(2, int(similarity_min_pairs)):
             p = pc[:, 0] + 1j * pc[:, 1]
