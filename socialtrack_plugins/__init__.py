@@ -44,23 +44,11 @@ def patch(tracker: Any, *, vackf: bool | None = None, gmcs: bool | None = None, 
     ``stmp_model``, the host options ``new_track_thresh`` / ``iou`` / ``cmc`` / ``camera_motion``) is forwarded to
     the adapter's ``patch`` unchanged.
 
-    Supported hosts: boxmot 25 ``ByteTrack`` / ``BotSort``, ultralytics ``BYTETracker`` / ``BOTSORT``, and the
-    official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else raises
-    ``UnsupportedHostError`` (a ``TypeError``).
+    Supported hosts (``socialtrack_plugins.adapters.ADAPTERS``, the one table of them): boxmot 25 ``ByteTrack`` /
+    ``BotSort``, ultralytics ``BYTETracker`` / ``BOTSORT``, roboflow trackers ``ByteTrackTracker`` /
+    ``BoTSORTTracker``, and the official ByteTrack / BoT-SORT ``BYTETracker`` / ``BoTSORT`` layouts. Anything else
+    raises ``UnsupportedHostError`` (a ``TypeError``).
     """
-    # Walk the MRO so that our own subclasses (adapters.boxmot.SocialByteTrack, ...) dispatch like their host class.
-    modules = [klass.__module__ or "" for klass in type(tracker).__mro__]
-    if any(m.startswith("boxmot") for m in modules):
-        from socialtrack_plugins.adapters import boxmot as adapter
-    elif any(m.startswith("ultralytics") for m in modules):
-        from socialtrack_plugins.adapters import ultralytics as adapter
-    elif any(m.startswith(("yolox.tracker", "tracker.")) for m in modules):
-        from socialtrack_plugins.adapters import official as adapter
-    else:
-        from socialtrack_plugins.adapters._common import UnsupportedHostError
+    from socialtrack_plugins.adapters import adapter_for
 
-        raise UnsupportedHostError(
-            f"unknown host tracker {type(tracker).__module__}.{type(tracker).__qualname__}; supported: boxmot "
-            "ByteTrack/BotSort, ultralytics BYTETracker/BOTSORT, official ByteTrack/BoT-SORT"
-        )
-    return adapter.patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config, **options)
+    return adapter_for(tracker).patch(tracker, vackf=vackf, gmcs=gmcs, stmp=stmp, config=config, **options)

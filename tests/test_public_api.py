@@ -93,3 +93,28 @@ def test_patch_refuses_unknown_hosts():
 
     with pytest.raises(TypeError, match="unknown host tracker"):
         st.patch(MyTracker())
+
+
+@pytest.mark.parametrize("cls_name", ["ByteTrackTracker", "BoTSORTTracker"])
+def test_patch_dispatches_roboflow_trackers(cls_name):
+    trackers = pytest.importorskip("trackers")
+    from socialtrack_plugins.adapters import trackers as adapter
+
+    tracker = st.patch(getattr(trackers, cls_name)(), config="paper")
+    assert adapter.is_patched(tracker)
+    assert type(tracker).__name__ == f"Social{cls_name}"
+
+
+def test_every_registered_adapter_has_the_contract():
+    from socialtrack_plugins.adapters import ADAPTERS, adapter_name
+
+    pytest.importorskip("boxmot")
+    pytest.importorskip("ultralytics")
+    pytest.importorskip("trackers")
+    from importlib import import_module
+
+    for name in ADAPTERS:
+        module = import_module(f"socialtrack_plugins.adapters.{name}")
+        for attr in ("patch", "unpatch", "is_patched", "register", "unregister", "apply_protocol"):
+            assert callable(getattr(module, attr, None)), (name, attr)
+    assert adapter_name(object()) is None
