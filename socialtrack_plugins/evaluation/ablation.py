@@ -192,6 +192,12 @@ def provenance(argv: Sequence[str] | None = None) -> dict[str, Any]:
 # ------------------------------------------------------------------------------------------------------------------
 # tables
 # ------------------------------------------------------------------------------------------------------------------
+SPEED_NOTE = ("No speed figures: the jobs ran in parallel worker processes sharing the machine's cores, so a row's "
+              "tracker FPS measured here is noise, not a comparison between rows; `socialtrack speed` measures "
+              "tracker-only FPS of each row beside the unpatched host in one run.")
+"""Printed under the ablation tables and recorded as the results JSON's ``speed`` (which has no per-row FPS)."""
+
+
 def _fmt(key: str, v: float | None) -> str:
     if v is None or (isinstance(v, float) and np.isnan(v)):
         return "–"
@@ -214,9 +220,11 @@ class TrackerTable:
 
 def markdown_table(table: TrackerTable, *, host: str, paper: dict | None, columns: Sequence[str] = TABLE_COLUMNS,
                    extra: Sequence[str] = EXTRA_COLUMNS, fired: bool = True) -> str:
-    """Our numbers with the paper's in parentheses (where the paper has the row), plus extra columns and FPS."""
+    """Our numbers with the paper's in parentheses (where the paper has the row), plus extra columns. No speed
+    column: the jobs ran in parallel workers sharing the cores, so per-row FPS are not comparable
+    (``SPEED_NOTE``; ``socialtrack speed`` measures them side by side)."""
     label = TRACKER_LABELS.get(table.tracker, table.tracker)
-    head = ["Method", *columns, *extra, "tracker FPS"]
+    head = ["Method", *columns, *extra]
     if fired:
         head += ["GMCS / STMP fired"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -232,7 +240,6 @@ def markdown_table(table: TrackerTable, *, host: str, paper: dict | None, column
                 s += f" ({_fmt_paper(c, p[c])})"
             cells.append(s)
         cells += [_fmt(c, r.summary.get(c)) for c in extra]
-        cells.append(f"{r.fps:.0f}")
         if fired:
             st = r.stats or {}
             cells.append(f"{st.get('gmcs', 0)} / {st.get('stmp', 0)}" if r.row.patched else "–")
@@ -290,6 +297,7 @@ def results_json(tables: Sequence[TrackerTable], *, host: str, protocols: dict[s
         "emulation": emulation.to_dict(),
         "protocols": {k: p.to_dict() for k, p in protocols.items()},
         "config": config,
+        "speed": SPEED_NOTE,
         "trackers": {},
     }
     for t in tables:
@@ -299,9 +307,7 @@ def results_json(tables: Sequence[TrackerTable], *, host: str, protocols: dict[s
                 "label": r.row.label.format(host=TRACKER_LABELS.get(t.tracker, t.tracker)),
                 "summary": r.summary,
                 "per_sequence": r.per_seq,
-                "tracker_fps": r.fps,
                 "frames": r.frames,
-                "tracker_seconds": r.seconds,
                 "socialtrack_stats": r.stats,
                 "socialtrack_stats_per_sequence": r.per_seq_stats,
             }

@@ -220,9 +220,9 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
           f"- commit {m.get('commit')}{' (dirty tree)' if m.get('dirty') else ''}, {m.get('date_utc')} UTC, "
           f"{m.get('machine')}, Python {m.get('python')}, "
           + ", ".join(f"{k} {v}" for k, v in (m.get("versions") or {}).items() if v),
-          f"- runtime {m.get('runtime_seconds', 0):.0f} s with {m.get('workers')} worker process(es); tracker FPS "
-          "counts only the tracker's `update` calls (one core per worker, the machine shared with other jobs, so "
-          "FPS is indicative; `socialtrack speed` measures it properly)",
+          f"- runtime {m.get('runtime_seconds', 0):.0f} s with {m.get('workers')} worker process(es); no speed "
+          "figures (the workers share the cores): `socialtrack speed` measures each row's tracker-only FPS beside "
+          "the unpatched host",
           f"- host: **{host}**; emulation of the official protocol: {emulation.to_dict()}",
           f"- STMP weights: {m.get('stmp_weights')}", ""]
     L += ["## Protocol", ""] + _protocol_lines(protocols) + [""]
@@ -248,6 +248,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
             num = {"bytetrack": "Table 3", "botsort": "Table 4"}.get(t.tracker, "")
             main += [f"## {num}: {label} ({host})", "",
                      A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)), ""]
+    main += [f"Speed: {A.SPEED_NOTE}", ""]
     L += main
     if uavdt:
         L += ["Paper Table 2 (SOFEPNet detections, *not comparable*): " + "; ".join(
@@ -297,8 +298,9 @@ def rebuild_report(json_path: str | Path, out_dir: str | Path | None = None, ste
         for r in rows:
             spec = RowSpec(**r["row"])
             rr.append(RowResult(tracker_name=f"{d['host']}-{tr}-{spec.key}", row=spec, summary=r["summary"],
-                                per_seq=r["per_sequence"], fps=r["tracker_fps"], frames=r["frames"],
-                                seconds=r["tracker_seconds"], stats=r["socialtrack_stats"],
+                                per_seq=r["per_sequence"], fps=r.get("tracker_fps", float("nan")),
+                                frames=r["frames"], seconds=r.get("tracker_seconds", float("nan")),
+                                stats=r["socialtrack_stats"],
                                 per_seq_stats=r["socialtrack_stats_per_sequence"]))
         tables.append(A.TrackerTable(tr, rr))
     protocols = {k: Protocol(**v) for k, v in d["protocols"].items()}

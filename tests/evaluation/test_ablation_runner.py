@@ -42,8 +42,9 @@ def test_table_has_expected_rows_and_columns(run, tmp_path):
     assert [r.row.key for r in table.rows] == ROWS
     md = A.markdown_table(table, host="boxmot", paper=A.PAPER_MOT17["bytetrack"])
     header = md.splitlines()[0]
-    for col in ("Method", *A.TABLE_COLUMNS, *A.EXTRA_COLUMNS, "tracker FPS", "GMCS / STMP fired"):
+    for col in ("Method", *A.TABLE_COLUMNS, *A.EXTRA_COLUMNS, "GMCS / STMP fired"):
         assert f" {col} " in header
+    assert "FPS" not in header  # measured in parallel workers: noise; `socialtrack speed` measures speed
     body = md.splitlines()[2:5]
     assert body[0].startswith("| ByteTrack |") and "(79.3)" in body[0]  # paper figure beside ours
     assert body[1].startswith("| ByteTrack+VACKF |") and body[2].startswith("| ByteTrack+GMCS |")

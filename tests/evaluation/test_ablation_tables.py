@@ -1,0 +1,84 @@
+"""What ``socialtrack ablation`` writes into its tables, on tiny runs of bundled data (issue 31 items 4 and 5,
+issue 32 build 1): no speed column measured in parallel workers (``socialtrack speed`` is named instead); tables
+titled by dataset and tracker, the paper's "Table 3" / "Table 4" only on the MOT17 val half; ``--peers`` rows of
+boxmot's motion-only trackers on the same detections and evaluator."""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("boxmot")
+pytest.importorskip("trackeval")
+
+from socialtrack_plugins.cli import main  # noqa: E402
+from socialtrack_plugins.data.bundled import mot17_root  # noqa: E402
+
+SEQ = "MOT17-02-FRCNN"
+TINY = ["--frames", "20", "--sequences", SEQ, "--trackers", "bytetrack", "--rows", "baseline", "--workers", "1",
+        "--no-progress", "--no-idsw-analysis"]
+
+
+def _run(argv, out: Path, capsys) -> tuple[str, dict, str]:
+    """``(report markdown, results JSON, printed output)`` of ``socialtrack ablation *argv --out out``."""
+    assert main(["ablation", *argv, "--out", str(out), "--name", "t"]) == 0
+    printed = capsys.readouterr().out
+    return (out / "t.md").read_text(), json.loads((out / "t.json").read_text()), printed
+
+
+def _table(text: str, heading: str) -> list[str]:
+    """The markdown table lines under ``## <heading>``."""
+    lines = text.splitlines()
+    i = lines.index(f"## {heading}")
+    rows = []
+    for ln in lines[i + 1:]:
+        if ln.startswith("|"):
+            rows.append(ln)
+        elif rows:
+            break
+    assert rows, heading
+    return rows
+
+
+def _tiny_motchallenge(root: Path, frames: int = 20) -> Path:
+    """``root/<name>/{seqinfo.ini, gt/gt.txt, det/det.txt}``: the first ``frames`` frames of the bundled MOT17-02
+    val half, in MOTChallenge layout (det.txt with -1 ids)."""
+    src = mot17_root()
+    seq = root / SEQ
+    (seq / "gt").mkdir(parents=True)
+    (seq / "det").mkdir()
+    info = (src / "val_half" / SEQ / "seqinfo.ini").read_text()
+    info = "\n".join(f"seqLength={frames}" if ln.startswith("seqLength") else ln for ln in info.splitlines())
+    (seq / "seqinfo.ini").write_text(info + "\n")
+    gt = [ln for ln in (src / "val_half" / SEQ / "gt" / "gt.txt").read_text().splitlines()
+          if ln and int(ln.split(",")[0]) <= frames]
+    (seq / "gt" / "gt.txt").write_text("\n".join(gt) + "\n")
+    det = [ln.split(",") for ln in (src / "detections" / "yolox_x_ablation_valhalf" / f"{SEQ[:8]}.txt")
+           .read_text().splitlines() if ln]
+    (seq / "det" / "det.txt").write_text("".join(",".join([p[0], "-1", *p[2:]]) + "\n" for p in det
+                                                 if int(float(p[0])) <= frames))
+    return root
+
+
+def test_no_parallel_fps_column_and_socialtrack_speed_named(tmp_path, capsys):
+    md, data, printed = _run(TINY, tmp_path / "a", capsys)
+    table = _table(md, "Table 3: ByteTrack (boxmot)")
+    assert "FPS" not in table[0] and table[0].startswith("| Method | HOTA |")
+    assert all(len(ln.split("|")) == len(table[0].split("|")) for ln in table)
+    # the printed table is the report's main part: no FPS column there either, and the pointer to `speed`
+    printed_table = _table(printed, "Table 3: ByteTrack (boxmot)")
+    assert printed_table == table
+    assert "`socialtrack speed`" in printed and "`socialtrack speed`" in md
+    # the JSON has no per-row FPS; it says why and where speed is measured
+    rows = data["trackers"]["bytetrack"]
+    assert [r["row"]["key"] for r in rows] == ["baseline"]
+    assert not any("fps" in k.lower() for r in rows for k in r)
+    assert "socialtrack speed" in data["speed"] and "parallel" in data["speed"]
+    # a report rebuilt from that JSON still works
+    from socialtrack_plugins.evaluation.report import rebuild_report
+
+    again = rebuild_report(tmp_path / "a" / "t.json", tmp_path / "b").read_text()
+    assert "FPS" not in _table(again, "Table 3: ByteTrack (boxmot)")[0]
