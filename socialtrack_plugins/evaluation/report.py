@@ -89,6 +89,42 @@ def _fired_lines(tables: Sequence[A.TrackerTable]) -> list[str]:
     return lines
 
 
+def data_name(meta: dict, uavdt: bool = False) -> str:
+    """What the run's tables are about, for their titles: "MOT17 val half", "UAVDT test (simulated detections)",
+    "DanceTrack train subset (simulated detections)", or for ``--dataset mot`` the last two parts of the ``--data``
+    folder (``../shared/data/DanceTrack/val_a`` -> "DanceTrack/val_a"), with how its detections were made if not
+    read from the files."""
+    ds = meta.get("dataset", "uavdt" if uavdt else "mot17")
+    if uavdt or ds == "uavdt":
+        name = f"UAVDT {meta.get('uavdt_split', 'test')}"
+    elif ds == "mot17":
+        name = "MOT17 " + {"val-half": "val half", "train-half": "train half"}.get(meta.get("split", "val-half"),
+                                                                                   str(meta.get("split")))
+    elif ds == "dancetrack" and meta.get("data", "").startswith("bundled"):
+        name = "DanceTrack train subset"
+    else:
+        parts = Path(str(meta.get("data") or ds)).parts
+        name = "/".join(parts[-2:]) if len(parts) >= 2 and parts[-2] not in ("/", "..", ".") else parts[-1]
+    if meta.get("simulator"):
+        name += " (simulated detections)"
+    elif meta.get("degraded_detections"):
+        name += " (degraded detections)"
+    return name
+
+
+def table_title(tracker: str, host: str, meta: dict, uavdt: bool = False) -> str:
+    """A tracker's table heading. The paper's names ("Table 3" ByteTrack, "Table 4" BoT-SORT) only on the MOT17
+    val half, the paper's data (a partial run there included: the report says it is partial); any other data:
+    "<tracker> on <data name> (<host>)"."""
+    label = A.TRACKER_LABELS.get(tracker, tracker)
+    paper_data = (not uavdt and meta.get("dataset", "mot17") == "mot17"
+                  and meta.get("split", "val-half") == "val-half")
+    num = {"bytetrack": "Table 3", "botsort": "Table 4"}.get(tracker) if paper_data else None
+    if num:
+        return f"{num}: {label} ({host})"
+    return f"{label} on {data_name(meta, uavdt)} ({host})"
+
+
 def _fmt_ref(k: str, v: float) -> str:
     return f"{int(v)}" if k == "IDSW" else f"{v:.2f}"
 
@@ -175,13 +211,17 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paper = A.PAPER_MOT17 if (complete and not uavdt) else None
+    titles = {t.tracker: table_title(t.tracker, host, meta, uavdt) for t in tables}
+    extra = {"table_titles": titles}
+    if idsw:
+        extra["idsw_analysis"] = idsw
     data = A.results_json(tables, host=host, protocols=protocols, emulation=emulation, config=config, meta=meta,
-                          extra={"idsw_analysis": idsw} if idsw else None)
+                          extra=extra)
     (out_dir / f"{stem}.json").write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
     uavdt_split = meta.get("uavdt_split", "test")  # UAVDT's own train / test split
     A.plot_deltas(tables, out_dir / f"{stem}.png", paper=paper,
-                  title=(f"UAVDT {uavdt_split} (SIMULATED detections)" if uavdt else "MOT17 half-val") + f", host {host}: "
-                        "per-row change vs the unpatched host")
+                  title=(f"UAVDT {uavdt_split} (SIMULATED detections)" if uavdt else data_name(meta))
+                        + f", host {host}: per-row change vs the unpatched host")
     L: list[str] = []
     if uavdt:
         L += ["# UAVDT ablation — SIMULATED DETECTIONS (our variant of the paper's Table 2)", "",
@@ -239,14 +279,12 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
           "```", json.dumps(config), "```", ""]
     main: list[str] = []
     for t in tables:
-        label = A.TRACKER_LABELS.get(t.tracker, t.tracker)
         if uavdt:
-            main += [f"## {label} on UAVDT {uavdt_split} (simulated detections)", "",
+            main += [f"## {titles[t.tracker]}", "",
                      A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")),
                      ""]
         else:
-            num = {"bytetrack": "Table 3", "botsort": "Table 4"}.get(t.tracker, "")
-            main += [f"## {num}: {label} ({host})", "",
+            main += [f"## {titles[t.tracker]}", "",
                      A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)), ""]
     main += [f"Speed: {A.SPEED_NOTE}", ""]
     L += main

@@ -82,3 +82,26 @@ def test_no_parallel_fps_column_and_socialtrack_speed_named(tmp_path, capsys):
 
     again = rebuild_report(tmp_path / "a" / "t.json", tmp_path / "b").read_text()
     assert "FPS" not in _table(again, "Table 3: ByteTrack (boxmot)")[0]
+
+
+def test_tables_titled_by_dataset_paper_names_only_on_mot17(tmp_path, capsys):
+    md, data, printed = _run(TINY, tmp_path / "a", capsys)  # the MOT17 val half: the paper's Table 3
+    assert "## Table 3: ByteTrack (boxmot)" in md and "## Table 3: ByteTrack (boxmot)" in printed
+    assert data["table_titles"] == {"bytetrack": "Table 3: ByteTrack (boxmot)"}
+    root = _tiny_motchallenge(tmp_path / "tinymot" / "val_a")
+    argv = ["--dataset", "mot", "--data", str(root), *TINY[2:]]
+    argv[argv.index("--trackers") + 1] = "bytetrack,botsort"
+    md, data, printed = _run(argv, tmp_path / "m", capsys)
+    assert "Table 3" not in md and "Table 4" not in md and "Table 3" not in printed
+    assert data["table_titles"] == {"bytetrack": "ByteTrack on tinymot/val_a (boxmot)",
+                                    "botsort": "BoT-SORT on tinymot/val_a (boxmot)"}
+    for title in data["table_titles"].values():
+        assert f"## {title}" in md and f"## {title}" in printed
+    assert _table(md, "ByteTrack on tinymot/val_a (boxmot)")[2].startswith("| ByteTrack |")
+    # simulated detections say so in the title
+    md, data, _ = _run([*argv, "--simulate-dets"], tmp_path / "s", capsys)
+    assert data["table_titles"]["bytetrack"] == "ByteTrack on tinymot/val_a (simulated detections) (boxmot)"
+    # the MOT17 train half is MOT17 data but not the paper's tables
+    md, data, _ = _run([*TINY, "--split", "train-half"], tmp_path / "h", capsys)
+    assert data["table_titles"] == {"bytetrack": "ByteTrack on MOT17 train half (boxmot)"}
+    assert "Table 3" not in md
