@@ -294,3 +294,38 @@ def test_detector_train_default_run_folder(tmp_path, monkeypatch):
     assert main(argv) == 0
     out = tmp_path / "runs" / "detector" / "exp"
     assert {"last.pt", "best.pt", "results.csv"} <= {p.name for p in out.iterdir()}
+
+
+def test_bad_motchallenge_data_is_one_line_naming_file_and_line_before_any_job(tmp_path, capsys, monkeypatch, no_jobs):
+    """issue 31 item 10: a bad det.txt score, a duplicate GT (frame, id), a seqinfo.ini without [Sequence] or with a
+    duplicate key, a sequence folder without seqinfo.ini: one line naming the file (and line), exit 2, no job."""
+    monkeypatch.chdir(tmp_path)
+    info = "[Sequence]\nname=S\nimDir=img1\nframeRate=30\nseqLength=5\nimWidth=640\nimHeight=480\n"
+    gt = "".join(f"{f},1,10,20,30,60,1,1,1\n" for f in range(1, 6))
+    det = "".join(f"{f},-1,10,20,30,60,0.9,-1,-1,-1\n" for f in range(1, 6))
+
+    def folder(name, *, info=info, gt=gt, det=det):
+        seq = tmp_path / name / "S"
+        (seq / "gt").mkdir(parents=True)
+        (seq / "det").mkdir()
+        if info is not None:
+            (seq / "seqinfo.ini").write_text(info)
+        (seq / "gt" / "gt.txt").write_text(gt)
+        (seq / "det" / "det.txt").write_text(det)
+        return tmp_path / name
+
+    cases = [
+        (folder("score", det=det.replace("0.9", "1.7", 1)), "S/det/det.txt:1: detection score 1.7 outside [0, 1]"),
+        (folder("neg", det=det.replace("0.9", "-0.2", 1)), "S/det/det.txt:1: detection score -0.2 outside [0, 1]"),
+        (folder("dup", gt=gt + "3,1,11,20,30,60,1,1,1\n"), "S/gt/gt.txt:6: duplicate (frame, id) = (3, 1)"),
+        (folder("sixcol", gt="".join(f"{f},1,10,20,30,60\n" for f in range(1, 6))), "S/gt/gt.txt:1: 6 columns"),
+        (folder("emptygt", gt=""), "S/gt/gt.txt: empty"),
+        (folder("nosection", info=info.replace("[Sequence]", "[Seq]")), "S/seqinfo.ini: no [Sequence] section"),
+        (folder("dupkey", info=info + "seqLength=9\n"), "S/seqinfo.ini:8: duplicate key 'seqlength'"),
+        (folder("noinfo", info=None), "S/seqinfo.ini: missing"),
+    ]
+    for root, needle in cases:
+        rc, err = _cli(["ablation", "--dataset", "mot", "--data", str(root), "--trackers", "bytetrack",
+                        "--rows", "baseline", "--workers", "1", "--no-progress"], capsys)
+        _assert_one_line_error(rc, err, needle)
+    assert not (tmp_path / "runs").exists()

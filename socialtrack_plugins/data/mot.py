@@ -15,6 +15,8 @@ frames the train half is frames ``1 .. N//2 + 1`` and the val half is ``N//2 + 2
 from __future__ import annotations
 
 import configparser
+import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -41,23 +43,105 @@ class SeqInfo:
     height: int
 
 
+_SEQINFO_KEYS = (("name", str), ("frameRate", float), ("seqLength", int), ("imWidth", int), ("imHeight", int))
+"""The ``[Sequence]`` keys every reader needs (TrackEval reads ``seqLength``), with their types."""
+
+
+def _ini_lines(text: str) -> dict[tuple[str, str | None], int]:
+    """``{(section, None): line of its header, (section, key in lower case): line of its first definition}`` of an
+    ini text (for error messages; keys are case-insensitive as configparser reads them)."""
+    where: dict[tuple[str, str | None], int] = {}
+    section = None
+    for no, line in enumerate(text.splitlines(), 1):
+        s = line.strip()
+        if s.startswith("[") and s.endswith("]"):
+            section = s[1:-1]
+            where.setdefault((section, None), no)
+        elif section is not None and s and s[0] not in "#;":
+            where.setdefault((section, re.split(r"[=:]", s, maxsplit=1)[0].strip().lower()), no)
+    return where
+
+
 def read_seqinfo(path: str | Path) -> SeqInfo:
-    """Read a MOTChallenge ``seqinfo.ini`` (the file or its sequence folder)."""
+    """Read a MOTChallenge ``seqinfo.ini`` (the file or its sequence folder).
+
+    Every problem is a ``ValueError`` (``FileNotFoundError`` for a missing file) naming the file and, where there is
+    one, the line: not UTF-8, no ``[Sequence]`` section, a duplicate key or section (TrackEval's configparser refuses
+    those too), a line that is not ``key=value``, a missing key, a value that is not a number or not > 0."""
     path = Path(path)
     if path.is_dir():
         path = path / "seqinfo.ini"
     if not path.is_file():
-        raise FileNotFoundError(f"seqinfo.ini not found: {path}")
-    cp = configparser.ConfigParser()
-    cp.read(path)
+        raise FileNotFoundError(f"{path}: missing (seqinfo.ini not found)")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
+    cp = configparser.ConfigParser(interpolation=None)
+    try:
+        cp.read_string(text, source=str(path))
+    except configparser.DuplicateOptionError as exc:
+        raise ValueError(f"{path}:{exc.lineno}: duplicate key {exc.option!r} in [{exc.section}]") from None
+    except configparser.DuplicateSectionError as exc:
+        raise ValueError(f"{path}:{exc.lineno}: duplicate section [{exc.section}]") from None
+    except configparser.MissingSectionHeaderError as exc:
+        raise ValueError(f"{path}:{exc.lineno}: {exc.line.strip()!r} comes before any section header (a "
+                         "MOTChallenge seqinfo.ini starts with [Sequence])") from None
+    except configparser.ParsingError as exc:
+        lineno, line = exc.errors[0]
+        raise ValueError(f"{path}:{lineno}: {line.strip()!r} is not 'key=value'") from None
+    except configparser.Error as exc:
+        raise ValueError(f"{path}: {' '.join(str(exc).split())}") from None
+    if not cp.has_section("Sequence"):
+        raise ValueError(f"{path}: no [Sequence] section (found {cp.sections()}); a MOTChallenge seqinfo.ini holds "
+                         f"[Sequence] with {', '.join(k for k, _ in _SEQINFO_KEYS)}")
+    where = _ini_lines(text)
     s = cp["Sequence"]
+    values = {}
+    for key, kind in _SEQINFO_KEYS:
+        if key not in s:
+            raise ValueError(f"{path}:{where.get(('Sequence', None), 1)}: [Sequence] has no {key} (needs "
+                             f"{', '.join(k for k, _ in _SEQINFO_KEYS)})")
+        line = where.get(("Sequence", key.lower()), where.get(("Sequence", None), 1))
+        raw = s[key].strip()
+        if kind is str:
+            if not raw:
+                raise ValueError(f"{path}:{line}: {key} is empty")
+            values[key] = raw
+            continue
+        try:
+            v = kind(raw)
+        except ValueError:
+            raise ValueError(f"{path}:{line}: {key}={raw!r} is not {'an integer' if kind is int else 'a number'}") \
+                from None
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{path}:{line}: {key} must be > 0; got {raw!r}")
+        values[key] = v
     return SeqInfo(
-        name=s["name"],
-        frame_rate=float(s["frameRate"]),
-        length=int(s["seqLength"]),
-        width=int(s["imWidth"]),
-        height=int(s["imHeight"]),
+        name=values["name"],
+        frame_rate=values["frameRate"],
+        length=values["seqLength"],
+        width=values["imWidth"],
+        height=values["imHeight"],
     )
+
+
+def data_lines(path: str | Path) -> np.ndarray:
+    """The 1-based line number of each data row of a MOT text file, as ``np.loadtxt`` counts rows (blank lines and
+    ``#`` comments skipped): ``data_lines(path)[i]`` is the line of row ``i`` (for error messages)."""
+    out = []
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        for no, line in enumerate(fh, 1):
+            s = line.split("#", 1)[0].strip()
+            if s:
+                out.append(no)
+    return np.asarray(out, dtype=np.int64)
+
+
+def line_of(path: str | Path, row: int) -> int:
+    """The line number of data row ``row`` (0-based) of ``path`` (:func:`data_lines`)."""
+    lines = data_lines(path)
+    return int(lines[row]) if 0 <= row < len(lines) else row + 1
 
 
 def _load_csv(path: str | Path, min_cols: int) -> np.ndarray:
@@ -110,8 +194,14 @@ def read_gt(path: str | Path, *, pedestrians_only: bool = False) -> np.ndarray:
 
 
 def read_detections(path: str | Path) -> np.ndarray:
-    """Read a detection file as an (M, 7) array ``frame, idx, x, y, w, h, score``."""
-    return _load_csv(path, 7)[:, :7]
+    """Read a detection file as an (M, 7) array ``frame, idx, x, y, w, h, score``; every score must lie in [0, 1]
+    (a ``ValueError`` naming the file and line otherwise: boxmot fails on such a score mid-run, ultralytics takes it
+    silently)."""
+    arr = _load_csv(path, 7)[:, :7]
+    bad = np.flatnonzero((arr[:, 6] < 0) | (arr[:, 6] > 1))
+    if bad.size:
+        raise ValueError(f"{path}:{line_of(path, int(bad[0]))}: detection score {arr[bad[0], 6]:g} outside [0, 1]")
+    return arr
 
 
 def val_half_offset(num_frames: int) -> int:

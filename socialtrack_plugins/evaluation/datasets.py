@@ -14,6 +14,7 @@ import numpy as np
 
 from socialtrack_plugins.data.mot import (
     MOT17_VAL_SEQUENCES,
+    line_of,
     read_detections,
     read_gmc,
     read_seqinfo,
@@ -176,10 +177,48 @@ def _check_boxes(rows: np.ndarray, path: Path, length: int, what: str) -> None:
         return
     bad = np.flatnonzero((rows[:, 0] < 1) | (rows[:, 0] > length) | (rows[:, 0] != np.round(rows[:, 0])))
     if bad.size:
-        raise ValueError(f"{path}: row {bad[0] + 1}: {what} frame {rows[bad[0], 0]:g} outside 1..{length} (seqLength)")
+        raise ValueError(f"{path}:{line_of(path, int(bad[0]))}: row {bad[0] + 1}: {what} frame {rows[bad[0], 0]:g} "
+                         f"outside 1..{length} (seqLength)")
     bad = np.flatnonzero((rows[:, 4] <= 0) | (rows[:, 5] <= 0))
     if bad.size:
-        raise ValueError(f"{path}: row {bad[0] + 1}: {what} box with w or h <= 0 ({rows[bad[0], 4]:g} x {rows[bad[0], 5]:g})")
+        raise ValueError(f"{path}:{line_of(path, int(bad[0]))}: row {bad[0] + 1}: {what} box with w or h <= 0 "
+                         f"({rows[bad[0], 4]:g} x {rows[bad[0], 5]:g})")
+
+
+GT_CLASSES = range(1, 14)
+"""The MOTChallenge ground-truth classes TrackEval accepts (1 pedestrian .. 13 crowd)."""
+
+
+def _check_gt(gt: np.ndarray, path: Path) -> None:
+    """What TrackEval would refuse only after tracking: no rows, fewer than 8 columns
+    (``frame,id,x,y,w,h,consider_flag,class[,visibility]``), an id twice in one frame, a class outside 1..13."""
+    if not len(gt):
+        raise ValueError(f"{path}: empty: no ground-truth rows (a sequence needs its ground truth to be scored)")
+    if gt.shape[1] < 8:
+        raise ValueError(f"{path}:{line_of(path, 0)}: {gt.shape[1]} columns; TrackEval needs at least 8: "
+                         "frame,id,x,y,w,h,consider_flag,class[,visibility]")
+    bad = np.flatnonzero(gt[:, 1] != np.round(gt[:, 1]))
+    if bad.size:
+        raise ValueError(f"{path}:{line_of(path, int(bad[0]))}: id {gt[bad[0], 1]:g} is not an integer")
+    order = np.lexsort((gt[:, 1], gt[:, 0]))  # stable: equal keys keep the file's order
+    same = (gt[order[1:], 0] == gt[order[:-1], 0]) & (gt[order[1:], 1] == gt[order[:-1], 1])
+    if same.any():
+        k = np.flatnonzero(same)
+        later = order[k + 1]
+        j = int(np.argmin(later))
+        first, again = int(order[k[j]]), int(later[j])
+        raise ValueError(f"{path}:{line_of(path, again)}: duplicate (frame, id) = ({gt[again, 0]:g}, "
+                         f"{gt[again, 1]:g}) (also on line {line_of(path, first)}); TrackEval needs one row per id "
+                         "and frame")
+    cls = gt[:, 7]
+    bad = np.flatnonzero((cls != np.round(cls)) | (cls < GT_CLASSES.start) | (cls >= GT_CLASSES.stop))
+    if bad.size:
+        raise ValueError(f"{path}:{line_of(path, int(bad[0]))}: class {cls[bad[0]]:g} is not a MOTChallenge class "
+                         "(an integer 1..13, column 8)")
+
+
+_SEQUENCE_PARTS = ("seqinfo.ini", "gt", "det", "img1")
+"""What makes a sub-folder of a MOTChallenge root a sequence folder (it must then hold a ``seqinfo.ini``)."""
 
 
 def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: str | Path | None = None,
@@ -197,7 +236,8 @@ def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: st
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"--data {root}: not a folder")
-    found = sorted(p.name for p in root.iterdir() if (p / "seqinfo.ini").is_file())
+    found = sorted(p.name for p in root.iterdir()
+                   if p.is_dir() and any((p / part).exists() for part in _SEQUENCE_PARTS))
     if not found:
         raise FileNotFoundError(f"--data {root}: no sequence folder with a seqinfo.ini (MOTChallenge layout "
                                 "<root>/<seq>/{seqinfo.ini,gt/gt.txt,det/det.txt})")
@@ -205,6 +245,11 @@ def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: st
     unknown = [n for n in names if n not in found]
     if unknown:
         raise ValueError(f"unknown sequence(s) {unknown} in {root}; found: {found}")
+    for name in names:  # a sequence folder is never skipped: the table would cover part of the data
+        if not (root / name / "seqinfo.ini").is_file():
+            raise FileNotFoundError(f"{root / name / 'seqinfo.ini'}: missing; every sequence folder of --data needs "
+                                    "one (name, frameRate, seqLength, imWidth, imHeight under [Sequence]), or name "
+                                    "the others with --sequences")
     dets_dir = Path(dets) if dets is not None else None
     gmc_dir = Path(gmc) if gmc is not None else None
     for label, d in (("--dets", dets_dir), ("--gmc", gmc_dir)):
@@ -217,13 +262,10 @@ def load_mot_folder(root: str | Path, *, dets: str | Path | None = None, gmc: st
     out = []
     for name in names:
         seq_dir = root / name
-        try:
-            info = read_seqinfo(seq_dir)
-        except (KeyError, ValueError) as exc:
-            raise ValueError(f"{seq_dir / 'seqinfo.ini'}: missing or malformed key ({exc}); needs name, frameRate, "
-                             "seqLength, imWidth, imHeight") from exc
+        info = read_seqinfo(seq_dir)  # errors name the file and line
         gt_path = seq_dir / "gt" / "gt.txt"
         gt = read_gt(gt_path)
+        _check_gt(gt, gt_path)
         _check_boxes(gt, gt_path, info.length, "ground-truth")
         if simulate is not None:
             keep = gt[:, 6] != 0 if gt.shape[1] > 6 else np.ones(len(gt), bool)

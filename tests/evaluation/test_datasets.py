@@ -193,3 +193,103 @@ def test_degrade_dets_takes_a_model_and_stamps_it(tmp_path, flag, model):
     meta = json.dumps(doc)
     assert f'"model": "{model}"' in meta and ('"drop_persistence": 0.92' in meta) == (model == "correlated")
     assert f"{model}" in "".join(p.read_text() for p in out.rglob("*.md"))
+
+
+# ---- issue 31 item 10: every file of a MOTChallenge folder checked before any job, errors as <file>:<line>: -----
+SEQINFO = "[Sequence]\nname={name}\nimDir=img1\nframeRate=30\nseqLength=10\nimWidth=640\nimHeight=480\nimExt=.jpg\n"
+
+
+def _tiny_mot(tmp_path, names=("SEQ-A", "SEQ-B")):
+    """A small MOTChallenge folder: 10 frames, two objects, MOT17-format gt.txt and det.txt."""
+    root = tmp_path / "tiny"
+    for name in names:
+        seq = root / name
+        (seq / "gt").mkdir(parents=True)
+        (seq / "det").mkdir()
+        (seq / "seqinfo.ini").write_text(SEQINFO.format(name=name))
+        gt = [f"{f},{i},{10 + 5 * f + 100 * i},50,40,80,1,1,1.0" for f in range(1, 11) for i in (1, 2)]
+        (seq / "gt" / "gt.txt").write_text("\n".join(gt) + "\n")
+        det = [f"{f},-1,{10 + 5 * f + 100 * i},50,40,80,0.9,-1,-1,-1" for f in range(1, 11) for i in (1, 2)]
+        (seq / "det" / "det.txt").write_text("\n".join(det) + "\n")
+    return root
+
+
+def _edit_line(path, lineno, text):
+    lines = path.read_text().splitlines()
+    lines[lineno - 1] = text
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_tiny_folder_loads(tmp_path):
+    seqs = load_mot_folder(_tiny_mot(tmp_path))
+    assert [s.name for s in seqs] == ["SEQ-A", "SEQ-B"] and all(len(s.detections) == 20 for s in seqs)
+
+
+@pytest.mark.parametrize("score", ["1.7", "-0.2"])
+def test_a_detection_score_outside_0_1_is_refused_naming_file_and_line(tmp_path, score):
+    root = _tiny_mot(tmp_path)
+    det = root / "SEQ-B" / "det" / "det.txt"
+    lines = det.read_text().splitlines()
+    lines.insert(2, "")  # a blank line: the error names the file's line, not the row
+    lines[6] = f"3,-1,20,50,40,80,{score},-1,-1,-1"
+    det.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=rf"det/det\.txt:7: detection score {score} outside \[0, 1\]"):
+        load_mot_folder(root)
+    # the same check on a --dets folder
+    dets = tmp_path / "dets"
+    dets.mkdir()
+    for name in ("SEQ-A", "SEQ-B"):
+        (dets / f"{name}.txt").write_text((root / name / "det" / "det.txt").read_text())
+    with pytest.raises(ValueError, match=rf"SEQ-B\.txt:7: detection score {score} outside \[0, 1\]"):
+        load_mot_folder(root, dets=dets)
+
+
+def test_a_duplicate_frame_id_in_gt_is_refused_naming_both_lines(tmp_path):
+    root = _tiny_mot(tmp_path)
+    gt = root / "SEQ-A" / "gt" / "gt.txt"
+    _edit_line(gt, 9, "5,1,300,50,40,80,1,1,1.0")  # line 9 is frame 5 id 1 ... line 10 is frame 5 id 2
+    _edit_line(gt, 10, "5,1,400,50,40,80,1,1,1.0")
+    with pytest.raises(ValueError, match=r"gt/gt\.txt:10: duplicate \(frame, id\) = \(5, 1\) \(also on line 9\)"):
+        load_mot_folder(root)
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("", r"gt/gt\.txt: empty"),
+    ("1,1,10,50,40,80\n2,1,12,50,40,80\n", r"gt/gt\.txt:1: 6 columns; TrackEval needs at least 8"),
+    ("1,1,10,50,40,80,1,1,1\n2,1,12,50,40,80,1,99,1\n", r"gt/gt\.txt:2: class 99"),
+])
+def test_gt_that_trackeval_would_refuse_is_refused_by_the_loader(tmp_path, content, needle):
+    root = _tiny_mot(tmp_path)
+    (root / "SEQ-B" / "gt" / "gt.txt").write_text(content)
+    with pytest.raises(ValueError, match=needle):
+        load_mot_folder(root)
+    with pytest.raises(ValueError, match=needle):  # also with simulated detections (the GT is scored all the same)
+        load_mot_folder(root, simulate=SimulatorParams.preset("uavdt"))
+
+
+def test_a_sequence_folder_without_seqinfo_is_refused_not_skipped(tmp_path):
+    root = _tiny_mot(tmp_path)
+    (root / "SEQ-B" / "seqinfo.ini").unlink()
+    with pytest.raises(FileNotFoundError, match=r"SEQ-B/seqinfo\.ini: missing"):
+        load_mot_folder(root)
+    assert [s.name for s in load_mot_folder(root, sequences=["SEQ-A"])] == ["SEQ-A"]  # not selected: not read
+    with pytest.raises(FileNotFoundError, match=r"SEQ-B/seqinfo\.ini: missing"):
+        load_mot_folder(root, sequences=["SEQ-B"])
+    (root / "notes").mkdir()  # a folder with no sequence layout in it is not a sequence
+    (root / "SEQ-B" / "seqinfo.ini").write_text(SEQINFO.format(name="SEQ-B"))
+    assert len(load_mot_folder(root)) == 2
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("[Seq]\nname=SEQ-A\n", r"seqinfo\.ini: no \[Sequence\] section"),
+    ("name=SEQ-A\nseqLength=10\n", r"seqinfo\.ini:1: "),
+    (SEQINFO.format(name="SEQ-A") + "seqLength=12\n", r"seqinfo\.ini:9: duplicate key 'seqlength' in \[Sequence\]"),
+    (SEQINFO.format(name="SEQ-A").replace("seqLength=10", "seqLength=ten"), r"seqinfo\.ini:5: seqLength"),
+    (SEQINFO.format(name="SEQ-A").replace("seqLength=10\n", ""), r"seqinfo\.ini:1: \[Sequence\] has no seqLength"),
+    (SEQINFO.format(name="SEQ-A").replace("seqLength=10", "seqLength=0"), r"seqinfo\.ini:5: seqLength"),
+])
+def test_a_malformed_seqinfo_is_refused_naming_file_and_line(tmp_path, text, needle):
+    root = _tiny_mot(tmp_path)
+    (root / "SEQ-A" / "seqinfo.ini").write_text(text)
+    with pytest.raises(ValueError, match=needle):
+        load_mot_folder(root)
