@@ -6,7 +6,8 @@ stays cheap: torch, boxmot and TrackEval are imported by the sub-command that ne
 
 A user error (a bad argument, path, name or range: argparse's own errors and every ``cmdline.UsageError``) is printed
 as one line, ``socialtrack: error: ...``, with exit status 2 and no traceback; Ctrl-C ends with status 130 and one
-line. Any other exception is a bug and keeps its traceback.
+line; SIGTERM runs the same clean-up and ends with status 143 (``cmdline.sigterm_as_interrupt``). Any other
+exception is a bug and keeps its traceback.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import sys
 from importlib import import_module
 from typing import Sequence
 
-from .cmdline import ArgumentParser, UsageError
+from .cmdline import ArgumentParser, Terminated, UsageError, interrupt_status, sigterm_as_interrupt
 
 # modules whose register(subparsers) adds sub-commands; a module of ours that is absent is skipped, any other
 # missing dependency raises
@@ -50,14 +51,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    try:
-        return int(args.func(args) or 0)
-    except UsageError as exc:
-        print(f"socialtrack: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("socialtrack: interrupted", file=sys.stderr)
-        return 130
+    with sigterm_as_interrupt():  # SIGTERM runs Ctrl-C's clean-up (pool ended, temporary folders removed)
+        try:
+            return int(args.func(args) or 0)
+        except UsageError as exc:
+            print(f"socialtrack: error: {exc}", file=sys.stderr)
+            return 2
+        except Terminated:
+            print("socialtrack: terminated (SIGTERM)", file=sys.stderr)
+            return interrupt_status()
+        except KeyboardInterrupt:
+            print("socialtrack: interrupted", file=sys.stderr)
+            return interrupt_status()
 
 
 if __name__ == "__main__":  # pragma: no cover

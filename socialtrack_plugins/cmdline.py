@@ -10,6 +10,9 @@
   explicit ``--out`` is checked before any work starts (:func:`check_out_dir`, :func:`check_out_file`): it must be
   of the right kind (a folder, or a file with the right suffix), its parent must be a writable folder, and results
   already there are replaced only with ``--exist-ok``.
+* signals: :func:`sigterm_as_interrupt` turns SIGTERM (``timeout``, a scheduler) into :class:`Terminated`, a
+  ``KeyboardInterrupt``, so every clean-up that Ctrl-C runs (ending the worker pool, removing temporary folders)
+  runs too; :func:`interrupt_status` is the exit status, 130 after Ctrl-C, 143 after SIGTERM.
 """
 from __future__ import annotations
 
@@ -17,6 +20,8 @@ import argparse
 import contextlib
 import math
 import os
+import signal
+import threading
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -32,6 +37,9 @@ __all__ = [
     "check_out_dir",
     "check_out_file",
     "out_dir_or_fresh",
+    "Terminated",
+    "sigterm_as_interrupt",
+    "interrupt_status",
 ]
 
 RUNS = Path("runs")
@@ -180,3 +188,52 @@ def out_dir_or_fresh(checked: Path | None, task: str) -> Path:
         return fresh_run_dir(RUNS / task)
     checked.mkdir(parents=True, exist_ok=True)
     return checked
+
+
+# ---- signals -------------------------------------------------------------------------------------------------------
+EXIT_INTERRUPTED = 130
+"""Exit status after Ctrl-C (128 + SIGINT)."""
+EXIT_TERMINATED = 143
+"""Exit status after SIGTERM (128 + SIGTERM)."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (under :func:`sigterm_as_interrupt`). A ``KeyboardInterrupt``, so that every ``except
+    KeyboardInterrupt`` / ``finally`` that ends worker processes and removes temporary folders on Ctrl-C does the
+    same here; the command then exits with :data:`EXIT_TERMINATED`."""
+
+
+_terminated = False
+
+
+def _on_sigterm(signum, frame):  # noqa: ARG001 - signal handler signature
+    global _terminated
+    if _terminated:  # a repeated SIGTERM while the first one's clean-up runs: let that clean-up finish
+        return
+    _terminated = True
+    raise Terminated(f"signal {signum} (SIGTERM)")
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """While inside, SIGTERM raises :class:`Terminated` in the main thread (once: further SIGTERMs are ignored
+    until the block is left, so the clean-up is not cut short; SIGKILL still ends the process). The previous
+    handler is restored on exit. Outside the main thread this does nothing (Python delivers signals there only).
+
+    Spawned worker processes start with SIGTERM at its default action, so the pool can still end them with it."""
+    global _terminated
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    _terminated = False
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        _terminated = False
+
+
+def interrupt_status() -> int:
+    """The exit status of an interrupted command: 143 when SIGTERM ended it, else 130 (Ctrl-C)."""
+    return EXIT_TERMINATED if _terminated else EXIT_INTERRUPTED

@@ -177,6 +177,14 @@ def _terminate_pool(pool: ProcessPoolExecutor, timeout: float = 1.0) -> None:
     terminal's SIGINT only abandons its current job and takes the next one."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # the executor's worker processes
     pool.shutdown(wait=False, cancel_futures=True)
+    end_processes(procs, timeout)
+
+
+def end_processes(procs, timeout: float = 1.0) -> None:
+    """End ``multiprocessing`` processes for good before returning: SIGTERM, then SIGKILL for any still alive
+    after ``timeout`` s (a process that is stopped, or busy in C code that holds off SIGTERM, acts only on SIGKILL),
+    each reaped. Processes never started are skipped. Used on Ctrl-C / SIGTERM by the pool here and by ``tune``."""
+    procs = [p for p in procs if p.pid is not None]
     for proc in procs:
         if proc.is_alive():
             proc.terminate()
@@ -185,7 +193,7 @@ def _terminate_pool(pool: ProcessPoolExecutor, timeout: float = 1.0) -> None:
         proc.join(max(0.0, deadline - time.monotonic()))
         if proc.is_alive():
             proc.kill()
-            proc.join(timeout)
+            proc.join()
 
 
 def run_jobs(jobs: Sequence[Job], *, workers: int | None = None, progress: bool = True,

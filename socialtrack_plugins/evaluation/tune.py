@@ -458,9 +458,9 @@ def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n
                          args=((storage, study_name, objective, seed + 1 + i, space, base, evaluate, n, None,
                                 aggregate),))
              for i, n in enumerate(shares) if n]
-    for p in procs:
-        p.start()
     try:
+        for p in procs:  # inside: a Ctrl-C / SIGTERM between two starts ends the ones started
+            p.start()
         seen = 0
         while any(p.is_alive() for p in procs):
             time.sleep(1.0)
@@ -471,11 +471,10 @@ def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n
         bad = [p.exitcode for p in procs if p.exitcode]
         if bad:
             raise RuntimeError(f"tune worker(s) failed with exit code(s) {bad}; see their output above")
-    except KeyboardInterrupt:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.join(timeout=2)
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (cmdline.Terminated): end the workers for good
+        from .runner import end_processes
+
+        end_processes(procs, timeout=2)
         _fail_running(study)
         raise
 

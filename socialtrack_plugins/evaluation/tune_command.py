@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from socialtrack_plugins.cmdline import fresh_run_dir, positive_int, user_input
+from socialtrack_plugins.cmdline import fresh_run_dir, interrupt_status, positive_int, user_input
 
 from .cli_args import _csv
 
@@ -150,7 +150,7 @@ def cmd_tune(args) -> int:
         study = optuna.load_study(study_name=study_name, storage=T.optuna_storage(storage))
         if result.best is None:
             print("socialtrack tune: no trial finished; nothing written", file=sys.stderr)
-            return 130 if result.interrupted else 1
+            return interrupt_status() if result.interrupted else 1
         paths = T.write_outputs(result, out_dir, header=header, study=study)
     finally:
         import shutil
@@ -160,4 +160,4 @@ def cmd_tune(args) -> int:
     print(f"best trial {best['number']}: {result.value_label} {best['value']:.3f} "
           + (f"(base config {result.base['value']:.3f}) " if result.base else "")
           + f"-> {paths['best']}" + (" [interrupted: finished trials kept]" if result.interrupted else ""))
-    return 130 if result.interrupted else 0
+    return interrupt_status() if result.interrupted else 0
