@@ -145,6 +145,28 @@ FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
 RECOVERY_MODES = ("leftover", "compete")
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
+#: every host name ``<adapter>.<class>`` an adapter gives a patched tracker (``tracker.socialtrack.host``: boxmot's
+#: ``_host_name``, ultralytics' ``_st_host_class``, official's ``FLAVOURS``, trackers' ``_host_base``; a user subclass
+#: gets its host class's name); the names ``host_own_on`` and the ``*_hosts`` lists may use. Kept here, not read from
+#: the adapters, so that the config imports no host package; tests/adapters/test_host_own_on.py checks it against
+#: what each adapter gives
+HOST_NAMES = ("boxmot.ByteTrack", "boxmot.BotSort", "ultralytics.BYTETracker", "ultralytics.BOTSORT",
+              "official.BYTETracker", "official.BoTSORT", "trackers.ByteTrackTracker", "trackers.BoTSORTTracker")
+
+
+def _check_host_name(field_name: str, name: str, *, families: bool) -> None:
+    """``name`` is one of ``HOST_NAMES`` (or, with ``families``, of ``HOST_FAMILIES``), else a ``ValueError`` naming
+    the field, the closest known name and every known one."""
+    if name in HOST_NAMES or (families and name in HOST_FAMILIES):
+        return
+    import difflib
+
+    known = (*HOST_FAMILIES, *HOST_NAMES) if families else HOST_NAMES
+    close = [n for n in known if n.lower() == name.lower()] or difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    what = "an adapter name or a host name" if families else "a host name"
+    raise ValueError(f"{field_name}: {name!r} is not a host name{hint}; it must be {what} '<adapter>.<class>' as "
+                     f"tracker.socialtrack.host shows it, one of {known}")
 #: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
 _GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
@@ -626,17 +648,11 @@ class SocialTrackConfig:
                 raise ValueError(f"{field_name} must be a string of comma-separated adapter or host names; got "
                                  f"{value!r}")
             for name in _names(value):
-                family, dot, cls = name.partition(".")
-                if family not in HOST_FAMILIES or (dot and not cls.isidentifier()):
-                    raise ValueError(f"{field_name}: {name!r} is not an adapter name or host name "
-                                     f"'<adapter>.<class>' with the adapter one of {HOST_FAMILIES}")
+                _check_host_name(field_name, name, families=True)
         if not isinstance(self.host_own_on, str):
             raise ValueError(f"host_own_on must be a string of comma-separated host names; got {self.host_own_on!r}")
         for name in self.host_own_names:
-            family, _, cls = name.partition(".")
-            if family not in HOST_FAMILIES or not cls.isidentifier():
-                raise ValueError(f"host_own_on: {name!r} is not an adapter host name '<adapter>.<class>' with the "
-                                 f"adapter one of {HOST_FAMILIES} (e.g. 'trackers.ByteTrackTracker')")
+            _check_host_name("host_own_on", name, families=False)
         if not self.direction_min_speed >= 0:
             raise ValueError(f"direction_min_speed must be >= 0 box heights / frame; got {self.direction_min_speed!r}")
         if not 0 < self.lost_velocity_decay <= 1:
@@ -732,12 +748,21 @@ class SocialTrackConfig:
     def from_yaml(cls, path: str | Path) -> "SocialTrackConfig":
         import yaml
 
-        with open(path, "r", encoding="utf-8") as fh:
-            data = yaml.safe_load(fh) or {}
+        try:
+            with open(path, "r", encoding="utf-8") as fh:
+                data = yaml.safe_load(fh) or {}
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); save the config as "
+                             "UTF-8") from None
         if not isinstance(data, dict):
             raise ValueError(f"{path}: expected a mapping of SocialTrackConfig keys, got {type(data).__name__}")
-        # allow the keys to sit under a "socialtrack:" section (as in the shipped tracker YAMLs)
+        # allow the keys to sit under a "socialtrack:" section (as in the shipped tracker YAMLs); the host's keys may
+        # sit beside it, ours may not (they would be ignored)
         if "socialtrack" in data and isinstance(data["socialtrack"], dict):
+            ours = sorted(set(data) & {f.name for f in fields(cls)}, key=str)
+            if ours:
+                raise ValueError(f"{path}: SocialTrackConfig key(s) {ours} at the top level beside its socialtrack: "
+                                 "section would be ignored; move them into the section")
             data = data["socialtrack"]
         return cls.from_dict(data)
 

@@ -14,32 +14,54 @@ import numpy as np
 
 METHODS = ("linear", "gsi")
 
-__all__ = ["METHODS", "interpolate", "gsi_length_scale", "gp_smooth"]
+__all__ = ["METHODS", "TAU_RANGE", "interpolate", "gsi_length_scale", "gp_smooth"]
+
+TAU_RANGE = (1.0, 1e4)
+"""The ``tau`` GSI accepts (frames): below 1 the length-scale rule's lower clip ``1/tau`` exceeds its upper clip
+``tau**2`` (and ``tau=1e-300`` underflows ``tau**3`` to 0: NaN boxes); 1e4 frames is far beyond any track, and
+keeps ``tau**3`` and the length scale finite."""
+
+
+def _check_tau(tau) -> None:
+    if isinstance(tau, bool) or not isinstance(tau, numbers.Real) or not TAU_RANGE[0] <= tau <= TAU_RANGE[1]:
+        raise ValueError(f"tau must be in [{TAU_RANGE[0]:g}, {TAU_RANGE[1]:g}] (frames; StrongSORT's 10); got {tau!r}")
 
 
 def gsi_length_scale(n: int, tau: float = 10.0) -> float:
     """StrongSORT's GSI length scale (frames) for a track of ``n`` rows: ``clip(tau * log(tau**3 / n), 1/tau,
-    tau**2)``; long tracks get a short length scale (little smoothing), short tracks a long one."""
+    tau**2)``; long tracks get a short length scale (little smoothing), short tracks a long one. ``tau`` in
+    ``TAU_RANGE``."""
+    _check_tau(tau)
     return float(np.clip(tau * np.log(tau**3 / n), 1.0 / tau, tau**2))
 
 
 def gp_smooth(t: np.ndarray, y: np.ndarray, length_scale: float, noise: float = 1e-10) -> np.ndarray:
     """Posterior mean, at the inputs ``t`` (n,), of a zero-mean Gaussian process with the unit-variance RBF kernel
     ``k(a, b) = exp(-(a - b)**2 / (2 length_scale**2))`` and observation-noise variance ``noise``, given the values
-    ``y`` (n, m) (each column independently): ``K (K + noise I)^-1 y``."""
+    ``y`` (n, m) (each column independently): ``K (K + noise I)^-1 y``.
+
+    One Cholesky factorisation and two solves; where ``K + noise I`` is not positive definite in floating point
+    (``noise`` far below the rounding of ``K``'s eigenvalues, e.g. 1e-300), the same mean in the eigen form
+    ``V diag(lam / (lam + noise)) V^T y`` with the rounding's negative eigenvalues taken as 0."""
     t = np.asarray(t, dtype=np.float64)
     d = (t[:, None] - t[None, :]) / length_scale
     k = np.exp(-0.5 * d * d)
     a = k.copy()
     a[np.diag_indices_from(a)] += noise
-    chol = np.linalg.cholesky(a)
+    try:
+        chol = np.linalg.cholesky(a)
+    except np.linalg.LinAlgError:
+        lam, v = np.linalg.eigh(k)
+        lam = np.maximum(lam, 0.0)
+        return v @ ((lam / (lam + noise))[:, None] * (v.T @ y))
     z = np.linalg.solve(chol, y)
     return k @ np.linalg.solve(chol.T, z)
 
 
 def _validate(rows, max_gap, method, tau, noise) -> np.ndarray:
     arr = np.asarray(rows, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] < 7:
+    # (no rows: any width, e.g. np.loadtxt(..., ndmin=2) of an empty file gives shape (0, 1))
+    if arr.ndim != 2 or (len(arr) and arr.shape[1] < 7):
         raise ValueError(
             f"rows must be a 2-D array (N, >=7) of MOT result rows 'frame,id,x,y,w,h,score,...'; got shape {arr.shape}"
         )
@@ -51,10 +73,10 @@ def _validate(rows, max_gap, method, tau, noise) -> np.ndarray:
         raise ValueError(f"max_gap must be an int >= 1 (missing frames); got {max_gap!r}")
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}; got {method!r}")
-    if not (np.isfinite(tau) and tau > 0):
-        raise ValueError(f"tau must be a finite number > 0 (frames); got {tau!r}")
-    if not (np.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise must be a finite number >= 0; got {noise!r}")
+    _check_tau(tau)
+    if isinstance(noise, bool) or not isinstance(noise, numbers.Real) or not (np.isfinite(noise) and noise > 0):
+        raise ValueError(f"noise must be a finite number > 0 (the observation-noise variance; at 0 the GP's system "
+                         f"K + noise I is singular); got {noise!r}")
     if len(arr):
         frac = arr[:, :2] != np.round(arr[:, :2])
         if frac.any():
@@ -109,10 +131,10 @@ def interpolate(rows, max_gap: int = 20, method: str = "linear", *, tau: float =
         ``x, y, w, h`` (existing and filled rows) is replaced by the posterior mean of a Gaussian process over its
         frames (:func:`gp_smooth`) with the length scale :func:`gsi_length_scale` of the track's row count.
     tau:
-        GSI's ``tau`` (frames; StrongSORT's default 10). Only used by ``"gsi"``.
+        GSI's ``tau`` (frames; StrongSORT's default 10), in ``TAU_RANGE`` = [1, 1e4]. Only used by ``"gsi"``.
     noise:
         GSI's observation-noise variance added to the unit-variance kernel (StrongSORT's, i.e. scikit-learn's
-        default 1e-10). Only used by ``"gsi"``.
+        default 1e-10); > 0. Only used by ``"gsi"``.
     return_filled:
         also return a boolean mask (N_out,) marking the rows that were filled.
 

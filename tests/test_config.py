@@ -178,3 +178,25 @@ def test_the_frame_shift_prior_departs_from_the_rule_only_below_the_tables_preci
         assert -1e-3 < min(change) < 0 <= max(change)
     assert SocialTrackConfig.preset("plus").frame_shift_prior
     assert "frame_shift_prior_hosts" not in SocialTrackConfig().to_dict()  # on every host
+
+
+# ---- issue 31 item 12 -------------------------------------------------------------------------------------------
+def test_yaml_keys_beside_a_socialtrack_section_are_refused_by_name(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("tracker_type: bytetrack\nvackf: false\nstmp: false\nsocialtrack:\n  gmcs: false\n")
+    with pytest.raises(ValueError, match=r"c\.yaml: .*\['stmp', 'vackf'\].*beside its socialtrack: section"):
+        SocialTrackConfig.from_yaml(p)
+    with pytest.raises(ValueError, match=r"\['stmp', 'vackf'\]"):
+        SocialTrackConfig.coerce(str(p))
+    # host keys beside the section (the shipped tracker YAMLs) are the host's, not ours: accepted
+    p.write_text("tracker_type: bytetrack\ntrack_high_thresh: 0.5\nsocialtrack:\n  gmcs: false\n")
+    assert SocialTrackConfig.from_yaml(p) == SocialTrackConfig(gmcs=False)
+
+
+def test_a_config_that_is_not_utf8_names_the_file(tmp_path):
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes("# réglages\nvackf: false\n".encode("latin-1"))
+    with pytest.raises(ValueError, match=r"latin1\.yaml: not UTF-8"):
+        SocialTrackConfig.from_yaml(p)
+    with pytest.raises(ValueError, match=r"latin1\.yaml: not UTF-8"):
+        SocialTrackConfig.coerce(p)

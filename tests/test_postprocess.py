@@ -161,3 +161,69 @@ def test_against_boxmot_gsi():
 def test_bad_input_is_refused_with_a_clear_message(rows, kwargs, match):
     with pytest.raises(ValueError, match=match):
         interpolate(rows, **kwargs)
+
+
+# ---- issue 31 item 12 -------------------------------------------------------------------------------------------
+def _line_track(n=40, gap=(10, 13)):
+    f = np.array([k for k in range(1, n + 1) if not gap[0] <= k <= gap[1]], float)
+    return np.c_[f, np.ones_like(f), 100 + 2 * f, 50 + f, 40 + 0 * f, 80 + 0 * f, 0.9 + 0 * f]
+
+
+@pytest.mark.parametrize("noise", [0.0, -1e-10])
+def test_gsi_noise_must_be_positive(noise):
+    with pytest.raises(ValueError, match="noise must be a finite number > 0"):
+        interpolate(_line_track(), method="gsi", noise=noise)
+
+
+def test_gsi_with_a_tiny_noise_stays_finite_and_straight():
+    out = interpolate(_line_track(), method="gsi", noise=1e-300)
+    assert np.isfinite(out).all()
+    np.testing.assert_allclose(out[:, 2], 100 + 2 * out[:, 0], atol=1e-3)
+
+
+@pytest.mark.parametrize("tau", [1e-300, 0.5, 0.0, 1e300])
+def test_gsi_tau_out_of_range_is_refused(tau):
+    with pytest.raises(ValueError, match=r"tau must be in \[1, 10000\]"):
+        interpolate(_line_track(), method="gsi", tau=tau)
+    with pytest.raises(ValueError, match=r"tau must be in \[1, 10000\]"):
+        gsi_length_scale(10, tau)
+
+
+@pytest.mark.parametrize("tau", [1.0, 10.0, 1e4])
+def test_gsi_tau_in_range_gives_finite_boxes(tau):
+    out = interpolate(_line_track(), method="gsi", tau=tau)
+    assert np.isfinite(out).all() and len(out) == 40
+
+
+@pytest.mark.parametrize("text", ["1,1,10,20,30,40,0.9,-1,-1,-1\n", ""])
+def test_the_docs_loadtxt_example_reads_one_row_and_empty_files(tmp_path, text):
+    import re
+    import warnings
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "postprocess.md").read_text()
+    calls = re.findall(r"np\.loadtxt\(([^)]*)\)", doc)
+    assert calls and all("ndmin=2" in c for c in calls), calls
+    path = tmp_path / "res.txt"
+    path.write_text(text)
+    args = calls[0].replace('"MOT17-02-FRCNN.txt"', repr(str(path)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # numpy: "input contained no data"
+        rows = eval(f"np.loadtxt({args})")
+    out = interpolate(rows, max_gap=20, method="gsi")
+    assert out.ndim == 2 and len(out) == (1 if text else 0)
+
+
+def test_the_doc_says_postprocess_is_wired_into_the_ablation():
+    from pathlib import Path
+
+    from socialtrack_plugins.evaluation.commands import register
+    from socialtrack_plugins.cmdline import ArgumentParser
+
+    parser = ArgumentParser(prog="socialtrack")
+    register(parser.add_subparsers())
+    args = parser.parse_args(["ablation", "--postprocess", "gsi"])
+    assert args.postprocess == "gsi"
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "postprocess.md").read_text()
+    assert "not yet wired" not in doc and "planned" not in doc
+    assert "socialtrack ablation --postprocess linear" in doc and "offline" in doc

@@ -68,3 +68,28 @@ def test_a_host_not_named_keeps_the_preset(tmp_path):
 def test_bad_host_names_are_refused_by_name(bad):
     with pytest.raises(ValueError, match="host_own_on"):
         SocialTrackConfig(host_own_on=bad)
+
+
+# ---- issue 31 item 12: host names are checked against the table of names the adapters give (config.HOST_NAMES) ----
+official_modules = _hosts.official_modules  # fixture (freshly imported official stand-in modules)
+ALL_HOSTS = ["boxmot-bytetrack", "boxmot-botsort", *_hosts.HOSTS]
+
+
+def test_the_host_name_table_is_every_name_the_adapters_give(official_modules, tmp_path):
+    from socialtrack_plugins.config import HOST_NAMES
+
+    given = {Driver(h, official_modules, tmp_path).build(None).socialtrack.host for h in ALL_HOSTS}
+    assert given == set(HOST_NAMES) and len(HOST_NAMES) == len(given)
+
+
+@pytest.mark.parametrize("field", ["host_own_on", "mahalanobis_hosts", "std_weight_velocity_hosts", "reupdate_hosts",
+                                   "std_weight_velocity_with_cmc_hosts"])
+@pytest.mark.parametrize("typo, hint", [("trackers.bytetracktracker", "trackers.ByteTrackTracker"),
+                                        ("boxmot.Bytetrack", "boxmot.ByteTrack"),
+                                        ("ultralytics.BoTSORT", "ultralytics.BOTSORT"),
+                                        ("official.MyTracker", "official.BYTETracker")])
+def test_a_host_name_typo_is_refused_naming_the_field_and_the_known_names(field, typo, hint):
+    other = "" if field == "host_own_on" else "boxmot,"  # (host_own_on takes host names only)
+    with pytest.raises(ValueError, match=rf"{field}: '{typo}' is not a host name.*'{hint}'"):
+        SocialTrackConfig(**{field: f"{other}{typo}"})
+    assert SocialTrackConfig(**{field: f"{other}{hint}"}).to_dict()[field] == f"{other}{hint}"  # the right spelling
