@@ -27,8 +27,11 @@ field.
 Storage: an SQLite file (``sqlite:///DIR/study.db``, the default) or an Optuna journal file
 (``journal:PATH``, safe for several local processes), or any SQLAlchemy URL (``postgresql://...``) for several
 machines working on one study. Re-running with the same storage and study name resumes it and adds ``--trials``
-new trials. Trial 0 of a new study is the base configuration, so ``tune.md`` can compare the best trial with it.
-Sampler: TPE, seeded (``--seed``).
+new trials; a resume on other data, another base configuration or another search space is refused, naming what
+differs (the study records them when it is created). Trial 0 of a new study is the base configuration, so
+``tune.md`` can compare the best trial with it; it is run again on resume until it has finished once.
+Sampler: TPE, seeded (``--seed``) for a new study; a resumed study's processes draw fresh seeds
+(:func:`sampler_seed`), so that they sample configurations not sampled before.
 """
 from __future__ import annotations
 
@@ -47,10 +50,16 @@ __all__ = [
     "ParamSpec",
     "SearchSpace",
     "TuneResult",
+    "check_same_study",
     "default_space_path",
+    "describe_storage",
+    "existing_study",
     "open_study",
     "resolve_storage",
     "run_study",
+    "sampler_seed",
+    "study_definition",
+    "study_names",
     "write_outputs",
 ]
 
@@ -115,6 +124,13 @@ class SearchSpace:
     @property
     def names(self) -> list[str]:
         return [p.name for p in self.params]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The space as plain data (what a study records of it): ``fixed`` and every parameter's settings."""
+        import dataclasses
+
+        params = {p.name: {k: v for k, v in dataclasses.asdict(p).items() if k != "name"} for p in self.params}
+        return {"fixed": dict(self.fixed), "params": params}
 
     @classmethod
     def from_yaml(cls, path: str | os.PathLike, base: SocialTrackConfig | None = None) -> "SearchSpace":
@@ -294,27 +310,275 @@ def optuna_storage(spec):
     return spec
 
 
-def open_study(storage, study_name: str, objective: str, seed: int, aggregate: str = "mean"):
+def describe_storage(spec) -> str:
+    """``spec`` (from :func:`resolve_storage`) as the user writes it."""
+    return f"journal:{spec.path}" if isinstance(spec, JournalPath) else str(spec)
+
+
+def _storage_error(spec, exc: BaseException) -> ValueError:
+    reason = str(getattr(exc, "orig", None) or exc).strip().splitlines()
+    reason = reason[0] if reason else type(exc).__name__
+    return ValueError(f"storage {describe_storage(spec)} cannot be opened as an Optuna storage "
+                      f"({type(exc).__name__}: {reason}); give another --storage, or move that file away to start anew")
+
+
+def _is_creation_race(exc: BaseException) -> bool:
+    """A schema or row that another process is creating at the same moment (worth another try)."""
+    try:
+        from sqlalchemy import exc as sa_exc
+    except ImportError:  # pragma: no cover - optuna's RDB storage needs sqlalchemy
+        return False
+    if isinstance(exc, sa_exc.IntegrityError):
+        return True
+    text = str(exc).lower()
+    return isinstance(exc, sa_exc.OperationalError) and ("already exists" in text or "locked" in text)
+
+
+def _storage_failures() -> tuple[type[BaseException], ...]:
     import optuna
 
-    storage = optuna_storage(storage)
+    types: list[type[BaseException]] = [ValueError, OSError, optuna.exceptions.StorageInternalError]
+    try:
+        from sqlalchemy import exc as sa_exc
+    except ImportError:  # pragma: no cover
+        pass
+    else:
+        types.append(sa_exc.SQLAlchemyError)
+    return tuple(types)
 
+
+def _open_storage(spec, attempts: int = 6):
+    """The opened Optuna storage of ``spec``. A storage that cannot be opened (not a database, a corrupt file, a
+    journal that is not Optuna's) raises a one-line ``ValueError``; a schema that another process is creating at the
+    same moment is waited for (a few tries, 50 ms doubling)."""
+    import optuna
+
+    for attempt in range(attempts):
+        try:
+            return optuna.storages.get_storage(optuna_storage(spec))
+        except _storage_failures() as exc:
+            if attempt + 1 < attempts and _is_creation_race(exc):
+                time.sleep(0.05 * 2 ** attempt)
+                continue
+            raise _storage_error(spec, exc) from exc
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _sqlite_path(spec) -> Path | None:
+    if isinstance(spec, str) and spec.startswith("sqlite:///"):
+        path = spec[len("sqlite:///"):].split("?", 1)[0]
+        return Path(path) if path and path != ":memory:" else None
+    return None
+
+
+def existing_study(spec, study_name: str):
+    """The study ``study_name`` in storage ``spec`` (loaded, nothing created), or ``None`` when the storage does not
+    hold it (an SQLite or journal file that does not exist yet holds no study). Bad storage: ``ValueError``."""
+    import optuna
+
+    for path in (_sqlite_path(spec), Path(spec.path) if isinstance(spec, JournalPath) else None):
+        if path is not None and not path.is_file():
+            return None
+    storage = _open_storage(spec)
+    try:
+        names = [s.study_name for s in storage.get_all_studies()]
+        if study_name not in names:
+            return None
+        return optuna.load_study(study_name=study_name, storage=storage)
+    except _storage_failures() as exc:
+        raise _storage_error(spec, exc) from exc
+
+
+def study_names(spec) -> list[str]:
+    """The names of the studies that storage ``spec`` holds (none when its file does not exist)."""
+    for path in (_sqlite_path(spec), Path(spec.path) if isinstance(spec, JournalPath) else None):
+        if path is not None and not path.is_file():
+            return []
+    try:
+        return [s.study_name for s in _open_storage(spec).get_all_studies()]
+    except _storage_failures() as exc:
+        raise _storage_error(spec, exc) from exc
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as it reads back from a study attribute (JSON: tuples become lists)."""
+    import json
+
+    return json.loads(json.dumps(value, sort_keys=True, default=str))
+
+
+def study_definition(definition: Mapping[str, Any] | None, space: "SearchSpace", base: SocialTrackConfig) -> dict:
+    """What defines a study and must not change when it is resumed: ``definition`` (the data: datasets, split,
+    frames, sequences, host, seeds of simulated data, ...), the base configuration and the search space."""
+    return _plain({**dict(definition or {}), "base config": base.to_dict(), "search space": space.to_dict()})
+
+
+_ABSENT = object()
+
+
+def _differences(old: Any, new: Any, path: str) -> list[str]:
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for k in list(old) + [k for k in new if k not in old]:
+            a, b = old.get(k, _ABSENT), new.get(k, _ABSENT)
+            if a != b:
+                out += _differences(a, b, f"{path} {k}" if path else str(k))
+        return out
+    show = lambda v: "absent" if v is _ABSENT else repr(v)  # noqa: E731
+    return [f"{path}: {show(old)} in the study, {show(new)} now"]
+
+
+def check_same_study(study, objective: str, aggregate: str, definition: Mapping[str, Any] | None = None) -> None:
+    """Refuse (``ValueError`` naming what differs) to resume ``study`` with another objective, aggregate or
+    definition (:func:`study_definition`; a study that recorded none is not checked)."""
+    attrs = study.user_attrs
+    old = attrs.get("objective")
+    name = study.study_name
+    if old is not None and old != objective:
+        raise ValueError(f"study {name!r} optimises {old}; cannot resume it with objective {objective}")
+    old_agg = attrs.get("aggregate", "mean" if old is not None else None)
+    if old_agg is not None and old_agg != aggregate:
+        raise ValueError(f"study {name!r} aggregates its datasets by {old_agg}; cannot resume it with "
+                         f"aggregate {aggregate}")
+    recorded = attrs.get("definition")
+    if recorded is None or definition is None:
+        return
+    diffs = _differences(recorded, _plain(definition), "")
+    if diffs:
+        shown = "; ".join(diffs[:6]) + (f"; and {len(diffs) - 6} more" if len(diffs) > 6 else "")
+        raise ValueError(f"study {name!r} was made on other data, base config or search space ({shown}); resume it "
+                         "with the same settings, or give another --study or --out for a new study")
+
+
+def _direction(objective: str) -> str:
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}; got {objective!r}")
+    return "minimize" if objective == "IDSW" else "maximize"
+
+
+def _open(spec, study_name: str, objective: str, aggregate: str, definition: Mapping[str, Any] | None,
+          wait_s: float = 10.0):
+    """``(study, created)``: the study, created in storage ``spec`` if new (``created`` says that this call made it;
+    two processes creating it at once get one study), else loaded and checked by :func:`check_same_study`. A study
+    that another process has just created is given ``wait_s`` to record its attributes."""
+    import optuna
+    from optuna.study import StudyDirection
+
+    direction = _direction(objective)
     if aggregate not in AGGREGATES:
         raise ValueError(f"aggregate must be one of {AGGREGATES}; got {aggregate!r}")
-    direction = "minimize" if objective == "IDSW" else "maximize"
-    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5)
-    study = optuna.create_study(storage=storage, study_name=study_name, sampler=sampler, direction=direction,
-                                load_if_exists=True)
-    old = study.user_attrs.get("objective")
-    if old is not None and old != objective:
-        raise ValueError(f"study {study_name!r} optimises {old}; cannot resume it with objective {objective}")
-    old_agg = study.user_attrs.get("aggregate", "mean" if old is not None else None)
-    if old_agg is not None and old_agg != aggregate:
-        raise ValueError(f"study {study_name!r} aggregates its datasets by {old_agg}; cannot resume it with "
-                         f"aggregate {aggregate}")
+    storage = _open_storage(spec)
+    try:
+        try:
+            storage.create_new_study([StudyDirection.MINIMIZE if direction == "minimize" else StudyDirection.MAXIMIZE],
+                                     study_name)
+            created = True
+        except optuna.exceptions.DuplicatedStudyError:
+            created = False
+        study = optuna.load_study(study_name=study_name, storage=storage)
+    except _storage_failures() as exc:
+        raise _storage_error(spec, exc) from exc
+    if not created:
+        deadline = time.monotonic() + wait_s
+        while "objective" not in study.user_attrs and time.monotonic() < deadline:
+            time.sleep(0.2)
+        check_same_study(study, objective, aggregate, definition)
+    return study, created
+
+
+def open_study(storage, study_name: str, objective: str, seed: int, aggregate: str = "mean",
+               definition: Mapping[str, Any] | None = None):
+    """The study (created if new, else checked by :func:`check_same_study`) with a TPE sampler seeded ``seed``."""
+    import optuna
+
+    study, _ = _open(storage, study_name, objective, aggregate, definition)
+    study.sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5)
     return study
+
+
+def sampler_seed(seed: int, created: bool, n_started: int, stream: int = 0) -> int:
+    """The TPE seed of one process (``stream``: 0, or worker ``i + 1``) of a study: ``seed + stream`` for the study
+    it has just created (reproducible), else a seed drawn from ``seed``, the ``n_started`` trials the study holds,
+    ``stream`` and a random per-process token, so that a resumed study and processes resuming it together sample
+    configurations not sampled before."""
+    if created:
+        return seed + stream
+    import hashlib
+    import secrets
+
+    text = f"{seed}/{n_started}/{stream}/{secrets.token_hex(8)}"
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
+
+
+_HOST = None
+
+
+def _process_tag() -> dict:
+    """Which process runs a trial (user attribute ``process`` of every trial): host name and process id."""
+    global _HOST
+    if _HOST is None:
+        import socket
+
+        _HOST = socket.gethostname()
+    return {"host": _HOST, "pid": os.getpid()}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        import psutil
+    except ImportError:
+        psutil = None
+    if psutil is not None:
+        return bool(psutil.pid_exists(pid))
+    if os.name != "posix":  # pragma: no cover - cannot tell without psutil: assume it runs
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _fail_running(study, *, pids: Sequence[int] | None = None, reason: str = "its process ended") -> list[int]:
+    """Mark FAIL (user attribute ``interrupted``) the RUNNING trials of this host's processes ``pids``, or, with
+    ``pids=None``, of this host's processes that no longer run. Trials of other hosts, and trials that do not say
+    which process runs them, are left alone. Returns their numbers."""
+    import optuna
+
+    here = _process_tag()["host"]
+    done = []
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        proc = t.user_attrs.get("process") or {}
+        pid = proc.get("pid")
+        if proc.get("host") != here or not isinstance(pid, int):
+            continue
+        if (pid not in pids) if pids is not None else _alive(pid):
+            continue
+        try:
+            study._storage.set_trial_user_attr(t._trial_id, "interrupted", reason)
+            study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+            done.append(t.number)
+        except Exception:  # noqa: BLE001 - another process may have finished or failed it meanwhile
+            pass
+    return done
+
+
+def _requeue(study, space: "SearchSpace", base: SocialTrackConfig) -> None:
+    """Queue again the configuration of every interrupted trial (user attribute ``interrupted``) not queued again
+    yet, and the base configuration when the study holds no base trial that finished, waits or runs."""
+    import optuna
+
+    S = optuna.trial.TrialState
+    trials = study.get_trials(deepcopy=False)
+    again = {t.user_attrs.get("retry_of") for t in trials}
+    for t in trials:
+        if (t.state == S.FAIL and t.user_attrs.get("interrupted") and t.user_attrs.get("role") != "base"
+                and t.number not in again):
+            study.enqueue_trial(dict(t.params), user_attrs={"retry_of": t.number})
+    if not any(t.user_attrs.get("role") == "base" and t.state in (S.COMPLETE, S.WAITING, S.RUNNING) for t in trials):
+        study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
 
 
 @dataclass
@@ -366,7 +630,8 @@ def objective_value(metrics: Mapping[str, Mapping[str, float]], objective: str, 
 def _optimise(storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None,
               aggregate: str = "mean") -> None:
-    """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process)."""
+    """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process); ``seed`` is this
+    process's sampler seed (:func:`sampler_seed`). Every trial records the process that runs it (``process``)."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -374,9 +639,14 @@ def _optimise(storage, study_name: str, objective: str, seed: int, space: Search
     baseline = study.user_attrs.get("baseline")
 
     def run_trial(trial) -> float:
-        cfg = space.sample(trial, base)
-        t0 = time.perf_counter()
-        metrics = evaluate(cfg)
+        trial.set_user_attr("process", _process_tag())
+        try:
+            cfg = space.sample(trial, base)
+            t0 = time.perf_counter()
+            metrics = evaluate(cfg)
+        except KeyboardInterrupt:
+            trial.set_user_attr("interrupted", "Ctrl-C")
+            raise
         trial.set_user_attr("metrics", {k: dict(v) for k, v in metrics.items()})
         trial.set_user_attr("config", cfg.to_dict())
         trial.set_user_attr("seconds", time.perf_counter() - t0)
@@ -396,27 +666,44 @@ def _worker_main(args: tuple) -> None:
 
 def run_study(*, storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, workers: int = 1, progress: bool = True,
-              study_attrs: Mapping[str, Any] | None = None, aggregate: str = "mean") -> TuneResult:
-    """Add ``n_trials`` trials to the study (creating it, with the base configuration as trial 0, if new).
+              study_attrs: Mapping[str, Any] | None = None, aggregate: str = "mean",
+              definition: Mapping[str, Any] | None = None) -> TuneResult:
+    """Add ``n_trials`` trials to the study, creating it if new.
+
+    A new study records what defines it as user attributes: ``objective``, ``aggregate``, ``definition``
+    (:func:`study_definition` of ``definition``, ``space`` and ``base``) and ``study_attrs``; its first trial is the
+    base configuration. Resuming checks them (:func:`check_same_study`); then trials that this host's dead processes
+    left RUNNING are marked FAIL, and the configurations of interrupted trials, and the base configuration while
+    no base trial finished, are queued again (they count towards ``n_trials``). Sampler seeds: :func:`sampler_seed`.
 
     ``workers > 1`` runs trials in that many spawned processes on the same storage (an SQLite file serialises
     their writes; prefer ``journal:`` or a server URL for many workers). Ctrl-C stops the study: running trials are
-    abandoned (marked failed), finished ones are kept, and the result says ``interrupted``.
+    abandoned (marked failed, to be run again on resume), finished ones are kept, and the result says
+    ``interrupted``.
     """
+    import optuna
+
     if n_trials < 1:
         raise ValueError(f"trials must be >= 1; got {n_trials}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1; got {workers}")
-    study = open_study(storage, study_name, objective, seed, aggregate)
-    if "objective" not in study.user_attrs:
-        study.set_user_attr("objective", objective)
-        study.set_user_attr("aggregate", aggregate)
+    full = study_definition(definition, space, base)
+    study, created = _open(storage, study_name, objective, aggregate, full)
+    if "objective" not in study.user_attrs:  # new (or its creator died before recording it)
+        if not study.get_trials(deepcopy=False):
+            study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
         for k, v in (study_attrs or {}).items():
             study.set_user_attr(k, v)
-        study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
+        study.set_user_attr("definition", full)
+        study.set_user_attr("aggregate", aggregate)
+        study.set_user_attr("objective", objective)  # last: the study is ready
+    _fail_running(study)
+    _requeue(study, space, base)
     if "baseline" not in study.user_attrs:
         study.set_user_attr("baseline", {k: dict(v) for k, v in evaluate(None).items()})
-    done_before = len(study.get_trials(deepcopy=False))
+    trials = study.get_trials(deepcopy=False)
+    done_before = len(trials)
+    n_started = sum(1 for t in trials if t.state != optuna.trial.TrialState.WAITING)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -436,31 +723,34 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
     interrupted = False
     try:
         if workers == 1:
-            _optimise(storage, study_name, objective, seed, space, base, evaluate, n_trials, on_trial, aggregate)
+            _optimise(storage, study_name, objective, sampler_seed(seed, created, n_started), space, base, evaluate,
+                      n_trials, on_trial, aggregate)
         else:
-            _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
+            seeds = [sampler_seed(seed, created, n_started, 1 + i) for i in range(workers)]
+            _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, n_trials, workers, study, bar,
                           done_before, aggregate)
     except KeyboardInterrupt:
         interrupted = True
+        _fail_running(study, pids=[os.getpid()], reason="Ctrl-C")
     finally:
         if bar is not None:
             bar.close()
     return _result(study, objective, interrupted)
 
 
-def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n_trials, workers, study, bar,
+def _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, n_trials, workers, study, bar,
                   done_before, aggregate="mean") -> None:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     shares = [n_trials // workers + (1 if i < n_trials % workers else 0) for i in range(workers)]
     procs = [ctx.Process(target=_worker_main,
-                         args=((storage, study_name, objective, seed + 1 + i, space, base, evaluate, n, None,
+                         args=((storage, study_name, objective, seeds[i], space, base, evaluate, n, None,
                                 aggregate),))
              for i, n in enumerate(shares) if n]
+    for p in procs:
+        p.start()
     try:
-        for p in procs:  # inside: a Ctrl-C / SIGTERM between two starts ends the ones started
-            p.start()
         seen = 0
         while any(p.is_alive() for p in procs):
             time.sleep(1.0)
@@ -471,22 +761,16 @@ def _run_parallel(storage, study_name, objective, seed, space, base, evaluate, n
         bad = [p.exitcode for p in procs if p.exitcode]
         if bad:
             raise RuntimeError(f"tune worker(s) failed with exit code(s) {bad}; see their output above")
-    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (cmdline.Terminated): end the workers for good
-        from .runner import end_processes
-
-        end_processes(procs, timeout=2)
-        _fail_running(study)
+    except KeyboardInterrupt:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(timeout=2)
+            if p.is_alive():
+                p.kill()
+                p.join()
+        _fail_running(study, pids=[p.pid for p in procs], reason="Ctrl-C")
         raise
-
-
-def _fail_running(study) -> None:
-    import optuna
-
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        try:
-            study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
-        except Exception:  # noqa: BLE001 - another process may have finished it meanwhile
-            pass
 
 
 def _result(study, objective: str, interrupted: bool) -> TuneResult:

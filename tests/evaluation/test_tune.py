@@ -164,3 +164,130 @@ def test_worst_aggregate_of_idsw_is_the_largest_increase_and_needs_a_baseline():
         T.objective_value(metrics, "IDSW", "worst", {"a": {"IDSW": 100.0}})
     with pytest.raises(ValueError, match="aggregate must be one of"):
         T.objective_value(metrics, "IDSW", "median", base)
+
+
+# ---- resuming: new configurations, the same study definition, storage faults (issue 31 items 6, 7, 11) ----------
+def _gmcs_study(tmp_path, **over):
+    kw = dict(storage=T.resolve_storage(None, tmp_path), study_name="s", objective="HOTA", seed=0,
+              space=_space({"gmcs_noise_scale": {"type": "float", "low": 0.5, "high": 6.0}}), base=SocialTrackConfig(),
+              evaluate=_evaluate, n_trials=2, progress=False)
+    kw.update(over)
+    return kw
+
+
+def _sampled(result):
+    return [t["params"]["gmcs_noise_scale"] for t in result.trials if t["role"] != "base" and t["params"]]
+
+
+def test_a_resumed_study_samples_new_configurations(tmp_path):
+    kw = _gmcs_study(tmp_path, n_trials=3)
+    T.run_study(**kw)
+    r = T.run_study(**kw)
+    assert len(r.trials) == 6
+    assert len(set(_sampled(r))) == len(_sampled(r)) == 5, _sampled(r)
+
+
+def test_a_fresh_study_is_reproducible_from_its_seed(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    a = T.run_study(**_gmcs_study(tmp_path / "a", n_trials=3))
+    b = T.run_study(**_gmcs_study(tmp_path / "b", n_trials=3))
+    assert _sampled(a) == _sampled(b)
+
+
+def test_two_processes_resuming_one_study_sample_different_configurations(tmp_path):
+    kw = _gmcs_study(tmp_path)
+    T.run_study(**kw)
+    other = []
+
+    def evaluate(cfg):  # while this trial runs, a second process resumes the study and adds a trial
+        if cfg is not None and not other:
+            other.append(T.run_study(**{**kw, "n_trials": 1}))
+        return _evaluate(cfg)
+
+    r = T.run_study(**{**kw, "n_trials": 1, "evaluate": evaluate})
+    assert len(r.trials) == 4 and [t["state"] for t in r.trials] == ["COMPLETE"] * 4
+    assert len(set(_sampled(r))) == 3, _sampled(r)
+
+
+def test_resuming_with_other_data_space_or_base_is_refused_naming_what_differs(tmp_path):
+    kw = _gmcs_study(tmp_path, n_trials=1, definition={"datasets": ["a", "b"], "frames": 60, "sequences": None})
+    T.run_study(**kw)
+    with pytest.raises(ValueError, match=r"frames: 60 in the study, 30 now"):
+        T.run_study(**{**kw, "definition": {"datasets": ["a", "b"], "frames": 30, "sequences": None}})
+    with pytest.raises(ValueError, match="search space"):
+        T.run_study(**{**kw, "space": _space({"gmcs_noise_scale": {"type": "float", "low": 0.5, "high": 5.0}})})
+    with pytest.raises(ValueError, match="base config.*gmcs_noise_scale"):
+        T.run_study(**{**kw, "base": SocialTrackConfig(gmcs_noise_scale=2.5)})
+    assert len(T.run_study(**kw).trials) == 2  # the same definition resumes
+
+
+@pytest.mark.parametrize("kind", ["not-a-database", "corrupt-database", "garbage-journal"])
+def test_bad_storage_is_a_one_line_error(tmp_path, kind):
+    import os
+
+    if kind == "garbage-journal":
+        (tmp_path / "j.log").write_text('{"op_code": 0, garbage\nnot json either\n')
+        storage = T.resolve_storage(f"journal:{tmp_path / 'j.log'}", tmp_path)
+    else:
+        path = tmp_path / ("notes.txt" if kind == "not-a-database" else "study.db")
+        path.write_bytes(b"hello, not a database\n" * 40 if kind == "not-a-database" else os.urandom(4096))
+        storage = f"sqlite:///{path}"
+    with pytest.raises(ValueError) as info:
+        T.run_study(**_gmcs_study(tmp_path, storage=storage, n_trials=1))
+    msg = str(info.value)
+    assert msg.startswith("storage ") and "cannot be opened" in msg and "\n" not in msg, msg
+
+
+def test_two_processes_creating_one_study_at_once(tmp_path, monkeypatch):
+    import sqlalchemy.exc
+    from optuna.storages import RDBStorage
+
+    real = RDBStorage.__init__
+    calls = []
+
+    def racing(self, url, *args, **kwargs):  # another process creates the schema while this one does
+        calls.append(url)
+        real(self, url, *args, **kwargs)
+        if len(calls) == 1:
+            raise sqlalchemy.exc.IntegrityError("CREATE TABLE studies", {}, Exception("UNIQUE constraint failed"))
+
+    monkeypatch.setattr(RDBStorage, "__init__", racing)
+    r = T.run_study(**_gmcs_study(tmp_path, n_trials=1))
+    assert len(calls) >= 2 and r.base is not None and [t["state"] for t in r.trials] == ["COMPLETE"]
+
+
+def test_ctrl_c_during_the_base_trial_runs_it_once_on_resume(tmp_path):
+    def interrupted(cfg):
+        if cfg is not None:
+            raise KeyboardInterrupt
+        return _evaluate(cfg)
+
+    kw = _gmcs_study(tmp_path)
+    r1 = T.run_study(**{**kw, "evaluate": interrupted})
+    assert r1.interrupted and r1.base is None and [t["state"] for t in r1.trials] == ["FAIL"]
+    r2 = T.run_study(**kw)
+    r3 = T.run_study(**kw)
+    for r in (r2, r3):
+        bases = [t for t in r.trials if t["role"] == "base" and t["state"] == "COMPLETE"]
+        assert len(bases) == 1 and r.base is not None
+    assert [t["state"] for t in r3.trials] == ["FAIL"] + ["COMPLETE"] * 4
+
+
+def test_a_trial_left_running_by_a_dead_process_is_failed_and_run_again(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    kw = _gmcs_study(tmp_path, n_trials=1)
+    T.run_study(**kw)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    study = optuna.load_study(study_name="s", storage=T.optuna_storage(kw["storage"]))
+    study.enqueue_trial({"gmcs_noise_scale": 4.25})
+    trial = study.ask()
+    trial.suggest_float("gmcs_noise_scale", 0.5, 6.0)
+    trial.set_user_attr("process", {"host": socket.gethostname(), "pid": dead.pid})
+    r = T.run_study(**kw)
+    assert [t["state"] for t in r.trials] == ["COMPLETE", "FAIL", "COMPLETE"]
+    assert r.trials[2]["params"] == {"gmcs_noise_scale": 4.25}  # its configuration, run again
