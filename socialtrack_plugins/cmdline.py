@@ -9,10 +9,13 @@
   current directory, ``runs/<task>/exp``, ``exp2``, ... (ultralytics' convention, :func:`fresh_run_dir`). An
   explicit ``--out`` is checked before any work starts (:func:`check_out_dir`, :func:`check_out_file`): it must be
   of the right kind (a folder, or a file with the right suffix), its parent must be a writable folder, and results
-  already there are replaced only with ``--exist-ok``.
+  already there are replaced only with ``--exist-ok``. A folder a run writes into is held for it
+  (:func:`reserve_dir`: a lock file made with ``O_EXCL``), so two runs naming the same folder cannot both start.
 * signals: :func:`sigterm_as_interrupt` turns SIGTERM (``timeout``, a scheduler) into :class:`Terminated`, a
   ``KeyboardInterrupt``, so every clean-up that Ctrl-C runs (ending the worker pool, removing temporary folders)
   runs too; :func:`interrupt_status` is the exit status, 130 after Ctrl-C, 143 after SIGTERM.
+* whole files: :func:`atomic_path` / :func:`atomic_write_text` write a result under a temporary name in the same
+  folder and ``os.replace`` it, so an interrupted write leaves the earlier file or none, never a truncated one.
 """
 from __future__ import annotations
 
@@ -20,7 +23,9 @@ import argparse
 import contextlib
 import math
 import os
+import secrets
 import signal
+import socket
 import threading
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -37,9 +42,14 @@ __all__ = [
     "check_out_dir",
     "check_out_file",
     "out_dir_or_fresh",
+    "reserve_dir",
+    "LOCK_NAME",
     "Terminated",
     "sigterm_as_interrupt",
     "interrupt_status",
+    "atomic_path",
+    "atomic_write_text",
+    "remove_partial_files",
 ]
 
 RUNS = Path("runs")
@@ -237,3 +247,119 @@ def sigterm_as_interrupt() -> Iterator[None]:
 def interrupt_status() -> int:
     """The exit status of an interrupted command: 143 when SIGTERM ended it, else 130 (Ctrl-C)."""
     return EXIT_TERMINATED if _terminated else EXIT_INTERRUPTED
+
+
+# ---- whole files ---------------------------------------------------------------------------------------------------
+PARTIAL = ".partial"
+"""Marks the temporary name of a file being written (:func:`atomic_path`): ``.<name>.<random>.partial<suffix>``."""
+
+
+@contextlib.contextmanager
+def atomic_path(target: str | Path) -> Iterator[Path]:
+    """Write ``target`` whole or not at all: yields a fresh temporary path in the same folder (created empty, with
+    ``target``'s suffix so that writers choosing a format by it, e.g. ``savefig``, still do), to be written by the
+    caller; when the block ends normally the file is flushed to disk and moved onto ``target`` with ``os.replace``
+    (atomic within a file system), else it is removed and ``target`` keeps what it held before (or stays absent).
+    The folder is created if needed; the file gets the permissions ``open()`` would give it (``0o666`` less the
+    umask). A process killed mid-write leaves only the temporary name (see :func:`remove_partial_files`)."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(4)}{PARTIAL}{target.suffix}")
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            break
+        except FileExistsError:  # pragma: no cover - a random name already taken
+            continue
+    try:
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_text(target: str | Path, text: str, encoding: str = "utf-8") -> None:
+    """``Path(target).write_text(text)``, whole or not at all (:func:`atomic_path`)."""
+    with atomic_path(target) as tmp:
+        tmp.write_text(text, encoding=encoding)
+
+
+def remove_partial_files(folder: str | Path) -> list[Path]:
+    """Remove the temporary files :func:`atomic_path` left in ``folder`` (not below it) when their writer was
+    killed; returns them. Call it only on a folder no other run writes into (one held with :func:`reserve_dir`)."""
+    removed = []
+    for p in Path(folder).glob(f".*{PARTIAL}*"):
+        if p.is_file():
+            with contextlib.suppress(OSError):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
+# ---- one run per folder --------------------------------------------------------------------------------------------
+LOCK_NAME = ".socialtrack-run.lock"
+"""The file that marks a folder as held by a running ``socialtrack`` command (:func:`reserve_dir`)."""
+
+
+def _lock_holder(lock: Path) -> str:
+    """Who holds ``lock``, as its file says (``pid N on HOST``), and whether that process is gone."""
+    try:
+        words = lock.read_text().split()
+    except OSError:
+        return "holder unknown"
+    text = " ".join(words[:4]) or "holder unknown"
+    if len(words) >= 4 and words[0] == "pid" and words[2] == "on" and words[3] == socket.gethostname():
+        try:
+            os.kill(int(words[1]), 0)
+        except ProcessLookupError:
+            text += ", no longer running"
+        except (PermissionError, ValueError):
+            pass
+    return text
+
+
+@contextlib.contextmanager
+def reserve_dir(path: str | Path, *, flag: str = "--out", files: Sequence[str] = (), exist_ok: bool = False,
+                task: str | None = None) -> Iterator[Path]:
+    """Hold the folder ``path`` for this run while the block runs: it is created if needed and marked by
+    :data:`LOCK_NAME`, made with ``O_CREAT | O_EXCL`` so that of two runs naming the same folder at once exactly one
+    gets it; the other is refused (:class:`UsageError`, naming the holder). Under the hold, ``files`` are checked
+    again as :func:`check_out_dir` does (present ones refused unless ``exist_ok``), so no run can pass that check
+    while another one is about to write them. On exit the lock is removed, and the folders created here are removed
+    again if they are empty (an interrupted run leaves no empty output folder). A run killed with SIGKILL leaves its
+    lock behind: the refusal then says that its holder is no longer running and names the file to remove."""
+    path = Path(path)
+    made = []
+    anc = path
+    while not anc.exists():
+        made.append(anc)
+        anc = anc.parent
+    path.mkdir(parents=True, exist_ok=True)
+    lock = path / LOCK_NAME
+    try:
+        try:
+            fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            raise UsageError(f"{flag} {path} is in use by another socialtrack run ({_lock_holder(lock)}): wait for "
+                             f"it or name another folder (if no run uses it, remove {lock})") from None
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"pid {os.getpid()} on {socket.gethostname()}\n")
+            check_out_dir(path, files, exist_ok=exist_ok, flag=flag, task=task)
+            yield path
+        finally:
+            with contextlib.suppress(OSError):
+                lock.unlink()
+    finally:
+        for d in made:  # innermost first
+            try:
+                d.rmdir()
+            except OSError:  # not empty (results written), or already gone
+                break
