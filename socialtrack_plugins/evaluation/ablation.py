@@ -121,6 +121,35 @@ def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
     return [r for r in (*ROWS, *PLUS_ROWS) if r.key in keys]
 
 
+def peer_rows(names: Sequence[str] | None) -> list[RowSpec]:
+    """``--peers``: a row ``peer-<name>`` for each boxmot motion-only tracker named (``hosts.PEERS``, in the order
+    given, duplicates once); ``ValueError`` naming the known ones for any other name, or when boxmot is missing."""
+    from .hosts import PEER_LABELS, PEERS
+
+    names = list(dict.fromkeys(names or ()))
+    unknown = [n for n in names if n not in PEERS]
+    if unknown:
+        raise ValueError(f"unknown peer(s) {unknown}; known: {list(PEERS)}")
+    if names:
+        import importlib.util
+
+        if importlib.util.find_spec("boxmot") is None:
+            raise ValueError("--peers runs boxmot trackers: boxmot is not installed (pip install boxmot)")
+    return [RowSpec(f"peer-{n}", f"{PEER_LABELS[n]} (boxmot peer)", peer=n) for n in names]
+
+
+def peer_groups(protocols: dict[str, Protocol]) -> dict[str, str]:
+    """tracker -> the tracker whose peer jobs its table shows: one run of the peers per distinct output filter
+    (``min_box_area``, ``max_aspect_ratio``, ``skip_empty_frames``) among the tables, so each table's peer rows
+    are scored under that table's own filter, and tables with the same filter share one run."""
+    out: dict[str, str] = {}
+    first: dict[tuple, str] = {}
+    for t, p in protocols.items():
+        key = (p.min_box_area, p.max_aspect_ratio, p.skip_empty_frames)
+        out[t] = first.setdefault(key, t)
+    return out
+
+
 OFFLINE_SOURCES = ("baseline", "full", "plus")
 """Rows that ``--postprocess`` repeats with offline interpolation."""
 
@@ -368,8 +397,6 @@ def plot_deltas(tables: Sequence[TrackerTable], path: str | Path, *, paper: dict
         ax2.set_title(f"ΔIDSW (baseline {int(base.summary['IDSW'])})", fontsize=9)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    from socialtrack_plugins.cmdline import atomic_path
-
-    with atomic_path(path) as tmp:  # whole or not at all: an interrupted run keeps the earlier plot
-        fig.savefig(tmp, dpi=110)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -7,15 +7,12 @@
     socialtrack ablation --out benchmarks/results --exist-ok   # regenerate the committed tables
 
 Results go to a fresh run folder under the current directory (``runs/<task>/exp``, ``exp2``, ...) unless ``--out``
-names one; results already in an ``--out`` folder are replaced only with ``--exist-ok``, and so are this run's result
-files already in a ``--work-dir``. While it runs, a run holds its ``--out`` and ``--work-dir`` (a lock file): a second
-run naming either is refused. Every result file is written whole or not at all. The output location, the
+names one; results already in an ``--out`` folder are replaced only with ``--exist-ok``. The output location, the
 names (rows, trackers, sequences) and the data are checked before any job runs. The main table is printed at the end.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import shutil
 import sys
@@ -29,8 +26,6 @@ from socialtrack_plugins.cmdline import (
     non_negative_float,
     out_dir_or_fresh,
     positive_int,
-    remove_partial_files,
-    reserve_dir,
     unit_float,
     user_input,
 )
@@ -118,13 +113,17 @@ def register(subparsers) -> None:
     a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default: a fresh runs/ablation/expN "
                                                "under the current directory)")
     a.add_argument("--exist-ok", action="store_true",
-                   help="replace results of the same name already in --out (e.g. the committed benchmarks/results) "
-                        "and this run's result files already in --work-dir")
+                   help="replace results of the same name already in --out (e.g. the committed benchmarks/results)")
     a.add_argument("--name", default=None, help="file stem (default mot17_ablation / uavdt_ablation; with "
                                                 "--host ultralytics: mot17_ablation_ultralytics)")
     a.add_argument("--work-dir", default=None, help="where result .txt files go, kept afterwards (default: a "
-                                                    "temporary folder, removed at the end); refused if it already "
-                                                    "holds result files this run would write, unless --exist-ok")
+                                                    "temporary folder, removed at the end)")
+    a.add_argument("--peers", default=None,
+                   help="comma list of boxmot 25 motion-only trackers to run as extra rows peer-<name> in each "
+                        "tracker's table: boosttrack, deepocsort, hybridsort, occluboost, ocsort, sfsort (no ReID, "
+                        "no image camera motion, otherwise boxmot's default settings; the same detections, output "
+                        "filter and TrackEval). They are boxmot trackers and run whatever --host is (boxmot must be "
+                        "installed), e.g. --peers hybridsort,ocsort")
     a.add_argument("--no-idsw-analysis", action="store_true",
                    help="skip the identity-switch comparison of the full row against the baseline")
     a.add_argument("--check-baselines", action="store_true",
@@ -180,6 +179,7 @@ def cmd_ablation(args) -> int:
             if t not in PROTOCOLS:
                 raise UsageError(f"unknown tracker {t!r}; known: {list(PROTOCOLS)}")
         rows = A.select_rows(_csv(args.rows))
+        peers = A.peer_rows(_csv(args.peers))
         if args.postprocess:
             rows += A.offline_rows(rows, args.postprocess)
         if args.dataset == "uavdt" and args.sim_seed:
@@ -196,20 +196,16 @@ def cmd_ablation(args) -> int:
     emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
     own_workdir = not args.work_dir
     workdir = Path(tempfile.mkdtemp(prefix="socialtrack-ablation-")) if own_workdir else Path(args.work_dir)
-    held = contextlib.ExitStack()  # --out and --work-dir, held for this run (cmdline.reserve_dir) until it ends
     try:
         with user_input():
             workdir.mkdir(parents=True, exist_ok=True)
-            if out_checked is not None:  # checked again under the hold: two runs at once cannot both pass
-                held.enter_context(reserve_dir(out_checked, files=[f"{stem}{s}" for s in (".md", ".json", ".png")],
-                                               exist_ok=args.exist_ok, task="ablation"))
-            if not own_workdir and (out_checked is None or out_checked.resolve() != workdir.resolve()):
-                held.enter_context(reserve_dir(workdir, flag="--work-dir"))
             seqs, protocols, base_cfg, extra_meta = _ablation_data(args, trackers, workdir)
-            jobs, checks = _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir)
-        if not own_workdir and not args.exist_ok:
-            _refuse_kept_results(jobs, workdir)
+            jobs, checks = _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir,
+                                          peers=peers)
+        groups = A.peer_groups({t: protocols[t] for t in trackers}) if peers else {}
         print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences"
+              + (f" + {len(peers)} boxmot peers x {len(set(groups.values()))} output filter(s) x {len(seqs)} "
+                 "sequences" if peers else "")
               + (f" + {len(checks)} baseline checks" if checks else "") + "), "
               f"{args.workers} worker(s); result files under "
               + (f"{workdir} (temporary)" if own_workdir else str(workdir)), flush=True)
@@ -217,7 +213,8 @@ def cmd_ablation(args) -> int:
         tables = []
         for t in trackers:
             rs = [r for r in results if r.tracker_name.startswith(f"{args.host}-{t}-")]
-            tables.append(A.TrackerTable(t, aggregate(rs, rows)))
+            peer_rs = [r for r in results if r.tracker_name.startswith(f"peers-{groups.get(t)}-")]
+            tables.append(A.TrackerTable(t, aggregate(rs, rows) + aggregate(peer_rs, peers)))
         baseline_checks = []
         for row, h, t, label, anchor in checks:
             rs = [r for r in results if r.tracker_name == f"check-{h}-{t}-{row.key}"]
@@ -247,6 +244,11 @@ def cmd_ablation(args) -> int:
             meta["baseline_checks"] = baseline_checks
         cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()
         meta["stmp_weights"] = _weights_card(cfg_record.get("stmp_weights"))
+        if peers:  # recorded only when peers ran, so other reports are unchanged
+            from .hosts import peer_settings
+
+            meta["peers"] = {"settings": {r.peer: peer_settings(r.peer) for r in peers},
+                             "output_filter_of": groups}
         plus_rows = [r for r in rows if r.preset is not None]
         if plus_rows:  # recorded only when plus rows ran, so paper-only reports are unchanged
             meta["plus_config"] = A.row_config(A.PLUS_ROWS[0], base_cfg, args.plus_config).to_dict()
@@ -263,23 +265,9 @@ def cmd_ablation(args) -> int:
     finally:
         if own_workdir:
             shutil.rmtree(workdir, ignore_errors=True)
-        else:  # the temporary files of writers killed mid-write (an interrupted pool), in each <tracker>/data
-            for folder in workdir.glob("*/data"):
-                remove_partial_files(folder)
-        held.close()
     print("\n" + main_table.rstrip() + "\n", flush=True)
     print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
     return 0
-
-
-def _refuse_kept_results(jobs, workdir: Path) -> None:
-    """``UsageError`` if ``workdir`` already holds result files these jobs would write (an earlier run's)."""
-    kept = [j.result_path for j in jobs if j.result_path.exists()]
-    if kept:
-        names = ", ".join(str(p.relative_to(workdir)) for p in kept[:3])
-        more = f" and {len(kept) - 3} more" if len(kept) > 3 else ""
-        raise UsageError(f"--work-dir {workdir} already holds result files of this run ({names}{more}): pass "
-                         "--exist-ok to replace them, or name another --work-dir")
 
 
 def _ablation_data(args, trackers: list[str], workdir: Path):
@@ -307,18 +295,22 @@ def _ablation_data(args, trackers: list[str], workdir: Path):
     return seqs, protocols, base_cfg, extra_meta
 
 
-def _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir: Path):
-    """The (row, sequence) jobs of every tracker, plus the baseline-check jobs of ``--check-baselines``."""
+def _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir: Path, *, peers=()):
+    """The (row, sequence) jobs of every tracker, the ``--peers`` jobs (once per distinct output filter,
+    ``ablation.peer_groups``), plus the baseline-check jobs of ``--check-baselines``."""
     from . import ablation as A
     from .hosts import Emulation
     from .protocols import PROTOCOLS
-    from .runner import make_jobs
+    from .runner import make_jobs, make_peer_jobs
 
     jobs = []
     for t in trackers:
         jobs += make_jobs(args.host, protocols[t], rows, seqs, workdir, emulation=emulation,
                           config_for=lambda r: A.row_config(r, base_cfg, args.plus_config) if r.patched else None,
                           keep_tracks=False)
+    if peers:
+        for g in sorted(set(A.peer_groups({t: protocols[t] for t in trackers}).values()), key=trackers.index):
+            jobs += make_peer_jobs(peers, protocols[g], seqs, workdir)
     checks = []
     if args.check_baselines:
         for i, (h, t, emu, label, anchor) in enumerate(A.BASELINE_CHECKS):

@@ -160,6 +160,9 @@ class RowSpec:
     """The sequence's camera-motion warps (GMC files) given to a host whose protocol has none (ByteTrack: the
     ``camera_motion`` host option; boxmot and trackers, and patched ultralytics rows); a protocol with camera
     motion has them anyway."""
+    peer: str | None = None
+    """A boxmot peer tracker (``PEERS``) run instead of the host, at boxmot's defaults, motion only; the protocol
+    gives only the output filter and the skipping of frames without detections."""
 
     def to_dict(self) -> dict:
         out = {"key": self.key, "label": self.label, "vackf": self.vackf, "gmcs": self.gmcs, "stmp": self.stmp,
@@ -170,7 +173,47 @@ class RowSpec:
             out["postprocess"] = self.postprocess
         if self.camera_motion:
             out["camera_motion"] = True
+        if self.peer is not None:
+            out["peer"] = self.peer
         return out
+
+
+PEERS: dict[str, dict[str, Any]] = {
+    "boosttrack": {"use_embeddings": False, "use_cmc": False},
+    "deepocsort": {"use_embeddings": False, "cmc_off": True},
+    "hybridsort": {"use_embeddings": False, "cmc_method": None},
+    "occluboost": {"use_embeddings": False, "use_cmc": False},
+    "ocsort": {},
+    "sfsort": {},
+}
+"""boxmot 25's trackers that run on boxes alone (``--peers``), with the options that turn off their ReID and their
+image camera motion (read off their constructors: ``use_embeddings``, ``use_cmc`` / ``cmc_off`` / ``cmc_method``;
+OC-SORT and SFSORT have neither). Everything else is boxmot's default, i.e. its tracker YAML as
+``boxmot.create_tracker(TrackerSpec(name))`` resolves it (:func:`peer_settings`). Not peers: StrongSORT (needs
+embeddings), ByteTrack / BotSort (the hosts themselves)."""
+PEER_LABELS = {"boosttrack": "BoostTrack", "deepocsort": "DeepOCSORT", "hybridsort": "Hybrid-SORT",
+               "occluboost": "OccluBoost", "ocsort": "OC-SORT", "sfsort": "SFSORT"}
+
+
+def peer_settings(name: str) -> dict[str, Any]:
+    """The settings a ``--peers`` tracker runs with: boxmot's defaults (its tracker YAML) with ReID and camera
+    motion off (``PEERS``)."""
+    from boxmot.trackers.config import load_tracker_config
+
+    return load_tracker_config(name, None, PEERS[name])
+
+
+def _boxmot_peer(name: str):
+    """A boxmot peer tracker through boxmot's own factory (``create_tracker(TrackerSpec(name, options))``)."""
+    import logging
+
+    from boxmot import create_tracker
+    from boxmot.trackers.registry import get_tracker_class
+    from boxmot.trackers.specs import TrackerSpec
+
+    get_tracker_class(name)  # importing its module may (re)configure the "boxmot" logger at INFO
+    logging.getLogger("boxmot").setLevel(logging.WARNING)
+    return create_tracker(TrackerSpec(name=name, options=tuple(sorted(PEERS[name].items()))))
 
 
 def official_camera_motion(tracks, warp: np.ndarray) -> None:
@@ -299,6 +342,22 @@ class TrackerRunner:
         self.protocol = protocol
         self.seq = seq
         self.row = row
+        self._frame = 0
+        self._trace: dict[str, list] = {"gmcs": [], "stmp": []}
+        self.elapsed = 0.0
+        self.calls = 0
+        self._dummy_img = np.zeros((1, 1, 3), dtype=np.uint8)
+        if row.peer is not None:  # a boxmot peer: no adapter, no camera motion, no emulation
+            if row.peer not in PEERS:
+                raise ValueError(f"unknown peer {row.peer!r}; known: {list(PEERS)}")
+            self.host = "boxmot"
+            self.cmc = None
+            self._unconfirmed = None
+            self.tracker = _boxmot_peer(row.peer)
+            # the image only for its size (frame dimensions: SFSORT's margins, size-aware association); all zeros,
+            # allocated lazily by the OS, never read as pixels (neither ReID nor image camera motion runs)
+            self._peer_img = np.zeros((seq.height, seq.width, 3), dtype=np.uint8)
+            return
         if host == "boxmot":
             tracker = _boxmot_tracker(protocol, seq)
         elif host == "trackers":
@@ -329,14 +388,9 @@ class TrackerRunner:
         self.tracker = tracker
         self._unconfirmed = (adapter.unconfirmed_outputs if host == "boxmot" and protocol.name == "botsort"
                              and emulation.unconfirmed == "official" else None)
-        self._frame = 0
-        self._trace: dict[str, list] = {"gmcs": [], "stmp": []}
         handler = getattr(getattr(tracker, "socialtrack", None), "handler", None)
         if handler is not None:
             self._wrap_handler(handler)
-        self.elapsed = 0.0
-        self.calls = 0
-        self._dummy_img = np.zeros((1, 1, 3), dtype=np.uint8)
 
     def _wrap_handler(self, handler) -> None:
         """Record which track ids GMCS / STMP pseudo-updated at which frame (for the identity-switch analysis);
@@ -376,8 +430,9 @@ class TrackerRunner:
             self.cmc.seek(frame - 1)
         if self.host == "boxmot":
             d = np.ascontiguousarray(dets, dtype=np.float32)
+            img = self._peer_img if self.row.peer is not None else None
             t0 = time.perf_counter()
-            out = self.tracker.update(d, None)
+            out = self.tracker.update(d, img)
             self.elapsed += time.perf_counter() - t0
         elif self.host == "trackers":
             out = self._step_trackers(dets)

@@ -6,8 +6,6 @@ import json
 from pathlib import Path
 from typing import Any, Sequence
 
-from socialtrack_plugins.cmdline import atomic_write_text
-
 from . import ablation as A
 from .hosts import Emulation
 from .protocols import Protocol
@@ -127,6 +125,31 @@ def table_title(tracker: str, host: str, meta: dict, uavdt: bool = False) -> str
     return f"{label} on {data_name(meta, uavdt)} ({host})"
 
 
+def _peer_lines(peers: dict | None) -> list[str]:
+    """The ``--peers`` rows' settings (``meta["peers"]``)."""
+    if not peers:
+        return []
+    from .hosts import PEER_LABELS, PEERS
+
+    lines = ["## Peer rows (boxmot 25 motion-only trackers, `--peers`)", "",
+             "Rows `peer-<name>`: boxmot's own tracker, built by `boxmot.create_tracker(TrackerSpec(name, options))`, "
+             "at boxmot's default settings (its tracker YAML: detection thresholds, ages, association) with ReID and "
+             "image camera motion off; they run whatever `--host` is. Same detections as the host rows, fed the same "
+             "way as the boxmot hosts (`[x1, y1, x2, y2, score, cls]` per frame, frames without detections skipped), "
+             "with an all-zero image of the sequence's size (read for its size only); the output filter of the table "
+             "they appear in; scored by the same TrackEval wrapper. Not tuned here. Settings:", ""]
+    groups = peers.get("output_filter_of") or {}
+    if groups and len(set(groups.values())) > 1:
+        lines += ["- run once per distinct output filter: "
+                  + ", ".join(f"{A.TRACKER_LABELS.get(t, t)} table: the {A.TRACKER_LABELS.get(g, g)} protocol's filter"
+                              for t, g in groups.items())]
+    for name, cfg in (peers.get("settings") or {}).items():
+        off = ", ".join(f"{k}={v}" for k, v in PEERS.get(name, {}).items()) or "nothing to turn off"
+        lines += [f"- **{PEER_LABELS.get(name, name)}** (`peer-{name}`; set here: {off}): "
+                  + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in cfg.items())]
+    return lines + [""]
+
+
 def _fmt_ref(k: str, v: float) -> str:
     return f"{int(v)}" if k == "IDSW" else f"{v:.2f}"
 
@@ -154,7 +177,7 @@ def _findings(tables: Sequence[A.TrackerTable]) -> list[str]:
         if base is None:
             continue
         for r in t.rows:
-            if r is base:
+            if r is base or r.row.peer is not None:  # peers are other trackers, not modules that help or hurt
                 continue
             d = {k: r.summary[k] - base.summary[k] for k in ("IDF1", "HOTA", "MOTA", "IDSW")}
             verdict = _verdict(d["IDF1"], d["IDSW"])
@@ -219,7 +242,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         extra["idsw_analysis"] = idsw
     data = A.results_json(tables, host=host, protocols=protocols, emulation=emulation, config=config, meta=meta,
                           extra=extra)
-    atomic_write_text(out_dir / f"{stem}.json", json.dumps(data, indent=1, default=_json_default) + "\n")
+    (out_dir / f"{stem}.json").write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
     uavdt_split = meta.get("uavdt_split", "test")  # UAVDT's own train / test split
     A.plot_deltas(tables, out_dir / f"{stem}.png", paper=paper,
                   title=(f"UAVDT {uavdt_split} (SIMULATED detections)" if uavdt else data_name(meta))
@@ -268,6 +291,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
           f"- host: **{host}**; emulation of the official protocol: {emulation.to_dict()}",
           f"- STMP weights: {m.get('stmp_weights')}", ""]
     L += ["## Protocol", ""] + _protocol_lines(protocols) + [""]
+    L += _peer_lines(meta.get("peers"))
     if not uavdt:
         L += ["Where the host forces a difference from the official code:", ""] + [f"- {x}" for x in HOST_NOTES[host]]
         if host == "official":
@@ -321,7 +345,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     for t in tables:
         L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]
     L += [f"Plot of the per-row deltas: `{stem}.png`; every number above is in `{stem}.json`.", ""]
-    atomic_write_text(out_dir / f"{stem}.md", "\n".join(L))
+    (out_dir / f"{stem}.md").write_text("\n".join(L))
     return "\n".join(main)
 
 

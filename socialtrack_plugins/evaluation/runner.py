@@ -13,7 +13,6 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from socialtrack_plugins.cmdline import atomic_path
 from socialtrack_plugins.data.mot import iter_frames, to_tracker_input, write_results
 
 from . import trackeval_wrapper as te
@@ -38,11 +37,6 @@ class Job:
     """Return the written rows."""
     switch_events: bool = True
     """Also extract the identity-switch events (:mod:`idsw`) in the worker."""
-
-    @property
-    def result_path(self) -> Path:
-        """The job's result file, ``out_dir/<tracker_name>/data/<seq>.txt``."""
-        return Path(self.out_dir) / self.tracker_name / "data" / f"{self.seq.name}.txt"
 
 
 @dataclass
@@ -143,9 +137,8 @@ def run_job(job: Job) -> JobResult:
         from socialtrack_plugins.postprocess import interpolate
 
         rows = interpolate(rows, max_gap=OFFLINE_MAX_GAP, method=job.row.postprocess) if len(rows) else rows
-    res_file = job.result_path
-    with atomic_path(res_file) as tmp:  # whole or not at all: an interrupted job leaves no truncated file
-        write_results(tmp, rows)
+    res_file = Path(job.out_dir) / job.tracker_name / "data" / f"{job.seq.name}.txt"
+    write_results(res_file, rows)
     metrics = switches = None
     if job.evaluate:
         metrics = te.evaluate_sequence(job.seq.gt_folder, job.out_dir, job.tracker_name, job.seq.name, job.seq.length,
@@ -305,4 +298,23 @@ def make_jobs(host: str, protocol: Protocol, rows: Sequence[RowSpec], seqs: Sequ
         for seq in seqs:
             jobs.append(Job(host=host, protocol=protocol, row=row, seq=seq, out_dir=Path(out_dir), tracker_name=name,
                             config=cfg, emulation=emulation or Emulation(), keep_tracks=keep_tracks))
+    return jobs
+
+
+def make_peer_jobs(rows: Sequence[RowSpec], protocol: Protocol, seqs: Sequence[SequenceData], out_dir: Path, *,
+                   prefix: str = "peers-", keep_tracks: bool = False) -> list[Job]:
+    """Jobs of boxmot peer rows (``RowSpec.peer``; ``ablation.peer_rows``), whatever the host: the peer tracker at
+    boxmot's defaults on the same detections; ``protocol`` gives only the output filter and the skipping of frames
+    without detections (its tracker thresholds and camera motion are not used). Named
+    ``<prefix><protocol.name>-<row.key>``."""
+    import dataclasses
+
+    proto = dataclasses.replace(protocol, camera_motion=False)
+    jobs = []
+    for row in rows:
+        if row.peer is None:
+            raise ValueError(f"row {row.key!r} is not a peer row")
+        for seq in seqs:
+            jobs.append(Job(host="boxmot", protocol=proto, row=row, seq=seq, out_dir=Path(out_dir),
+                            tracker_name=f"{prefix}{protocol.name}-{row.key}", keep_tracks=keep_tracks))
     return jobs

@@ -105,3 +105,78 @@ def test_tables_titled_by_dataset_paper_names_only_on_mot17(tmp_path, capsys):
     md, data, _ = _run([*TINY, "--split", "train-half"], tmp_path / "h", capsys)
     assert data["table_titles"] == {"bytetrack": "ByteTrack on MOT17 train half (boxmot)"}
     assert "Table 3" not in md
+
+
+def _direct_boxmot(name: str, seq, out_dir: Path) -> dict:
+    """TrackEval summary of boxmot's tracker ``name`` driven here by hand, not through the runner: built from its
+    class with boxmot's YAML defaults, ReID and camera motion off; every frame with detections fed as float32
+    ``[x1, y1, x2, y2, score, cls]`` with a zero image of the frame's size; the ByteTrack output filter."""
+    import numpy as np
+    from boxmot.trackers.config import load_tracker_config
+    from boxmot.trackers.registry import get_tracker_class
+
+    from socialtrack_plugins.data.mot import iter_frames, to_tracker_input, write_results
+    from socialtrack_plugins.evaluation import trackeval_wrapper as te
+    from socialtrack_plugins.evaluation.protocols import PROTOCOLS
+
+    off = {"hybridsort": {"use_embeddings": False, "cmc_method": None}, "ocsort": {}}[name]
+    tracker = get_tracker_class(name)(**load_tracker_config(name, None, off))
+    img = np.zeros((seq.height, seq.width, 3), dtype=np.uint8)
+    proto = PROTOCOLS["bytetrack"]
+    chunks = []
+    for frame, rows in iter_frames(seq.detections, seq.length):
+        if not len(rows):
+            continue
+        out = np.asarray(tracker.update(np.ascontiguousarray(to_tracker_input(rows), dtype=np.float32), img),
+                         dtype=np.float64).reshape(-1, 8)
+        tlwh = np.column_stack([out[:, :2], out[:, 2:4] - out[:, :2]])
+        keep = proto.filter_output(tlwh)
+        chunks.append(np.column_stack([np.full(int(keep.sum()), frame), out[keep, 4], tlwh[keep], out[keep, 5]]))
+    write_results(out_dir / f"direct-{name}" / "data" / f"{seq.name}.txt", np.concatenate(chunks))
+    return te.summarize(te.evaluate_sequence(seq.gt_folder, out_dir, f"direct-{name}", seq.name, seq.length,
+                                             benchmark=seq.benchmark))
+
+
+def test_peers_rows_are_boxmot_trackers_on_the_same_detections(tmp_path, capsys):
+    from socialtrack_plugins.evaluation.datasets import load_mot17, slice_sequence
+
+    argv = [*TINY, "--peers", "hybridsort,ocsort"]
+    argv[argv.index("--trackers") + 1] = "bytetrack,botsort"
+    md, data, printed = _run(argv, tmp_path / "a", capsys)
+    seq = slice_sequence(load_mot17(sequences=[SEQ])[0], 20, tmp_path / "gt")
+    direct = {n: _direct_boxmot(n, seq, tmp_path / "direct") for n in ("hybridsort", "ocsort")}
+    for tracker in ("bytetrack", "botsort"):
+        rows = {r["row"]["key"]: r for r in data["trackers"][tracker]}
+        assert list(rows) == ["baseline", "peer-hybridsort", "peer-ocsort"]
+        for name in ("hybridsort", "ocsort"):
+            s = rows[f"peer-{name}"]["summary"]
+            assert all(math.isfinite(v) for v in s.values()) and s["HOTA"] > 30
+            assert s != rows["baseline"]["summary"]
+            if tracker == "bytetrack":  # the ByteTrack table's output filter, the one used by hand above
+                assert s == pytest.approx(direct[name], abs=1e-9), name
+        assert rows["peer-hybridsort"]["summary"] != rows["peer-ocsort"]["summary"]
+    assert "| Hybrid-SORT (boxmot peer) |" in printed and "| OC-SORT (boxmot peer) |" in md
+    assert "## Peer rows" in md and "det_thresh 0.6" in md  # the peers' settings are stated
+    assert set(data["meta"]["peers"]["settings"]) == {"hybridsort", "ocsort"}
+    assert data["meta"]["peers"]["settings"]["hybridsort"]["use_embeddings"] is False
+    # deterministic: a second run gives the same peer rows
+    _, again, _ = _run(argv, tmp_path / "b", capsys)
+    assert [r["summary"] for r in again["trackers"]["bytetrack"]] == [
+        r["summary"] for r in data["trackers"]["bytetrack"]]
+
+
+def test_unknown_peer_is_refused_before_any_job(tmp_path, capsys, monkeypatch):
+    from socialtrack_plugins.evaluation import runner
+
+    def refuse(*a, **k):
+        raise AssertionError("a job ran before the input was refused")
+
+    monkeypatch.setattr(runner, "run_jobs", refuse)
+    try:
+        rc = main(["ablation", *TINY, "--peers", "ocsort,strongsort", "--out", str(tmp_path / "x")])
+    except SystemExit as exc:
+        rc = exc.code
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert rc == 2 and len(err) == 1 and err[0].startswith("socialtrack: error: unknown peer(s) ['strongsort']")
+    assert "hybridsort" in err[0] and "ocsort" in err[0]
+    assert not (tmp_path / "x").exists()
