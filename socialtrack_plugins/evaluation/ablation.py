@@ -397,6 +397,8 @@ def plot_deltas(tables: Sequence[TrackerTable], path: str | Path, *, paper: dict
         ax2.set_title(f"ΔIDSW (baseline {int(base.summary['IDSW'])})", fontsize=9)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    from socialtrack_plugins.cmdline import atomic_path
+
+    with atomic_path(path) as tmp:  # whole or not at all: an interrupted run keeps the earlier plot
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)

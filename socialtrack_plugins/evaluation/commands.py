@@ -7,12 +7,15 @@
     socialtrack ablation --out benchmarks/results --exist-ok   # regenerate the committed tables
 
 Results go to a fresh run folder under the current directory (``runs/<task>/exp``, ``exp2``, ...) unless ``--out``
-names one; results already in an ``--out`` folder are replaced only with ``--exist-ok``. The output location, the
+names one; results already in an ``--out`` folder are replaced only with ``--exist-ok``, and so are this run's result
+files already in a ``--work-dir``. While it runs, a run holds its ``--out`` and ``--work-dir`` (a lock file): a second
+run naming either is refused. Every result file is written whole or not at all. The output location, the
 names (rows, trackers, sequences) and the data are checked before any job runs. The main table is printed at the end.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shutil
 import sys
@@ -26,6 +29,8 @@ from socialtrack_plugins.cmdline import (
     non_negative_float,
     out_dir_or_fresh,
     positive_int,
+    remove_partial_files,
+    reserve_dir,
     unit_float,
     user_input,
 )
@@ -113,11 +118,13 @@ def register(subparsers) -> None:
     a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default: a fresh runs/ablation/expN "
                                                "under the current directory)")
     a.add_argument("--exist-ok", action="store_true",
-                   help="replace results of the same name already in --out (e.g. the committed benchmarks/results)")
+                   help="replace results of the same name already in --out (e.g. the committed benchmarks/results) "
+                        "and this run's result files already in --work-dir")
     a.add_argument("--name", default=None, help="file stem (default mot17_ablation / uavdt_ablation; with "
                                                 "--host ultralytics: mot17_ablation_ultralytics)")
     a.add_argument("--work-dir", default=None, help="where result .txt files go, kept afterwards (default: a "
-                                                    "temporary folder, removed at the end)")
+                                                    "temporary folder, removed at the end); refused if it already "
+                                                    "holds result files this run would write, unless --exist-ok")
     a.add_argument("--peers", default=None,
                    help="comma list of boxmot 25 motion-only trackers to run as extra rows peer-<name> in each "
                         "tracker's table: boosttrack, deepocsort, hybridsort, occluboost, ocsort, sfsort (no ReID, "
@@ -196,13 +203,21 @@ def cmd_ablation(args) -> int:
     emulation = Emulation(new_tracks=args.new_tracks, cmc=args.cmc, iou=args.iou, unconfirmed=args.unconfirmed)
     own_workdir = not args.work_dir
     workdir = Path(tempfile.mkdtemp(prefix="socialtrack-ablation-")) if own_workdir else Path(args.work_dir)
+    held = contextlib.ExitStack()  # --out and --work-dir, held for this run (cmdline.reserve_dir) until it ends
     try:
         with user_input():
             workdir.mkdir(parents=True, exist_ok=True)
+            if out_checked is not None:  # checked again under the hold: two runs at once cannot both pass
+                held.enter_context(reserve_dir(out_checked, files=[f"{stem}{s}" for s in (".md", ".json", ".png")],
+                                               exist_ok=args.exist_ok, task="ablation"))
+            if not own_workdir and (out_checked is None or out_checked.resolve() != workdir.resolve()):
+                held.enter_context(reserve_dir(workdir, flag="--work-dir"))
             seqs, protocols, base_cfg, extra_meta = _ablation_data(args, trackers, workdir)
             jobs, checks = _ablation_jobs(args, trackers, rows, seqs, protocols, base_cfg, emulation, workdir,
                                           peers=peers)
         groups = A.peer_groups({t: protocols[t] for t in trackers}) if peers else {}
+        if not own_workdir and not args.exist_ok:
+            _refuse_kept_results(jobs, workdir)
         print(f"{len(jobs)} jobs ({len(trackers)} trackers x {len(rows)} rows x {len(seqs)} sequences"
               + (f" + {len(peers)} boxmot peers x {len(set(groups.values()))} output filter(s) x {len(seqs)} "
                  "sequences" if peers else "")
@@ -265,9 +280,23 @@ def cmd_ablation(args) -> int:
     finally:
         if own_workdir:
             shutil.rmtree(workdir, ignore_errors=True)
+        else:  # the temporary files of writers killed mid-write (an interrupted pool), in each <tracker>/data
+            for folder in workdir.glob("*/data"):
+                remove_partial_files(folder)
+        held.close()
     print("\n" + main_table.rstrip() + "\n", flush=True)
     print(f"wrote {out_dir / (stem + '.md')} (+ .json, .png) in {runtime:.0f} s", flush=True)
     return 0
+
+
+def _refuse_kept_results(jobs, workdir: Path) -> None:
+    """``UsageError`` if ``workdir`` already holds result files these jobs would write (an earlier run's)."""
+    kept = [j.result_path for j in jobs if j.result_path.exists()]
+    if kept:
+        names = ", ".join(str(p.relative_to(workdir)) for p in kept[:3])
+        more = f" and {len(kept) - 3} more" if len(kept) > 3 else ""
+        raise UsageError(f"--work-dir {workdir} already holds result files of this run ({names}{more}): pass "
+                         "--exist-ok to replace them, or name another --work-dir")
 
 
 def _ablation_data(args, trackers: list[str], workdir: Path):

@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any, Sequence
 
+from socialtrack_plugins.cmdline import atomic_write_text
+
 from . import ablation as A
 from .hosts import Emulation
 from .protocols import Protocol
@@ -242,7 +244,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
         extra["idsw_analysis"] = idsw
     data = A.results_json(tables, host=host, protocols=protocols, emulation=emulation, config=config, meta=meta,
                           extra=extra)
-    (out_dir / f"{stem}.json").write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    atomic_write_text(out_dir / f"{stem}.json", json.dumps(data, indent=1, default=_json_default) + "\n")
     uavdt_split = meta.get("uavdt_split", "test")  # UAVDT's own train / test split
     A.plot_deltas(tables, out_dir / f"{stem}.png", paper=paper,
                   title=(f"UAVDT {uavdt_split} (SIMULATED detections)" if uavdt else data_name(meta))
@@ -345,7 +347,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
     for t in tables:
         L += [f"### {A.TRACKER_LABELS.get(t.tracker, t.tracker)}", "", A.per_sequence_table(t), ""]
     L += [f"Plot of the per-row deltas: `{stem}.png`; every number above is in `{stem}.json`.", ""]
-    (out_dir / f"{stem}.md").write_text("\n".join(L))
+    atomic_write_text(out_dir / f"{stem}.md", "\n".join(L))
     return "\n".join(main)
 
 

@@ -13,6 +13,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from socialtrack_plugins.cmdline import atomic_path
 from socialtrack_plugins.data.mot import iter_frames, to_tracker_input, write_results
 
 from . import trackeval_wrapper as te
@@ -37,6 +38,11 @@ class Job:
     """Return the written rows."""
     switch_events: bool = True
     """Also extract the identity-switch events (:mod:`idsw`) in the worker."""
+
+    @property
+    def result_path(self) -> Path:
+        """The job's result file, ``out_dir/<tracker_name>/data/<seq>.txt``."""
+        return Path(self.out_dir) / self.tracker_name / "data" / f"{self.seq.name}.txt"
 
 
 @dataclass
@@ -137,8 +143,9 @@ def run_job(job: Job) -> JobResult:
         from socialtrack_plugins.postprocess import interpolate
 
         rows = interpolate(rows, max_gap=OFFLINE_MAX_GAP, method=job.row.postprocess) if len(rows) else rows
-    res_file = Path(job.out_dir) / job.tracker_name / "data" / f"{job.seq.name}.txt"
-    write_results(res_file, rows)
+    res_file = job.result_path
+    with atomic_path(res_file) as tmp:  # whole or not at all: an interrupted job leaves no truncated file
+        write_results(tmp, rows)
     metrics = switches = None
     if job.evaluate:
         metrics = te.evaluate_sequence(job.seq.gt_folder, job.out_dir, job.tracker_name, job.seq.name, job.seq.length,
