@@ -85,6 +85,20 @@ def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, wo
     return out
 
 
+def study_definition(args: Any, names: Sequence[str], datasets: Sequence[Any]) -> dict[str, Any]:
+    """The data side of what defines a study (recorded when it is created, checked on resume; ``tune`` adds the
+    base config and the search space): datasets and their sequences, split, frames, tracker, host and the inputs and
+    seeds of simulated or degraded detections."""
+    def path(p):
+        return None if p is None else str(Path(p).expanduser().resolve())
+
+    return {"datasets": list(names), "split": args.split, "tracker": args.tracker, "host": args.host,
+            "frames": args.frames, "sequences": {d.name: [s.name for s in d.sequences] for d in datasets},
+            "sim_seed": args.sim_seed, "degrade_dets": args.degrade_dets, "simulate_dets": args.simulate_dets,
+            "data": path(args.data), "dets": path(args.dets), "gmc": path(args.gmc),
+            "sim_overrides": getattr(args, "sim_overrides", None)}
+
+
 def cmd_tune(args) -> int:
     from socialtrack_plugins.config import SocialTrackConfig
 
@@ -106,17 +120,23 @@ def cmd_tune(args) -> int:
         names = list(dict.fromkeys(args.dataset or ["mot17"]))
         base = SocialTrackConfig.coerce(args.config)
         space = T.SearchSpace.from_yaml(args.space or T.default_space_path(), base=base)
-        # output folder: fresh by default; an existing one only when resuming its study or with --exist-ok
+        study_name = args.study or "-".join(["+".join(names), args.split, args.tracker, args.host])
+        # output folder: fresh by default; an existing one that holds files only when its storage holds the study
+        # (a resume) or with --exist-ok
         out_dir = None
         if args.out:
             out_dir = Path(args.out)
             if out_dir.exists() and not out_dir.is_dir():
                 raise ValueError(f"--out {out_dir}: exists and is not a folder")
-            resuming = (out_dir / "study.db").is_file()
-            if out_dir.is_dir() and any(out_dir.iterdir()) and not (resuming or args.exist_ok):
-                raise ValueError(f"--out {out_dir} exists and holds files; pass --exist-ok to write there, or give "
-                                 "its --storage/--study to resume")
-    study_name = args.study or "-".join(["+".join(names), args.split, args.tracker, args.host])
+            if out_dir.is_dir() and any(out_dir.iterdir()) and not args.exist_ok:
+                storage = T.resolve_storage(args.storage, out_dir)
+                if T.existing_study(storage, study_name) is None:
+                    held = ", ".join(repr(n) for n in T.study_names(storage))
+                    raise ValueError(
+                        f"--out {out_dir} holds files and storage {T.describe_storage(storage)} holds no study "
+                        f"{study_name!r} to resume" + (f" (it holds {held})" if held else "")
+                        + "; pass --exist-ok to start that study and write into the folder, or give the --storage "
+                        "and --study of a study to resume")
     workdir = Path(tempfile.mkdtemp(prefix="socialtrack-tune-"))
     try:
         with user_input():
@@ -126,6 +146,11 @@ def cmd_tune(args) -> int:
             else:
                 out_dir.mkdir(parents=True, exist_ok=True)
             storage = T.resolve_storage(args.storage, out_dir)
+            definition = study_definition(args, names, datasets)
+            existing = T.existing_study(storage, study_name)
+            if existing is not None:  # a resume: the same objective, data, base config and search space
+                T.check_same_study(existing, args.objective, args.aggregate,
+                                   T.study_definition(definition, space, base))
         evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs")
         meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
         stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"
@@ -144,7 +169,7 @@ def cmd_tune(args) -> int:
         result = T.run_study(storage=storage, study_name=study_name, objective=args.objective, seed=args.seed,
                              space=space, base=base, evaluate=evaluate, n_trials=args.trials, workers=args.workers,
                              progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names},
-                             aggregate=args.aggregate)
+                             aggregate=args.aggregate, definition=definition)
         import optuna
 
         study = optuna.load_study(study_name=study_name, storage=T.optuna_storage(storage))

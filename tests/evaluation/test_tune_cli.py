@@ -57,3 +57,35 @@ def test_existing_out_folder_is_not_written_without_exist_ok(tmp_path, capsys):
     (tmp_path / "o" / "other.txt").write_text("keep me")
     _user_error(capsys, [*QUICK, "--trials", "1", "--out", str(tmp_path / "o")], "--exist-ok")
     assert (tmp_path / "o" / "other.txt").read_text() == "keep me"
+
+
+TINY = ["tune", "--dataset", "mot17", "--sequences", "MOT17-09-FRCNN", "--frames", "15", "--no-progress"]
+
+
+def test_out_folder_with_explicit_storage_and_study_resumes_it(tmp_path, capsys):
+    import optuna
+
+    out, url = tmp_path / "t", f"sqlite:///{tmp_path / 't.db'}"
+    argv = [*TINY, "--trials", "1", "--storage", url, "--study", "bar", "--out", str(out)]
+    assert main(argv) == 0
+    assert main(argv) == 0  # the same --out, storage and study: resumed
+    assert len(optuna.load_study(study_name="bar", storage=url).trials) == 2
+    # a study that the storage does not hold is not resumed: the message says so
+    _user_error(capsys, [*TINY, "--trials", "1", "--storage", url, "--study", "baz", "--out", str(out)],
+                f"holds files and storage {url} holds no study 'baz' to resume (it holds 'bar')")
+
+
+def test_resuming_on_other_frames_or_space_is_refused_naming_what_differs(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main([*TINY, "--trials", "1", "--out", str(out)]) == 0
+    other = [a if a != "15" else "12" for a in TINY]
+    _user_error(capsys, [*other, "--trials", "1", "--out", str(out)], "frames: 15 in the study, 12 now")
+    space = tmp_path / "space.yaml"
+    space.write_text("params:\n  gmcs_noise_scale: {type: float, low: 1, high: 2}\n")
+    _user_error(capsys, [*TINY, "--trials", "1", "--out", str(out), "--space", str(space)], "search space")
+
+
+def test_corrupt_study_database_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "study.db").write_bytes(b"\x13not sqlite\x00" * 300)
+    _user_error(capsys, [*TINY, "--trials", "1", "--out", str(tmp_path / "o")], "cannot be opened")
