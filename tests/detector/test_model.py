@@ -92,14 +92,17 @@ def test_overfit_one_tiny_batch():
                 x[b, int(lab), int(y1) : int(y2), int(x1) : int(x2)] = 1.0
     opt = SGD([{"params": m.parameters()}], lr=0.01, momentum=0.9)
     losses = []
-    for _ in range(25):
+    # A schedule long enough that the drop is not marginal: with BN on a batch of two, single steps are noisy and
+    # the path depends on the floating-point order (threads, CPU); over 100 steps the last ten losses average 0.12 to
+    # 0.21 of the first across four seeds and 1 or 2 threads here, so the bound of one half does not ride on that path.
+    for _ in range(100):
         loss, _ = crit(m(x), m.feature_shapes(64, 64), boxes, labels, mask)
         opt.zero_grad()
         loss.backward()
         opt.step()
         losses.append(float(loss.detach()))
     assert all(np.isfinite(losses))
-    assert np.mean(losses[-5:]) < 0.5 * losses[0], losses  # BN on a batch of 2 makes single steps noisy
+    assert np.mean(losses[-10:]) < 0.5 * losses[0], losses
 
 
 def test_sgd_update_and_cosine_schedule():
