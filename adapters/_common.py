@@ -32,15 +32,13 @@ Stable API (other adapters import these names; signatures do not change without 
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
     hosts get every option off. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as
     ``state.config``.
-``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate,
+``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, reupdate,
     lost_velocity_decay != 1, on the config after ``camera_aware``).
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
     SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
     wires (``reupdate``, ``lost_buffer_scale``, ``direction_weight``, the ``confidence_weight*`` fields; the
     ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
-``pair_innovations(predicted, detected, pairs) -> (K, 2)``  — detection centre minus predicted centre of the
-    matched ``(track row, detection row)`` pairs of an association (adapters that see the matches as index pairs).
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
     score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
     counts and warns about the rows it rejects; every adapter calls it at its ``update`` entry.
@@ -63,10 +61,9 @@ Stable API (other adapters import these names; signatures do not change without 
     zero counters without a handler; plus "frames_recorded" = ``.frames`` and "dropped_detections" (rows refused by
     ``.screen_detections``, cumulative)), ``.screen_detections(xyxy, scores)`` (None if every row is valid, else
     the keep mask; counts the rest and warns once per tracker),
-    ``.step(low, high, frame_id, id_attr=..., innovations=None)`` -> HandlerStepResult | None  (passes the host
+    ``.step(low, high, frame_id, id_attr=...)`` -> HandlerStepResult | None  (passes the host
     tracks to a ``LowQualityHandler`` with their id attribute ``id_attr``, wraps them in ``TrackView`` for any
-    other handler object; ``innovations`` (len(high), 2) for ``config.group_comp``, e.g.
-    ``seam.innovations(high)``),
+    other handler object),
     ``.reupdate(tracks, frame_id, measurements, id_attr=...)`` (``config.reupdate``; before ``record``),
     ``.record(tracks, frame_id, observed, id_attr=...)`` (once per frame, every live track),
     ``.reset()`` (clears the handler's history; call from the host's ``reset()``),
@@ -145,7 +142,6 @@ __all__ = [
     "SocialTrackState",
     "TrackView",
     "valid_detection_mask",
-    "pair_innovations",
     "attach_state",
     "build_handler",
     "build_kf",
@@ -211,8 +207,8 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
 
 
 def needs_handler(config: SocialTrackConfig) -> bool:
-    """Whether a ``LowQualityHandler`` module is on (GMCS, STMP, group_comp, reupdate, lost_velocity_decay)."""
-    return bool(config.gmcs or config.stmp or config.group_comp or config.reupdate
+    """Whether a ``LowQualityHandler`` module is on (GMCS, STMP, reupdate, lost_velocity_decay)."""
+    return bool(config.gmcs or config.stmp or config.reupdate
                 or config.lost_velocity_decay != 1.0)
 
 
@@ -247,9 +243,9 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
 
 
 _DEFAULTS = SocialTrackConfig()
-#: SocialTrack+ options that need wiring in the adapter (innovations, re-update rows, host attributes, the
+#: SocialTrack+ options that need wiring in the adapter (re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
-PLUS_ADAPTER_OPTIONS = ("group_comp", "reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
+PLUS_ADAPTER_OPTIONS = ("reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc", "confidence_weight", "confidence_weight_second", "confidence_with_cmc",
@@ -464,10 +460,7 @@ class StageSeam:
     """Per-frame bookkeeping of a host whose seam is a sequence of calls inside one ``update`` (``clear()`` at the
     start of every frame): ``stage`` (how far the frame got), ``pool`` (the first association's tracks), ``low`` /
     ``high`` (unmatched / matched after the first association), ``depth`` (nesting guard), ``warped`` (the
-    handler's history already followed this frame's camera motion), and for ``config.group_comp``
-    ``predicted`` (id(track) -> its predicted centre before the first association) and ``detected`` (detection
-    key -> its centre) filled by ``capture`` at the first association, read by ``innovations``; ``innov``: the
-    (len(high), 2) innovations once computed, for a later handler call in the same frame."""
+    handler's history already followed this frame's camera motion)."""
 
     stage: int = 0
     pool: list = field(default_factory=list)
@@ -475,9 +468,6 @@ class StageSeam:
     high: list = field(default_factory=list)
     depth: int = 0
     warped: bool = False
-    predicted: dict = field(default_factory=dict)
-    detected: dict = field(default_factory=dict)
-    innov: Any = None
     shift_dets: Any = None  # (M, 4) the frame's high-score boxes for a frame shift at a later seam (trackers)
     first_cost: bool = False  # the next cost call is the first association's (ultralytics, official)
     first_dets: Any = None  # (M, 4) the first association's detections in the filter's measurement space (official)
@@ -485,34 +475,8 @@ class StageSeam:
     def clear(self) -> None:
         self.stage, self.depth, self.warped = 0, 0, False
         self.pool, self.low, self.high = [], [], []
-        self.predicted, self.detected, self.innov = {}, {}, None
         self.shift_dets = None
         self.first_cost, self.first_dets = False, None
-
-    def capture(self, tracks: Sequence[Any], centres: Any, keys: Iterable[Any] = (), det_centres: Any = ()) -> None:
-        """At the first association: ``tracks`` with their predicted centres (N, 2) (after predict and camera
-        motion, before any update) and the detections' ``keys`` (whatever identifies a matched track's
-        detection afterwards, e.g. its index) with their centres (M, 2); pixels."""
-        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
-        self.predicted = {id(t): c for t, c in zip(tracks, centres)}
-        self.capture_detections(keys, det_centres)
-
-    def capture_detections(self, keys: Iterable[Any], det_centres: Any) -> None:
-        """The detections' half of :meth:`capture`, for hosts whose seam sees the detections later than the
-        predicted tracks."""
-        self.detected = dict(zip(keys, np.asarray(det_centres, dtype=np.float64).reshape(-1, 2)))
-
-    def innovations(self, high: Sequence[Any], det_key: Any) -> np.ndarray | None:
-        """(len(high), 2) detection centre minus predicted centre of each matched track (``det_key(track)``: its
-        detection's key), or None when a track or detection was not captured (the frame is skipped)."""
-        out = np.zeros((len(high), 2))
-        for i, t in enumerate(high):
-            p = self.predicted.get(id(t))
-            z = self.detected.get(det_key(t))
-            if p is None or z is None:
-                return None
-            out[i] = z - p
-        return out
 
 
 def xywh_to_xyxy(xywh: Any) -> np.ndarray:
@@ -531,17 +495,6 @@ def state_xyxy(tracks: Sequence[Any], measurement: str) -> np.ndarray:
     if measurement == "xyah":
         m[:, 2] *= m[:, 3]
     return xywh_to_xyxy(m)
-
-
-def pair_innovations(predicted: Any, detected: Any, pairs: Any) -> np.ndarray:
-    """(K, 2) ``detected[j] - predicted[i]`` for the K matched ``(i, j)`` rows of ``pairs`` (track row in the
-    (N, 2) predicted centres, detection row in the (M, 2) detection centres), in the order of ``pairs``."""
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    if not len(pairs):
-        return np.zeros((0, 2))
-    p = np.asarray(predicted, dtype=np.float64).reshape(-1, 2)
-    z = np.asarray(detected, dtype=np.float64).reshape(-1, 2)
-    return z[pairs[:, 1]] - p[pairs[:, 0]]
 
 
 def _rebuild_subclass(adapter: str, host_class: type) -> Any:
@@ -833,22 +786,15 @@ class SocialTrackState:
                           "['dropped_detections']; warned once per tracker)", RuntimeWarning, stacklevel=3)
         return keep
 
-    def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id",
-             innovations: Any = None):
-        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched;
-        ``innovations``: (len(high), 2) detection centre minus predicted centre of each, or None).
+    def step(self, low: Sequence[Any], high: Sequence[Any], frame_id: int, id_attr: str = "track_id"):
+        """Run the handler on host tracks (``low``: unmatched after the first association; ``high``: matched).
 
         Called every frame (also with an empty ``low``) so that ``handler.stats["steps"]`` counts frames."""
         if self.handler is None:
             return None
         if _reads_host_tracks(self.handler, "step"):  # the host tracks as they are, read through ``id_attr``
-            if innovations is None:
-                return self.handler.step(low, high, int(frame_id), id_attr=id_attr)
-            return self.handler.step(low, high, int(frame_id), innovations=innovations, id_attr=id_attr)
-        views = make_views(low, id_attr), make_views(high, id_attr), int(frame_id)
-        if innovations is None:  # handlers without the SocialTrack+ keyword keep working
-            return self.handler.step(*views)
-        return self.handler.step(*views, innovations=innovations)
+            return self.handler.step(low, high, int(frame_id), id_attr=id_attr)
+        return self.handler.step(make_views(low, id_attr), make_views(high, id_attr), int(frame_id))
 
     def reupdate(self, tracks: Sequence[Any], frame_id: int, measurements: Any, id_attr: str = "track_id") -> int:
         """``handler.reupdate`` on host tracks updated with a real detection this frame (``config.reupdate``);

@@ -29,18 +29,14 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   the handler runs there (``ordering="before_second"``) or at the third call for the tracks the second stage left
   too (``"after_second"``). After each frame ``handler.record`` gets every live track (``active_tracks +
   lost_stracks``) with ``observed = track.frame_id == tracker.frame_count``.
-* **SocialTrack+ group compensation** (``config.group_comp``, docs/plus.md): at the first association's cost
-  call (ByteTrack: the first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's
-  predict and camera-motion step) the seam captures the pool's predicted centres ``mean[:2]`` and the
-  detections' centres keyed by ``det_ind``; at the handler's seam each matched track's innovation is its
-  detection's centre (the track carries the ``det_ind`` of the detection it was updated with) minus its
-  predicted centre. Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``,
-  ``lost_velocity_decay_with_cmc``) count a BotSort as compensating camera motion when it has a ``cmc`` (its
+* **SocialTrack+ camera-aware switches** (``vackf_accel_with_cmc``, ``stmp_with_cmc``,
+  ``lost_velocity_decay_with_cmc``; docs/plus.md) count a BotSort as compensating camera motion when it has a ``cmc`` (its
   own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
   time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
   detection rows (``dets[det_ind]``). ``lost_buffer_scale`` scales ``max_time_lost`` (restored by ``unpatch``).
-* **SocialTrack+ frame shift** (``config.frame_shift``): at the same first-association cost call, before the
-  capture, the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
+* **SocialTrack+ frame shift** (``config.frame_shift``): at the first association's cost call (ByteTrack: the
+  first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's predict and
+  camera-motion step) the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
   Tracked tracks vote; ByteTrack: the frame's first ``_fused_association_cost`` call).
 * **SocialTrack+ direction bonus** (``config.direction_weight``, boxmot only): the cost that call returns gets the
   bonus of ``social/direction.py`` inside the host's ``match_thresh``; the direction memory is fed by the same
@@ -274,16 +270,6 @@ class _BoxmotMixin(ConstructorPatchMixin):
             state.remember(live, self.frame_count, observed, boxes, id_attr="id")
         return out
 
-    def _capture_first(self, state: SocialTrackState, tracks, detections) -> None:
-        """group_comp: the first association's predicted centres and detection centres (see the module doc)."""
-        if state.config.group_comp:
-            state.seam.capture(tracks, [t.mean[:2] for t in tracks], [float(d.det_ind) for d in detections],
-                               [d.xywh[:2] for d in detections])
-
-    @staticmethod
-    def _innovations(state: SocialTrackState, high):
-        return state.seam.innovations(high, _det_key) if state.config.group_comp else None
-
 
 def _shift_pool(state: SocialTrackState, tracks, detections, tracked: Any, measurement: str) -> None:
     """``frame_shift``: move the first association's pool (predicted) by the frame shift; the host's Tracked
@@ -345,10 +331,6 @@ def _depth_cascade(state: SocialTrackState, tracks, detections, cost, gate: floa
                                linear_assignment)
     state.depth_frames += 1
     return impose_matching(cost, matches, gate)
-
-
-def _det_key(track: Any) -> float:
-    return float(track.det_ind)
 
 
 def _xyxy_to_measurement(xyxy: np.ndarray, measurement: str) -> np.ndarray:
@@ -416,13 +398,11 @@ class _ByteTrackMixin(_BoxmotMixin):
         if seam.depth == 0:
             if seam.stage == 0:  # first association: the pool, before any update of this frame
                 seam.pool, seam.stage = list(tracks), 1
-                self._capture_first(state, tracks, detections)
             elif seam.stage == 2:  # unconfirmed stage: the second stage's updates and mark_lost are done
                 if state.config.ordering == "after_second":
                     frame = self.frame_count
                     still = [t for t in seam.low if t.frame_id != frame]
-                    state.step(still, seam.high, frame, id_attr="id",
-                               innovations=self._innovations(state, seam.high))
+                    state.step(still, seam.high, frame, id_attr="id")
                 seam.stage = 3
         seam.depth += 1
         try:
@@ -453,7 +433,7 @@ class _ByteTrackMixin(_BoxmotMixin):
             seam.high = [t for t in seam.pool if t.frame_id == frame]
             seam.low = [t for t in seam.pool if t.frame_id != frame]
             if state.config.ordering == "before_second":
-                state.step(seam.low, seam.high, frame, id_attr="id", innovations=self._innovations(state, seam.high))
+                state.step(seam.low, seam.high, frame, id_attr="id")
             seam.stage = 2
         return super().association_distance(atracks, btracks)
 
@@ -465,8 +445,6 @@ class _BotSortMixin(_BoxmotMixin):
         state = get_state(self)
         if state is not None and state.config.frame_shift:  # after the host's predict and camera-motion step
             _shift_pool(state, tracks, detections, _BSTrackState.Tracked, "xywh")
-        if state is not None and state.handler is not None:  # after the host's predict and camera-motion step
-            self._capture_first(state, tracks, detections)
         cost = super()._first_association_cost(tracks, detections)
         if state is not None:
             cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh",
@@ -500,16 +478,15 @@ class _BotSortMixin(_BoxmotMixin):
             return super()._second_association(*args)
         low = [strack_pool[i] for i in u_track_first]
         high = list(activated_stracks) + list(refind_stracks)  # = the first-stage matches, updated
-        innovations = self._innovations(state, high)
         if state.config.ordering == "before_second":
-            state.step(low, high, self.frame_count, id_attr="id", innovations=innovations)
+            state.step(low, high, self.frame_count, id_attr="id")
             return super()._second_association(*args)
         r_tracked = [t for t in low if t.state == _BSTrackState.Tracked]
         out = super()._second_association(*args)
         matches = out[0]
         matched = {id(r_tracked[i]) for i in np.asarray(matches).reshape(-1, 2)[:, 0]}
         still_low = [t for t in low if id(t) not in matched]
-        state.step(still_low, high, self.frame_count, id_attr="id", innovations=innovations)
+        state.step(still_low, high, self.frame_count, id_attr="id")
         return out
 
     def _apply_aabb_camera_motion_compensation(self, dets, img, strack_pool, unconfirmed):

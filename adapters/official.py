@@ -47,10 +47,7 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    host's call order differs it raises ``RuntimeError`` instead of patching the wrong place. After the host's
    update it records every live track for STMP's history.
 
-   SocialTrack+ ``group_comp``: at the 1st ``iou_distance`` call (after ``multi_predict`` and, on BoT-SORT,
-   ``multi_gmc``) the session keeps the pool's predicted centres ``mean[:2]`` and the detections' centres (from
-   ``tlwh``); the 1st ``linear_assignment``'s ``matches`` give each first-stage match's innovation (detection
-   centre minus predicted centre, in the order of ``high``), passed to the handler step. Camera-aware switches:
+   SocialTrack+ camera-aware switches:
    a BoT-SORT whose ``gmc.method`` is not "none" counts as compensating camera motion (decided at patch time).
    ``frame_shift``: at the 1st ``iou_distance`` call the pool is moved by the frame shift of the detections
    (``SocialTrackState.shift_pool``; the Tracked tracks vote) before the host computes the cost.
@@ -94,7 +91,6 @@ from socialtrack_plugins.adapters._common import (
     get_state,
     kf_mode,
     observed_mask,
-    pair_innovations,
     refuse_options,
     tlwh_to_measurement,
     resolve_config,
@@ -336,9 +332,6 @@ class _UpdateSession:
         self.low: list = []
         self.high: list = []
         self.warped = False
-        self.predicted: Any = None  # group_comp: (len(pool), 2) predicted centres, (M, 2) detection centres
-        self.detected: Any = None
-        self.innovations: Any = None  # (len(high), 2), in the order of ``high``
         self.first_dets: Any = None  # mahalanobis_weight: (M, 4) the first association's detections (measurement)
 
     def before_iou(self, atracks, btracks=()) -> None:
@@ -352,10 +345,6 @@ class _UpdateSession:
                                       np.array([d.tlbr for d in btracks], dtype=np.float64))
             if self.state.config.mahalanobis_weight > 0 and self.pool and len(btracks):
                 self.first_dets = tlwh_to_measurement([d.tlwh for d in btracks], self.record.flavour.measurement)
-            if self.state.config.group_comp and self.state.handler is not None:
-                # after multi_predict and (BoT-SORT) multi_gmc, before any update of this frame
-                self.predicted = np.array([t.mean[:2] for t in self.pool], dtype=np.float64).reshape(-1, 2)
-                self.detected = np.array([_tlwh_centre(d.tlwh) for d in btracks], dtype=np.float64).reshape(-1, 2)
             self.stage = 1
         elif self.stage == 2:  # second association: iou_distance(r_tracked_stracks, detections_second)
             low_ids = {id(t) for t in self.low}
@@ -366,13 +355,13 @@ class _UpdateSession:
                     "the socialtrack adapter relies on"
                 )
             if self.state.config.ordering == "before_second":
-                self.state.step(self.low, self.high, self.tracker.frame_id, innovations=self.innovations)
+                self.state.step(self.low, self.high, self.tracker.frame_id)
             self.stage = 3
         elif self.stage == 4:  # unconfirmed tracks: iou_distance(unconfirmed, detections)
             if self.state.config.ordering == "after_second":
                 frame = self.tracker.frame_id
                 still = [t for t in self.low if t.frame_id != frame]  # frame_id stamped by update / re_activate
-                self.state.step(still, self.high, frame, innovations=self.innovations)
+                self.state.step(still, self.high, frame)
             self.stage = 5
 
     def first_cost(self, cost_matrix, thresh):
@@ -387,8 +376,6 @@ class _UpdateSession:
             matches, u_track = np.asarray(result[0]).reshape(-1, 2), np.asarray(result[1], dtype=np.int64)
             self.low = [self.pool[i] for i in u_track.tolist()]
             self.high = [self.pool[i] for i in matches[:, 0].astype(np.int64).tolist()]
-            if self.predicted is not None:
-                self.innovations = pair_innovations(self.predicted, self.detected, matches)
             self.stage = 2
         elif self.stage == 3:
             self.stage = 4
@@ -444,11 +431,6 @@ class _OfficialMixin(ConstructorPatchMixin):
         live = list(self.tracked_stracks) + list(self.lost_stracks)
         state.record(live, self.frame_id, observed_mask(live, self.frame_id))
         return out
-
-
-def _tlwh_centre(tlwh: Any) -> np.ndarray:
-    b = np.asarray(tlwh, dtype=np.float64)
-    return b[:2] + b[2:4] / 2
 
 
 def _screen(state: SocialTrackState, output_results: Any) -> Any:

@@ -61,11 +61,7 @@ second association's IoU                    ``ordering="before_second"`` (defaul
                                             ``time_since_update == 0``); ``reset`` clears that history.
 ==========================================  ======================================================================
 
-SocialTrack+ ``group_comp``: the first association's detection centres are taken from its IoU call (ByteTrack:
-the first ``tracker.iou.compute``; BoT-SORT: the first ``_get_iou_matrix``, after the CMC step), the pool's
-predicted centres ``mean[:2]`` at the first ``_get_associated_indices`` (predicted, camera-compensated, not yet
-updated), whose matched ``(row, col)`` pairs give the innovations passed to the handler step. Camera-aware
-switches: a BoT-SORT with ``enable_cmc`` and a ``cmc`` (or a ``camera_motion`` source) counts as compensating
+SocialTrack+ camera-aware switches: a BoT-SORT with ``enable_cmc`` and a ``cmc`` (or a ``camera_motion`` source) counts as compensating
 camera motion (decided at patch time). ``reupdate`` / ``lost_buffer_scale`` / ``direction_weight`` /
 ``confidence_weight*`` are boxmot-only and refused.
 
@@ -120,7 +116,6 @@ from socialtrack_plugins.adapters._common import (
     detach_state,
     get_state,
     kf_mode,
-    pair_innovations,
     refuse_options,
     resolve_config,
     settings_key,
@@ -324,15 +319,8 @@ def _before_second(state: SocialTrackState) -> list:
     if state.config.ordering != "before_second" or state.handler is None:
         return []
     low = [e for e in seam.low]
-    state.step(low, seam.high, _frame(state), id_attr="key", innovations=seam.innov)
+    state.step(low, seam.high, _frame(state), id_attr="key")
     return low
-
-
-def _capture_detections(state: SocialTrackState, det_xyxy: np.ndarray) -> None:
-    """group_comp: the first association's detection centres (rows of its similarity matrix's columns)."""
-    if state.config.group_comp:
-        b = np.asarray(det_xyxy, dtype=np.float64).reshape(-1, 4)
-        state.seam.capture_detections(range(len(b)), (b[:, :2] + b[:, 2:]) / 2)
 
 
 def _record_first(state: SocialTrackState, pool: list, result) -> None:
@@ -341,10 +329,6 @@ def _record_first(state: SocialTrackState, pool: list, result) -> None:
     seam.pool = pool
     seam.low = [pool[i].state_estimator for i in unmatched]
     seam.high = [pool[r].state_estimator for r, _ in matched]
-    if state.config.group_comp:  # the pool is predicted (and camera-compensated), not yet updated
-        predicted = np.array([t.state_estimator.mean[:2] for t in pool], dtype=np.float64).reshape(-1, 2)
-        detected = np.array(list(seam.detected.values()), dtype=np.float64).reshape(-1, 2)
-        seam.innov = pair_innovations(predicted, detected, [(int(r), int(c)) for r, c in matched])
     seam.stage = 1
 
 
@@ -359,9 +343,7 @@ class _SeamIoU:
 
     def compute(self, boxes_1: np.ndarray, boxes_2: np.ndarray) -> np.ndarray:
         state = self.state
-        if state.seam.stage == 0:  # the first association (all tracks x high-score detections)
-            _capture_detections(state, boxes_2)
-        elif state.seam.stage == 1:
+        if state.seam.stage == 1:  # the second association
             moved = _before_second(state)
             if moved:
                 if len(moved) != len(boxes_1):
@@ -558,7 +540,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
             if state.config.ordering == "after_second":
                 pool = {id(t.state_estimator): t for t in state.seam.pool}
                 still = [e for e in state.seam.low if pool[id(e)].time_since_update != 0]
-                state.step(still, state.seam.high, _frame(state), id_attr="key", innovations=state.seam.innov)
+                state.step(still, state.seam.high, _frame(state), id_attr="key")
             state.seam.stage = 3
         return super()._spawn_new_tracks(*args, **kwargs)
 
@@ -575,7 +557,6 @@ class _BoTSORTMixin(_TrackersMixin):
             seam = state.seam
             if seam.stage == 0:
                 seam.pool = list(tracklets)  # strack_pool = confirmed + lost
-                _capture_detections(state, detections)  # after the camera-motion step
             elif seam.stage == 1:
                 moved = _before_second(state)
                 if moved:

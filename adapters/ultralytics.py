@@ -24,14 +24,9 @@ host seam (``byte_tracker.py``)    what the subclass does
 ``_post_first_association``       the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
                                    before the second association (``config.ordering == "before_second"``).
-                                   SocialTrack+ ``group_comp``: ``_pre_first_associate`` (after predict and,
-                                   on BOTSORT, the camera-motion step) captures the pool's predicted centres
-                                   ``mean[:2]``; here each first-stage match's innovation is its detection's
-                                   centre (``xywh[:2]``, keyed by the ``idx`` that ``update`` /
-                                   ``re_activate`` copy onto the track) minus that prediction, passed to
-                                   the handler step.
-                                   ``frame_shift``: before that capture the pool is moved by the
-                                   frame shift of ``results_high`` (``SocialTrackState.shift_pool``).
+                                   SocialTrack+ ``frame_shift``: ``_pre_first_associate`` (after predict
+                                   and, on BOTSORT, the camera-motion step) moves the pool by the frame
+                                   shift of ``results_high`` (``SocialTrackState.shift_pool``).
 ``get_dists`` (1st association)   ``mahalanobis_weight``: the host's cost minus the Mahalanobis bonus inside
                                    ``match_thresh`` (``SocialTrackState.mahalanobis_cost``).
 ``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
@@ -213,7 +208,6 @@ class _SocialMixin(SubclassPickleMixin):
         else:
             super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         self._st_frame_shift(strack_pool, results_high)
-        self._st_capture_predicted(strack_pool)
         self._st_mark_first_cost()
 
     def _st_byte_camera_motion(self, gmc, strack_pool, unconfirmed, img, results_high) -> None:
@@ -263,12 +257,6 @@ class _SocialMixin(SubclassPickleMixin):
                          [t.state == TrackState.Tracked for t in strack_pool],
                          np.asarray(results_high.xyxy, dtype=np.float64))
 
-    def _st_capture_predicted(self, strack_pool) -> None:
-        """group_comp: the pool's predicted centres ``mean[:2]``, after predict and camera motion."""
-        state = get_state(self)
-        if state is not None and state.handler is not None and state.config.group_comp:
-            state.seam.capture(strack_pool, [t.mean[:2] for t in strack_pool])
-
     def _post_first_association(self, strack_pool, detections, u_track, u_detection, activated, refind):
         u_track, u_detection = super()._post_first_association(
             strack_pool, detections, u_track, u_detection, activated, refind
@@ -278,23 +266,18 @@ class _SocialMixin(SubclassPickleMixin):
             low = [strack_pool[i] for i in u_track]
             high = list(activated) + list(refind)  # only first-stage matches so far, already KF-updated
             state.seam.low, state.seam.high = low, high
-            innovations = None
-            if state.config.group_comp:  # a matched track carries its detection's idx (update / re_activate)
-                state.seam.capture_detections([float(d.idx) for d in detections], [d.xywh[:2] for d in detections])
-                innovations = state.seam.innovations(high, _det_key)
-                state.seam.innov = innovations
             if state.config.ordering == "before_second":
-                state.step(low, high, self.frame_id, innovations=innovations)
+                state.step(low, high, self.frame_id)
         return u_track, u_detection
 
     def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost):
         super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
         state = get_state(self)
         if state is not None and state.handler is not None and state.config.ordering == "after_second":
-            low, high, innovations = state.seam.low, state.seam.high, state.seam.innov
+            low, high = state.seam.low, state.seam.high
             state.seam.clear()
             still = [t for t in low if t.frame_id != self.frame_id]  # frame_id is stamped by update/re_activate
-            state.step(still, high, self.frame_id, innovations=innovations)
+            state.step(still, high, self.frame_id)
 
     def update(self, results, img=None, feats=None, **kwargs):
         if hasattr(results, "xywhr"):
@@ -349,13 +332,11 @@ class _SocialBotMixin(_SocialMixin):
         if state is None or state.kf is None:  # 8-state tracks: the host's own camera-motion step
             super(_SocialMixin, self)._pre_first_associate(strack_pool, unconfirmed, img, results_high)
             self._st_frame_shift(strack_pool, results_high)
-            self._st_capture_predicted(strack_pool)
             self._st_mark_first_cost()
             return None
         gmc = getattr(self, "gmc", None)
         if gmc is None or gmc.method is None or img is None:  # same conditions as the host's _pre_first_associate
             self._st_frame_shift(strack_pool, results_high)
-            self._st_capture_predicted(strack_pool)
             self._st_mark_first_cost()
             return None
         try:
@@ -373,7 +354,6 @@ class _SocialBotMixin(_SocialMixin):
             # ultralytics' STrack.multi_gmc maps extents with |R|: sizes="abs"
             warp_tracks(tracks, warp, "kron", sizes="abs")
         self._st_frame_shift(strack_pool, results_high)
-        self._st_capture_predicted(strack_pool)  # innovations after the camera motion
         self._st_mark_first_cost()
         return None
 
@@ -410,10 +390,6 @@ def _gmc_method_on(method: Any) -> bool:
     """Whether a BOTSORT with this ``gmc_method`` / ``gmc.method`` compensates camera motion (ultralytics' GMC
     turns "none" / "None" / None into no method)."""
     return method not in (None, "none", "None")
-
-
-def _det_key(track: Any) -> float:
-    return float(track.idx)
 
 
 def _new_state(cfg, mode: str, measurement: str, host_class: type, stmp_model: Any = None) -> SocialTrackState:

@@ -142,7 +142,8 @@ observation recovery (``observation_recovery``) in three forms::
         --out benchmarks/results/tune_plus16/screen_b_botsort.md
 
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
-tracks switched on one at a time (STMP, GMCS, both, the group compensation, the re-update), scored on one more
+tracks switched on one at a time (STMP, GMCS, both, the re-update; the committed table also has the group
+compensation, since removed: docs/findings.md), scored on one more
 dataset: the MOT17 train half made worse by ``--degrade-dets correlated`` on seeds 0, 1, 2 (``mot17_correlated``,
 the mean over the seeds). Its misses come in runs, as the val half's do (docs/simulator.md); the clean train
 half, on which these modules were first switched off, rarely loses a track for long. For this study the rule's
@@ -246,7 +247,6 @@ STEP10: dict[str, dict | None] = {
     "+ STMP": dict(stmp=True),
     "+ GMCS": dict(gmcs=True),
     "+ GMCS + STMP": dict(gmcs=True, stmp=True),
-    "+ group compensation": dict(group_comp=True),
     "+ re-update": dict(reupdate=True),
 }
 #: the tenth step on another host (``--host ultralytics``): the shipped preset (the re-update resolved off there by

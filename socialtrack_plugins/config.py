@@ -51,8 +51,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # Study 2's value helped on the MOT17 train half (+0.18 HOTA) and on degraded train-half detections (+0.36),
     # but cost BoT-SORT with CMC 0.50 HOTA on the val half (boxmot; 0.54 ultralytics), as 0.88 had at the first
     # val look (-0.57); docs/plus.md. With it off, "plus" on a camera-motion host is the host's own tracking.
-    # The group_comp_* and stmp_noise_scale values are the first study's (plus-bytetrack trial 4,
-    # benchmarks/results/tune_plus/); group_comp and STMP are off here, so they act only when switched on.
+    # The stmp_noise_scale value is the first study's (plus-bytetrack trial 4, benchmarks/results/tune_plus/); STMP
+    # is off here, so it acts only when switched on.
     # Third step (benchmarks/results/tune_plus3/, commit 87943e7): the frame shift at its a-priori settings (the
     # frame_shift_* defaults), kept by the screen's choice rule over 11 variants on the same training data;
     # frame_shift_with_cmc False: on BoT-SORT with CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half.
@@ -96,13 +96,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     # -0.00011; tune_plus15/exact/). Labelled, a departure from the rule decided on training figures: the prior is
     # on there too (no host list), since a loss below the tables' precision cannot weigh against those gains.
     "plus": {
-        "vackf": True, "gmcs": False, "stmp": False, "group_comp": False,
+        "vackf": True, "gmcs": False, "stmp": False,
         "std_weight_acceleration": 0.0007286946773107187,
         "lost_velocity_decay": 0.9904573982065339, "lowq_max_missed": 10,
         "vackf_accel_with_cmc": False, "stmp_with_cmc": False, "lost_velocity_decay_with_cmc": 1.0,
-        "group_comp_neighbours": "all", "group_comp_coherence": 0.6647861789041173,
-        "group_comp_significance": 2.3806048453840196, "group_comp_min_neighbours": 6,
-        "group_comp_distance_scale": 2.515167086419769, "stmp_noise_scale": 3.878238429938152,
+        "stmp_noise_scale": 3.878238429938152,
         "frame_shift": True, "frame_shift_with_cmc": False, "frame_shift_prior": True,
         "host_own_on": "trackers.ByteTrackTracker",
         "mahalanobis_weight": 0.25, "mahalanobis_with_cmc": False, "mahalanobis_hosts": "boxmot,official",
@@ -114,8 +112,7 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
-                 "gmcs_min_distance", "stmp_noise_scale", "group_comp_distance_scale", "group_comp_coherence",
-                 "group_comp_max_spread", "group_comp_significance", "group_comp_velocity", "lost_velocity_decay",
+                 "gmcs_min_distance", "stmp_noise_scale", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "lost_buffer_scale", "pseudo_gate",
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
@@ -124,11 +121,11 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
                  "confidence_weight_second", "std_weight_velocity_init", "depth_thresh_second")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "group_comp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
                 "confidence_with_cmc", "observation_recovery", "observation_recovery_with_cmc", "depth_with_cmc")
-_INT_FIELDS = ("lowq_max_missed", "group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap",
+_INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
                "observation_recovery_max_gap", "depth_levels_second",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
@@ -167,8 +164,6 @@ def _check_host_name(field_name: str, name: str, *, families: bool) -> None:
     what = "an adapter name or a host name" if families else "a host name"
     raise ValueError(f"{field_name}: {name!r} is not a host name{hint}; it must be {what} '<adapter>.<class>' as "
                      f"tracker.socialtrack.host shows it, one of {known}")
-#: the neighbour rules of ``group_comp_neighbours`` (social.group_comp.NEIGHBOURS)
-_GROUP_NEIGHBOURS = ("all", "knn", "similarity")
 #: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
 #: host). On a host the list does not name, a patch resolves the option to its default (``<option>_with_cmc``: it is
 #: not applied there)
@@ -192,21 +187,21 @@ CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the string fields that name one of a few choices: field -> the choices
 _CHOICES = {"ordering": _ORDERINGS, "observation_recovery_mode": RECOVERY_MODES,
-            "group_comp_neighbours": _GROUP_NEIGHBOURS, "frame_shift_velocity_on": FRAME_SHIFT_VELOCITY_ON,
+            "frame_shift_velocity_on": FRAME_SHIFT_VELOCITY_ON,
             "confidence_predict": CONFIDENCE_PREDICTIONS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
-           "lost_buffer_scale": (0.0, 1e3), "group_comp_velocity": (0.0, 1.0), "frame_shift_velocity": (0.0, 1.0),
+           "lost_buffer_scale": (0.0, 1e3), "frame_shift_velocity": (0.0, 1.0),
            "velocity_noise_adapt": (1.0, 1e3), "frame_shift_velocity_noise": (1.0, 1e3),
            "measurement_noise_scale": (0.01, 100.0), "depth_thresh_second": (0.0, 1.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
                "lost_buffer_scale": "times the host's lost-track buffer",
-               "group_comp_velocity": "a fraction of the shift", "frame_shift_velocity": "a fraction of the shift",
+               "frame_shift_velocity": "a fraction of the shift",
                **dict.fromkeys(("velocity_noise_adapt", "frame_shift_velocity_noise"),
                                "a factor on the velocity process variance; 1 = off"),
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's",
@@ -306,35 +301,6 @@ class SocialTrackConfig:
     # ---- SocialTrack+ (beyond the paper; docs/plus.md). Every default is off / neutral, so the paper's reading and
     # its figures are unchanged; the "plus" preset sets the chosen values (PRESETS above). "Chosen" below: on the
     # MOT17 train half / UAVDT train / DanceTrack train screens and studies, see docs/plus.md.
-    group_comp: bool = False
-    """Robust group compensation at the seam after the first association: each low-quality track (Tracked and
-    Lost) is shifted by the weighted median of the matched tracks' innovations (detection centre minus predicted
-    centre, after predict / camera motion, before the first association's update), where the gates below pass;
-    position only, before the second association and before GMCS / STMP (social/group_comp.py). "plus": False (the
-    worst-dataset study: it lost on UAVDT train in every trial that had it on); its gates below keep the first
-    study's values for ``preset("plus").replace(group_comp=True)``."""
-    group_comp_neighbours: str = "all"
-    """Which matched tracks vote: "all", "knn" (the ``group_comp_k`` nearest centres) or "similarity" (Eq. 7-8's
-    S > ``gmcs_similarity_threshold``, weighted by S). Chosen: "all" (knn 8 and similarity were worse)."""
-    group_comp_k: int = 8
-    """k of ``group_comp_neighbours="knn"``. Unit: tracks. Not used by "plus"."""
-    group_comp_distance_scale: float = 0.0
-    """Neighbour weight exp(-d / (scale * h)): d the centre distance, h the low track's height; unit: box heights;
-    0 = uniform weights. Default 0 (3 h was no better in the screens); "plus": 2.5 (first study)."""
-    group_comp_min_neighbours: int = 3
-    """Apply the shift only with at least this many voting neighbours. Unit: tracks. "plus": 6 (first study)."""
-    group_comp_coherence: float = 0.0
-    """Coherence gate: apply only when the voters' robust spread (1.4826 x weighted MAD, norm; pixels) is at most
-    this times the norm of their weighted median. Unitless; 0 = gate off. "plus": 0.66 (first study)."""
-    group_comp_max_spread: float = 0.0
-    """Spread gate: apply only when the robust spread is at most this times the low track's height. Unit: box
-    heights; 0 = gate off. Not used by "plus" (0.1 h was worse than the significance gate on UAVDT train)."""
-    group_comp_significance: float = 0.0
-    """Significance gate: apply only when the weighted median's norm is at least this many standard errors
-    (1.2533 x spread / sqrt(voters)) from zero. Unit: standard errors; 0 = gate off. "plus": 2.4 (first study)."""
-    group_comp_velocity: float = 0.0
-    """Fraction of the shift also added to the centre velocity (unit: 1 / frame; 0 = position only). Chosen: 0
-    (0.5 and 1.0 over-corrected on the MOT17 train half)."""
     vackf_accel_with_cmc: bool = True
     """False: on a host that compensates camera motion (BoT-SORT with a CMC source, or a ByteTrack given a
     ``camera_motion`` source; the adapters decide it at patch time, and the other ``*_with_cmc`` fields use the same
@@ -350,7 +316,7 @@ class SocialTrackConfig:
     interpolated to the new detection. boxmot and ultralytics adapters. Default off (the paper); "plus": True, chosen by the
     tenth step's screen on boxmot ByteTrack (benchmarks/results/tune_plus10/screen_bytetrack.md: +0.11 HOTA on the
     MOT17 train half, +0.00 on its correlated stand-in, +0.08 UAVDT, +0.25 DanceTrack over the ninth step's
-    preset). On top of group_comp it had lost 0.4 HOTA (docs/plus.md)."""
+    preset). On top of the group compensation it had lost 0.4 HOTA (docs/plus.md)."""
     reupdate_max_gap: int = 0
     """Re-update only gaps of at most this many frames. Unit: frames; 0 = any gap."""
     reupdate_with_cmc: bool = True
@@ -568,7 +534,7 @@ class SocialTrackConfig:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
         for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance", "group_comp_neighbours", "frame_shift_model",
+                     "pseudo_update_covariance", "frame_shift_model",
                      "observation_recovery_mode"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
@@ -605,14 +571,13 @@ class SocialTrackConfig:
         if not 1 <= self.depth_levels_second <= 64:
             raise ValueError(f"depth_levels_second must be an int in [1, 64] (pseudo-depth levels; 1 = off); got "
                              f"{self.depth_levels_second!r}")
-        for name in ("group_comp_k", "group_comp_min_neighbours", "reupdate_max_gap", "observation_recovery_max_gap",
+        for name in ("reupdate_max_gap", "observation_recovery_max_gap",
                      "frame_shift_min_pairs",
                      "frame_shift_rounds"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0; got {v!r}")
-        for name in ("group_comp_distance_scale", "group_comp_coherence", "group_comp_max_spread",
-                     "group_comp_significance", "group_comp_velocity", "pseudo_gate", "frame_shift_coherence",
+        for name in ("pseudo_gate", "frame_shift_coherence",
                      "frame_shift_significance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")

@@ -561,7 +561,7 @@ else:
                        min_speed, min_distance, length, min_size, frames, data, observed, run, last_frame,
                        last_observed, segment_start, capacity, never):  # pragma: no cover
         """GMCS and STMP selection of ``LowQualityHandler.step`` with the prediction anchor, no eligibility limit
-        (``lowq_max_missed`` 0), no decay and no group compensation: the NumPy path's values from the same
+        (``lowq_max_missed`` 0) and no decay: the NumPy path's values from the same
         operations (GMCS by :func:`gmcs_compensate`, the history by :func:`history_at`, :func:`history_observed_run`,
         :func:`history_window`).
 

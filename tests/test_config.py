@@ -6,6 +6,28 @@ import pytest
 
 from socialtrack_plugins.config import SocialTrackConfig
 
+#: options removed from the product (docs/findings.md) -> the value that kept each off; a committed results YAML
+#: written before a removal holds them: each must be off there (its other fields then acted on nothing)
+REMOVED_OFF = {"group_comp": False}
+#: the removed options' other fields (inert while the option is off): option -> field-name prefix
+REMOVED_PREFIXES = {"group_comp": "group_comp_"}
+
+
+def _committed(path) -> SocialTrackConfig:
+    """A committed results YAML as a config of the current fields, after checking that every removed option it
+    holds was off there."""
+    import yaml
+
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    known = {f.name for f in dataclasses.fields(SocialTrackConfig)}
+    for key in sorted(set(data) - known):
+        if key in REMOVED_OFF:
+            assert data[key] == REMOVED_OFF[key], (path, key, data[key])
+        else:
+            assert any(key.startswith(p) for p in REMOVED_PREFIXES.values()), (path, key)
+        del data[key]
+    return SocialTrackConfig.from_dict(data)
+
 
 def test_defaults_are_the_paper_and_host_constants():
     c = SocialTrackConfig()
@@ -118,13 +140,13 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     assert "**frame-shift prior**" in (results / "tune_plus15" / "screen_b.md").read_text()
     step15 = dict(frame_shift_prior=True)
     later = dict(**step10, **step15)
-    assert SocialTrackConfig.from_yaml(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **later) == plus
-    fifth = SocialTrackConfig.from_yaml(results / "tune_plus5" / "chosen.yaml")
+    assert _committed(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **later) == plus
+    fifth = _committed(results / "tune_plus5" / "chosen.yaml")
     assert fifth.replace(mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official", **step8, **later) == plus
-    fourth = SocialTrackConfig.from_yaml(results / "tune_plus4" / "chosen_trackers.yaml")
+    fourth = _committed(results / "tune_plus4" / "chosen_trackers.yaml")
     step5 = dict(mahalanobis_weight=0.25, mahalanobis_with_cmc=False, mahalanobis_hosts="boxmot,official")
     assert fourth.replace(**step5, **step8, **later) == plus
-    third = SocialTrackConfig.from_yaml(results / "tune_plus3" / "chosen.yaml")
+    third = _committed(results / "tune_plus3" / "chosen.yaml")
     assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **later) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc
 

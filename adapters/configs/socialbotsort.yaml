@@ -43,15 +43,6 @@ socialtrack:
   # lowq_max_missed:           frames since the last detection a low track is still compensated (0 = no limit)
   # pseudo_update_covariance:  "kalman" | "keep"
   # --- SocialTrack+ (docs/plus.md; all off / neutral by default; `config: plus` preset) ---
-  # group_comp:                   shift low tracks by the gated weighted median of matched tracks' innovations
-  # group_comp_neighbours:        "all" | "knn" | "similarity" (Eq. 7-8)
-  # group_comp_k:                 k for "knn", tracks
-  # group_comp_distance_scale:    neighbour weight exp(-d / (scale h)), box heights (0 = uniform)
-  # group_comp_min_neighbours:    voters needed, tracks
-  # group_comp_coherence:         robust spread <= this * |median| (0 = off)
-  # group_comp_max_spread:        robust spread <= this * h (0 = off)
-  # group_comp_significance:      |median| >= this many standard errors (0 = off)
-  # group_comp_velocity:          fraction of the shift added to the velocity (0 = position only)
   # vackf_accel_with_cmc:         false = VACKF linear on hosts that compensate camera motion
   # stmp_with_cmc:                false = STMP off on hosts that compensate camera motion
   # reupdate:                     OC-SORT observation-centric re-update on re-association (boxmot, ultralytics)

@@ -1,7 +1,7 @@
 # Search space of the SocialTrack+ study on a host that compensates camera motion (boxmot BoT-SORT with BoT-SORT's
 # MOT17 camera-motion files; `socialtrack tune --dataset mot17 --tracker botsort --config <the ByteTrack study's
 # best.yaml> --aggregate worst --space <this>`): only the camera-aware settings, which act on such hosts alone, so
-# the ByteTrack study's choices stay as they are. The group compensation's gates are shared with ByteTrack.
+# the ByteTrack study's choices stay as they are.
 fixed: {}
 params:
   vackf_accel_with_cmc: {type: bool, note: "false = VACKF linear (9-state) on camera-motion hosts"}

@@ -34,11 +34,9 @@ ROWS: tuple[RowSpec, ...] = (
 )
 ROW_KEYS = tuple(r.key for r in ROWS)
 #: SocialTrack+ rows (docs/plus.md): ``SocialTrackConfig.preset("plus")`` (or ``--plus-config``), then with each part
-#: removed. Not in the default ``--rows``; select them with e.g. ``--rows baseline,plus,plus_no_group``.
+#: removed. Not in the default ``--rows``; select them with e.g. ``--rows baseline,plus,plus_no_vackf``.
 PLUS_ROWS: tuple[RowSpec, ...] = (
     RowSpec("plus", "{host}+plus", patched=True, preset="plus"),
-    RowSpec("plus_no_group", "{host}+plus-group_comp", patched=True, preset="plus",
-            overrides=(("group_comp", False),)),
     RowSpec("plus_no_vackf", "{host}+plus-VACKF", patched=True, preset="plus", overrides=(("vackf", False),)),
     RowSpec("plus_no_stmp", "{host}+plus-STMP", patched=True, preset="plus", overrides=(("stmp", False),)),
     RowSpec("plus_no_decay", "{host}+plus-decay", patched=True, preset="plus",

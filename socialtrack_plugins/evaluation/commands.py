@@ -47,7 +47,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,
                    help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp (the default) "
-                        "and SocialTrack+ plus,plus_no_group,plus_no_vackf,plus_no_stmp,plus_no_decay,plus_no_shift,"
+                        "and SocialTrack+ plus,plus_no_vackf,plus_no_stmp,plus_no_decay,plus_no_shift,"
                         "plus_no_mahalanobis,plus_no_velocity_noise,plus_no_reupdate,plus_no_shift_prior, and with the "
                         "sequence's "
                         "camera motion (GMC files; ByteTrack on boxmot and trackers, patched rows on ultralytics) "

@@ -48,13 +48,15 @@ from typing import NamedTuple
 import numpy as np
 
 import socialtrack_plugins.kernels as _kernels
-from socialtrack_plugins.social.group_comp import _MAD_TO_STD, _MEDIAN_SE
 
 #: the compiled translation round (None without numba: the NumPy loop of :func:`frame_shift` runs, which is the
 #: reference; tests set this to None to compare the two)
 _translation_kernel = _kernels.translation_round if _kernels.ENABLED else None
 
 __all__ = ["FrameShift", "MODELS", "frame_shift", "iou_matrix"]
+
+_MAD_TO_STD = 1.4826  # 1 / Phi^-1(3/4): MAD -> standard deviation for Gaussian samples
+_MEDIAN_SE = 1.2533  # sqrt(pi / 2): standard error of the median / standard error of the mean (Gaussian)
 
 #: the motion models of ``frame_shift(model=...)``
 MODELS = ("translation", "similarity")

@@ -58,11 +58,6 @@ static-camera sequences and helped moving-camera ones; see ``benchmarks/results/
 SocialTrack+ options (``SocialTrackConfig`` fields, all off by default, so the paper's reading is unchanged;
 docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
 
-* ``group_comp``: ``step(..., innovations=)`` carries each ``high`` track's innovation (its detection centre minus
-  its predicted centre at the first association, pixels); every low track is shifted (centre only, and
-  ``group_comp_velocity`` times the shift on its centre velocity) by the weighted median of its neighbours'
-  innovations where the gates pass (``social.group_comp.group_shift``). Without ``innovations`` (None) the
-  shift is skipped.
 * ``lost_velocity_decay`` (the adapter folds in ``lost_velocity_decay_with_cmc`` on camera-motion hosts): the
   centre velocity of a low track missing its second or later frame in a row is multiplied by it.
 * ``pseudo_gate``: a GMCS / STMP pseudo-measurement c with (c - p)^T (P_xy + R)^-1 (c - p) > ``pseudo_gate``
@@ -71,7 +66,7 @@ docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
   the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
 
-Decay-only configurations (GMCS, STMP and ``group_comp`` off, as in ``preset("plus")``) read nothing of the
+Decay-only configurations (GMCS and STMP off, as in ``preset("plus")``) read nothing of the
 history but each track's last observed frame: ``record`` then keeps only that (a dict id -> frame), and with
 ``reupdate`` the observed tracks' snapshots, and ``step`` applies the decay track by track without gathering the
 low and high tracks' states. The result (means, stats) is the same as the full path's; ``history`` stays empty.
@@ -95,7 +90,6 @@ import numpy as np
 import socialtrack_plugins.kernels as _kernels
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.gmcs import compensate
-from socialtrack_plugins.social.group_comp import group_shift
 from socialtrack_plugins.social.history import TrackHistory
 
 __all__ = ["LowQualityHandler", "TrackView", "HandlerStepResult", "box_geometry"]
@@ -262,16 +256,15 @@ class LowQualityHandler:
         self._stmp = stmp
         self.history = TrackHistory(capacity=history_capacity)
         #: decay-only configuration: the history is each track's last observed frame (module docstring)
-        self._decay_only = not (config.gmcs or config.stmp or config.group_comp)
+        self._decay_only = not (config.gmcs or config.stmp)
         #: the configurations whose GMCS / STMP selection ``kernels.handler_select`` computes in one call
         self._compiled_select = (
-            _kernels.ENABLED and (config.gmcs or config.stmp) and not config.group_comp
+            _kernels.ENABLED and (config.gmcs or config.stmp)
             and config.lost_velocity_decay == 1.0 and config.lowq_max_missed <= 0
             and config.gmcs_anchor == "prediction" and config.gmcs_velocity == "kalman" and config.pseudo_gate <= 0
         )
         self._last_observed: dict[int, int] = {}
-        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0,
-                                      "group_comp": 0, "gated": 0, "reupdate": 0, "decayed": 0}
+        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0, "gated": 0, "reupdate": 0, "decayed": 0}
         if self._stmp is None and config.stmp:
             _ = self.stmp  # load (and verify) the weights now, not mid-sequence
         self._snapshots: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
@@ -463,13 +456,11 @@ class LowQualityHandler:
         return done
 
     # ---- the frame step ------------------------------------------------------------------------
-    def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int,
-             innovations: Any = None, *, id_attr: str = "track_id") -> HandlerStepResult:
+    def step(self, low: Sequence[TrackView], high: Sequence[TrackView], frame_id: int, *,
+             id_attr: str = "track_id") -> HandlerStepResult:
         """Compensate the low-quality tracks of frame ``frame_id`` (see the module docstring).
 
-        ``innovations``: (len(high), 2) each matched track's detection centre minus its predicted centre at the
-        first association (pixels), for ``config.group_comp``; None skips the group compensation. ``id_attr``: the
-        tracks' id attribute (adapters pass host tracks directly, e.g. boxmot's ``id``)."""
+        ``id_attr``: the tracks' id attribute (adapters pass host tracks directly, e.g. boxmot's ``id``)."""
         frame_id = _frame(frame_id)
         cfg = self.config
         if self._decay_only:
@@ -494,8 +485,6 @@ class LowQualityHandler:
             if selected is not None:
                 return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, *selected)
 
-        if cfg.group_comp and innovations is not None and m:
-            low_means = self._group_comp(low, low_means, high_means, innovations)
         history = self.history
         if cfg.lost_velocity_decay != 1.0:
             stale = history.missed(low_ids, frame_id) >= 2
@@ -650,34 +639,6 @@ class LowQualityHandler:
         return use_gmcs, gmcs_centres, _EMPTY2, use_stmp, stmp_centres
 
     # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------
-    def _group_comp(self, low: Sequence[TrackView], low_means: np.ndarray, high_means: np.ndarray,
-                    innovations: Any) -> np.ndarray:
-        """Shift the low tracks by the gated median innovation (``group_comp``); returns the new low means."""
-        cfg = self.config
-        innov = np.asarray(innovations, dtype=np.float64)
-        if innov.shape != (len(high_means), 2) or not np.isfinite(innov).all():
-            raise ValueError(f"innovations must be finite with shape ({len(high_means)}, 2) (one row per high "
-                             f"track); got shape {innov.shape}")
-        l_pos, l_size, l_vel = box_geometry(low_means, self.measurement)
-        h_pos, _, h_vel = box_geometry(high_means, self.measurement)
-        gs = group_shift(
-            l_pos, l_vel, l_size, h_pos, h_vel, innov, neighbours=cfg.group_comp_neighbours, k=cfg.group_comp_k,
-            distance_scale=cfg.group_comp_distance_scale, min_neighbours=cfg.group_comp_min_neighbours,
-            coherence=cfg.group_comp_coherence, max_spread=cfg.group_comp_max_spread,
-            significance=cfg.group_comp_significance, similarity_threshold=cfg.gmcs_similarity_threshold,
-            min_speed=cfg.gmcs_min_speed, min_distance=cfg.gmcs_min_distance,
-        )
-        if not gs.applied.any():
-            return low_means
-        low_means = low_means.copy()
-        low_means[:, 0:2] += gs.shift
-        if cfg.group_comp_velocity:
-            low_means[:, 4:6] += cfg.group_comp_velocity * gs.shift
-        for i in np.flatnonzero(gs.applied).tolist():
-            low[i].mean = low_means[i]  # a row of this frame's array (the rows are never shared)
-        self.stats["group_comp"] += int(gs.applied.sum())
-        return low_means
-
     def _gate(self, mask: np.ndarray, centres: np.ndarray, extra: np.ndarray | None, pos: np.ndarray,
               means: np.ndarray, covs: np.ndarray, noise_scale: float):
         """``pseudo_gate``: drop the pseudo-measurements of ``mask`` farther than the gate (squared Mahalanobis

@@ -1,12 +1,5 @@
-"""SocialTrack+ on the host adapters (docs/plus.md): group compensation through each adapter's first-association
-seam, the camera-aware switches, and the "plus" preset on real data.
-
-Hand-made scene: 8 static boxes of one size tracked for 5 frames (their Kalman velocities stay exactly 0, so the
-predicted centre of each is its last centre); in frame 6 seven of them are detected moved by their own shift
-(an outlier among them) and one is not detected. Reference for the group compensation: the same host run with
-``group_comp`` off (``adaptive=False``, i.e. numerically the host's filter); the missed track's centre must differ
-by exactly ``np.median`` of the seven innovations (detection centre minus predicted centre, known analytically)
-when the gates pass, and not at all when they close.
+"""SocialTrack+ on the host adapters (docs/plus.md): the camera-aware switches, the "plus" preset on a
+camera-motion host and on real data, and the boxmot-only options on the other adapters.
 """
 from __future__ import annotations
 
@@ -18,92 +11,10 @@ import pytest
 
 from socialtrack_plugins.config import SocialTrackConfig
 
-W, H = 40.0, 80.0
-CENTRES = np.array([[100.0 + 120.0 * i, 300.0] for i in range(8)])
-MISSED = 7  # index of the box without a detection in the last frame
-COHERENT = np.array([[8.0, 0.0], [8.0, 0.0], [7.0, 0.0], [9.0, 0.0], [8.0, 0.0], [20.0, 0.0], [8.0, 0.0]])
-INCOHERENT = np.array([[8.0, 0.0], [-8.0, 0.0], [0.0, 8.0], [0.0, -8.0], [6.0, 6.0], [-6.0, -6.0], [1.0, 0.0]])
-GC = dict(vackf=False, gmcs=False, stmp=False, group_comp=True, group_comp_min_neighbours=5,
-          group_comp_coherence=1.0, group_comp_significance=3.0)
-
-
-def _boxes(centres: np.ndarray, score: float = 0.9) -> np.ndarray:
-    c = np.asarray(centres, dtype=np.float64)
-    return np.column_stack([c[:, 0] - W / 2, c[:, 1] - H / 2, c[:, 0] + W / 2, c[:, 1] + H / 2,
-                            np.full(len(c), score), np.zeros(len(c))]).astype(np.float32)
-
-
-def scene(shifts: np.ndarray, static: int = 5) -> list[np.ndarray]:
-    """``static`` frames of all 8 boxes, then one frame with boxes 0..6 moved by ``shifts`` and box 7 missing."""
-    last = CENTRES[:MISSED] + shifts
-    return [_boxes(CENTRES)] * static + [_boxes(last)]
-
-
-def _cfg(**over) -> SocialTrackConfig:
-    return SocialTrackConfig(**{**GC, **over})
-
 
 # ------------------------------------------------------------------------------------------------------------------
 # boxmot
 # ------------------------------------------------------------------------------------------------------------------
-def _boxmot_tracker(kind: str, config, warps=None):
-    pytest.importorskip("boxmot")
-    from boxmot import BotSort, ByteTrack
-
-    from socialtrack_plugins.adapters import boxmot as ad
-
-    if kind == "bytetrack":
-        t = ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30, min_conf=0.1)
-        return ad.patch(t, config=config, adaptive=False)
-    t = BotSort(track_high_thresh=0.6, track_low_thresh=0.1, new_track_thresh=0.7, match_thresh=0.8,
-                use_cmc=False, fuse_first_associate=True, use_embeddings=False)
-    kw = {} if warps is None else {"camera_motion": np.asarray(warps)}
-    return ad.patch(t, config=config, adaptive=False, **kw)
-
-
-def _boxmot_missed_centre(t) -> np.ndarray:
-    lost = list(t.lost_stracks)
-    assert len(lost) == 1, "the undetected box must be the host's only lost track"
-    assert abs(lost[0].mean[0] - CENTRES[MISSED, 0]) < 30
-    return np.asarray(lost[0].mean[:2], dtype=np.float64)
-
-
-def _boxmot_pair(kind: str, shifts: np.ndarray, warps=None):
-    """The scene through a tracker with group_comp on and one with it off (the reference)."""
-    on = _boxmot_tracker(kind, _cfg(), warps=warps)
-    off = _boxmot_tracker(kind, _cfg(group_comp=False), warps=warps)
-    for f in scene(shifts):
-        on.update(f)
-        off.update(f)
-    return on, off
-
-
-@pytest.mark.parametrize("kind", ["bytetrack", "botsort"])
-def test_boxmot_group_comp_shifts_the_missed_track_by_the_median_innovation(kind):
-    on, off = _boxmot_pair(kind, COHERENT)
-    shift = _boxmot_missed_centre(on) - _boxmot_missed_centre(off)
-    np.testing.assert_allclose(shift, np.median(COHERENT, axis=0), atol=1e-6)
-    assert on.socialtrack.stats["group_comp"] == 1
-
-
-@pytest.mark.parametrize("kind", ["bytetrack", "botsort"])
-def test_boxmot_group_comp_leaves_the_track_alone_when_the_gate_closes(kind):
-    on, off = _boxmot_pair(kind, INCOHERENT)
-    np.testing.assert_array_equal(_boxmot_missed_centre(on), _boxmot_missed_centre(off))
-    assert on.socialtrack.stats["group_comp"] == 0
-
-
-def test_boxmot_botsort_innovations_are_taken_after_camera_motion():
-    """A camera translation of (+5, 0) in the last frame: the tracks' predicted centres move with it, so the
-    innovations are the detections' shift minus 5 (analytic), and so is the missed track's extra shift."""
-    warps = np.repeat(np.eye(2, 3)[None], 6, axis=0)
-    warps[5, 0, 2] = 5.0  # the warp of frame 6
-    on, off = _boxmot_pair("botsort", COHERENT, warps=warps)
-    np.testing.assert_allclose(_boxmot_missed_centre(off), CENTRES[MISSED] + [5.0, 0.0], atol=1e-6)
-    shift = _boxmot_missed_centre(on) - _boxmot_missed_centre(off)
-    np.testing.assert_allclose(shift, np.median(COHERENT - [5.0, 0.0], axis=0), atol=1e-6)
-
-
 def test_boxmot_camera_aware_switches_decided_at_patch_time():
     plus = SocialTrackConfig.preset("plus").replace(stmp=True)  # STMP on, so that its camera switch shows
     bt = _boxmot_tracker_plain("bytetrack", plus)
@@ -120,7 +31,7 @@ def test_boxmot_camera_aware_switches_decided_at_patch_time():
 
 def test_boxmot_plus_on_a_camera_motion_host_is_the_hosts_own_motion():
     """On BoT-SORT with camera motion "plus" resolves to the plus_no_decay ablation row: VACKF linear (the host's
-    filter in the 9-state layout), no velocity decay, STMP and group compensation off."""
+    filter in the 9-state layout), no velocity decay, STMP off."""
     from socialtrack_plugins.evaluation.ablation import select_rows
 
     plus = SocialTrackConfig.preset("plus")
@@ -130,9 +41,9 @@ def test_boxmot_plus_on_a_camera_motion_host_is_the_hosts_own_motion():
     a = _boxmot_tracker_plain("botsort", plus, warps=warps).socialtrack
     b = _boxmot_tracker_plain("botsort", no_decay, warps=warps).socialtrack
     assert a.mode == b.mode == "linear"
-    for name in ("lost_velocity_decay", "stmp", "group_comp", "gmcs", "frame_shift"):
+    for name in ("lost_velocity_decay", "stmp", "gmcs", "frame_shift"):
         assert getattr(a.config, name) == getattr(b.config, name), name
-    assert a.config.lost_velocity_decay == 1.0 and not a.config.stmp and not a.config.group_comp
+    assert a.config.lost_velocity_decay == 1.0 and not a.config.stmp
     assert not a.config.frame_shift
     # without camera motion the decay stays on
     assert _boxmot_tracker_plain("bytetrack", plus).socialtrack.config.lost_velocity_decay < 1.0
@@ -158,7 +69,7 @@ def test_boxmot_lost_buffer_scale_is_restored_by_unpatch():
 
     t = ByteTrack(track_buffer=30)
     before = t.max_time_lost
-    ad.patch(t, config=_cfg(lost_buffer_scale=2.0))
+    ad.patch(t, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_buffer_scale=2.0))
     assert t.max_time_lost == 2 * before
     ad.unpatch(t)
     assert t.max_time_lost == before
@@ -193,8 +104,8 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
 
     frames, seq = _real()
     cfg = SocialTrackConfig.preset("plus")
-    if config != "plus":  # every option of the preset on, its group compensation and STMP included
-        cfg = cfg.replace(group_comp=True, stmp=True)
+    if config != "plus":  # every option of the preset on, its STMP included
+        cfg = cfg.replace(stmp=True)
     if config == "plus_reupdate":
         cfg = cfg.replace(reupdate=True, reupdate_with_cmc=True, pseudo_gate=9.21, lost_velocity_decay=0.9, gmcs=True)
     if kind == "bytetrack":
@@ -213,7 +124,6 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     _check_outputs(head + rest, 4)
     # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
     assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
-    assert (t.socialtrack.stats.get("group_comp", 0) > 0) == cfg.group_comp
     # the re-update runs where the resolved config keeps it ("plus": not on a camera-motion host)
     assert (t.socialtrack.stats.get("reupdate", 0) > 0) == t.socialtrack.config.reupdate
     assert t.socialtrack.config.reupdate == (kind == "bytetrack" or config == "plus_reupdate")

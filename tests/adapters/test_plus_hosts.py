@@ -1,11 +1,6 @@
-"""SocialTrack+ on the ultralytics, official and trackers adapters (docs/plus.md): group compensation through each
-adapter's first-association seam, innovations after camera motion on the BoT-SORT hosts, the camera-aware switches
-decided at patch time, and the "plus" preset on bundled real data.
-
-The hand-made scene is test_plus.py's (8 static boxes for 5 frames, then 7 of them moved by known shifts and one
-missed). Reference: the same host and adapter with ``group_comp`` off (``adaptive=False``: numerically the host's
-filter); the missed track's centre must differ by exactly ``np.median`` of the seven innovations (detection centre
-minus predicted centre, known analytically) when the gates pass, and not at all when they close.
+"""SocialTrack+ on the ultralytics, official and trackers adapters (docs/plus.md): the camera-aware switches
+decided at patch time and the "plus" preset on bundled real data. ``Driver`` builds, feeds and reads each host
+(the other host test files use it too).
 """
 from __future__ import annotations
 
@@ -22,20 +17,14 @@ import pytest
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus", HERE / "test_plus.py")
-_plus = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_plus)  # the scene of test_plus.py (tests run with --import-mode=importlib)
-CENTRES, COHERENT, INCOHERENT, MISSED, _cfg, scene = (_plus.CENTRES, _plus.COHERENT, _plus.INCOHERENT, _plus.MISSED,
-                                                      _plus._cfg, _plus.scene)
 
 IMG_SHAPE = (1080, 1920)
 HOSTS = ["ultralytics-bytetrack", "ultralytics-botsort", "official-bytetrack", "official-botsort",
          "trackers-bytetrack", "trackers-botsort"]
-BOT_HOSTS = [h for h in HOSTS if h.endswith("botsort")]
 
 
 # ------------------------------------------------------------------------------------------------------------------
-# one driver per host: build (patched), feed (N, 6) [x1, y1, x2, y2, score, cls] rows, read the lost track
+# one driver per host: build (patched), feed (N, 6) [x1, y1, x2, y2, score, cls] rows
 # ------------------------------------------------------------------------------------------------------------------
 _ospec = importlib.util.spec_from_file_location("_socialtrack_test_official", HERE / "test_official.py")
 _official = importlib.util.module_from_spec(_ospec)
@@ -159,61 +148,15 @@ class Driver:
         module = self.modules.bt if self.kind == "bytetrack" else self.modules.bs
         return importlib.import_module(module.__name__.rsplit(".", 1)[0] + ".basetrack").BaseTrack
 
-    def missed_centre(self, tracker) -> np.ndarray:
-        """Centre of the one track that missed the last frame (asserts there is exactly one)."""
-        if self.family == "trackers":
-            lost = [t.state_estimator for t in tracker.tracks if t.time_since_update > 0]
-        else:
-            lost = list(tracker.lost_stracks)
-        assert len(lost) == 1, "the undetected box must be the host's only lost track"
-        assert abs(lost[0].mean[0] - CENTRES[MISSED, 0]) < 30
-        return np.asarray(lost[0].mean[:2], dtype=np.float64)
-
 
 @pytest.fixture
 def driver(request, official_modules, tmp_path):
     return Driver(request.param, official_modules, tmp_path)
 
 
-def _pair(drv: Driver, shifts: np.ndarray, warps=None):
-    on = drv.build(_cfg(), warps=warps, adaptive=False)
-    off = drv.build(_cfg(group_comp=False), warps=warps, adaptive=False)
-    for f in scene(shifts):
-        drv.feed(on, f)
-        drv.feed(off, f)
-    return on, off
-
-
 # ------------------------------------------------------------------------------------------------------------------
-# the hand-made scene
+# the camera-aware switches
 # ------------------------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("driver", HOSTS, indirect=True)
-def test_group_comp_shifts_the_missed_track_by_the_median_innovation(driver):
-    on, off = _pair(driver, COHERENT)
-    shift = driver.missed_centre(on) - driver.missed_centre(off)
-    np.testing.assert_allclose(shift, np.median(COHERENT, axis=0), atol=1e-6)
-    assert on.socialtrack.stats["group_comp"] == 1 and off.socialtrack.stats.get("group_comp", 0) == 0
-
-
-@pytest.mark.parametrize("driver", HOSTS, indirect=True)
-def test_group_comp_leaves_the_track_alone_when_the_gate_closes(driver):
-    on, off = _pair(driver, INCOHERENT)
-    np.testing.assert_array_equal(driver.missed_centre(on), driver.missed_centre(off))
-    assert on.socialtrack.stats["group_comp"] == 0
-
-
-@pytest.mark.parametrize("driver", BOT_HOSTS, indirect=True)
-def test_innovations_are_taken_after_camera_motion(driver):
-    """A camera translation of (+5, 0) in the last frame moves every predicted centre with it, so the innovations
-    are the detections' shifts minus 5 (analytic), and so is the missed track's extra shift."""
-    warps = np.repeat(np.eye(2, 3)[None], 6, axis=0)
-    warps[5, 0, 2] = 5.0  # the warp of frame 6
-    on, off = _pair(driver, COHERENT, warps=warps)
-    np.testing.assert_allclose(driver.missed_centre(off), CENTRES[MISSED] + [5.0, 0.0], atol=1e-6)
-    shift = driver.missed_centre(on) - driver.missed_centre(off)
-    np.testing.assert_allclose(shift, np.median(COHERENT - [5.0, 0.0], axis=0), atol=1e-6)
-
-
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
 def test_camera_aware_switches_decided_at_patch_time(driver):
     # STMP on, so that its camera switch shows; host_own_on cleared: the preset's options on every host
@@ -282,8 +225,8 @@ def _real(n: int = 200):
 def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver, all_parts):
     frames, warps = _real()
     cfg = SocialTrackConfig.preset("plus")
-    if all_parts:  # its group compensation and STMP on too, on every host (host_own_on cleared)
-        cfg = cfg.replace(group_comp=True, stmp=True, host_own_on="")
+    if all_parts:  # its STMP on too, on every host (host_own_on cleared)
+        cfg = cfg.replace(stmp=True, host_own_on="")
     t = driver.build(cfg, warps=warps if driver.kind == "botsort" else None)
 
     def run(tr, fs):
@@ -301,7 +244,6 @@ def test_plus_preset_on_real_data_finite_unique_ids_copy_pickle(driver, all_part
         assert len(np.unique(o[:, 4])) == len(o), "duplicate ids in one frame"
     # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
     assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
-    assert (t.socialtrack.stats.get("group_comp", 0) > 0) == all_parts
     for other in (b, c):
         if counter is not None:
             counter._count = count  # the copies continue from the same global id counter

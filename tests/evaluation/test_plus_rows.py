@@ -28,7 +28,6 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
     base = SocialTrackConfig(stmp_weights="uavdt", gmcs_noise_scale=4.0)  # --config does not reach plus rows
     cfg = {r.key: A.row_config(r, base) for r in A.PLUS_ROWS}
     assert cfg["plus"] == plus.replace(stmp_weights="uavdt")
-    assert cfg["plus_no_group"] == cfg["plus"].replace(group_comp=False)
     assert cfg["plus_no_vackf"] == cfg["plus"].replace(vackf=False)
     assert cfg["plus_no_stmp"] == cfg["plus"].replace(stmp=False)
     assert cfg["plus_no_decay"] == cfg["plus"].replace(lost_velocity_decay=1.0, lost_velocity_decay_with_cmc=0.0)
@@ -42,9 +41,9 @@ def test_plus_rows_use_the_preset_with_each_part_removed(tmp_path):
     assert cfg["plus"].reupdate
     assert cfg["plus_no_shift_prior"] == cfg["plus"].replace(frame_shift_prior=False)
     path = tmp_path / "best.yaml"
-    plus.replace(group_comp_significance=5.0).to_yaml(path)
+    plus.replace(stmp_noise_scale=5.0).to_yaml(path)
     row = A.select_rows(["plus_no_stmp"])[0]
-    assert A.row_config(row, base, plus=str(path)) == plus.replace(group_comp_significance=5.0, stmp=False)
+    assert A.row_config(row, base, plus=str(path)) == plus.replace(stmp_noise_scale=5.0, stmp=False)
 
 
 def test_camera_rows_give_bytetrack_the_sequence_warps_where_the_adapter_wires_them():

@@ -5,7 +5,6 @@
 * ``gmcs.compensate`` (no input re-check) vs ``group_motion_compensation``;
 * ``TrackHistory._record_rows`` from ``LowQualityHandler.record`` vs ``TrackHistory.record`` fed with
   ``box_geometry``;
-* ``group_comp.group_shift`` (shared-row medians sorted once, per-axis distances) vs a per-track reference;
 * the decay-only handler (last observed frames only) vs the full history path on the same configuration;
 * the compiled GMCS / STMP selection (``kernels.handler_select``) vs the NumPy selection.
 """
@@ -43,9 +42,9 @@ class CheckedSTMP(STMP):
 class ViewHandler(LowQualityHandler):
     """Overrides step / record, so ``SocialTrackState`` hands it ``TrackView``s (the slow adapter path)."""
 
-    def step(self, low, high, frame_id, innovations=None):
+    def step(self, low, high, frame_id):
         assert all(type(t).__name__ == "TrackView" for t in list(low) + list(high))
-        return super().step(low, high, frame_id, innovations=innovations)
+        return super().step(low, high, frame_id)
 
     def record(self, tracks, frame_id, observed):
         assert all(type(t).__name__ == "TrackView" for t in tracks)
@@ -186,86 +185,6 @@ def test_views_still_work_for_handlers_that_take_views():
     assert copy.copy(v).track is t
 
 
-def test_shared_row_weighted_median_equals_the_general_one():
-    from socialtrack_plugins.social.group_comp import _weighted_median_shared, weighted_median
-
-    rng = np.random.default_rng(4)
-    for n, m in ((1, 1), (3, 7), (20, 30)):
-        values = np.round(rng.normal(0, 3, m), 1)  # ties
-        weights = rng.uniform(0, 1, (n, m)) * (rng.random((n, m)) < 0.7)
-        weights[0] = 0.0  # a row without voters
-        np.testing.assert_array_equal(_weighted_median_shared(values, weights),
-                                      weighted_median(np.broadcast_to(values, (n, m)), weights))
-
-
-def _lower_wmed(values, weights):
-    """The lower weighted median of one row by its definition: the smallest value (stable order) whose cumulative
-    weight reaches half the total; NaN without weight."""
-    order = np.argsort(values, kind="stable")
-    total = float(np.sum(weights))
-    if not total > 0:
-        return np.nan
-    acc_all = np.cumsum(weights[order])  # (the same running sums the vectorised code forms)
-    for j, a in zip(order, acc_all):
-        if a >= 0.5 * acc_all[-1]:
-            return values[j]
-    return np.nan  # pragma: no cover
-
-
-def _reference_group_shift(low_pos, low_vel, low_size, high_pos, high_vel, innov, *, neighbours, k,
-                           distance_scale, min_neighbours, coherence, max_spread, significance):
-    """``group_shift`` one low track at a time, from the definitions in ``social.group_comp``'s docstring (the
-    neighbour weights by the module's own ``_neighbour_weights``)."""
-    from socialtrack_plugins.social.group_comp import _neighbour_weights
-
-    n, m = len(low_pos), len(high_pos)
-    shift, applied = np.zeros((n, 2)), np.zeros(n, bool)
-    spread, voters = np.full(n, np.nan), np.zeros(n, np.int64)
-    if n == 0 or m == 0:
-        return shift, applied, spread, voters
-    diff = low_pos[:, None, :] - high_pos[None, :, :]
-    d = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
-    w_all = _neighbour_weights(neighbours, d, low_vel, high_vel, low_size[:, 0], k, 0.5, 0.5, 1e-2)
-    for i in range(n):
-        h = max(low_size[i, 1], 1e-6)
-        w = w_all[i] * np.exp(-d[i] / (distance_scale * h)) if distance_scale > 0 else w_all[i]
-        voters[i] = int((w > 0).sum())
-        med = [_lower_wmed(innov[:, a], w) for a in (0, 1)]
-        mad = [_lower_wmed(np.abs(innov[:, a] - med[a]), w) for a in (0, 1)]
-        spread[i] = 1.4826 * np.sqrt(mad[0] * mad[0] + mad[1] * mad[1])
-        m0 = [0.0 if np.isnan(x) else x for x in med]
-        size_m = np.sqrt(m0[0] * m0[0] + m0[1] * m0[1])
-        ok = voters[i] >= max(1, min_neighbours) and not np.isnan(med).any()
-        ok &= not coherence > 0 or spread[i] <= coherence * size_m
-        ok &= not max_spread > 0 or spread[i] <= max_spread * h
-        ok &= not significance > 0 or size_m >= significance * 1.2533 * spread[i] / np.sqrt(max(voters[i], 1))
-        applied[i] = ok
-        if ok:
-            shift[i] = m0
-    return shift, applied, spread, voters
-
-
-@pytest.mark.parametrize("neighbours", ["all", "knn", "similarity"])
-def test_group_shift_equals_the_reference(neighbours):
-    from socialtrack_plugins.social.group_comp import group_shift
-
-    rng = np.random.default_rng(6)
-    applied = 0
-    for trial in range(40):
-        n, m = int(rng.integers(0, 35)), int(rng.integers(0, 25))
-        args = (rng.uniform(0, 600, (n, 2)), rng.normal(0, 2, (n, 2)), rng.uniform(10, 120, (n, 2)),
-                rng.uniform(0, 600, (m, 2)), rng.normal(0, 2, (m, 2)),
-                np.round(rng.normal(rng.normal(0, 3), 1.5, (m, 2)), 1))  # a shared shift, ties
-        kw = dict(neighbours=neighbours, k=int(rng.integers(1, 10)), distance_scale=float(rng.choice([0, 2.5])),
-                  min_neighbours=int(rng.integers(1, 7)), coherence=float(rng.choice([0, 0.66])),
-                  max_spread=float(rng.choice([0, 0.3])), significance=float(rng.choice([0, 2.4])))
-        got, ref = group_shift(*args, **kw), _reference_group_shift(*args, **kw)
-        for a, b in zip(got, ref):
-            np.testing.assert_array_equal(a, b)
-        applied += int(got.applied.sum())
-    assert applied > 20  # the gates pass often enough for the shifts to be compared too
-
-
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
 @pytest.mark.parametrize("cfg", [SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.9),
                                  SocialTrackConfig(gmcs=False, stmp=False, lost_velocity_decay=0.95, lowq_max_missed=3),
@@ -316,7 +235,7 @@ def test_compiled_selection_equals_numpy_selection(measurement, options):
 
 
 @pytest.mark.parametrize("options", [{"gmcs_anchor": "history"}, {"gmcs_velocity": "group"}, {"pseudo_gate": 9.0},
-                                     {"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5}, {"group_comp": True},
+                                     {"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5},
                                      {"gmcs": False, "stmp": False}])
 def test_compiled_selection_is_not_used_where_it_does_not_apply(options):
     h = LowQualityHandler(VACKF("xyah"), SocialTrackConfig(**options, **({} if "stmp" in options else {"stmp": False})))
