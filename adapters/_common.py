@@ -249,12 +249,12 @@ PLUS_ADAPTER_OPTIONS = ("reupdate", "lost_buffer_scale", "vackf_accel_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc", "confidence_weight", "confidence_weight_second", "confidence_with_cmc",
-                        "observation_recovery", "observation_recovery_with_cmc", "depth_levels_second",
+                        "depth_levels_second",
                         "depth_thresh_second", "depth_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
 BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "confidence_weight",
-                       "confidence_weight_second", "observation_recovery", "depth_levels_second",
+                       "confidence_weight_second", "depth_levels_second",
                        "depth_thresh_second")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
@@ -567,8 +567,6 @@ class SocialTrackState:
     confidence_frames: int = 0  # associations whose cost got the confidence term (cumulative over resets)
     cost_depth: int = 0  # > 0 inside the host's fused first / unconfirmed cost call (boxmot ByteTrack)
     second_cost_frame: int = -1  # the host frame whose second association cost call has run (boxmot ByteTrack)
-    recovery: Any = None  # ``config.observation_recovery``: the ObservationMemory (social/recovery.py)
-    recovery_pairs: int = 0  # first-association costs the observation recovery lowered (cumulative over resets)
     depth_frames: int = 0  # second associations run as the depth cascade (cumulative over resets)
     in_second: bool = False  # inside the host's second association (boxmot BotSort)
 
@@ -581,10 +579,6 @@ class SocialTrackState:
             from socialtrack_plugins.social.confidence import ConfidenceMemory
 
             self.confidences = ConfidenceMemory(self.config.confidence_predict)
-        if self.recovery is None and self.config.observation_recovery:
-            from socialtrack_plugins.social.recovery import ObservationMemory
-
-            self.recovery = ObservationMemory(self.config.observation_recovery_max_gap)
 
     @property
     def depth_second(self) -> bool:
@@ -598,10 +592,9 @@ class SocialTrackState:
 
     @property
     def records(self) -> bool:
-        """Whether the adapter must call ``record`` every frame (a handler, the direction, the confidence or the
-        observation memory is on)."""
-        return (self.handler is not None or self.directions is not None or self.confidences is not None
-                or self.recovery is not None)
+        """Whether the adapter must call ``record`` every frame (a handler, the direction or the confidence memory
+        is on)."""
+        return self.handler is not None or self.directions is not None or self.confidences is not None
 
     @property
     def key(self) -> tuple:
@@ -627,8 +620,6 @@ class SocialTrackState:
             out["mahalanobis"] = self.mahalanobis_frames
         if self.confidences is not None:
             out["confidence"] = self.confidence_frames
-        if self.recovery is not None:
-            out["observation_recovery"] = self.recovery_pairs
         if self.depth_second:
             out["depth_cascade"] = self.depth_frames
         return out
@@ -648,32 +639,6 @@ class SocialTrackState:
             return cost
         self.confidence_frames += 1
         return apply_bonus(cost, confidence_bonus(expected, known, det_scores, weight), thresh)
-
-    def recovery_cost(self, tracks: Sequence[Any], cost: Any, det_xyxy: Any, similarity: Any, scores: Any,
-                      thresh: float, frame_id: int, id_attr: str = "track_id") -> Any:
-        """``config.observation_recovery``: the first association's ``cost`` (len(tracks), len(detections)) with
-        the recoverable tracks' rows lowered to their last observed box's cost (social/recovery.py);
-        ``similarity(boxes_a, boxes_b) -> (K, M)``: the host's IoU of ``x1, y1, x2, y2`` arrays; ``scores``: the
-        detection scores where the host fuses them into its cost, else None; ``thresh``: the host's gate on the
-        cost (``observation_recovery_mode`` "leftover" reads it)."""
-        if self.recovery is None or not len(tracks) or not len(det_xyxy):
-            return cost
-        from socialtrack_plugins.social.recovery import recovery_cost
-
-        rows, boxes = self.recovery.query([getattr(t, id_attr) for t in tracks], frame_id)
-        if not len(rows):
-            return cost
-        out, lowered = recovery_cost(cost, rows, similarity(boxes, np.asarray(det_xyxy, dtype=np.float64)), scores,
-                                     thresh if self.config.observation_recovery_mode == "leftover" else None)
-        self.recovery_pairs += lowered
-        return out
-
-    def remember(self, tracks: Sequence[Any], frame_id: int, observed: Any, det_xyxy: Any,
-                 id_attr: str = "track_id") -> None:
-        """``config.observation_recovery``: the live ``tracks`` after the frame's update, with the (N, 4) boxes of
-        the detections the ``observed`` ones were updated with."""
-        if self.recovery is not None:
-            self.recovery.record([getattr(t, id_attr) for t in tracks], frame_id, det_xyxy, observed)
 
     def mahalanobis_cost(self, tracks: Sequence[Any], cost: Any, det_boxes: Any, thresh: float) -> Any:
         """``config.mahalanobis_weight``: the first association's ``cost`` (len(tracks), len(detections)) with the
@@ -742,11 +707,6 @@ class SocialTrackState:
         for t, (dx, dy) in zip(tracks, moves):
             t.mean[0] += dx
             t.mean[1] += dy
-        if self.recovery is not None:  # the last observed boxes follow the pool
-            if res.scale_rotation == 1:
-                self.recovery.translate(res.shift)
-            else:
-                self.recovery.displace(res.displace)
         if cfg.frame_shift_velocity_noise > 1.0 and self.kf is not None and len(tracks):
             # shared motion this frame: every moved track's velocity variances grow (frame_shift_velocity_noise)
             covs = np.array([t.covariance for t in tracks], dtype=np.float64)
@@ -832,15 +792,13 @@ class SocialTrackState:
     def apply_camera_motion(self, warp: Any) -> None:
         """Move the handler's stored history (and the direction memory) into this frame's coordinates
         (BoT-SORT-style CMC hosts)."""
-        if self.handler is None and self.directions is None and self.recovery is None:
+        if self.handler is None and self.directions is None:
             return
         warp = normalise_warp(warp)
         if is_identity(warp):
             return
         if self.directions is not None:
             self.directions.apply_camera_motion(warp)
-        if self.recovery is not None:
-            self.recovery.apply_camera_motion(warp)
         if self.handler is not None:
             self.handler.apply_camera_motion(warp)
 
@@ -855,8 +813,6 @@ class SocialTrackState:
             self.confidences.reset()
         if self.directions is not None:
             self.directions.reset()
-        if self.recovery is not None:
-            self.recovery.reset()
         if self.handler is not None:
             self.handler.reset()
 

@@ -256,18 +256,14 @@ class _BoxmotMixin(ConstructorPatchMixin):
         state.seam.clear()  # drop this frame's track references
         live = list(self.active_tracks) + list(self.lost_stracks)
         observed = observed_mask(live, self.frame_count)
-        if state.config.reupdate or state.recovery is not None:
+        if state.config.reupdate:
             seen = [t for t, o in zip(live, observed) if o]
-            # the boxes x1, y1, x2, y2 of the detections the observed tracks were updated with
-            rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4] if seen else np.zeros((0, 4))
-            if state.config.reupdate and seen:
+            if seen:
+                # the boxes x1, y1, x2, y2 of the detections the observed tracks were updated with
+                rows = np.asarray(dets, dtype=np.float64)[[int(t.det_ind) for t in seen], :4]
                 state.reupdate(seen, self.frame_count, _xyxy_to_measurement(rows, state.kf.measurement),
                                id_attr="id")
         state.record(live, self.frame_count, observed, id_attr="id")
-        if state.recovery is not None:
-            boxes = np.zeros((len(live), 4))
-            boxes[observed] = rows
-            state.remember(live, self.frame_count, observed, boxes, id_attr="id")
         return out
 
 
@@ -289,16 +285,10 @@ def _direction_cost(state: SocialTrackState, tracks, detections, cost, thresh: f
     return state.direction_cost(tracks, cost, centres, scores, thresh, frame, id_attr="id")
 
 
-def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str,
-                      tracker: Any, fused: bool):
-    """The first association's cost with the SocialTrack+ terms that are on: the observation recovery (in the
-    host's IoU, ``tracker.association_similarity``, with the scores where the host ``fused`` them), then the
-    direction bonus, the Mahalanobis bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the
-    confidence term, each inside ``thresh``."""
-    if state.recovery is not None and len(tracks) and len(detections):
-        scores = np.array([float(d.conf) for d in detections]) if fused else None
-        cost = state.recovery_cost(tracks, cost, xywh_to_xyxy([d.xywh for d in detections]),
-                                   tracker.association_similarity, scores, thresh, frame, id_attr="id")
+def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str):
+    """The first association's cost with the SocialTrack+ terms that are on: the direction bonus, the Mahalanobis
+    bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the confidence term, each inside
+    ``thresh``."""
     if state.directions is not None:
         cost = _direction_cost(state, tracks, detections, cost, thresh, frame)
     if state.config.mahalanobis_weight > 0:
@@ -365,8 +355,7 @@ class _ByteTrackMixin(_BoxmotMixin):
         finally:
             state.cost_depth -= 1
         if first:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah",
-                                     self, True)
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah")
         return cost
 
     def _byte_camera_motion(self, pool) -> None:
@@ -447,8 +436,7 @@ class _BotSortMixin(_BoxmotMixin):
             _shift_pool(state, tracks, detections, _BSTrackState.Tracked, "xywh")
         cost = super()._first_association_cost(tracks, detections)
         if state is not None:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh",
-                                     self, bool(self.fuse_first_associate))
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh")
         return cost
 
     def association_distance(self, atracks, btracks):
@@ -720,10 +708,6 @@ def patch(
     if cfg.confidence_weight_second > 0 and host != "boxmot.ByteTrack":
         raise ValueError(f"confidence_weight_second is wired for boxmot ByteTrack's second association only; "
                          f"{host} has none it reaches: use confidence_weight (the first association)")
-    if cfg.observation_recovery and host_cmc and mode == "host" and host == "boxmot.BotSort":
-        raise ValueError("observation_recovery on BotSort with camera motion needs the socialtrack filter (vackf=True, "
-                         "or adaptive=False): the host's own 8-state camera-motion step does not show its warp, "
-                         "which the last observed boxes must follow")
     if needs_handler(cfg) and getattr(tracker, "per_class", False):
         raise ValueError(
             "GMCS / STMP need one tracker pass per frame and are not supported with per_class=True; "

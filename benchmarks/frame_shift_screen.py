@@ -127,14 +127,9 @@ accepted shift), alone and with ``std_weight_velocity_init`` 1/160; built after 
 ``--study step15_host --host ultralytics|official --camera-pan``: the shipped preset against it with the prior on
 that host, the same datasets and rule.
 
-``--study step16`` (ByteTrack; ``--tracker botsort --correlated-seeds`` for BoT-SORT with camera motion): the
-observation recovery (``observation_recovery``) in three forms::
-
-    python benchmarks/frame_shift_screen.py --study step16 --camera-pan --out benchmarks/results/tune_plus16/screen.md
-    python benchmarks/frame_shift_screen.py --study step16 --tracker botsort --correlated-seeds \
-        --out benchmarks/results/tune_plus16/screen_botsort.md
-
-``--study step16b`` (the same hosts): the second association as SparseTrack's depth cascade
+``--study step16b`` (ByteTrack; ``--tracker botsort --correlated-seeds`` for BoT-SORT with camera motion; the
+study ``step16``, the observation recovery, went with that option: docs/findings.md): the second association as
+SparseTrack's depth cascade
 (``depth_levels_second``) and under its gate (``depth_thresh_second``)::
 
     python benchmarks/frame_shift_screen.py --study step16b --camera-pan --out benchmarks/results/tune_plus16/screen_b.md
@@ -343,18 +338,6 @@ STEP15B: dict[str, dict | None] = {
 }
 #: the fifteenth step's check on another host (``--study step15_host --host ultralytics|official``): the prior alone
 STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in ("plus (shipped)", "frame-shift prior")}
-#: the sixteenth step's rows (ByteTrack, and BoT-SORT with ``--tracker botsort``): the observation recovery
-#: (``observation_recovery``, OC-SORT's recovery in the first association) on the leftover pairs, the same for
-#: tracks at most 5 frames old, and competing with the predictions for tracks at most 5 frames old. The grid was
-#: set after one reading of the MOT17 train half with the competing form at any age (-0.26 HOTA, +15 IDSW against
-#: ``plus``; docs/plus.md, the sixteenth step)
-STEP16: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    "observation recovery, leftover": dict(observation_recovery=True),
-    "observation recovery, leftover, gap <= 5": dict(observation_recovery=True, observation_recovery_max_gap=5),
-    "observation recovery, compete, gap <= 5": dict(observation_recovery=True, observation_recovery_mode="compete",
-                                                    observation_recovery_max_gap=5),
-}
 #: the sixteenth step's second screen (built after benchmarks/switch_kinds.py had been read): the second
 #: association as the depth cascade over 8 levels (SparseTrack's MOT17 ablation) and 3 (its MOT17 test setting), its
 #: gate 0.3 alone, and both (SparseTrack's second association). The grid is SparseTrack's settings; each row's MOT17
@@ -373,7 +356,7 @@ CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correl
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
-                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated", "step16": "mot17_correlated",
+                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated",
                       "step16b": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
@@ -408,7 +391,6 @@ STUDIES = {
     "step15b": ({}, STEP15B, "plus (shipped)",
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),
-    "step16": ({}, STEP16, "plus (shipped)", "Sixteenth-step screen: the observation recovery"),
     "step16b": ({}, STEP16B, "plus (shipped)",
                 "Sixteenth-step second screen: the depth cascade in the second association"),
     "step12_host": ({}, STEP12, "plus (shipped)",

@@ -124,9 +124,9 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
-                "confidence_with_cmc", "observation_recovery", "observation_recovery_with_cmc", "depth_with_cmc")
+                "confidence_with_cmc", "depth_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
-               "observation_recovery_max_gap", "depth_levels_second",
+               "depth_levels_second",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
 
@@ -138,8 +138,6 @@ def _names(text: str) -> tuple[str, ...]:
 
 #: the tracks ``frame_shift_velocity_on`` may name
 FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
-#: the pairs ``observation_recovery_mode`` may name (social/recovery.py)
-RECOVERY_MODES = ("leftover", "compete")
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: every host name ``<adapter>.<class>`` an adapter gives a patched tracker (``tracker.socialtrack.host``: boxmot's
@@ -175,7 +173,6 @@ CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"fram
                 "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
                 "confidence_with_cmc": {"confidence_weight": 0.0, "confidence_weight_second": 0.0},
                 "reupdate_with_cmc": {"reupdate": False},
-                "observation_recovery_with_cmc": {"observation_recovery": False},
                 "depth_with_cmc": {"depth_levels_second": 1, "depth_thresh_second": 0.0}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 #: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
@@ -186,7 +183,7 @@ CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the string fields that name one of a few choices: field -> the choices
-_CHOICES = {"ordering": _ORDERINGS, "observation_recovery_mode": RECOVERY_MODES,
+_CHOICES = {"ordering": _ORDERINGS,
             "frame_shift_velocity_on": FRAME_SHIFT_VELOCITY_ON,
             "confidence_predict": CONFIDENCE_PREDICTIONS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
@@ -328,22 +325,6 @@ class SocialTrackConfig:
     (``<adapter>.<class>``); on other hosts a patch resolves ``reupdate`` to False. "" = every host (an adapter
     that does not wire it then refuses ``reupdate``). "plus": "boxmot" (on ultralytics the training-data check,
     benchmarks/results/tune_plus10/check_ultralytics.md, lost 0.19 HOTA on the MOT17 train half)."""
-    observation_recovery: bool = False
-    """Observation recovery (after OC-SORT's observation-centric recovery): in the first association a track that
-    missed the previous frame is also scored against the box of its last detection (moved by every frame shift
-    and camera-motion warp since), and the lower of the two costs is kept, in the host's cost form (1 - IoU in the
-    host's IoU, times the detection score where the host fuses it) and under its gate (social/recovery.py). boxmot
-    only. Default off (the paper); kept off by the sixteenth-step screens (benchmarks/results/tune_plus16/screen.md,
-    screen_botsort.md: every form loses HOTA on the MOT17 train half, on ByteTrack and on BoT-SORT with CMC)."""
-    observation_recovery_mode: str = "leftover"
-    """Which pairs the observation recovery may lower: "leftover" (only a recoverable track and a detection that
-    both have no cost within the host's gate from the predictions, as OC-SORT's recovery runs on what the main
-    association left) or "compete" (every pair of a recoverable track, which then competes with the predictions)."""
-    observation_recovery_max_gap: int = 0
-    """Recover only tracks whose last detection is at most this many frames old. Unit: frames; 0 = any (the host's
-    lost-track buffer bounds it)."""
-    observation_recovery_with_cmc: bool = True
-    """False: no observation recovery on a host that compensates camera motion itself (decided at patch time)."""
     depth_levels_second: int = 1
     """Depth-cascade matching (after SparseTrack's depth cascading matching) in ByteTrack's second association, the
     one of the low-score detections: the tracks and detections split into this many pseudo-depth levels by their
@@ -534,8 +515,7 @@ class SocialTrackConfig:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
         for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance", "frame_shift_model",
-                     "observation_recovery_mode"):
+                     "pseudo_update_covariance", "frame_shift_model"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
@@ -571,7 +551,7 @@ class SocialTrackConfig:
         if not 1 <= self.depth_levels_second <= 64:
             raise ValueError(f"depth_levels_second must be an int in [1, 64] (pseudo-depth levels; 1 = off); got "
                              f"{self.depth_levels_second!r}")
-        for name in ("reupdate_max_gap", "observation_recovery_max_gap",
+        for name in ("reupdate_max_gap",
                      "frame_shift_min_pairs",
                      "frame_shift_rounds"):
             v = getattr(self, name)

@@ -8,9 +8,9 @@ from socialtrack_plugins.config import SocialTrackConfig
 
 #: options removed from the product (docs/findings.md) -> the value that kept each off; a committed results YAML
 #: written before a removal holds them: each must be off there (its other fields then acted on nothing)
-REMOVED_OFF = {"group_comp": False}
+REMOVED_OFF = {"group_comp": False, "observation_recovery": False}
 #: the removed options' other fields (inert while the option is off): option -> field-name prefix
-REMOVED_PREFIXES = {"group_comp": "group_comp_"}
+REMOVED_PREFIXES = {"group_comp": "group_comp_", "observation_recovery": "observation_recovery_"}
 
 
 def _committed(path) -> SocialTrackConfig:

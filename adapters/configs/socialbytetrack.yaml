@@ -83,11 +83,6 @@ socialtrack:
   # confidence_weight_second:     the same in ByteTrack's second association (0 = off; boxmot ByteTrack only)
   # confidence_predict:           the expected score: linear (last change carried on) or last
   # confidence_with_cmc:          false = no confidence term on hosts that compensate camera motion
-  # observation_recovery:         first association also scores a lost track against its last detection's box
-  #                               (OC-SORT's recovery; boxmot only)
-  # observation_recovery_mode:    leftover (only pairs the predictions left without a match) or compete (every pair)
-  # observation_recovery_max_gap: recover only tracks whose last detection is at most this many frames old (0 = any)
-  # observation_recovery_with_cmc: false = no observation recovery on hosts that compensate camera motion
   # depth_levels_second:          pseudo-depth levels of ByteTrack's second association (SparseTrack's cascade),
   #                               [1, 64] (1 = off; boxmot ByteTrack and BotSort)
   # depth_thresh_second:          gate of the second association's matches, cost in [0, 1] (0 = the host's gate)

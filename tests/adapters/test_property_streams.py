@@ -33,7 +33,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from socialtrack_plugins.config import RECOVERY_MODES, SocialTrackConfig  # noqa: E402
+from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_prop", HERE / "test_plus_hosts.py")
@@ -230,8 +230,7 @@ def _value(name: str):
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
                    "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],
-                   "confidence_predict": ["linear", "last"],
-                   "observation_recovery_mode": list(RECOVERY_MODES)}[name]
+                   "confidence_predict": ["linear", "last"]}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
 
