@@ -245,16 +245,16 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
 _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
-PLUS_ADAPTER_OPTIONS = ("reupdate", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
+PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc", "confidence_weight", "confidence_weight_second", "confidence_with_cmc",
+                        "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc",
                         "depth_levels_second",
                         "depth_thresh_second", "depth_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "lost_buffer_scale", "direction_weight", "confidence_weight",
-                       "confidence_weight_second", "depth_levels_second",
+BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "direction_weight", "confidence_weight",
+                       "depth_levels_second",
                        "depth_thresh_second")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
@@ -575,7 +575,7 @@ class SocialTrackState:
             from socialtrack_plugins.social.direction import DirectionMemory
 
             self.directions = DirectionMemory(self.config.direction_delta_t, self.config.direction_min_speed)
-        if self.confidences is None and (self.config.confidence_weight > 0 or self.config.confidence_weight_second > 0):
+        if self.confidences is None and self.config.confidence_weight > 0:
             from socialtrack_plugins.social.confidence import ConfidenceMemory
 
             self.confidences = ConfidenceMemory(self.config.confidence_predict)
@@ -588,7 +588,7 @@ class SocialTrackState:
     @property
     def second_terms(self) -> bool:
         """Whether boxmot ByteTrack's second association gets a SocialTrack+ term (confidence, depth cascade)."""
-        return self.config.confidence_weight_second > 0 or self.depth_second
+        return self.config.confidence_weight > 0 or self.depth_second
 
     @property
     def records(self) -> bool:

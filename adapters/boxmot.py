@@ -46,10 +46,12 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   the filter's measurement space (ByteTrack ``xyah``, BotSort ``xywh``).
 * **SocialTrack+ confidence term** (``config.confidence_weight``, boxmot only): that cost also gets
   ``weight * |c_hat - s|`` inside ``match_thresh`` (``social/confidence.py``; the tracks' expected scores from a
-  memory of their ``conf`` fed by the per-frame ``record``). ``confidence_weight_second`` (ByteTrack only): the
-  frame's one ``association_distance`` call outside the fused cost calls (the second association, the low-score
-  detections) gets the same term inside the host's gate 0.5. With either on, ``update`` refuses a frame whose
-  detection scores leave [0, 1], before the host runs.
+  memory of their ``conf`` fed by the per-frame ``record``); on ByteTrack the frame's one ``association_distance``
+  call outside the fused cost calls (the second association, the low-score detections) gets the same term inside
+  the host's gate 0.5. With it on, ``update`` refuses a frame whose detection scores leave [0, 1], before the host
+  runs.
+* **SocialTrack+ detection-box output** (``config.output_detection_box``): ``_track_box_for_output`` reports, for
+  a track updated with a detection this frame, that detection's box instead of the filter's posterior.
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
   (which refuses the whole frame), counted in ``tracker.socialtrack.stats["dropped_detections"]`` and warned
   once per tracker; the output's ``det_ind`` column still indexes the caller's rows. In every mode, all
@@ -236,6 +238,23 @@ class _BoxmotMixin(ConstructorPatchMixin):
         state.seam.clear()
 
     def _track_detections(self, dets, img=None, embs=None, masks=None):
+        state = get_state(self)
+        if state is not None and state.config.output_detection_box:
+            self.__dict__[_DETS_ATTR] = np.asarray(dets)  # read by _track_box_for_output while the frame runs
+            try:
+                return self._track_detections_camera(dets, img, embs, masks)
+            finally:
+                self.__dict__.pop(_DETS_ATTR, None)
+        return self._track_detections_camera(dets, img, embs, masks)
+
+    def _track_box_for_output(self, track):
+        """``output_detection_box``: a track updated with a detection this frame reports that detection's box."""
+        dets = self.__dict__.get(_DETS_ATTR)
+        if dets is not None and track.frame_id == self.frame_count and not getattr(track, "is_obb", False):
+            return np.asarray(dets[int(track.det_ind), :4], dtype=np.float64)
+        return super()._track_box_for_output(track)
+
+    def _track_detections_camera(self, dets, img, embs, masks):
         camera = self.__dict__.get(_CAMERA_ATTR)
         if camera is not None:  # ByteTrack's camera motion reads them at the first cost
             if isinstance(camera, _FileCMC):
@@ -406,9 +425,9 @@ class _ByteTrackMixin(_BoxmotMixin):
             # the frame's one direct call after the first association: the second (low-score) association
             full.second_cost_frame = self.frame_count
             cost = self._association_distance_seam(atracks, btracks)
-            if full.config.confidence_weight_second > 0:
+            if full.config.confidence_weight > 0:
                 cost = _confidence_cost(full, atracks, btracks, cost, _BYTE_SECOND_THRESH,
-                                        full.config.confidence_weight_second)
+                                        full.config.confidence_weight)
             if full.depth_second:
                 cost = _depth_cascade(full, atracks, btracks, cost, _BYTE_SECOND_THRESH, "xyah")
             return cost
@@ -592,6 +611,7 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
 _CAMERA_ATTR = "_socialtrack_camera"  # ByteTrack's camera_motion source (an instance attribute)
 _CAMERA_FRAME_ATTR = "_socialtrack_camera_frame"  # the frame it was last applied in
 _CAMERA_INPUT_ATTR = "_socialtrack_camera_input"  # (img, dets) of the frame being tracked
+_DETS_ATTR = "_socialtrack_frame_dets"  # the detections of the frame being tracked (output_detection_box)
 
 
 def _camera_source(source: Any) -> Any:
@@ -705,9 +725,6 @@ def patch(
             "GMCS / STMP are not supported with variable_dt=True (their speeds and histories are per frame); "
             "use the fixed frame step, or VACKF alone (gmcs=False, stmp=False)"
         )
-    if cfg.confidence_weight_second > 0 and host != "boxmot.ByteTrack":
-        raise ValueError(f"confidence_weight_second is wired for boxmot ByteTrack's second association only; "
-                         f"{host} has none it reaches: use confidence_weight (the first association)")
     if needs_handler(cfg) and getattr(tracker, "per_class", False):
         raise ValueError(
             "GMCS / STMP need one tracker pass per frame and are not supported with per_class=True; "

@@ -289,12 +289,11 @@ STEP13_CMC: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"R x {c:g} with camera motion": dict(measurement_noise_scale_with_cmc=c) for c in (0.5, 0.25, 0.125)},
 }
-#: the fourteenth step's rows: the tracklet-confidence term (Hybrid-SORT's idea; social/confidence.py) in the first
-#: and in ByteTrack's second association (the grid set before any figure of it was read)
+#: the fourteenth step's rows: the tracklet-confidence term (Hybrid-SORT's idea; social/confidence.py); its
+#: second-association rows went with ``confidence_weight_second``, now part of ``confidence_weight``
 STEP14: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
-    **{f"confidence {w:g}, second association": dict(confidence_weight_second=w) for w in (0.25, 0.5)},
 }
 #: the fourteenth step's second screen (ByteTrack; built after the step14 screen had been read: every row lost on
 #: UAVDT, whose simulated scores vary from frame to frame, which the linear prediction amplifies): the last observed
@@ -302,9 +301,6 @@ STEP14: dict[str, dict | None] = {
 STEP14B: dict[str, dict | None] = {
     "plus (shipped)": None,
     "confidence 0.1 (last score), first association": dict(confidence_weight=0.1, confidence_predict="last"),
-    "confidence 0.25 (last score), second association": dict(confidence_weight_second=0.25,
-                                                              confidence_predict="last"),
-    "confidence 0.1 first + 0.25 second": dict(confidence_weight=0.1, confidence_weight_second=0.25),
 }
 #: a diagnostic after the fourteenth step: the shipped ``plus`` with each of its parts removed (the ablation's
 #: ``plus_no_*`` rows), for the persistent simulation (``--sim-persistent``), on which ``plus`` lost UAVDT IDF1
@@ -318,7 +314,7 @@ STEP14_PARTS: dict[str, dict | None] = {
     "plus without the re-update": dict(reupdate=False),
 }
 #: the fourteenth step on BoT-SORT with camera motion: STEP14's first-association rows (its second is not wired)
-STEP14_CMC: dict[str, dict | None] = {k: v for k, v in STEP14.items() if not v or "confidence_weight_second" not in v}
+STEP14_CMC: dict[str, dict | None] = dict(STEP14)
 #: the fifteenth step's rows (ByteTrack): a new track's velocity prior kept apart from the velocity process noise
 #: (``std_weight_velocity_init``): the hosts' 1/160 and the midpoint 1/320 under the preset's process noise 1/640
 #: (the grid set before any figure of it was read)

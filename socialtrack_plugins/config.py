@@ -107,8 +107,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         "std_weight_velocity": 1 / 640, "std_weight_velocity_hosts": "boxmot,official",
         "std_weight_velocity_with_cmc": 1 / 160,
         "reupdate": True, "reupdate_with_cmc": False, "reupdate_hosts": "boxmot",
+        # the tracklet-confidence term and the detection-box output, chosen on DanceTrack val-A (real detections)
+        # and the MOT17 train half (benchmarks/results/peers_selection.md); wired on boxmot
+        "confidence_weight": 0.5, "output_detection_box": True, "association_hosts": "boxmot",
     },
 }
+#: "crossing": "plus" with the detections trusted ten times more in the filter (R x 0.1), for non-linear, crossing
+#: motion (dancers, sports); chosen on DanceTrack val-A, where it leads "plus" (benchmarks/results/peers_selection.md)
+PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1}
 
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
@@ -120,8 +126,8 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
                  "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
-                 "confidence_weight_second", "std_weight_velocity_init", "depth_thresh_second")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+                 "std_weight_velocity_init", "depth_thresh_second")
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
                 "confidence_with_cmc", "depth_with_cmc")
@@ -165,13 +171,14 @@ def _check_host_name(field_name: str, name: str, *, families: bool) -> None:
 #: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
 #: host). On a host the list does not name, a patch resolves the option to its default (``<option>_with_cmc``: it is
 #: not applied there)
-HOST_SCOPED = {"mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
+HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box": "association_hosts",
+               "mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
                "reupdate": "reupdate_hosts", "std_weight_velocity_with_cmc": "std_weight_velocity_with_cmc_hosts"}
 #: on a host that compensates camera motion itself: a switch ``<x>_with_cmc`` set False turns these options to the
 #: values given (``vackf_accel_with_cmc`` is read by the adapters' filter choice instead)
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
                 "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
-                "confidence_with_cmc": {"confidence_weight": 0.0, "confidence_weight_second": 0.0},
+                "confidence_with_cmc": {"confidence_weight": 0.0},
                 "reupdate_with_cmc": {"reupdate": False},
                 "depth_with_cmc": {"depth_levels_second": 1, "depth_thresh_second": 0.0}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
@@ -381,6 +388,10 @@ class SocialTrackConfig:
     measurement_noise_scale_with_cmc: float = 0.0
     """The ``measurement_noise_scale`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
     the same as ``measurement_noise_scale``."""
+    output_detection_box: bool = False
+    """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
+    the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's
+    output. boxmot ByteTrack and BotSort."""
     frame_shift_velocity_noise: float = 1.0
     """In a frame whose frame shift passed its gates (shared motion detected: a camera pan or turn, a crowd moving
     together), every track the shift moves gets its velocity variances grown by (this - 1) times the per-frame
@@ -483,14 +494,15 @@ class SocialTrackConfig:
     whose training-data check kept it: benchmarks/results/tune_plus5/check_*.md)."""
     confidence_weight: float = 0.0
     """Tracklet confidence (after Hybrid-SORT's tracklet confidence modelling): ``weight * |c_hat - s|`` added to
-    the host's first-association cost inside its gate, ``s`` the detection's score and ``c_hat`` the score the track
-    is expected to have (``confidence_predict``; social/confidence.py). Unit: cost (1 - IoU, times the score where
-    the host fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper). boxmot only. Kept at 0 by the
-    fourteenth-step screen (docs/plus.md, benchmarks/results/tune_plus14/)."""
-    confidence_weight_second: float = 0.0
-    """The same term in ByteTrack's second association (the low-score detections, the host's gate 0.5 on 1 - IoU).
-    Unit and range as ``confidence_weight``; 0 = off. boxmot ByteTrack only. Kept at 0 by the fourteenth-step
-    screen."""
+    the host's association cost inside its gate, ``s`` the detection's score and ``c_hat`` the score the track is
+    expected to have (``confidence_predict``; social/confidence.py), in every association the adapter reaches:
+    ByteTrack's first and second (the low-score detections, under the host's gate 0.5), BoT-SORT's first. Unit: cost
+    (1 - IoU, times the score where the host fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper).
+    boxmot only."""
+    association_hosts: str = ""
+    """Adapters on which ``confidence_weight`` and ``output_detection_box`` apply: comma-separated adapter names
+    (``"boxmot"``) or host names (``<adapter>.<class>``); on other hosts a patch resolves them to their defaults.
+    "" = every host (an adapter that does not wire them then refuses them)."""
     confidence_predict: str = "linear"
     """The expected score ``c_hat`` of a track: "linear" (the last change of its observed detection scores carried
     one step on, clipped to [0, 1]; Hybrid-SORT's linear prediction) or "last" (its last observed score)."""
@@ -581,10 +593,9 @@ class SocialTrackConfig:
         if not 0 <= self.mahalanobis_weight <= 1:
             raise ValueError("mahalanobis_weight must be in [0, 1] (cost at zero distance; 0 = off); got "
                              f"{self.mahalanobis_weight!r}")
-        for name in ("confidence_weight", "confidence_weight_second"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"{name} must be in [0, 1] (cost per unit of score difference; 0 = off); got "
-                                 f"{getattr(self, name)!r}")
+        if not 0 <= self.confidence_weight <= 1:
+            raise ValueError("confidence_weight must be in [0, 1] (cost per unit of score difference; 0 = off); got "
+                             f"{self.confidence_weight!r}")
         if not self.mahalanobis_chi2 > 0:
             raise ValueError(f"mahalanobis_chi2 must be > 0 (a squared distance); got {self.mahalanobis_chi2!r}")
         for field_name in HOST_SCOPED.values():
@@ -637,8 +648,8 @@ class SocialTrackConfig:
 
     @classmethod
     def preset(cls, name: str) -> "SocialTrackConfig":
-        """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4) or ``"plus"``
-        (SocialTrack+, docs/plus.md)."""
+        """A named configuration: ``"paper"`` (the defaults; reproduces the paper's Tables 3/4), ``"plus"``
+        (SocialTrack+, docs/plus.md) or ``"crossing"`` ("plus" for non-linear, crossing motion)."""
         if name not in PRESETS:
             raise ValueError(f"unknown SocialTrackConfig preset {name!r}; known presets: {sorted(PRESETS)}")
         return cls(**PRESETS[name])

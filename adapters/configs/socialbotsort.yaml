@@ -84,9 +84,10 @@ socialtrack:
   # mahalanobis_chi2:             squared Mahalanobis distance at which the bonus reaches 0 (9.4877)
   # mahalanobis_with_cmc:         false = no Mahalanobis bonus on hosts that compensate camera motion
   # mahalanobis_hosts:            adapters / hosts the bonus runs on ('' = all); elsewhere resolved off
-  # confidence_weight:            first-association cost per unit gap between a detection's score and the track's
+  # confidence_weight:            association cost per unit gap between a detection's score and the track's
   #                               expected score, [0, 1] (0 = off; boxmot only)
-  # confidence_weight_second:     the same in ByteTrack's second association (0 = off; boxmot ByteTrack only)
+  # association_hosts:            adapters on which confidence_weight and output_detection_box apply ("" = all)
+  # output_detection_box:         a track updated this frame reports its detection's box (boxmot only)
   # confidence_predict:           the expected score: linear (last change carried on) or last
   # confidence_with_cmc:          false = no confidence term on hosts that compensate camera motion
   # depth_levels_second:          pseudo-depth levels of ByteTrack's second association (SparseTrack's cascade),

@@ -49,6 +49,11 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("std_weight_velocity", 1.0 / 160),)),
     RowSpec("plus_no_reupdate", "{host}+plus-reupdate", patched=True, preset="plus",
             overrides=(("reupdate", False),)),
+    RowSpec("plus_no_confidence", "{host}+plus-confidence", patched=True, preset="plus",
+            overrides=(("confidence_weight", 0.0),)),
+    RowSpec("plus_no_detection_box", "{host}+plus-detection_box", patched=True, preset="plus",
+            overrides=(("output_detection_box", False),)),
+    RowSpec("crossing", "{host}+crossing", patched=True, preset="crossing"),
     RowSpec("plus_no_shift_prior", "{host}+plus-shift_prior", patched=True, preset="plus",
             overrides=(("frame_shift_prior", False),)),
     # with the sequence's camera motion (BoT-SORT's GMC files) on a host whose protocol has none (ByteTrack on
@@ -166,13 +171,14 @@ def offline_rows(rows: Sequence[RowSpec], method: str) -> list[RowSpec]:
 def row_config(row: RowSpec, base: Any = None, plus: Any = None):
     """The ``SocialTrackConfig`` of a row. Paper rows: ``base`` (config / dict / YAML path / None) with the row's
     toggles. Preset rows: ``plus`` (config / YAML path; e.g. ``--plus-config``) if given, else the row's preset
-    with ``base``'s ``stmp_weights`` (so a UAVDT run keeps its STMP weights), then the row's overrides."""
+    with ``base``'s ``stmp_weights`` (so a UAVDT run keeps its STMP weights), then the row's overrides. ``plus``
+    replaces the "plus" preset only (not "crossing")."""
     from socialtrack_plugins.config import SocialTrackConfig
 
     cfg = SocialTrackConfig.coerce(base)
     if row.preset is None:
         return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
-    if plus is not None:
+    if plus is not None and row.preset == "plus":
         out = SocialTrackConfig.coerce(plus)
     else:
         out = SocialTrackConfig.preset(row.preset).replace(stmp_weights=cfg.stmp_weights)

@@ -6,6 +6,8 @@ worker process. Frames are 1-based and contiguous from 1 to ``length`` (the val 
 """
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -164,8 +166,12 @@ def slice_sequence(seq: SequenceData, num_frames: int, workdir: str | Path) -> S
 # any MOTChallenge-layout folder
 # ------------------------------------------------------------------------------------------------------------------
 def _gmc_file(gmc_dir: Path, name: str) -> Path | None:
-    """``GMC-<name>.txt``, else ``GMC-<name without its detector suffix>.txt`` (``MOT17-02-FRCNN`` -> ``MOT17-02``)."""
-    for cand in (name, name.rsplit("-", 1)[0]):
+    """``GMC-<name>.txt``, else ``GMC-<name without its detector suffix>.txt`` (``MOT17-02-FRCNN`` -> ``MOT17-02``),
+    else the name with a hyphen before its trailing digits (BoT-SORT's ``GMC-dancetrack-0005.txt`` for
+    ``dancetrack0005``)."""
+    digits = re.match(r"^(.*?[^\d-])(\d+)$", name)
+    hyphenated = (f"{digits.group(1)}-{digits.group(2)}",) if digits else ()
+    for cand in (name, name.rsplit("-", 1)[0], *hyphenated):
         path = gmc_dir / f"GMC-{cand}.txt"
         if path.is_file():
             return path

@@ -1,5 +1,5 @@
-"""SocialTrack+ ``confidence_weight`` / ``confidence_weight_second`` through the boxmot adapter (the one host that
-wires them; the others refuse them).
+"""SocialTrack+ ``confidence_weight`` through the boxmot adapter (the one host that wires it; the others refuse
+it), and ``association_hosts``, which scopes it.
 
 A 60 x 80 px box stands at x = 100 for 6 frames while its detection score falls by 0.05 a frame (0.95 .. 0.70), so
 its expected score (``confidence_predict`` "linear") is 0.65. In frame 7 two detections overlap it: one 6.5 px to
@@ -70,29 +70,32 @@ def test_a_small_weight_leaves_the_host_choice(tmp_path):
 
 def test_the_second_association_takes_the_low_score_detection_the_track_expects(tmp_path):
     """Frame 7's detections are both below ByteTrack's track_thresh (0.6): the second association (plain IoU, gate
-    0.5) gives the track the left one (IoU 0.80); with ``confidence_weight_second`` the right one (score 0.55, the
+    0.5) gives the track the left one (IoU 0.80); with ``confidence_weight`` the right one (score 0.55, the
     expected 0.65 is nearer than the left one's 0.15)."""
     drv = Driver("boxmot-bytetrack", None, tmp_path)
     frames = _frames(left_score=0.15, right_score=0.55)
     cx_off, _ = _last_centre(drv, OFF, frames)
-    cx_first, _ = _last_centre(drv, OFF.replace(confidence_weight=1.0), frames)  # the first association's term
-    cx_on, t = _last_centre(drv, OFF.replace(confidence_weight_second=1.0), frames)
-    assert cx_off < 100.0 and cx_first == cx_off
+    cx_on, t = _last_centre(drv, OFF.replace(confidence_weight=1.0), frames)
+    assert cx_off < 100.0
     assert cx_on > 100.0
-    assert t.socialtrack.stats["confidence"] == 1  # the second association of frame 7 only
 
 
-def test_botsort_refuses_the_second_association_term(tmp_path):
-    with pytest.raises(ValueError, match="confidence_weight_second"):
-        Driver("boxmot-botsort", None, tmp_path).build(OFF.replace(confidence_weight_second=0.5))
+def test_association_hosts_scopes_the_term(tmp_path):
+    """A host that ``association_hosts`` does not name runs with the weight resolved to 0 (and builds, although its
+    adapter does not wire the term); one it names keeps the weight."""
+    scoped = OFF.replace(confidence_weight=0.5, association_hosts="boxmot")
+    other = Driver("ultralytics-bytetrack", None, tmp_path).build(scoped)
+    assert other.socialtrack.config.confidence_weight == 0.0
+    kept = Driver("boxmot-botsort", None, tmp_path).build(scoped)
+    assert kept.socialtrack.config.confidence_weight == 0.5 and kept.socialtrack.confidences is not None
 
 
 @pytest.mark.parametrize("host", ["ultralytics-bytetrack", "trackers-bytetrack"])
-@pytest.mark.parametrize("field", ["confidence_weight", "confidence_weight_second"])
-def test_hosts_that_do_not_wire_it_refuse_it(host, field, tmp_path):
+@pytest.mark.parametrize("field, value", [("confidence_weight", 0.3), ("output_detection_box", True)])
+def test_hosts_that_do_not_wire_it_refuse_it(host, field, value, tmp_path):
     drv = Driver(host, None, tmp_path)
     with pytest.raises(ValueError, match=field):
-        drv.build(OFF.replace(**{field: 0.3}))
+        drv.build(OFF.replace(**{field: value}))
 
 
 def test_the_term_is_off_with_host_cmc_when_asked(tmp_path):

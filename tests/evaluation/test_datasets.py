@@ -293,3 +293,15 @@ def test_a_malformed_seqinfo_is_refused_naming_file_and_line(tmp_path, text, nee
     (root / "SEQ-A" / "seqinfo.ini").write_text(text)
     with pytest.raises(ValueError, match=needle):
         load_mot_folder(root)
+
+
+def test_gmc_file_names_of_botsort_for_dancetrack(tmp_path):
+    """``--gmc`` finds ``GMC-<seq>.txt``, the detector-less MOT17 name and BoT-SORT's hyphenated DanceTrack name."""
+    from socialtrack_plugins.evaluation.datasets import _gmc_file
+
+    for f in ("GMC-dancetrack-0005.txt", "GMC-MOT17-02.txt", "GMC-seqA.txt"):
+        (tmp_path / f).write_text("")
+    assert _gmc_file(tmp_path, "dancetrack0005") == tmp_path / "GMC-dancetrack-0005.txt"
+    assert _gmc_file(tmp_path, "MOT17-02-FRCNN") == tmp_path / "GMC-MOT17-02.txt"
+    assert _gmc_file(tmp_path, "seqA") == tmp_path / "GMC-seqA.txt"
+    assert _gmc_file(tmp_path, "dancetrack0010") is None

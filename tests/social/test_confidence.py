@@ -61,7 +61,7 @@ def test_ids_no_longer_live_are_dropped():
 
 
 @pytest.mark.parametrize("field, value", [("confidence_weight", -0.1), ("confidence_weight", 1.5),
-                                          ("confidence_weight_second", float("nan")),
+                                          ("confidence_weight", float("nan")),
                                           ("confidence_predict", "kalman")])
 def test_config_refuses_out_of_range_values(field, value):
     with pytest.raises(ValueError, match=field):
