@@ -107,14 +107,15 @@ PRESETS: dict[str, dict[str, Any]] = {
         "std_weight_velocity": 1 / 640, "std_weight_velocity_hosts": "boxmot,official",
         "std_weight_velocity_with_cmc": 1 / 160,
         "reupdate": True, "reupdate_with_cmc": False, "reupdate_hosts": "boxmot",
-        # the tracklet-confidence term and the detection-box output, chosen on DanceTrack val-A (real detections)
-        # and the MOT17 train half (benchmarks/results/peers_selection.md); wired on boxmot
-        "confidence_weight": 0.5, "output_detection_box": True, "association_hosts": "boxmot",
+        # the tracklet-confidence term and the detection-box output on boxmot's ByteTrack, chosen on DanceTrack
+        # val-A (real detections) and the MOT17 train half (docs/findings.md, "Catching the peers")
+        "confidence_weight": 0.5, "output_detection_box": True, "association_hosts": "boxmot.ByteTrack",
     },
 }
-#: "crossing": "plus" with the detections trusted ten times more in the filter (R x 0.1), for non-linear, crossing
-#: motion (dancers, sports); chosen on DanceTrack val-A, where it leads "plus" (benchmarks/results/peers_selection.md)
-PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1}
+#: "crossing": "plus" with the detections trusted ten times more in the filter (R x 0.1) and the confidence term and
+#: detection-box output on boxmot's BotSort too, for non-linear, crossing motion (dancers, sports); chosen on
+#: DanceTrack val-A, where it leads "plus" on both trackers (docs/findings.md, "Catching the peers")
+PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1, "association_hosts": "boxmot"}
 
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
@@ -126,13 +127,12 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
                  "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
-                 "std_weight_velocity_init", "depth_thresh_second")
+                 "std_weight_velocity_init")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
-                "confidence_with_cmc", "depth_with_cmc")
+                "confidence_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
-               "depth_levels_second",
                "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
                "frame_shift_similarity_min_pairs")
 
@@ -179,8 +179,7 @@ HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box":
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
                 "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
                 "confidence_with_cmc": {"confidence_weight": 0.0},
-                "reupdate_with_cmc": {"reupdate": False},
-                "depth_with_cmc": {"depth_levels_second": 1, "depth_thresh_second": 0.0}}
+                "reupdate_with_cmc": {"reupdate": False}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 #: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
@@ -200,7 +199,7 @@ _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
            "lost_buffer_scale": (0.0, 1e3), "frame_shift_velocity": (0.0, 1.0),
            "velocity_noise_adapt": (1.0, 1e3), "frame_shift_velocity_noise": (1.0, 1e3),
-           "measurement_noise_scale": (0.01, 100.0), "depth_thresh_second": (0.0, 1.0)}
+           "measurement_noise_scale": (0.01, 100.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
@@ -208,8 +207,7 @@ _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "s
                "frame_shift_velocity": "a fraction of the shift",
                **dict.fromkeys(("velocity_noise_adapt", "frame_shift_velocity_noise"),
                                "a factor on the velocity process variance; 1 = off"),
-               "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's",
-               "depth_thresh_second": "a gate on the host's cost (1 - IoU); 0 = the host's gate"}
+               "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
 #: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion, a new track's velocity weight)
 _ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity",
@@ -332,21 +330,6 @@ class SocialTrackConfig:
     (``<adapter>.<class>``); on other hosts a patch resolves ``reupdate`` to False. "" = every host (an adapter
     that does not wire it then refuses ``reupdate``). "plus": "boxmot" (on ultralytics the training-data check,
     benchmarks/results/tune_plus10/check_ultralytics.md, lost 0.19 HOTA on the MOT17 train half)."""
-    depth_levels_second: int = 1
-    """Depth-cascade matching (after SparseTrack's depth cascading matching) in ByteTrack's second association, the
-    one of the low-score detections: the tracks and detections split into this many pseudo-depth levels by their
-    boxes' bottom edges and matched level by level from the nearest, the unmatched carried to the next level
-    (social/depth.py). Unit: levels, in [1, 64]; 1 = the host's one association (off, the paper). SparseTrack uses 8
-    on its MOT17 ablation (3 on MOT17 test) and 1 in the first association. boxmot ByteTrack and BotSort only. Kept
-    at 1 by the sixteenth-step screens (benchmarks/results/tune_plus16/screen_b.md, screen_b_botsort.md: 8 and 3
-    levels lose 0.3-0.4 HOTA on the MOT17 train half with ByteTrack)."""
-    depth_thresh_second: float = 0.0
-    """The gate of the second association's matches (each level's, with ``depth_levels_second``), on the host's
-    cost (1 - IoU there). Unit: cost, in [0, 1], never above the host's gate (0.5 on ByteTrack); 0 = the host's
-    gate. SparseTrack uses 0.3; kept at 0 by the same screens (0.3 loses 1.45 HOTA on UAVDT train)."""
-    depth_with_cmc: bool = True
-    """False: the host's own second association on a host that compensates camera motion itself (decided at patch
-    time)."""
     lost_velocity_decay: float = 1.0
     """Per-frame factor on the centre velocity of a low-quality track from its second missed frame on (before
     GMCS / STMP). Unitless, in (0, 1]; 1 = the host's constant velocity. Default 1 (the paper); "plus": 0.990
@@ -560,9 +543,6 @@ class SocialTrackConfig:
         for name, (low, top) in _BOUNDS.items():
             if not low <= getattr(self, name) <= top:
                 raise ValueError(f"{name} must be in [{low:g}, {top:g}] ({_BOUNDS_WHY[name]}); got {getattr(self, name)!r}")
-        if not 1 <= self.depth_levels_second <= 64:
-            raise ValueError(f"depth_levels_second must be an int in [1, 64] (pseudo-depth levels; 1 = off); got "
-                             f"{self.depth_levels_second!r}")
         for name in ("reupdate_max_gap",
                      "frame_shift_min_pairs",
                      "frame_shift_rounds"):

@@ -139,10 +139,9 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     # the fifteenth step: the step15b screen's row (its choice, tune_plus15/screen_b.md)
     assert "**frame-shift prior**" in (results / "tune_plus15" / "screen_b.md").read_text()
     step15 = dict(frame_shift_prior=True)
-    # catching the peers: the selection table's choice for "plus" (peers_selection.md, DanceTrack val-A and the
-    # MOT17 train half), on the adapter that wires it
-    assert "**plus**" in (results / "peers_selection.md").read_text()
-    peers = dict(confidence_weight=0.5, output_detection_box=True, association_hosts="boxmot")
+    # catching the peers: the choice made on DanceTrack val-A and the MOT17 train half (docs/findings.md), on the
+    # host where the train half kept it
+    peers = dict(confidence_weight=0.5, output_detection_box=True, association_hosts="boxmot.ByteTrack")
     later = dict(**step10, **step15, **peers)
     assert _committed(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **later) == plus
     fifth = _committed(results / "tune_plus5" / "chosen.yaml")
@@ -153,7 +152,7 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     third = _committed(results / "tune_plus3" / "chosen.yaml")
     assert third.replace(host_own_on="trackers.ByteTrackTracker", **step5, **step8, **later) == plus
     assert plus.frame_shift and not plus.frame_shift_with_cmc
-    assert SocialTrackConfig.preset("crossing") == plus.replace(measurement_noise_scale=0.1)
+    assert SocialTrackConfig.preset("crossing") == plus.replace(measurement_noise_scale=0.1, association_hosts="boxmot")
 
 
 def test_every_host_list_field_is_in_the_host_scope_table():

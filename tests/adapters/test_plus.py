@@ -178,7 +178,7 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
     family = ad.__name__.rpartition(".")[2]
     # and association_hosts ("boxmot") the confidence term and the detection-box output
     assert plus.confidence_weight > 0 and plus.output_detection_box and plus.host_names("confidence_weight") == (
-        "boxmot",)
+        "boxmot.ByteTrack",)
     assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160,
                                                       reupdate=family in plus.host_names("reupdate"),
                                                       confidence_weight=0.0, output_detection_box=False)
