@@ -248,14 +248,10 @@ _DEFAULTS = SocialTrackConfig()
 PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc",
-                        "depth_levels_second",
-                        "depth_thresh_second", "depth_with_cmc")
+                        "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "direction_weight", "confidence_weight",
-                       "depth_levels_second",
-                       "depth_thresh_second")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "direction_weight", "confidence_weight")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 
@@ -567,8 +563,6 @@ class SocialTrackState:
     confidence_frames: int = 0  # associations whose cost got the confidence term (cumulative over resets)
     cost_depth: int = 0  # > 0 inside the host's fused first / unconfirmed cost call (boxmot ByteTrack)
     second_cost_frame: int = -1  # the host frame whose second association cost call has run (boxmot ByteTrack)
-    depth_frames: int = 0  # second associations run as the depth cascade (cumulative over resets)
-    in_second: bool = False  # inside the host's second association (boxmot BotSort)
 
     def __post_init__(self) -> None:
         if self.directions is None and self.config.direction_weight > 0:
@@ -579,16 +573,6 @@ class SocialTrackState:
             from socialtrack_plugins.social.confidence import ConfidenceMemory
 
             self.confidences = ConfidenceMemory(self.config.confidence_predict)
-
-    @property
-    def depth_second(self) -> bool:
-        """Whether the second association runs as the depth cascade or under its own gate (``depth_*_second``)."""
-        return self.config.depth_levels_second > 1 or self.config.depth_thresh_second > 0
-
-    @property
-    def second_terms(self) -> bool:
-        """Whether boxmot ByteTrack's second association gets a SocialTrack+ term (confidence, depth cascade)."""
-        return self.config.confidence_weight > 0 or self.depth_second
 
     @property
     def records(self) -> bool:
@@ -620,8 +604,6 @@ class SocialTrackState:
             out["mahalanobis"] = self.mahalanobis_frames
         if self.confidences is not None:
             out["confidence"] = self.confidence_frames
-        if self.depth_second:
-            out["depth_cascade"] = self.depth_frames
         return out
 
     def confidence_cost(self, tracks: Sequence[Any], cost: Any, det_scores: Any, thresh: float, weight: float,

@@ -322,26 +322,6 @@ def _confidence_cost(state: SocialTrackState, tracks, detections, cost, thresh: 
     return state.confidence_cost(tracks, cost, [float(d.conf) for d in detections], thresh, weight, id_attr="id")
 
 
-def _depth_cascade(state: SocialTrackState, tracks, detections, cost, gate: float, measurement: str):
-    """``depth_levels_second`` / ``depth_thresh_second``: the second association's ``cost`` rewritten so that the
-    host's assignment under its ``gate`` takes the depth cascade's matches (social/depth.py); the tracks' boxes in
-    the filter layout ``measurement``, the detections' from their ``xywh``."""
-    if not len(tracks) or not len(detections):
-        return cost
-    from boxmot.trackers.common.association.matching import linear_assignment
-
-    from socialtrack_plugins.social.depth import cascade_matching, depth_levels, impose_matching
-
-    cfg = state.config
-    levels = cfg.depth_levels_second
-    det_bottoms = [float(d.xywh[1]) + float(d.xywh[3]) / 2 for d in detections]
-    matches = cascade_matching(cost, depth_levels(state_xyxy(tracks, measurement)[:, 3], levels),
-                               depth_levels(det_bottoms, levels), levels, min(cfg.depth_thresh_second or gate, gate),
-                               linear_assignment)
-    state.depth_frames += 1
-    return impose_matching(cost, matches, gate)
-
-
 def _xyxy_to_measurement(xyxy: np.ndarray, measurement: str) -> np.ndarray:
     """(N, 4) ``x1, y1, x2, y2`` -> the filter's measurement space (``tlwh_to_measurement``)."""
     tlwh = np.column_stack([xyxy[:, 0], xyxy[:, 1], xyxy[:, 2] - xyxy[:, 0], xyxy[:, 3] - xyxy[:, 1]])
@@ -420,17 +400,12 @@ class _ByteTrackMixin(_BoxmotMixin):
 
     def association_distance(self, atracks, btracks):
         full = get_state(self)
-        if (full is not None and full.second_terms and full.cost_depth == 0
+        if (full is not None and full.config.confidence_weight > 0 and full.cost_depth == 0
                 and full.first_cost_frame == self.frame_count and full.second_cost_frame != self.frame_count):
             # the frame's one direct call after the first association: the second (low-score) association
             full.second_cost_frame = self.frame_count
             cost = self._association_distance_seam(atracks, btracks)
-            if full.config.confidence_weight > 0:
-                cost = _confidence_cost(full, atracks, btracks, cost, _BYTE_SECOND_THRESH,
-                                        full.config.confidence_weight)
-            if full.depth_second:
-                cost = _depth_cascade(full, atracks, btracks, cost, _BYTE_SECOND_THRESH, "xyah")
-            return cost
+            return _confidence_cost(full, atracks, btracks, cost, _BYTE_SECOND_THRESH, full.config.confidence_weight)
         return self._association_distance_seam(atracks, btracks)
 
     def _association_distance_seam(self, atracks, btracks):
@@ -458,27 +433,8 @@ class _BotSortMixin(_BoxmotMixin):
             cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh")
         return cost
 
-    def association_distance(self, atracks, btracks):
-        cost = super().association_distance(atracks, btracks)
-        full = get_state(self)
-        if full is not None and full.in_second and full.depth_second:  # the second (low-score) association
-            cost = _depth_cascade(full, atracks, btracks, cost, self.second_match_thresh, "xywh")
-        return cost
-
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
-        args = (dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first, strack_pool)
-        full = get_state(self)
-        if full is None or not full.depth_second:
-            return self._second_association_seam(*args)
-        full.in_second = True
-        try:
-            return self._second_association_seam(*args)
-        finally:
-            full.in_second = False
-
-    def _second_association_seam(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
-                                 strack_pool):
         args = (dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first, strack_pool)
         state = _handler_state(self)
         if state is None:

@@ -127,14 +127,8 @@ accepted shift), alone and with ``std_weight_velocity_init`` 1/160; built after 
 ``--study step15_host --host ultralytics|official --camera-pan``: the shipped preset against it with the prior on
 that host, the same datasets and rule.
 
-``--study step16b`` (ByteTrack; ``--tracker botsort --correlated-seeds`` for BoT-SORT with camera motion; the
-study ``step16``, the observation recovery, went with that option: docs/findings.md): the second association as
-SparseTrack's depth cascade
-(``depth_levels_second``) and under its gate (``depth_thresh_second``)::
-
-    python benchmarks/frame_shift_screen.py --study step16b --camera-pan --out benchmarks/results/tune_plus16/screen_b.md
-    python benchmarks/frame_shift_screen.py --study step16b --tracker botsort --correlated-seeds \
-        --out benchmarks/results/tune_plus16/screen_b_botsort.md
+The sixteenth step's studies ``step16`` (the observation recovery) and ``step16b`` (SparseTrack's depth cascade in
+the second association) went with those options: docs/findings.md.
 
 ``--study step10`` (the tenth step, ByteTrack): the shipped ``plus`` preset, then the modules that act on lost
 tracks switched on one at a time (STMP, GMCS, both, the re-update; the committed table also has the group
@@ -334,17 +328,6 @@ STEP15B: dict[str, dict | None] = {
 }
 #: the fifteenth step's check on another host (``--study step15_host --host ultralytics|official``): the prior alone
 STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in ("plus (shipped)", "frame-shift prior")}
-#: the sixteenth step's second screen (built after benchmarks/switch_kinds.py had been read): the second
-#: association as the depth cascade over 8 levels (SparseTrack's MOT17 ablation) and 3 (its MOT17 test setting), its
-#: gate 0.3 alone, and both (SparseTrack's second association). The grid is SparseTrack's settings; each row's MOT17
-#: train half (ByteTrack and BoT-SORT) had been read once before this screen ran (docs/plus.md, the sixteenth step)
-STEP16B: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    "depth cascade, 8 levels": dict(depth_levels_second=8),
-    "depth cascade, 3 levels": dict(depth_levels_second=3),
-    "second-association gate 0.3": dict(depth_thresh_second=0.3),
-    "depth cascade, 8 levels, gate 0.3": dict(depth_levels_second=8, depth_thresh_second=0.3),
-}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
@@ -352,8 +335,7 @@ CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correl
                       "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
-                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated",
-                      "step16b": "mot17_correlated"}
+                      "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
@@ -387,8 +369,6 @@ STUDIES = {
     "step15b": ({}, STEP15B, "plus (shipped)",
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),
-    "step16b": ({}, STEP16B, "plus (shipped)",
-                "Sixteenth-step second screen: the depth cascade in the second association"),
     "step12_host": ({}, STEP12, "plus (shipped)",
                     "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }

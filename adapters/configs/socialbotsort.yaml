@@ -90,8 +90,4 @@ socialtrack:
   # output_detection_box:         a track updated this frame reports its detection's box (boxmot only)
   # confidence_predict:           the expected score: linear (last change carried on) or last
   # confidence_with_cmc:          false = no confidence term on hosts that compensate camera motion
-  # depth_levels_second:          pseudo-depth levels of ByteTrack's second association (SparseTrack's cascade),
-  #                               [1, 64] (1 = off; boxmot ByteTrack and BotSort)
-  # depth_thresh_second:          gate of the second association's matches, cost in [0, 1] (0 = the host's gate)
-  # depth_with_cmc:               false = the host's own second association on hosts that compensate camera motion
   # host_own_on:                  hosts ('<adapter>.<class>', comma-separated) that keep their own tracking

@@ -230,6 +230,7 @@ def _value(name: str):
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
                    "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],
+                   "association_hosts": ["", "boxmot", "boxmot.ByteTrack"],
                    "confidence_predict": ["linear", "last"]}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
