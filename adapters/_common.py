@@ -553,7 +553,6 @@ class SocialTrackState:
     dropped_detections: int = 0  # detection rows refused by ``screen_detections`` (cumulative over resets)
     warned_dropped: bool = False
     shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)
-    similarity_frames: int = 0  # of those, frames moved by a similarity (``frame_shift_model``)
     first_cost_frame: int = -1  # the host frame whose first association cost call has run (boxmot ByteTrack)
     directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
     direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
@@ -596,8 +595,6 @@ class SocialTrackState:
         out["dropped_detections"] = self.dropped_detections
         if self.config.frame_shift:
             out["frame_shift"] = self.shifted_frames
-            if self.config.frame_shift_model == "similarity":
-                out["frame_shift_similarity"] = self.similarity_frames
         if self.directions is not None:
             out["direction"] = self.direction_frames
         if self.config.mahalanobis_weight > 0:
@@ -662,10 +659,8 @@ class SocialTrackState:
 
     def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
         """``config.frame_shift``: estimate the frame shift from the voting tracks' predicted boxes (``boxes_xyxy``
-        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place; the
-        ``mean[4:6]`` of the tracks ``frame_shift_velocity_on`` names by ``frame_shift_velocity`` times it); returns
-        the shift (2,) in pixels (a similarity: each track's move, (N, 2)), or ``None`` where the gates did not pass
-        (social/frame_shift.py)."""
+        rows where ``voting``) and the detections, and move every track's ``mean[:2]`` by it (in place); returns
+        the shift (2,) in pixels, or ``None`` where the gates did not pass (social/frame_shift.py)."""
         from socialtrack_plugins.social.frame_shift import frame_shift
 
         cfg = self.config
@@ -673,38 +668,16 @@ class SocialTrackState:
         res = frame_shift(boxes[np.asarray(voting, dtype=bool)], dets_xyxy, min_iou=cfg.frame_shift_min_iou,
                           min_pairs=cfg.frame_shift_min_pairs, coherence=cfg.frame_shift_coherence,
                           significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds,
-                          model=cfg.frame_shift_model, similarity_gain=cfg.frame_shift_similarity_gain,
-                          similarity_min_pairs=cfg.frame_shift_similarity_min_pairs,
                           prior=self.last_shift if cfg.frame_shift_prior else None)
-        previous, self.last_shift = self.last_shift, (np.array(res.shift, dtype=np.float64) if res.applied else None)
+        self.last_shift = np.array(res.shift, dtype=np.float64) if res.applied else None
         if not res.applied:
             return None
         self.shifted_frames += 1
-        if res.scale_rotation == 1:
-            shift, moves = res.shift, [(float(res.shift[0]), float(res.shift[1]))] * len(tracks)
-        else:
-            self.similarity_frames += 1
-            shift = res.displace(0.5 * (boxes[:, :2] + boxes[:, 2:]))
-            moves = shift.tolist()
-        for t, (dx, dy) in zip(tracks, moves):
+        dx, dy = float(res.shift[0]), float(res.shift[1])
+        for t in tracks:
             t.mean[0] += dx
             t.mean[1] += dy
-        if cfg.frame_shift_velocity_noise > 1.0 and self.kf is not None and len(tracks):
-            # shared motion this frame: every moved track's velocity variances grow (frame_shift_velocity_noise)
-            covs = np.array([t.covariance for t in tracks], dtype=np.float64)
-            self.kf.grow_velocity_variance(np.array([t.mean for t in tracks], dtype=np.float64), covs,
-                                           cfg.frame_shift_velocity_noise - 1.0)
-            for t, c in zip(tracks, covs):
-                t.covariance = c
-        # the part of the move carried into the velocity, and the tracks it reaches (``frame_shift_velocity_on``)
-        gain, on = cfg.frame_shift_velocity, cfg.frame_shift_velocity_on
-        if gain and (on != "persistent" or (previous is not None and float(np.dot(previous, self.last_shift)) > 0)):
-            carry = np.asarray(voting, dtype=bool).reshape(-1) if on == "voters" else np.ones(len(tracks), dtype=bool)
-            for t, (dx, dy), c in zip(tracks, moves, carry.tolist()):
-                if c:
-                    t.mean[4] += gain * dx
-                    t.mean[5] += gain * dy
-        return shift
+        return res.shift
 
     def screen_detections(self, xyxy: Any, scores: Any = None) -> np.ndarray | None:
         """``None`` when every detection row is valid (:func:`valid_detection_mask`), else the (N,) keep mask; the

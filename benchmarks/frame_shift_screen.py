@@ -13,7 +13,8 @@ step's preset, without VACKF, the frame shift alone, and the host's own tracking
 check, no choice).
 
 ``--study step4`` (the fourth step): the shipped ``plus`` preset, then the direction-consistency bonus
-(``direction_*``) and the similarity frame motion (``frame_shift_model="similarity"``) added to it. With
+(``direction_*``) added to it (the committed table also has the similarity frame motion, since removed:
+docs/findings.md). With
 ``--tracker botsort`` only the MOT17 train half is run (the one training set with camera-motion files), with the
 host's camera-motion compensation on.
 
@@ -47,16 +48,8 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 
     python benchmarks/frame_shift_screen.py --study step10_host --host ultralytics --out benchmarks/results/tune_plus10/check_ultralytics.md
 
-``--study step11`` (the eleventh step, ByteTrack): the shipped ``plus``, then ``frame_shift_velocity`` 0.1, 0.25,
-0.5 and 1.0 (a grid set before any figure was read), on the same four datasets as step10, with its tie-break.
-
-    python benchmarks/frame_shift_screen.py --study step11 --out benchmarks/results/tune_plus11/screen.md
-
-``--study step11b``: the carry (0.1, 0.25) restricted by ``frame_shift_velocity_on`` to the voting tracks or to
-frames whose shift points the way the previous one did; built after the step11 screen had been read (its 0.1 and
-0.25 gained on both MOT17 cells and lost on DanceTrack), the same datasets and rule.
-
-    python benchmarks/frame_shift_screen.py --study step11b --out benchmarks/results/tune_plus11/screen_b.md
+The eleventh step's studies ``step11`` and ``step11b`` (the frame shift carried into the velocity) went with that
+option: docs/findings.md.
 
 ``--study step12`` (the twelfth step, ByteTrack): the shipped ``plus``, then ``velocity_noise_adapt`` 4, 16, 64
 (the cap of the factor on the velocity process variance after a surprising update; set before any figure was
@@ -65,10 +58,8 @@ another host::
 
     python benchmarks/frame_shift_screen.py --study step12 --out benchmarks/results/tune_plus12/screen.md
 
-``--study step12b``: ``frame_shift_velocity_noise`` 4 and 16 (the velocity noise grown in the frames whose frame
-shift passed its gates; built after the step12 screen had been read), the same datasets and rule::
-
-    python benchmarks/frame_shift_screen.py --study step12b --out benchmarks/results/tune_plus12/screen_b.md
+The twelfth step's second study ``step12b`` (the velocity noise grown in frames with a frame shift) went with that
+option: docs/findings.md.
 
 ``--study step13`` (ByteTrack): ``measurement_noise_scale`` 0.5, 0.25, 0.125 and 0.25 with ``std_weight_velocity``
 1/1280, the grid set from benchmarks/results/innovation_stats.md; ``--study step13_cmc --tracker botsort``: the
@@ -195,8 +186,6 @@ STEP4: dict[str, dict | None] = {
     "direction 0.2": dict(direction_weight=0.2),
     "direction 0.2, min speed 0.02": dict(direction_weight=0.2, direction_min_speed=0.02),
     "direction 0.5": dict(direction_weight=0.5),
-    "similarity frame motion": dict(frame_shift_model="similarity"),
-    "similarity frame motion, gain 0.5": dict(frame_shift_model="similarity", frame_shift_similarity_gain=0.5),
 }
 #: the fourth step on roboflow trackers' ByteTrackTracker (``--host trackers``): the third step's preset, its parts,
 #: and the host's own tracking (``host_own_on``)
@@ -244,31 +233,11 @@ STEP10_HOST: dict[str, dict | None] = {
     "plus (shipped)": None,
     "+ re-update": dict(reupdate_hosts=""),
 }
-#: the eleventh step's rows (ByteTrack): part of the frame shift carried into the velocity (``frame_shift_velocity``;
-#: the grid set before any figure was read)
-STEP11: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"shift into velocity {g}": dict(frame_shift_velocity=g) for g in (0.1, 0.25, 0.5, 1.0)},
-}
-#: the eleventh step's second screen: the carry restricted to the voting tracks or to persistent shifts
-#: (``frame_shift_velocity_on``, built after the step11 screen had been read: 0.1 and 0.25 gained on the MOT17
-#: cells and lost on DanceTrack)
-STEP11B: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"shift into velocity {g}, {on}": dict(frame_shift_velocity=g, frame_shift_velocity_on=on)
-       for on in ("voters", "persistent") for g in (0.1, 0.25)},
-}
 #: the twelfth step's rows (ByteTrack): the innovation-adaptive velocity noise (``velocity_noise_adapt``: the cap of
 #: the factor on the velocity process variance; the grid set before any figure was read)
 STEP12: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"adaptive velocity noise, cap {c:g}": dict(velocity_noise_adapt=c) for c in (4.0, 16.0, 64.0)},
-}
-#: the twelfth step's second screen (ByteTrack): the velocity noise grown only in frames whose frame shift passed its
-#: gates (``frame_shift_velocity_noise``; built after the step12 screen had been read, grid set before this one ran)
-STEP12B: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"velocity noise x{c:g} in shifted frames": dict(frame_shift_velocity_noise=c) for c in (4.0, 16.0)},
 }
 #: the thirteenth step's rows: the detections' measurement noise R scaled (``measurement_noise_scale``; the grid set
 #: from benchmarks/results/innovation_stats.md, before any tracking figure of it was read), the last one keeping the
@@ -330,16 +299,15 @@ STEP15B: dict[str, dict | None] = {
 STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in ("plus (shipped)", "frame-shift prior")}
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
-CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated", "step11": "mot17_correlated",
-                      "step11b": "mot17_correlated", "step12": "mot17_correlated", "step12_host": "mot17_correlated",
-                      "step12b": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
+CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated",
+                      "step12": "mot17_correlated", "step12_host": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
                       "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
-    "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus, similarity frame motion"),
+    "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus"),
     "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step",
                        "Fourth-step screen on trackers' ByteTrackTracker"),
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),
@@ -349,12 +317,7 @@ STUDIES = {
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
     "step10_host": ({}, STEP10_HOST, "plus (shipped)", "Tenth-step check: the re-update on this host"),
-    "step11": ({}, STEP11, "plus (shipped)", "Eleventh-step screen: the frame shift carried into the velocity"),
-    "step11b": ({}, STEP11B, "plus (shipped)",
-                "Eleventh-step second screen: the carry into the velocity for voters only, or persistent shifts"),
     "step12": ({}, STEP12, "plus (shipped)", "Twelfth-step screen: the innovation-adaptive velocity noise"),
-    "step12b": ({}, STEP12B, "plus (shipped)",
-                "Twelfth-step second screen: the velocity noise grown in frames with a frame shift"),
     "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
     "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
                    "Thirteenth-step screen with camera motion: the detections' measurement noise"),

@@ -124,8 +124,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
-                 "frame_shift_similarity_gain", "frame_shift_velocity", "velocity_noise_adapt",
-                 "velocity_noise_adapt_with_cmc", "frame_shift_velocity_noise",
+                 "velocity_noise_adapt", "velocity_noise_adapt_with_cmc",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
                  "std_weight_velocity_init")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
@@ -133,8 +132,7 @@ _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_wi
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
                 "confidence_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
-               "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t",
-               "frame_shift_similarity_min_pairs")
+               "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t")
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -142,8 +140,6 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(n.strip() for n in text.split(",") if n.strip())
 
 
-#: the tracks ``frame_shift_velocity_on`` may name
-FRAME_SHIFT_VELOCITY_ON = ("all", "voters", "persistent")
 #: the adapters whose host names ``host_own_on`` may list
 HOST_FAMILIES = ("boxmot", "ultralytics", "official", "trackers")
 #: every host name ``<adapter>.<class>`` an adapter gives a patched tracker (``tracker.socialtrack.host``: boxmot's
@@ -190,23 +186,20 @@ CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the string fields that name one of a few choices: field -> the choices
 _CHOICES = {"ordering": _ORDERINGS,
-            "frame_shift_velocity_on": FRAME_SHIFT_VELOCITY_ON,
             "confidence_predict": CONFIDENCE_PREDICTIONS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
-           "lost_buffer_scale": (0.0, 1e3), "frame_shift_velocity": (0.0, 1.0),
-           "velocity_noise_adapt": (1.0, 1e3), "frame_shift_velocity_noise": (1.0, 1e3),
+           "lost_buffer_scale": (0.0, 1e3),
+           "velocity_noise_adapt": (1.0, 1e3),
            "measurement_noise_scale": (0.01, 100.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
                "lost_buffer_scale": "times the host's lost-track buffer",
-               "frame_shift_velocity": "a fraction of the shift",
-               **dict.fromkeys(("velocity_noise_adapt", "frame_shift_velocity_noise"),
-                               "a factor on the velocity process variance; 1 = off"),
+               "velocity_noise_adapt": "a factor on the velocity process variance; 1 = off",
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
 #: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion, a new track's velocity weight)
@@ -375,13 +368,6 @@ class SocialTrackConfig:
     """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
     the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's
     output. boxmot ByteTrack and BotSort."""
-    frame_shift_velocity_noise: float = 1.0
-    """In a frame whose frame shift passed its gates (shared motion detected: a camera pan or turn, a crowd moving
-    together), every track the shift moves gets its velocity variances grown by (this - 1) times the per-frame
-    velocity process variance, so its velocity follows the shared motion faster (adapters/_common.py,
-    ``SocialTrackState.shift_pool``). Unit: a factor on the velocity process variance, in [1, 1000]; 1 = off
-    (default; "plus" too: the screen of 4 / 16 kept it off, benchmarks/results/tune_plus12/screen_b.md). 16 with
-    ``std_weight_velocity`` 1/640 is the hosts' 1/160 in those frames."""
     velocity_noise_adapt_with_cmc: float = 0.0
     """The ``velocity_noise_adapt`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
     the same as ``velocity_noise_adapt``; 1 = off there."""
@@ -415,30 +401,8 @@ class SocialTrackConfig:
     frame_shift_prior: bool = False
     """Start each frame's search from the previous frame's accepted shift (a camera that pans keeps panning): the
     first round pairs the boxes moved by it and its gates read the whole offset; where that fails, the plain search
-    runs (social/frame_shift.py, ``prior``). ``frame_shift_model`` "translation" only. Beyond the paper; default
-    off; "plus": True, chosen by the fifteenth step's screen (benchmarks/results/tune_plus15/screen_b.md; docs/plus.md,
-    "The fifteenth step")."""
-    frame_shift_model: str = "translation"
-    """"translation": one shift for the whole pool. "similarity": where a similarity of the centres (scale, rotation
-    and translation; a robust complex Theil-Sen fit over the same pairs) leaves a robust residual spread less than
-    ``frame_shift_similarity_gain`` times the translation's, each track moves by that map at its own centre (a
-    turning or advancing camera moves near and far people differently); else the translation. Chosen:
-    "translation" (the fourth-step screen, benchmarks/results/tune_plus4/: -0.27 HOTA on the MOT17 train half)."""
-    frame_shift_similarity_gain: float = 0.7
-    """The similarity replaces the translation in a round when its residual spread is less than this times the
-    translation's. Unitless, in (0, 1]."""
-    frame_shift_similarity_min_pairs: int = 8
-    """Pairs a round needs before a similarity is fitted. Unit: pairs, >= 2."""
-    frame_shift_velocity: float = 0.0
-    """Fraction of each track's frame-shift move also added to its centre velocity (``mean[4:6]``), so that a
-    camera that keeps moving is carried into the next prediction: the shift removes the innovation from which the
-    host's Kalman update would have learnt part of that motion. Unit: 1 / frame, in [0, 1]; 0 = position only
-    (the default, the frame shift as the third step built it)."""
-    frame_shift_velocity_on: str = "all"
-    """Which tracks the ``frame_shift_velocity`` carry reaches. "all": every track the shift moves. "voters": only
-    the tracks that voted (Tracked, matched in the previous frame), so that lost tracks keep their own velocity.
-    "persistent": every track, but only in frames whose shift points the same way as the previous frame's applied
-    shift (positive dot product; a camera that keeps moving, not a one-frame jerk). Default "all"."""
+    runs (social/frame_shift.py, ``prior``). Beyond the paper; default off; "plus": True, chosen by the fifteenth
+    step's screen (benchmarks/results/tune_plus15/screen_b.md; docs/plus.md, "The fifteenth step")."""
     frame_shift_with_cmc: bool = True
     """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
     (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""
@@ -510,7 +474,7 @@ class SocialTrackConfig:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
         for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance", "frame_shift_model"):
+                     "pseudo_update_covariance"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
@@ -557,14 +521,6 @@ class SocialTrackConfig:
             raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
         if self.frame_shift_rounds < 1:
             raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
-        if self.frame_shift_model not in ("translation", "similarity"):
-            raise ValueError(f"frame_shift_model must be 'translation' or 'similarity'; got {self.frame_shift_model!r}")
-        if not 0 < self.frame_shift_similarity_gain <= 1:
-            raise ValueError("frame_shift_similarity_gain must be in (0, 1]; got "
-                             f"{self.frame_shift_similarity_gain!r}")
-        if self.frame_shift_similarity_min_pairs < 2:
-            raise ValueError("frame_shift_similarity_min_pairs must be an int >= 2; got "
-                             f"{self.frame_shift_similarity_min_pairs!r}")
         if not 0 <= self.direction_weight <= 2:
             raise ValueError("direction_weight must be in [0, 2] (cost per half turn; 0 = off); got "
                              f"{self.direction_weight!r}")
@@ -597,9 +553,6 @@ class SocialTrackConfig:
         if not (self.lost_velocity_decay_with_cmc == 0 or 0 < self.lost_velocity_decay_with_cmc <= 1):
             raise ValueError("lost_velocity_decay_with_cmc must be 0 (= lost_velocity_decay) or in (0, 1] (a "
                              f"per-frame factor; 1 = off); got {self.lost_velocity_decay_with_cmc!r}")
-        if self.frame_shift_prior and self.frame_shift_model != "translation":
-            raise ValueError("frame_shift_prior starts a translation search: it needs frame_shift_model "
-                             f"'translation'; got {self.frame_shift_model!r}")
         for name, base in _ZERO_OR_BOUNDED.items():
             (low, top), v = _BOUNDS[base], getattr(self, name)
             if not (v == 0 or low <= v <= top):

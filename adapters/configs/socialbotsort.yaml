@@ -67,13 +67,7 @@ socialtrack:
   # frame_shift_coherence:        robust spread <= this * |median| (0 = off)
   # frame_shift_significance:     |median| >= this many standard errors (0 = off)
   # frame_shift_rounds:           estimation rounds, >= 1
-  # frame_shift_prior:            start each frame's search from the previous frame's shift (translation only)
-  # frame_shift_model:            translation | similarity (a robust scale-rotation-translation of the centres)
-  # frame_shift_similarity_gain:  similarity only when its residual spread < this * the translation's, (0, 1]
-  # frame_shift_similarity_min_pairs: pairs a round needs before a similarity is fitted, >= 2
-  # frame_shift_velocity:         fraction of the frame shift added to the velocity, [0, 1] (0 = position only)
-  # frame_shift_velocity_on:      tracks the carry reaches: all, voters (Tracked) or persistent (same way as last frame)
-  # frame_shift_velocity_noise:   velocity-noise factor for the moved tracks in frames with a frame shift (1 = off)
+  # frame_shift_prior:            start each frame's search from the previous frame's shift
   # frame_shift_with_cmc:         false = no frame shift on hosts that compensate camera motion
   # direction_weight:             first-association bonus toward the track's heading (0 = off; boxmot only)
   # direction_delta_t:            frames between the observations that give the heading, [1, 8]

@@ -29,13 +29,6 @@ the first round pairs the boxes moved by ``prior``, and its gates read the whole
 pairs to their unmoved predictions (the spread is the same). Where that round fails, the search runs again
 without the prior, so a prior can only add a shift that the pairs at the moved boxes support.
 
-``model="similarity"``: in each round with at least ``similarity_min_pairs`` pairs, a similarity of the centres
-``z ~ a p + b`` (complex numbers ``x + i y``: ``a`` scale and rotation, ``b`` translation) is also fitted, by the
-per-part median of ``(z_i - z_j) / (p_i - p_j)`` over pairs of pairs at least two half-heights apart (a complex
-Theil-Sen estimate), then the median of ``z - a p``. It replaces the translation in that round when its robust
-residual spread is less than ``similarity_gain`` times the translation's; the gates then read that spread and the
-median norm of the voters' displacements. Rounds compose the maps; ``FrameShift.displace`` gives each centre's move.
-
 The caller moves every track's predicted centre by the total (position only). Independent motions (dancers,
 crossing pedestrians) give incoherent offsets and fail the gates; a static camera with well-predicted tracks gives
 offsets around 0 and fails the significance gate. Design and measurements: docs/plus.md.
@@ -53,14 +46,10 @@ import socialtrack_plugins.kernels as _kernels
 #: reference; tests set this to None to compare the two)
 _translation_kernel = _kernels.translation_round if _kernels.ENABLED else None
 
-__all__ = ["FrameShift", "MODELS", "frame_shift", "iou_matrix"]
+__all__ = ["FrameShift", "frame_shift", "iou_matrix"]
 
 _MAD_TO_STD = 1.4826  # 1 / Phi^-1(3/4): MAD -> standard deviation for Gaussian samples
 _MEDIAN_SE = 1.2533  # sqrt(pi / 2): standard error of the median / standard error of the mean (Gaussian)
-
-#: the motion models of ``frame_shift(model=...)``
-MODELS = ("translation", "similarity")
-
 
 
 class FrameShift(NamedTuple):
@@ -74,20 +63,6 @@ class FrameShift(NamedTuple):
     """Pairs of the last round that ran (0 without voters or detections)."""
     spread: float
     """Robust spread s of the last round (pixels; NaN without pairs)."""
-    scale_rotation: complex = 1.0 + 0.0j
-    """``model="similarity"``: the accepted map is ``c -> scale_rotation * c + shift`` on centres written as
-    complex numbers ``x + i y`` (1 for a translation)."""
-    similarity_rounds: int = 0
-    """Rounds that accepted the similarity rather than the translation."""
-
-    def displace(self, centres) -> np.ndarray:
-        """(N, 2) how far the map moves each of the (N, 2) ``centres`` (pixels): the shift for a translation."""
-        c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
-        if self.scale_rotation == 1:
-            return np.broadcast_to(self.shift, c.shape).copy()
-        z = c[:, 0] + 1j * c[:, 1]
-        d = (self.scale_rotation - 1) * z + (self.shift[0] + 1j * self.shift[1])
-        return np.column_stack([d.real, d.imag])
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -127,48 +102,24 @@ def _check_boxes(x, name: str) -> np.ndarray:
     return b
 
 
-def _similarity(p: np.ndarray, z: np.ndarray, min_separation: np.ndarray) -> tuple[complex, complex]:
-    """Robust similarity ``z ~ a p + b`` of complex centres (P,): ``a`` the per-part median of
-    ``(z_i - z_j) / (p_i - p_j)`` over the pairs of pairs whose predicted centres lie at least
-    ``min_separation[i] + min_separation[j]`` apart (a complex Theil-Sen estimate), ``b`` the per-part median of
-    ``z - a p``; ``a = 1`` (a translation) where no pair of pairs is far enough apart."""
-    i, j = np.triu_indices(len(p), 1)
-    dp = p[i] - p[j]
-    far = np.abs(dp) >= min_separation[i] + min_separation[j]
-    if not far.any():
-        a = 1.0 + 0.0j
-    else:
-        ratio = (z[i][far] - z[j][far]) / dp[far]
-        a = complex(float(np.median(ratio.real)), float(np.median(ratio.imag)))
-    r = z - a * p
-    return a, complex(float(np.median(r.real)), float(np.median(r.imag)))
-
-
 def frame_shift(
     tracks_xyxy, dets_xyxy, *, min_iou: float = 0.3, min_pairs: int = 5, coherence: float = 0.0,
-    significance: float = 0.0, rounds: int = 1, model: str = "translation", similarity_gain: float = 0.7,
-    similarity_min_pairs: int = 8, prior=None,
+    significance: float = 0.0, rounds: int = 1, prior=None,
 ) -> FrameShift:
-    """The shared motion of the voting tracks' predicted boxes ``tracks_xyxy`` (N, 4) onto the detections
-    ``dets_xyxy`` (M, 4) (module docstring; pixels): a translation, or with ``model="similarity"`` a similarity
-    (scale, rotation, translation of the centres) where that fits the pairs better (module docstring); ``prior``
-    (2,) a translation to start the search from (module docstring; ``model="translation"`` only)."""
+    """The shared translation of the voting tracks' predicted boxes ``tracks_xyxy`` (N, 4) onto the detections
+    ``dets_xyxy`` (M, 4) (module docstring; pixels); ``prior`` (2,) a translation to start the search from (module
+    docstring)."""
     trk = _check_boxes(tracks_xyxy, "tracks_xyxy")
     det = _check_boxes(dets_xyxy, "dets_xyxy")
     if not 0.0 < float(min_iou) <= 1.0:
         raise ValueError(f"min_iou must be in (0, 1]; got {min_iou!r}")
     if int(rounds) < 1:
         raise ValueError(f"rounds must be >= 1; got {rounds!r}")
-    if model not in MODELS:
-        raise ValueError(f"model must be one of {MODELS}; got {model!r}")
-    kw = dict(min_iou=min_iou, min_pairs=min_pairs, coherence=coherence, significance=significance, rounds=rounds,
-              model=model, similarity_gain=similarity_gain, similarity_min_pairs=similarity_min_pairs)
+    kw = dict(min_iou=min_iou, min_pairs=min_pairs, coherence=coherence, significance=significance, rounds=rounds)
     if prior is not None:
         start = np.asarray(prior, dtype=np.float64)
         if start.shape != (2,) or not np.isfinite(start).all():
             raise ValueError(f"prior must be a finite (2,) translation in pixels; got {prior!r}")
-        if model != "translation":
-            raise ValueError(f"a prior starts a translation search; model={model!r} takes none")
         if start.any():
             res = _search(trk, det, start, **kw)
             if res.applied:
@@ -177,20 +128,18 @@ def frame_shift(
 
 
 def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min_pairs, coherence, significance,
-            rounds, model, similarity_gain, similarity_min_pairs) -> FrameShift:
+            rounds) -> FrameShift:
     """The rounds of :func:`frame_shift` from the translation ``start`` (zeros: the plain search; otherwise the
     first round's gates read ``start`` plus its median)."""
     total = start.copy()
-    a_total = 1.0 + 0.0j
-    applied, pairs, spread, sim_rounds = False, 0, float("nan"), 0
+    applied, pairs, spread = False, 0, float("nan")
     if len(trk) == 0 or len(det) == 0:
         return FrameShift(np.zeros(2), applied, pairs, spread)
-    kernel = _translation_kernel if model == "translation" else None
+    kernel = _translation_kernel
     if kernel is not None:
         trk, det = np.ascontiguousarray(trk), np.ascontiguousarray(det)
     else:  # the centres the NumPy round reads
         det_c = 0.5 * (det[:, :2] + det[:, 2:])
-        trk_c = 0.5 * (trk[:, :2] + trk[:, 2:])
     for _ in range(int(rounds)):
         if kernel is not None:  # the same round, compiled (kernels.py): pairs and medians; the gates are shared
             pairs, m0, m1, mx, my = kernel(trk, det, float(total[0]), float(total[1]), float(min_iou))
@@ -201,11 +150,8 @@ def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min
         else:
             if not applied and not total.any():
                 moved = trk
-            elif a_total == 1:
-                moved = trk + np.array([total[0], total[1], total[0], total[1]])
             else:
-                d = FrameShift(total, True, 0, 0.0, a_total).displace(trk_c)
-                moved = trk + np.column_stack([d, d])
+                moved = trk + np.array([total[0], total[1], total[0], total[1]])
             iou = iou_matrix(moved, det)
             best_det = iou.argmax(axis=1)
             best_trk = iou.argmax(axis=0)
@@ -223,18 +169,6 @@ def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min
         spread = _MAD_TO_STD * math.hypot(mx, my)
         # the gates read the whole offset: in the first round from the start (the prior's), later the round's own
         size = math.hypot(m[0], m[1]) if applied else math.hypot(m[0] + start[0], m[1] + start[1])
-        a, b = 1.0 + 0.0j, complex(m[0], m[1])
-        if model == "similarity" and pairs >= max(2, int(similarity_min_pairs)):
-            p = pc[:, 0] + 1j * pc[:, 1]
-            z = zc[:, 0] + 1j * zc[:, 1]
-            a_s, b_s = _similarity(p, z, 0.5 * (moved[keep, 3] - moved[keep, 1]))
-            r = z - (a_s * p + b_s)
-            rs = _MAD_TO_STD * abs(complex(float(np.median(np.abs(r.real - np.median(r.real)))),
-                                           float(np.median(np.abs(r.imag - np.median(r.imag))))))
-            if a_s != 1 and rs < similarity_gain * spread:
-                d = (a_s - 1) * p + b_s  # each voter's displacement
-                a, b, spread = a_s, b_s, rs
-                size = float(np.median(np.abs(d)))
         ok = pairs >= max(1, int(min_pairs)) and size > 0
         if coherence > 0:
             ok = ok and spread <= coherence * size
@@ -242,10 +176,6 @@ def _search(trk: np.ndarray, det: np.ndarray, start: np.ndarray, *, min_iou, min
             ok = ok and size >= significance * _MEDIAN_SE * spread / np.sqrt(pairs)
         if not ok:
             break
-        # compose: c -> a (a_total c + total) + b
-        b_total = a * complex(total[0], total[1]) + b
-        a_total = a * a_total
-        total = np.array([b_total.real, b_total.imag])
-        sim_rounds += a != 1
+        total = np.array([total[0] + m[0], total[1] + m[1]])
         applied = True
-    return FrameShift(total if applied else np.zeros(2), applied, pairs, spread, a_total, sim_rounds)
+    return FrameShift(total if applied else np.zeros(2), applied, pairs, spread)

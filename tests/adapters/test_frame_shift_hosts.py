@@ -140,15 +140,14 @@ def test_trackers_tentative_tracks_do_not_vote():
     assert counts[3] >= 1 and counts[20] == 0
 
 
-@pytest.mark.parametrize("gain", [0.0, 0.5, 1.0])
-def test_frame_shift_velocity_carries_that_part_of_the_shift_into_the_velocity(gain):
-    """``shift_pool`` (every adapter's frame shift): each track's centre moves by the shift, its centre velocity by
-    ``frame_shift_velocity`` times it, and nothing else of the state changes."""
+def test_shift_pool_moves_each_centre_by_the_shift_and_nothing_else():
+    """``shift_pool`` (every adapter's frame shift): each track's centre moves by the shift, and nothing else of the
+    state changes."""
     from types import SimpleNamespace
 
     from socialtrack_plugins.adapters._common import SocialTrackState
 
-    state = SocialTrackState(config=_cfg(frame_shift_velocity=gain), mode="linear", host="test")
+    state = SocialTrackState(config=_cfg(), mode="linear", host="test")
     rng = np.random.default_rng(3)
     tracks = [SimpleNamespace(mean=np.array([*c, 0.5, H, *rng.normal(0, 2, 4), 0.0])) for c in CENTRES]
     before = np.array([t.mean for t in tracks])
@@ -159,92 +158,7 @@ def test_frame_shift_velocity_carries_that_part_of_the_shift_into_the_velocity(g
     after = np.array([t.mean for t in tracks])
     expect = before.copy()
     expect[:, 0:2] += shift
-    expect[:, 4:6] += gain * np.asarray(shift)
     np.testing.assert_allclose(after, expect, rtol=0, atol=1e-12)
-
-
-def test_frame_shift_velocity_outside_its_range_is_named():
-    for bad in (-0.1, 1.5, float("nan")):
-        with pytest.raises(ValueError, match="frame_shift_velocity"):
-            SocialTrackConfig(frame_shift_velocity=bad)
-
-
-def test_frame_shift_velocity_on_voters_and_persistent():
-    """``frame_shift_velocity_on``: "voters" carries the shift into the voting tracks' velocities only;
-    "persistent" only from the second frame in a row whose shift points the same way."""
-    from types import SimpleNamespace
-
-    from socialtrack_plugins.adapters._common import SocialTrackState
-
-    boxes = _rows(CENTRES)[:, :4]
-    voting = np.arange(len(CENTRES)) < 6  # six voters (the gate needs five pairs)
-
-    def run(on, shifts):
-        state = SocialTrackState(config=_cfg(frame_shift_velocity=0.5, frame_shift_velocity_on=on), mode="linear",
-                                 host="test")
-        out = []
-        for s in shifts:
-            tracks = [SimpleNamespace(mean=np.array([*c, 0.5, H, 0.0, 0.0, 0.0, 0.0, 0.0])) for c in CENTRES]
-            assert state.shift_pool(tracks, boxes, voting, _rows(CENTRES + s)[:, :4]) is not None
-            out.append(np.array([t.mean[4:6] for t in tracks]))
-        return out
-
-    s1, s2 = np.array([8.0, -3.0]), np.array([6.0, 2.0])
-    (v,) = run("voters", [s1])
-    np.testing.assert_allclose(v[voting], np.tile(0.5 * s1, (voting.sum(), 1)), atol=1e-12)
-    assert not v[~voting].any()
-    first, same, back = run("persistent", [s1, s2, -s2])
-    assert not first.any() and not back.any()  # no previous shift; a reversal
-    np.testing.assert_allclose(same, np.tile(0.5 * s2, (len(CENTRES), 1)), atol=1e-12)
-    with pytest.raises(ValueError, match="frame_shift_velocity_on"):
-        SocialTrackConfig(frame_shift_velocity_on="lost")
-
-
-@pytest.mark.parametrize("factor", [1.0, 16.0])
-@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-def test_frame_shift_velocity_noise_grows_the_moved_tracks_velocity_variances(factor, measurement):
-    """``frame_shift_velocity_noise``: in a frame whose shift passed its gates, every moved track's velocity variances
-    grow by (factor - 1) times the per-frame velocity process variance (the host's (sigma_v h)^2, or (sigma_v w)^2
-    for xywh x / w, and 1e-5^2 for the xyah aspect), nothing else of the covariance changes; where the gates close,
-    nothing changes at all."""
-    from types import SimpleNamespace
-
-    from socialtrack_plugins.adapters._common import SocialTrackState
-    from socialtrack_plugins.motion.vackf import VACKF
-
-    cfg = _cfg(frame_shift_velocity_noise=factor)
-    kf = VACKF(measurement, False, config=cfg)
-    state = SocialTrackState(config=cfg, mode="linear", host="test", kf=kf)
-    size = 0.5 if measurement == "xyah" else 0.5 * H
-
-    def tracks():
-        rng = np.random.default_rng(4)
-        out = []
-        for c in CENTRES:
-            a = rng.normal(0, 1, (9, 9))
-            out.append(SimpleNamespace(mean=np.array([*c, size, H, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                                       covariance=a @ a.T + 9 * np.eye(9)))
-        return out
-
-    moved, still = tracks(), tracks()
-    before = np.array([t.covariance for t in moved])
-    boxes = _rows(CENTRES)[:, :4]
-    assert state.shift_pool(moved, boxes, np.ones(len(moved), bool), _rows(CENTRES + [8.0, -3.0])[:, :4]) is not None
-    sv = cfg.std_weight_velocity
-    w = size if measurement == "xywh" else H
-    q = [(sv * H) ** 2, (sv * H) ** 2, 1e-5**2, (sv * H) ** 2] if measurement == "xyah" else \
-        [(sv * w) ** 2, (sv * H) ** 2, (sv * w) ** 2, (sv * H) ** 2]
-    expect = before.copy()
-    for i in range(4):
-        expect[:, 4 + i, 4 + i] += (factor - 1.0) * q[i]
-    np.testing.assert_allclose(np.array([t.covariance for t in moved]), expect, rtol=1e-14, atol=0)
-    rng = np.random.default_rng(8)
-    incoherent = _rows(CENTRES + rng.uniform(-30, 30, (len(CENTRES), 2)))[:, :4]
-    ref = np.array([t.covariance for t in still])
-    assert state.shift_pool(still, boxes, np.ones(len(still), bool), incoherent) is None
-    np.testing.assert_array_equal(np.array([t.covariance for t in still]), ref)
-    with pytest.raises(ValueError, match="frame_shift_velocity_noise must be in"):
-        SocialTrackConfig(frame_shift_velocity_noise=0.9)
 
 
 PAN_SPEEDS = [10.0, 20.0, 30.0, 40.0, 45.0, 45.0, 45.0]

@@ -223,8 +223,6 @@ def _value(name: str):
         choices = {"vackf_heading": ["mean", "point"], "vackf_acc_moments": ["cubature", "gaussian"],
                    "gmcs_anchor": ["history", "prediction"], "gmcs_velocity": ["kalman", "group"],
                    "ordering": ["before_second", "after_second"], "pseudo_update_covariance": ["keep", "kalman"],
-                   "frame_shift_model": ["translation", "similarity"],
-                   "frame_shift_velocity_on": ["all", "voters", "persistent"],
                    "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],

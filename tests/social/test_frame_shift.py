@@ -126,66 +126,6 @@ def test_the_sort_median_equals_numpy_median_bit_for_bit():
         assert np.array_equal(_median_rows(np.abs(x)), np.median(np.abs(x), axis=0))
 
 
-# ---- frame_shift(model="similarity") ------------------------------------------------------------------------------
-def _similar(c: np.ndarray, a: complex, b: complex) -> np.ndarray:
-    z = a * (c[:, 0] + 1j * c[:, 1]) + b
-    return np.column_stack([z.real, z.imag])
-
-
-def test_a_known_similarity_is_recovered_and_each_track_moves_by_it_at_its_own_centre():
-    c = _grid()
-    a = 1.015 * np.exp(1j * np.deg2rad(0.8))  # an advancing, turning camera: zoom and roll
-    b = complex(6.0, -3.0)
-    res = frame_shift(_boxes(c), _boxes(_similar(c, a, b)), min_iou=0.3, min_pairs=5, coherence=1.0,
-                      significance=3.0, rounds=1, model="similarity")
-    assert res.applied and res.similarity_rounds == 1 and res.pairs == len(c)
-    assert abs(res.scale_rotation - a) < 1e-9
-    np.testing.assert_allclose(res.shift, [b.real, b.imag], atol=1e-6)
-    others = np.array([[50.0, 60.0], [900.0, 700.0]])  # tracks that did not vote move by the same map
-    np.testing.assert_allclose(res.displace(others), _similar(others, a, b) - others, atol=1e-6)
-    # the translation model moves every track by the median offset instead
-    t = frame_shift(_boxes(c), _boxes(_similar(c, a, b)), min_iou=0.3, min_pairs=5, rounds=1)
-    assert t.scale_rotation == 1 and t.similarity_rounds == 0
-    np.testing.assert_allclose(t.displace(others), np.tile(t.shift, (2, 1)))
-
-
-def test_the_similarity_keeps_the_translation_when_it_does_not_fit_better():
-    rng = np.random.default_rng(3)
-    c = _grid()
-    e = np.array([9.0, -4.0]) + rng.normal(0, 0.5, (len(c), 2))  # a translation plus noise
-    sim = frame_shift(_boxes(c), _boxes(c + e), min_iou=0.3, min_pairs=5, coherence=1.0, significance=3.0,
-                      model="similarity")
-    tra = frame_shift(_boxes(c), _boxes(c + e), min_iou=0.3, min_pairs=5, coherence=1.0, significance=3.0)
-    assert sim.similarity_rounds == 0 and sim.scale_rotation == 1
-    np.testing.assert_array_equal(sim.shift, tra.shift)
-    exact = frame_shift(_boxes(c), _boxes(c + [5.0, 2.0]), min_iou=0.3, model="similarity")  # spread 0: kept
-    assert exact.scale_rotation == 1 and exact.similarity_rounds == 0
-
-
-def test_too_few_pairs_for_a_similarity_fall_back_to_the_translation():
-    c = _grid(6)
-    a, b = 1.02 * np.exp(1j * np.deg2rad(1.0)), complex(4.0, 0.0)
-    res = frame_shift(_boxes(c), _boxes(_similar(c, a, b)), min_iou=0.3, min_pairs=5, rounds=1,
-                      model="similarity", similarity_min_pairs=8)
-    assert res.applied and res.similarity_rounds == 0 and res.scale_rotation == 1
-
-
-def test_similarity_rounds_compose():
-    c = _grid()
-    a, b = 1.01 * np.exp(1j * np.deg2rad(0.5)), complex(30.0, 0.0)  # a jump: few pairs above 0.3 at first
-    one = frame_shift(_boxes(c), _boxes(_similar(c, a, b)), min_iou=0.05, rounds=1, model="similarity")
-    two = frame_shift(_boxes(c), _boxes(_similar(c, a, b)), min_iou=0.05, rounds=2, model="similarity")
-    assert two.applied
-    err_two = np.abs(two.displace(c) - (_similar(c, a, b) - c)).max()
-    err_one = np.abs(one.displace(c) - (_similar(c, a, b) - c)).max()
-    assert err_two <= err_one + 1e-9 and err_two < 1e-6
-
-
-def test_unknown_model_is_refused():
-    with pytest.raises(ValueError, match="model"):
-        frame_shift(_boxes(_grid()), _boxes(_grid()), model="affine")
-
-
 # ---- frame_shift(prior=...) --------------------------------------------------------------------------------------
 @pytest.fixture(params=["kernel", "numpy"])
 def either_round(request, monkeypatch):
@@ -246,14 +186,10 @@ def test_a_prior_that_is_exact_is_kept_though_the_residual_is_zero(either_round)
 def test_a_bad_prior_is_refused(prior, match):
     with pytest.raises(ValueError, match=match):
         frame_shift(_boxes(_grid()), _boxes(_grid()), prior=prior)
-    with pytest.raises(ValueError, match="model='similarity' takes none"):
-        frame_shift(_boxes(_grid()), _boxes(_grid()), prior=[1.0, 0.0], model="similarity")
 
 
-def test_config_refuses_a_prior_with_the_similarity_model():
+def test_config_refuses_a_prior_that_is_not_a_bool():
     from socialtrack_plugins.config import SocialTrackConfig
 
-    with pytest.raises(ValueError, match="frame_shift_prior"):
-        SocialTrackConfig(frame_shift_prior=True, frame_shift_model="similarity")
     with pytest.raises(ValueError, match="frame_shift_prior"):
         SocialTrackConfig.from_dict({"frame_shift_prior": "yes"})
