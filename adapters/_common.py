@@ -199,7 +199,6 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
     if (needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0
             or config.std_weight_position != _DEFAULTS.std_weight_position
             or config.std_weight_velocity != _DEFAULTS.std_weight_velocity
-            or config.std_weight_velocity_init not in (0, _DEFAULTS.std_weight_velocity)
             or config.velocity_noise_adapt != _DEFAULTS.velocity_noise_adapt
             or config.measurement_noise_scale != _DEFAULTS.measurement_noise_scale):
         return "linear"  # the host's filter cannot take the handler's pseudo-updates or other noise weights

@@ -100,18 +100,15 @@ this one ran)::
 
     python benchmarks/frame_shift_screen.py --study step14b --out benchmarks/results/tune_plus14/screen_b.md
 
-``--study step15`` (ByteTrack): ``std_weight_velocity_init`` 1/160 (the hosts' P0) and 1/320, a new track's
-velocity prior apart from the preset's velocity process noise 1/640 (the grid set before any figure was read)::
-
-    python benchmarks/frame_shift_screen.py --study step15 --out benchmarks/results/tune_plus15/screen.md
-    python benchmarks/frame_shift_screen.py --study step15 --camera-pan --datasets mot17_pan \
-        --out benchmarks/results/tune_plus15/screen_pan.md
+The fifteenth step's first study ``step15`` (a new track's velocity prior, ``std_weight_velocity_init``) went
+with that option: docs/findings.md.
 
 ``--camera-pan`` adds the MOT17 train half seen by a camera that pans (``evaluation.camera_pan``, one draw per
 seed) as a dataset of the study and of its rule; ``--datasets`` keeps only the named ones.
 
 ``--study step15b`` (ByteTrack): ``frame_shift_prior`` (each frame's search started from the previous frame's
-accepted shift), alone and with ``std_weight_velocity_init`` 1/160; built after the step15 screens::
+accepted shift); built after the step15 screens (the committed table also has the prior with the new-track
+velocity prior 1/160, since removed: docs/findings.md)::
 
     python benchmarks/frame_shift_screen.py --study step15b --camera-pan --out benchmarks/results/tune_plus15/screen_b.md
 
@@ -278,22 +275,12 @@ STEP14_PARTS: dict[str, dict | None] = {
 }
 #: the fourteenth step on BoT-SORT with camera motion: STEP14's first-association rows (its second is not wired)
 STEP14_CMC: dict[str, dict | None] = dict(STEP14)
-#: the fifteenth step's rows (ByteTrack): a new track's velocity prior kept apart from the velocity process noise
-#: (``std_weight_velocity_init``): the hosts' 1/160 and the midpoint 1/320 under the preset's process noise 1/640
-#: (the grid set before any figure of it was read)
-STEP15: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"new-track velocity prior 1/{round(1 / w)}": dict(std_weight_velocity_init=w) for w in (1 / 160, 1 / 320)},
-}
 #: the fifteenth step's second screen (ByteTrack; built after the step15 screens had been read, and after
 #: benchmarks/results/tune_plus15/frame_shift_pan.md showed the frame shift missing most moving frames of the
-#: panned MOT17-13): each frame's search started from the previous frame's shift (``frame_shift_prior``), alone and
-#: with the hosts' new-track velocity prior
+#: panned MOT17-13): each frame's search started from the previous frame's shift (``frame_shift_prior``)
 STEP15B: dict[str, dict | None] = {
     "plus (shipped)": None,
     "frame-shift prior": dict(frame_shift_prior=True),
-    "frame-shift prior + new-track velocity prior 1/160": dict(frame_shift_prior=True,
-                                                               std_weight_velocity_init=1 / 160),
 }
 #: the fifteenth step's check on another host (``--study step15_host --host ultralytics|official``): the prior alone
 STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in ("plus (shipped)", "frame-shift prior")}
@@ -302,7 +289,7 @@ STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in 
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated",
                       "step12": "mot17_correlated", "step12_host": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
-                      "step14_parts": "mot17_correlated", "step15": "mot17_correlated",
+                      "step14_parts": "mot17_correlated",
                       "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
@@ -328,7 +315,6 @@ STUDIES = {
                      "Diagnostic after the fourteenth step: the shipped plus with each part removed"),
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",
                    "Fourteenth-step screen with camera motion: the tracklet-confidence term"),
-    "step15": ({}, STEP15, "plus (shipped)", "Fifteenth-step screen: a new track's velocity prior"),
     "step15b": ({}, STEP15B, "plus (shipped)",
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),

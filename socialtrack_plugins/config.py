@@ -125,8 +125,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "velocity_noise_adapt", "velocity_noise_adapt_with_cmc",
-                 "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight",
-                 "std_weight_velocity_init")
+                 "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
@@ -202,11 +201,10 @@ _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "s
                "velocity_noise_adapt": "a factor on the velocity process variance; 1 = off",
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
-#: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion, a new track's velocity weight)
+#: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion)
 _ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity",
                     "velocity_noise_adapt_with_cmc": "velocity_noise_adapt",
-                    "measurement_noise_scale_with_cmc": "measurement_noise_scale",
-                    "std_weight_velocity_init": "std_weight_velocity"}
+                    "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
@@ -240,12 +238,6 @@ class SocialTrackConfig:
     """Host Kalman noise weight for velocities (fraction of box height / width per frame). Host default; "plus":
     1/640 on the hosts ``std_weight_velocity_hosts`` names, chosen by the ninth step's screen
     (benchmarks/results/tune_plus8/screen.md, check_*.md)."""
-    std_weight_velocity_init: float = 0.0
-    """The velocity std of a new track's initial covariance, as a fraction of the box size per frame, times 10 (the
-    hosts' convention: ``10 * std_weight_velocity * h``). 0 (default) = ``std_weight_velocity``, which is what the
-    hosts do. Beyond the paper: it keeps a new track's velocity prior apart from the velocity process noise, so
-    that a lower process noise does not also make a new track sure that it stands still (docs/plus.md, "The
-    fifteenth step")."""
     std_weight_acceleration: float = 1.0 / 640
     """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
     (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md); "plus": 7.3e-4

@@ -131,9 +131,6 @@ def test_row4_the_constructor_takes_python_values_only():
     ({"std_weight_velocity_with_cmc_hosts": "boxmot.Bot-Sort"}, "std_weight_velocity_with_cmc_hosts"),
     ({"std_weight_velocity_with_cmc_hosts": 3}, "std_weight_velocity_with_cmc_hosts"),
     ({"std_weight_velocity_hosts": "ultralytics.BOT SORT"}, "std_weight_velocity_hosts"),
-    ({"std_weight_velocity_init": -1e-3}, "std_weight_velocity_init"),
-    ({"std_weight_velocity_init": 11.0}, "std_weight_velocity_init"),
-    ({"std_weight_velocity_init": float("nan")}, "std_weight_velocity_init"),
 ])
 def test_row5_out_of_range_and_wrongly_typed_values_are_refused(change, word):
     """Row 5: ``gmcs_similarity_threshold: nan`` or ``'high'``, a noise scale ``inf`` (and the other fields)."""

@@ -194,8 +194,6 @@ class VACKF:
         self._noise = _Noise(noise_config)
         self._std_weight_position = float(config.std_weight_position)
         self._std_weight_velocity = float(config.std_weight_velocity)
-        # P0's velocity weight (SocialTrackConfig.std_weight_velocity_init; 0 = the process noise's, as the hosts)
-        self._std_weight_velocity_init = float(config.std_weight_velocity_init or config.std_weight_velocity)
         self._std_weight_acceleration = float(config.std_weight_acceleration)
         self._adapt = float(config.velocity_noise_adapt)  # 1 = off (SocialTrackConfig.velocity_noise_adapt)
         nz = self._noise
@@ -567,7 +565,7 @@ class VACKF:
         mean = np.zeros(9)
         mean[:4] = z
         np.maximum(mean[2:4], MIN_SIZE, out=mean[2:4])
-        sp, sv = self._std_weight_position, self._std_weight_velocity_init
+        sp, sv = self._std_weight_position, self._std_weight_velocity
         if self.fixed_noise is not None:
             std = []
         elif self._xyah:
