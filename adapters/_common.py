@@ -14,7 +14,7 @@ Stable API (other adapters import these names; signatures do not change without 
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
     ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
     VACKF is off, because the pseudo-updates need ``VACKF.update_position``, when VACKF is off but the
-    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's, ``velocity_noise_adapt`` is on or
+    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's or
     ``measurement_noise_scale`` is not 1 (the host's filter would ignore them), and for VACKF on a host that
     compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
     False) forces the VACKF kind regardless of the config.
@@ -25,8 +25,8 @@ Stable API (other adapters import these names; signatures do not change without 
     ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
     ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by
     ``std_weight_velocity_with_cmc`` when those are set (non-zero; the latter on the hosts
-    ``std_weight_velocity_with_cmc_hosts`` names), ``velocity_noise_adapt`` by ``velocity_noise_adapt_with_cmc``
-    and ``measurement_noise_scale`` by ``measurement_noise_scale_with_cmc`` when those are set. On every host, with or
+    ``std_weight_velocity_with_cmc_hosts`` names), and ``measurement_noise_scale`` by
+    ``measurement_noise_scale_with_cmc`` when that is set. On every host, with or
     without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
     off on a host ``reupdate_hosts`` does not name, and
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
@@ -199,7 +199,6 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
     if (needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0
             or config.std_weight_position != _DEFAULTS.std_weight_position
             or config.std_weight_velocity != _DEFAULTS.std_weight_velocity
-            or config.velocity_noise_adapt != _DEFAULTS.velocity_noise_adapt
             or config.measurement_noise_scale != _DEFAULTS.measurement_noise_scale):
         return "linear"  # the host's filter cannot take the handler's pseudo-updates or other noise weights
     return "host"

@@ -51,15 +51,8 @@ camera-motion screen had run, ``benchmarks/results/tune_plus8/``). Since the nin
 The eleventh step's studies ``step11`` and ``step11b`` (the frame shift carried into the velocity) went with that
 option: docs/findings.md.
 
-``--study step12`` (the twelfth step, ByteTrack): the shipped ``plus``, then ``velocity_noise_adapt`` 4, 16, 64
-(the cap of the factor on the velocity process variance after a surprising update; set before any figure was
-read), on the four datasets of step10; ``--study step12_host --host ultralytics|official`` the same rows on
-another host::
-
-    python benchmarks/frame_shift_screen.py --study step12 --out benchmarks/results/tune_plus12/screen.md
-
-The twelfth step's second study ``step12b`` (the velocity noise grown in frames with a frame shift) went with that
-option: docs/findings.md.
+The twelfth step's studies ``step12`` and ``step12_host`` (the innovation-adaptive velocity noise) and ``step12b``
+(the velocity noise grown in frames with a frame shift) went with those options: docs/findings.md.
 
 ``--study step13`` (ByteTrack): ``measurement_noise_scale`` 0.5, 0.25, 0.125 and 0.25 with ``std_weight_velocity``
 1/1280, the grid set from benchmarks/results/innovation_stats.md; ``--study step13_cmc --tracker botsort``: the
@@ -230,12 +223,6 @@ STEP10_HOST: dict[str, dict | None] = {
     "plus (shipped)": None,
     "+ re-update": dict(reupdate_hosts=""),
 }
-#: the twelfth step's rows (ByteTrack): the innovation-adaptive velocity noise (``velocity_noise_adapt``: the cap of
-#: the factor on the velocity process variance; the grid set before any figure was read)
-STEP12: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"adaptive velocity noise, cap {c:g}": dict(velocity_noise_adapt=c) for c in (4.0, 16.0, 64.0)},
-}
 #: the thirteenth step's rows: the detections' measurement noise R scaled (``measurement_noise_scale``; the grid set
 #: from benchmarks/results/innovation_stats.md, before any tracking figure of it was read), the last one keeping the
 #: ninth step's ratio of velocity noise to R (R x 0.25 and the velocity std / 2)
@@ -287,7 +274,7 @@ STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in 
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated",
-                      "step12": "mot17_correlated", "step12_host": "mot17_correlated", "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
+                      "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated",
                       "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
@@ -304,7 +291,6 @@ STUDIES = {
     "step8_host": ({}, STEP8_HOST, "plus (shipped)", "Eighth-step check: the velocity process noise on this host"),
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
     "step10_host": ({}, STEP10_HOST, "plus (shipped)", "Tenth-step check: the re-update on this host"),
-    "step12": ({}, STEP12, "plus (shipped)", "Twelfth-step screen: the innovation-adaptive velocity noise"),
     "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
     "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
                    "Thirteenth-step screen with camera motion: the detections' measurement noise"),
@@ -318,8 +304,6 @@ STUDIES = {
     "step15b": ({}, STEP15B, "plus (shipped)",
                 "Fifteenth-step second screen: the frame shift started from the previous frame's"),
     "step15_host": ({}, STEP15_HOST, "plus (shipped)", "Fifteenth-step check: the frame-shift prior on this host"),
-    "step12_host": ({}, STEP12, "plus (shipped)",
-                    "Twelfth-step check: the innovation-adaptive velocity noise on this host"),
 }
 
 

@@ -4,7 +4,8 @@ covariance; chi-square with 4 degrees of freedom, mean 4, if the filter's noise 
 ``VACKF.update`` boxmot ByteTrack with ``SocialTrackConfig.preset("plus")`` makes on the MOT17 train half (clean and
 ``--degrade-dets correlated``), the UAVDT train subset and the DanceTrack train subset (simulated detections).
 
-This is the evidence behind the twelfth step's reading of ``velocity_noise_adapt`` (docs/plus.md): its reference
+This is the evidence behind the twelfth step's reading of ``velocity_noise_adapt`` (docs/plus.md; the option has
+since been removed, docs/findings.md): its reference
 (NIS above 4) is the filter's own chi-square mean, and how often that binds depends on how far the hosts' R (a
 position std of 1/20 of the box height) is from the detections' real error.
 

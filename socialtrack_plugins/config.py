@@ -124,7 +124,6 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
-                 "velocity_noise_adapt", "velocity_noise_adapt_with_cmc",
                  "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
@@ -179,7 +178,6 @@ CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"fram
 #: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
               "std_weight_velocity_with_cmc": "std_weight_velocity",
-              "velocity_noise_adapt_with_cmc": "velocity_noise_adapt",
               "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
@@ -192,18 +190,15 @@ _CHOICES = {"ordering": _ORDERINGS,
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
            "lost_buffer_scale": (0.0, 1e3),
-           "velocity_noise_adapt": (1.0, 1e3),
            "measurement_noise_scale": (0.01, 100.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
                "lost_buffer_scale": "times the host's lost-track buffer",
-               "velocity_noise_adapt": "a factor on the velocity process variance; 1 = off",
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
 #: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion)
 _ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity",
-                    "velocity_noise_adapt_with_cmc": "velocity_noise_adapt",
                     "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
@@ -338,15 +333,6 @@ class SocialTrackConfig:
     """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
     names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host
     ("plus")."""
-    velocity_noise_adapt: float = 1.0
-    """Innovation-adaptive velocity noise (beyond the paper; motion/vackf.py, ``VACKF.update``): after a measurement
-    update whose normalised innovation squared ``NIS = y^T S^-1 y`` (chi-square with 4 dof, mean 4) exceeds 4, the
-    posterior velocity variances grow by ``(min(NIS / 4, this) - 1)`` times the per-frame velocity process variance,
-    so the next predict runs with its velocity noise scaled by that factor (a scalar fading factor, as in the
-    strong-tracking filters). A track whose motion changed (a turn, a camera pan) then learns its new velocity
-    faster; a track the filter predicts well is left as it was. Unit: a factor on a variance, in [1, 1000]; 1 =
-    off (default; the paper; "plus" too: the twelfth step's screen of 4 / 16 / 64 kept it off,
-    benchmarks/results/tune_plus12/screen.md). 16 lets a weight of 1/640 rise to the hosts' 1/160 (std x 4)."""
     measurement_noise_scale: float = 1.0
     """A factor on the variances of R, the detections' measurement noise (the hosts' position std of
     ``std_weight_position`` box heights / widths; on boxmot times its ``measurement_noise_scale``), leaving Q and P0
@@ -360,9 +346,6 @@ class SocialTrackConfig:
     """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
     the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's
     output. boxmot ByteTrack and BotSort."""
-    velocity_noise_adapt_with_cmc: float = 0.0
-    """The ``velocity_noise_adapt`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
-    the same as ``velocity_noise_adapt``; 1 = off there."""
     lost_buffer_scale: float = 1.0
     """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
     (1.5 and 2 gave more false re-finds)."""

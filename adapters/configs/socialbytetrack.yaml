@@ -48,8 +48,6 @@ socialtrack:
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
   # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
-  # velocity_noise_adapt:         cap of the velocity-noise growth after an update whose NIS > 4, [1, 1000] (1 = off)
-  # velocity_noise_adapt_with_cmc: that cap on hosts that compensate camera motion (0 = same)
   # measurement_noise_scale:      factor on the detections' measurement noise variances R, [0.01, 100] (1 = host's)
   # measurement_noise_scale_with_cmc: that factor on hosts that compensate camera motion (0 = same)
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)

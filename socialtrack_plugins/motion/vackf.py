@@ -195,7 +195,6 @@ class VACKF:
         self._std_weight_position = float(config.std_weight_position)
         self._std_weight_velocity = float(config.std_weight_velocity)
         self._std_weight_acceleration = float(config.std_weight_acceleration)
-        self._adapt = float(config.velocity_noise_adapt)  # 1 = off (SocialTrackConfig.velocity_noise_adapt)
         nz = self._noise
         # Eq. 3 constants in the filter's time unit
         ref = nz.ref if nz.seconds else 1.0
@@ -625,8 +624,7 @@ class VACKF:
         ``dposv`` call; it computes the same ``K = P H^T S^-1``, ``x + K (z - H x)``, ``P - K S K^T`` as
         :meth:`multi_update`. For a filter with ``own_states`` (a patched tracker's) the input checks and R are
         part of the compiled call too (``kernels.kalman_update4_box``); an input it refuses takes the checked
-        path, which names the problem. ``config.velocity_noise_adapt`` then grows the velocity variances after a
-        surprising update (:meth:`_inflate_velocity`).
+        path, which names the problem.
         """
         mean = np.asarray(mean, dtype=np.float64)
         cov = np.asarray(covariance, dtype=np.float64)
@@ -640,11 +638,9 @@ class VACKF:
             # (kernels.kalman_update4_box); an input it refuses (status 2) or an S it cannot factor (1) goes the
             # reference way below
             f = self._r_factor(confidence)
-            status, new_mean, new_cov, nis = box(mean, cov, z, self._xyah, self.fixed_noise is not None, self._fixed_r,
-                                                 self._std_weight_position, f, _XYAH_MEAS_CONST**2, MIN_SIZE)
+            status, new_mean, new_cov, _ = box(mean, cov, z, self._xyah, self.fixed_noise is not None, self._fixed_r,
+                                               self._std_weight_position, f, _XYAH_MEAS_CONST**2, MIN_SIZE)
             if status == 0:
-                if nis > 4.0 and self._adapt > 1.0:
-                    self._inflate_velocity(new_mean[None], new_cov[None], np.array([nis]))
                 return new_mean, new_cov
         ml, zl = mean.tolist(), z.tolist()
         w, h = ml[2], ml[3]
@@ -666,24 +662,15 @@ class VACKF:
             r = np.array([rw, rh, rw, rh])
         kernel = _kernels.kalman_update4 if _kernels.ENABLED else None
         if kernel is not None:  # the same update by a compiled 4x4 Cholesky solve (equal to ~1e-14, not the bit)
-            ok, new_mean, new_cov, nis = kernel(mean, cov, z, r, MIN_SIZE)
+            ok, new_mean, new_cov, _ = kernel(mean, cov, z, r, MIN_SIZE)
             if ok:
-                if nis > 4.0 and self._adapt > 1.0:
-                    self._inflate_velocity(new_mean[None], new_cov[None], np.array([nis]))
                 return new_mean, new_cov
         S = cov[:4, :4].copy()
         S[_DIAG4, _DIAG4] += r
         y = z - mean[:4]
-        if self._adapt > 1.0:  # solve for K^T and S^-1 y together
-            _, X, info = _dposv(S, np.hstack((cov[:4, :], y[:, None])), lower=1)
-            if info != 0:
-                X = _solve_spd(S, np.hstack((cov[:4, :], y[:, None])))
-            Kt, nis = X[:, :9], float(y @ X[:, 9])
-        else:
-            _, Kt, info = _dposv(S, cov[:4, :], lower=1)  # Kt = S^-1 H P = K^T, (4, 9)
-            if info != 0:
-                Kt = _solve_spd(S, cov[:4, :])
-            nis = 0.0
+        _, Kt, info = _dposv(S, cov[:4, :], lower=1)  # Kt = S^-1 H P = K^T, (4, 9)
+        if info != 0:
+            Kt = _solve_spd(S, cov[:4, :])
         new_mean = mean + y @ Kt
         new_cov = cov - cov[:, :4] @ Kt
         new_cov += new_cov.T
@@ -692,8 +679,6 @@ class VACKF:
             new_mean[2] = MIN_SIZE
         if new_mean[3] < MIN_SIZE:
             new_mean[3] = MIN_SIZE
-        if nis > 4.0:
-            self._inflate_velocity(new_mean[None], new_cov[None], np.array([nis]))
         return new_mean, new_cov
 
     def multi_update(self, means: Any, covariances: Any, measurements: Any, confidence: Any = None) -> tuple[np.ndarray, np.ndarray]:
@@ -719,34 +704,11 @@ class VACKF:
         S[:, i4, i4] += r
         PHt = covs[:, :, :4]
         ys = zs - means[:, :4]
-        if self._adapt > 1.0:  # K^T and S^-1 y from one solve
-            X = _solve_spd(S, np.concatenate((np.swapaxes(PHt, 1, 2), ys[:, :, None]), axis=2))
-            Kt, nis = X[:, :, :9], np.einsum("ni,ni->n", ys, X[:, :, 9])
-        else:
-            Kt, nis = _solve_spd(S, np.swapaxes(PHt, 1, 2)), None  # (N, 4, 9)
+        Kt = _solve_spd(S, np.swapaxes(PHt, 1, 2))  # (N, 4, 9)
         new_means = means + np.einsum("ni,nij->nj", ys, Kt)
         new_covs = _sym(covs - np.matmul(PHt, Kt))
         np.maximum(new_means[:, 2:4], MIN_SIZE, out=new_means[:, 2:4])
-        if nis is not None:
-            self._inflate_velocity(new_means, new_covs, nis)
         return new_means, new_covs
-
-    def _inflate_velocity(self, means: np.ndarray, covs: np.ndarray, nis: np.ndarray) -> None:
-        """The innovation-adaptive velocity noise (``SocialTrackConfig.velocity_noise_adapt``), in place on posterior
-        ``covs`` (N, 9, 9) at ``means`` (N, 9): velocity variances += ``(min(nis / 4, cap) - 1)`` x the per-frame
-        velocity process variance, for the rows whose ``nis`` exceeds 4 (the chi-square(4) mean)."""
-        self.grow_velocity_variance(means, covs, np.minimum(np.asarray(nis, dtype=np.float64) / 4.0, self._adapt) - 1.0)
-
-    def grow_velocity_variance(self, means: np.ndarray, covs: np.ndarray, grow: Any) -> None:
-        """In place on ``covs`` (N, 9, 9) at ``means`` (N, 9): the velocity variances (states 4-7) += ``grow`` (scalar
-        or (N,), rows <= 0 untouched) times the per-frame velocity process variance at each mean."""
-        grow = np.broadcast_to(np.asarray(grow, dtype=np.float64), (means.shape[0],))
-        rows = np.flatnonzero(grow > 0.0)
-        if rows.size == 0:
-            return
-        q = self._base_process_var(means[rows])[:, 4:8] * self._q_disc[4:8]
-        i4 = self._diag9[4:8]
-        covs[rows[:, None], i4, i4] += grow[rows, None] * q
 
     def update_position(self, means: Any, covariances: Any, centres: Any, noise_scale: Any = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """Batched pseudo-measurement of the box centre (x, y) only (used by GMCS / STMP).
