@@ -25,8 +25,7 @@ Stable API (other adapters import these names; signatures do not change without 
     ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
     ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by
     ``std_weight_velocity_with_cmc`` when those are set (non-zero; the latter on the hosts
-    ``std_weight_velocity_with_cmc_hosts`` names), and ``measurement_noise_scale`` by
-    ``measurement_noise_scale_with_cmc`` when that is set. On every host, with or
+    ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
     without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
     off on a host ``reupdate_hosts`` does not name, and
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``

@@ -55,11 +55,10 @@ The twelfth step's studies ``step12`` and ``step12_host`` (the innovation-adapti
 (the velocity noise grown in frames with a frame shift) went with those options: docs/findings.md.
 
 ``--study step13`` (ByteTrack): ``measurement_noise_scale`` 0.5, 0.25, 0.125 and 0.25 with ``std_weight_velocity``
-1/1280, the grid set from benchmarks/results/innovation_stats.md; ``--study step13_cmc --tracker botsort``: the
-scales through ``measurement_noise_scale_with_cmc`` on BoT-SORT with its camera-motion files::
+1/1280, the grid set from benchmarks/results/innovation_stats.md (its camera-motion study ``step13_cmc`` went with
+``measurement_noise_scale_with_cmc``: docs/findings.md)::
 
     python benchmarks/frame_shift_screen.py --study step13 --out benchmarks/results/tune_plus13/screen.md
-    python benchmarks/frame_shift_screen.py --study step13_cmc --tracker botsort --out benchmarks/results/tune_plus13/screen_botsort.md
 
 ``--study step14`` (ByteTrack): the tracklet-confidence term (``confidence_weight`` 0.1, 0.25, 0.5 in the first
 association, ``confidence_weight_second`` 0.25, 0.5 in the second; the grid set before any figure of it was
@@ -231,11 +230,6 @@ STEP13: dict[str, dict | None] = {
     **{f"R x {c:g}": dict(measurement_noise_scale=c) for c in (0.5, 0.25, 0.125)},
     "R x 0.25, velocity noise 1/1280": dict(measurement_noise_scale=0.25, std_weight_velocity=1 / 1280),
 }
-#: the thirteenth step on a camera-motion host (``--tracker botsort``): the same rows through the *_with_cmc fields
-STEP13_CMC: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    **{f"R x {c:g} with camera motion": dict(measurement_noise_scale_with_cmc=c) for c in (0.5, 0.25, 0.125)},
-}
 #: the fourteenth step's rows: the tracklet-confidence term (Hybrid-SORT's idea; social/confidence.py); its
 #: second-association rows went with ``confidence_weight_second``, now part of ``confidence_weight``
 STEP14: dict[str, dict | None] = {
@@ -274,7 +268,7 @@ STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in 
 #: studies that also score the MOT17 train half degraded by ``--degrade-dets correlated`` (one draw per seed), and
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated",
-                      "step13": "mot17_correlated", "step13_cmc": "mot17_correlated",
+                      "step13": "mot17_correlated",
                       "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
                       "step14_parts": "mot17_correlated",
                       "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
@@ -292,8 +286,6 @@ STUDIES = {
     "step10": ({}, STEP10, "plus (shipped)", "Tenth-step screen: the modules for lost tracks on ByteTrack"),
     "step10_host": ({}, STEP10_HOST, "plus (shipped)", "Tenth-step check: the re-update on this host"),
     "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
-    "step13_cmc": ({}, STEP13_CMC, "plus (shipped)",
-                   "Thirteenth-step screen with camera motion: the detections' measurement noise"),
     "step14": ({}, STEP14, "plus (shipped)", "Fourteenth-step screen: the tracklet-confidence term"),
     "step14b": ({}, STEP14B, "plus (shipped)",
                 "Fourteenth-step second screen: the last score as the expected one, both associations"),

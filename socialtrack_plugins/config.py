@@ -124,7 +124,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
-                 "measurement_noise_scale", "measurement_noise_scale_with_cmc", "confidence_weight")
+                 "measurement_noise_scale", "confidence_weight")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
@@ -177,8 +177,7 @@ CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"fram
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 #: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
-              "std_weight_velocity_with_cmc": "std_weight_velocity",
-              "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
+              "std_weight_velocity_with_cmc": "std_weight_velocity"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
 CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the string fields that name one of a few choices: field -> the choices
@@ -198,8 +197,7 @@ _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "s
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
 #: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion)
-_ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity",
-                    "measurement_noise_scale_with_cmc": "measurement_noise_scale"}
+_ZERO_OR_BOUNDED = {"std_weight_velocity_with_cmc": "std_weight_velocity"}
 #: a float written as text that ``from_dict`` reads as a number (YAML 1.1 leaves ``1e-1`` a string)
 _FLOAT_TEXT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 
@@ -339,9 +337,6 @@ class SocialTrackConfig:
     as they are; the pseudo-measurements' R (GMCS / STMP ``*_noise_scale``) scales with it. Unit: a factor on a
     variance, in [0.01, 100]; 1 = the hosts' R (default; "plus" too: the thirteenth step's screen of 0.5 / 0.25 /
     0.125, set from benchmarks/results/innovation_stats.md, kept 1; benchmarks/results/tune_plus13/)."""
-    measurement_noise_scale_with_cmc: float = 0.0
-    """The ``measurement_noise_scale`` of hosts that compensate camera motion (decided at patch time). 0 (default) =
-    the same as ``measurement_noise_scale``."""
     output_detection_box: bool = False
     """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
     the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's

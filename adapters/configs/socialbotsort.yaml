@@ -55,7 +55,6 @@ socialtrack:
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
   # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
   # measurement_noise_scale:      factor on the detections' measurement noise variances R, [0.01, 100] (1 = host's)
-  # measurement_noise_scale_with_cmc: that factor on hosts that compensate camera motion (0 = same)
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)
   # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)
   # frame_shift:                  move the pool by the gated median offset to the detections before association 1
