@@ -24,8 +24,7 @@ Stable API (other adapters import these names; signatures do not change without 
     at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
     ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
     ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by
-    ``std_weight_velocity_with_cmc`` when those are set (non-zero; the latter on the hosts
-    ``std_weight_velocity_with_cmc_hosts`` names). On every host, with or
+    ``std_weight_velocity_with_cmc`` when those are set (non-zero). On every host, with or
     without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
     off on a host ``reupdate_hosts`` does not name, and
     ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
@@ -222,8 +221,7 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
         return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
     changes: dict[str, Any] = {}
     for option in HOST_SCOPED:  # not a host the option is meant for: its default
-        if (not option.endswith("_with_cmc") and getattr(config, option) != getattr(_DEFAULTS, option)
-                and not _names_host(config.host_names(option), host)):
+        if getattr(config, option) != getattr(_DEFAULTS, option) and not _names_host(config.host_names(option), host):
             changes[option] = getattr(_DEFAULTS, option)
     if not host_cmc:
         return config.replace(**changes) if changes else config
@@ -233,8 +231,7 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
     for field_name, option in CMC_VALUES.items():
         value = getattr(config, field_name)
         if value:
-            if field_name not in HOST_SCOPED or _names_host(config.host_names(field_name), host):
-                changes[option] = value
+            changes[option] = value
             changes[field_name] = 0.0
     return config.replace(**changes) if changes else config
 

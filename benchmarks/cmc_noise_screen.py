@@ -24,9 +24,10 @@ The choice rule, per tracker family (BoT-SORT: its own compensation, the xywh fi
 motion: the xyah filter): a weight replaces the preset's only when its HOTA is at least the preset's in every cell
 (host, detections) of that family and higher by more than 0.1 in one, the screens' standing rule; among the weights
 that pass, the largest mean HOTA change over the family's cells; ties: the weight nearer the hosts' 1/160. The
-preset then takes the chosen weight for ``std_weight_velocity_with_cmc`` and names that family's hosts in
-``std_weight_velocity_with_cmc_hosts`` (if both families choose a weight and the weights differ, the family with
-the larger mean change; the other keeps 1/160). docs/plus.md says in which order the rule and the cells were read:
+preset then takes the chosen weight for ``std_weight_velocity_with_cmc`` on that family's hosts (if both families
+choose a weight and the weights differ, the family with the larger mean change; the other keeps 1/160); the host
+list it names, ``std_weight_velocity_with_cmc_hosts``, went with that option (docs/findings.md); the report
+still names it, as the committed table does. docs/plus.md says in which order the rule and the cells were read:
 a first rule over all the cells of boxmot and ultralytics together kept the preset, the families disagreeing.
 """
 from __future__ import annotations

@@ -163,11 +163,10 @@ def _check_host_name(field_name: str, name: str, *, families: bool) -> None:
     raise ValueError(f"{field_name}: {name!r} is not a host name{hint}; it must be {what} '<adapter>.<class>' as "
                      f"tracker.socialtrack.host shows it, one of {known}")
 #: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
-#: host). On a host the list does not name, a patch resolves the option to its default (``<option>_with_cmc``: it is
-#: not applied there)
+#: host). On a host the list does not name, a patch resolves the option to its default
 HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box": "association_hosts",
                "mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
-               "reupdate": "reupdate_hosts", "std_weight_velocity_with_cmc": "std_weight_velocity_with_cmc_hosts"}
+               "reupdate": "reupdate_hosts"}
 #: on a host that compensates camera motion itself: a switch ``<x>_with_cmc`` set False turns these options to the
 #: values given (``vackf_accel_with_cmc`` is read by the adapters' filter choice instead)
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
@@ -175,7 +174,6 @@ CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"fram
                 "confidence_with_cmc": {"confidence_weight": 0.0},
                 "reupdate_with_cmc": {"reupdate": False}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
-#: (on the hosts its ``HOST_SCOPED`` list names, where it has one)
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
               "std_weight_velocity_with_cmc": "std_weight_velocity"}
 #: the expected-score models of ``confidence_predict`` (social/confidence.py)
@@ -327,10 +325,6 @@ class SocialTrackConfig:
     hosts' own: the eighth step's train-half screen chose it for ByteTrack given camera motion and 1/640 for
     BoT-SORT, which lost on the val half (benchmarks/results/tune_plus8/screen_cmc.md; a choice made after seeing
     val figures, see PRESETS)."""
-    std_weight_velocity_with_cmc_hosts: str = ""
-    """Hosts on which ``std_weight_velocity_with_cmc`` applies: comma-separated adapter names (``"boxmot"``) or host
-    names (``<adapter>.<class>``); on the other camera-motion hosts ``std_weight_velocity`` stays. "" = every host
-    ("plus")."""
     measurement_noise_scale: float = 1.0
     """A factor on the variances of R, the detections' measurement noise (the hosts' position std of
     ``std_weight_position`` box heights / widths; on boxmot times its ``measurement_noise_scale``), leaving Q and P0

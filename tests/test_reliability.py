@@ -128,8 +128,6 @@ def test_row4_the_constructor_takes_python_values_only():
     ({"lost_velocity_decay_with_cmc": -0.5}, "lost_velocity_decay_with_cmc"),
     ({"std_weight_velocity_with_cmc": -1e-3}, "std_weight_velocity_with_cmc"),
     ({"std_weight_velocity_with_cmc": 11.0}, "std_weight_velocity_with_cmc"),
-    ({"std_weight_velocity_with_cmc_hosts": "boxmot.Bot-Sort"}, "std_weight_velocity_with_cmc_hosts"),
-    ({"std_weight_velocity_with_cmc_hosts": 3}, "std_weight_velocity_with_cmc_hosts"),
     ({"std_weight_velocity_hosts": "ultralytics.BOT SORT"}, "std_weight_velocity_hosts"),
 ])
 def test_row5_out_of_range_and_wrongly_typed_values_are_refused(change, word):

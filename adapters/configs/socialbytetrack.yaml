@@ -47,7 +47,6 @@ socialtrack:
   # lost_velocity_decay_with_cmc: the decay on hosts that compensate camera motion, (0, 1]; 0 = same
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
-  # std_weight_velocity_with_cmc_hosts: adapters / hosts that weight applies on ('' = all)
   # measurement_noise_scale:      factor on the detections' measurement noise variances R, [0.01, 100] (1 = host's)
   # lost_buffer_scale:            lost-track buffer multiplier (boxmot only)
   # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)

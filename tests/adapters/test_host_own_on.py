@@ -82,8 +82,7 @@ def test_the_host_name_table_is_every_name_the_adapters_give(official_modules, t
     assert given == set(HOST_NAMES) and len(HOST_NAMES) == len(given)
 
 
-@pytest.mark.parametrize("field", ["host_own_on", "mahalanobis_hosts", "std_weight_velocity_hosts", "reupdate_hosts",
-                                   "std_weight_velocity_with_cmc_hosts"])
+@pytest.mark.parametrize("field", ["host_own_on", "mahalanobis_hosts", "std_weight_velocity_hosts", "reupdate_hosts"])
 @pytest.mark.parametrize("typo, hint", [("trackers.bytetracktracker", "trackers.ByteTrackTracker"),
                                         ("boxmot.Bytetrack", "boxmot.ByteTrack"),
                                         ("ultralytics.BoTSORT", "ultralytics.BOTSORT"),

@@ -187,11 +187,6 @@ def test_camera_aware_switches_decided_at_patch_time(driver):
         st = driver.build(noise, **source).socialtrack
         assert st.config.std_weight_velocity == st.kf._std_weight_velocity == 1 / 480, source
         assert st.config.std_weight_velocity_with_cmc == 0.0
-        # ... on the hosts std_weight_velocity_with_cmc_hosts names (by adapter or by host), elsewhere the host's
-        for hosts, weight in ((st.host, 1 / 480), (st.host.partition(".")[0], 1 / 480),
-                              ("official.BYTETracker,boxmot.ByteTrack", 1 / 160)):
-            named = driver.build(noise.replace(std_weight_velocity_with_cmc_hosts=hosts), **source).socialtrack
-            assert named.kf._std_weight_velocity == weight, (hosts, source)
         # with every module off the weight still reaches a filter: the host's own would ignore it
         bare = driver.build(SocialTrackConfig(vackf=False, gmcs=False, stmp=False,
                                               std_weight_velocity_with_cmc=1 / 480), **source).socialtrack

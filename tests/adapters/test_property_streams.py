@@ -226,7 +226,6 @@ def _value(name: str):
                    "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
-                   "std_weight_velocity_with_cmc_hosts": ["", "boxmot", "ultralytics.BOTSORT,boxmot.BotSort"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],
                    "association_hosts": ["", "boxmot", "boxmot.ByteTrack"],
                    "confidence_predict": ["linear", "last"]}[name]
