@@ -254,7 +254,7 @@ def cmd_ablation(args) -> int:
         meta = A.provenance(argv)
         meta.update({"runtime_seconds": runtime, "workers": args.workers, "dataset": args.dataset,
                      "sequences": [s.name for s in seqs], "frames": {s.name: s.length for s in seqs},
-                     "sliced": bool(args.frames), **extra_meta})
+                     "sliced": bool(args.frames), "subset": bool(args.frames or args.sequences), **extra_meta})
         if baseline_checks:
             meta["baseline_checks"] = baseline_checks
         cfg_record = A.row_config(A.ROWS[3], base_cfg).to_dict()

@@ -279,7 +279,7 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
               "7 train sequences), TrackEval 1.3.0 (HOTA, CLEAR, Identity). Ours first, the paper's figure in "
               "parentheses. TrackEval's MOTA runs about 1 point above the paper's (ByteTrack's py-motmetrics script), "
               "so compare IDF1 / HOTA / IDSW.", ""]
-    if not uavdt and not complete:
+    if not uavdt and meta.get("subset", not complete):  # --frames / --sequences (older reports: not complete)
         L += ["**Partial run** (a subset of sequences or frames): not comparable with the paper, whose figures are "
               "therefore not shown.", ""]
     m = meta

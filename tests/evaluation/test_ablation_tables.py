@@ -180,3 +180,19 @@ def test_unknown_peer_is_refused_before_any_job(tmp_path, capsys, monkeypatch):
     assert rc == 2 and len(err) == 1 and err[0].startswith("socialtrack: error: unknown peer(s) ['strongsort']")
     assert "hybridsort" in err[0] and "ocsort" in err[0]
     assert not (tmp_path / "x").exists()
+
+
+def test_partial_run_said_only_of_a_subset(tmp_path, capsys):
+    """A whole MOTChallenge folder is not a "partial run" (it is simply not the paper's data); ``--frames`` or
+    ``--sequences`` make one."""
+    root = _tiny_motchallenge(tmp_path / "tinymot" / "val_a", frames=12)
+    whole = ["--dataset", "mot", "--data", str(root), "--trackers", "bytetrack", "--rows", "baseline",
+             "--workers", "1", "--no-progress", "--no-idsw-analysis"]
+    md, _, _ = _run(whole, tmp_path / "w", capsys)
+    assert "**Partial run**" not in md and "Not the paper's setting" in md
+    md, _, _ = _run([*whole, "--frames", "6"], tmp_path / "f", capsys)
+    assert "**Partial run**" in md
+    md, _, _ = _run([*whole, "--sequences", SEQ], tmp_path / "s", capsys)
+    assert "**Partial run**" in md
+    md, _, _ = _run(TINY, tmp_path / "v", capsys)  # the MOT17 val half cut to 20 frames of one sequence
+    assert "**Partial run**" in md
