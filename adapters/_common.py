@@ -35,7 +35,7 @@ Stable API (other adapters import these names; signatures do not change without 
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
     SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
-    wires (``reupdate``, ``lost_buffer_scale``, ``direction_weight``, the ``confidence_weight*`` fields; the
+    wires (``reupdate``, ``output_detection_box``, ``direction_weight``, the ``confidence_weight*`` fields; the
     ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
     score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
@@ -52,8 +52,7 @@ Stable API (other adapters import these names; signatures do not change without 
     ``.config`` (SocialTrackConfig), ``.kf`` (VACKF or None), ``.handler`` (LowQualityHandler or None),
     ``.mode`` (kf_mode), ``.host`` (str, e.g. "boxmot.ByteTrack"), ``.key`` (settings fingerprint),
     ``.host_class`` (the tracker's class before ``patch``; ``unpatch`` restores it), ``.host_kf`` (the host's
-    filter before ``patch``), ``.host_max_time_lost`` (boxmot ``lost_buffer_scale``: the buffer ``unpatch``
-    restores, else None), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
+    filter before ``patch``), ``.seam`` (:class:`StageSeam`, per-frame bookkeeping between the association stages),
     ``.frames`` (frames seen by ``record`` since the last ``reset``), ``.stats`` (dict: a copy of ``handler.stats``
     — cumulative over resets: "gmcs", "stmp", "none" (low-quality tracks handled by each), "frames", "steps" — or
     zero counters without a handler; plus "frames_recorded" = ``.frames`` and "dropped_detections" (rows refused by
@@ -239,13 +238,13 @@ def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = N
 _DEFAULTS = SocialTrackConfig()
 #: SocialTrack+ options that need wiring in the adapter (re-update rows, host attributes, the
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
-PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "vackf_accel_with_cmc", "stmp_with_cmc",
+PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "lost_buffer_scale", "direction_weight", "confidence_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "direction_weight", "confidence_weight")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 
@@ -543,7 +542,6 @@ class SocialTrackState:
     host_class: type | None = None
     host_kf: Any = None
     seam: StageSeam = field(default_factory=StageSeam)
-    host_max_time_lost: int | None = None  # the host's lost-track buffer before ``lost_buffer_scale`` (boxmot)
     dropped_detections: int = 0  # detection rows refused by ``screen_detections`` (cumulative over resets)
     warned_dropped: bool = False
     shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)

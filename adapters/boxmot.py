@@ -33,7 +33,7 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   ``lost_velocity_decay_with_cmc``; docs/plus.md) count a BotSort as compensating camera motion when it has a ``cmc`` (its
   own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
   time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
-  detection rows (``dets[det_ind]``). ``lost_buffer_scale`` scales ``max_time_lost`` (restored by ``unpatch``).
+  detection rows (``dets[det_ind]``).
 * **SocialTrack+ frame shift** (``config.frame_shift``): at the first association's cost call (ByteTrack: the
   first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's predict and
   camera-motion step) the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
@@ -708,9 +708,6 @@ def patch(
         if state.handler is not None and host == "boxmot.BotSort":  # reupdate snapshots follow the camera motion
             state.handler.state_warp = functools.partial(
                 _warp_states, official=(host_options.get("cmc") or get_options(tracker).cmc) == "official")
-    if cfg.lost_buffer_scale != 1.0:
-        state.host_max_time_lost = tracker.max_time_lost
-        tracker.max_time_lost = max(1, int(round(tracker.max_time_lost * cfg.lost_buffer_scale)))
     if host_options:
         apply_protocol(tracker, **host_options)
     attach_state(tracker, state)
@@ -727,8 +724,6 @@ def unpatch(tracker: Any) -> Any:
     VACKF means the host filter cannot continue). ``ValueError`` if the tracker is not patched.
     """
     state = detach_state(tracker)
-    if state.host_max_time_lost is not None:
-        tracker.max_time_lost = state.host_max_time_lost
     if get_options(tracker).cmc != "official" and tracker.__dict__.get(_CAMERA_ATTR) is None:
         tracker.__class__ = state.host_class
     if state.kf is not None:

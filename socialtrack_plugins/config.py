@@ -120,7 +120,7 @@ PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1, "assoc
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
                  "gmcs_min_distance", "stmp_noise_scale", "lost_velocity_decay",
-                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "lost_buffer_scale", "pseudo_gate",
+                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "pseudo_gate",
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
@@ -186,12 +186,10 @@ _CHOICES = {"ordering": _ORDERINGS,
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
 _BOUNDS = {"std_weight_position": (1e-6, 10.0), "std_weight_velocity": (1e-6, 10.0),
            "std_weight_acceleration": (1e-6, 10.0), "gmcs_noise_scale": (1e-3, 1e3), "stmp_noise_scale": (1e-3, 1e3),
-           "lost_buffer_scale": (0.0, 1e3),
            "measurement_noise_scale": (0.01, 100.0)}
 _BOUNDS_WHY = {**dict.fromkeys(("std_weight_position", "std_weight_velocity", "std_weight_acceleration"),
                                "box sizes per frame; the host's are 1/20 and 1/160"),
                **dict.fromkeys(("gmcs_noise_scale", "stmp_noise_scale"), "times a detection's measurement std"),
-               "lost_buffer_scale": "times the host's lost-track buffer",
                "measurement_noise_scale": "a factor on the detections' measurement noise variance; 1 = the host's"}
 #: fields whose 0 means "the same as" another field and whose other values lie in that field's range: field -> that
 #: field (the ``<field>_with_cmc`` values of hosts that compensate camera motion)
@@ -335,9 +333,6 @@ class SocialTrackConfig:
     """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
     the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's
     output. boxmot ByteTrack and BotSort."""
-    lost_buffer_scale: float = 1.0
-    """The host's lost-track buffer (frames) times this; 1 = the host's own buffer. boxmot adapter only. Chosen: 1
-    (1.5 and 2 gave more false re-finds)."""
     pseudo_gate: float = 0.0
     """Drop a GMCS / STMP pseudo-measurement whose squared Mahalanobis distance to the track's predicted centre
     (predicted position covariance + the pseudo-measurement's R; 2 dof) exceeds this. Unit: chi-square(2) value;
@@ -465,7 +460,7 @@ class SocialTrackConfig:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
         # (a zero noise weight would leave a variance at 0 for ever: a covariance that is not positive definite)
         for name in ("std_weight_position", "std_weight_velocity", "std_weight_acceleration", "gmcs_noise_scale",
-                     "stmp_noise_scale", "lost_buffer_scale"):
+                     "stmp_noise_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0; got {getattr(self, name)!r}")
         for name, (low, top) in _BOUNDS.items():

@@ -61,20 +61,6 @@ def _boxmot_tracker_plain(kind, config, warps=None):
     return ad.patch(t, config=config, **({} if warps is None else {"camera_motion": warps}))
 
 
-def test_boxmot_lost_buffer_scale_is_restored_by_unpatch():
-    pytest.importorskip("boxmot")
-    from boxmot import ByteTrack
-
-    from socialtrack_plugins.adapters import boxmot as ad
-
-    t = ByteTrack(track_buffer=30)
-    before = t.max_time_lost
-    ad.patch(t, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_buffer_scale=2.0))
-    assert t.max_time_lost == 2 * before
-    ad.unpatch(t)
-    assert t.max_time_lost == before
-
-
 # ------------------------------------------------------------------------------------------------------------------
 # the plus preset on real data (bundled MOT17-02, 200 frames)
 # ------------------------------------------------------------------------------------------------------------------
@@ -157,7 +143,7 @@ def _trackers_bytetrack():
 
 
 @pytest.mark.parametrize("make", [_ultralytics_bytetracker, _trackers_bytetrack])
-@pytest.mark.parametrize("option", [dict(reupdate=True, reupdate_hosts=""), dict(lost_buffer_scale=2.0)])
+@pytest.mark.parametrize("option", [dict(reupdate=True, reupdate_hosts="")])
 def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, option):
     ad, tracker = make()
     name = next(iter(option))
