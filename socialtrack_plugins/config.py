@@ -120,7 +120,7 @@ PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1, "assoc
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
                  "std_weight_acceleration", "gmcs_similarity_threshold", "gmcs_min_speed", "gmcs_noise_scale",
                  "gmcs_min_distance", "stmp_noise_scale", "lost_velocity_decay",
-                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "pseudo_gate",
+                 "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc",
                  "frame_shift_min_iou",
                  "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
                  "mahalanobis_weight", "mahalanobis_chi2",
@@ -333,11 +333,6 @@ class SocialTrackConfig:
     """True: a track updated with a detection this frame reports that detection's box (x1, y1, x2, y2) instead of
     the filter's posterior box; the filter's state, and so every association, is unchanged. False: the host's
     output. boxmot ByteTrack and BotSort."""
-    pseudo_gate: float = 0.0
-    """Drop a GMCS / STMP pseudo-measurement whose squared Mahalanobis distance to the track's predicted centre
-    (predicted position covariance + the pseudo-measurement's R; 2 dof) exceeds this. Unit: chi-square(2) value;
-    0 = gate off. Chosen: off (9.21 never bound on STMP; neutral on GMCS)."""
-
     frame_shift: bool = False
     """Image-free frame shift before the host's first association: the median offset between the Tracked tracks'
     predicted boxes and their unambiguous detections (mutual best IoU >= ``frame_shift_min_iou``), where the gates
@@ -472,8 +467,7 @@ class SocialTrackConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{name} must be an int >= 0; got {v!r}")
-        for name in ("pseudo_gate", "frame_shift_coherence",
-                     "frame_shift_significance"):
+        for name in ("frame_shift_coherence", "frame_shift_significance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0; got {getattr(self, name)!r}")
         if not 0 < self.frame_shift_min_iou <= 1:

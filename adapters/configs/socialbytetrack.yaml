@@ -48,7 +48,6 @@ socialtrack:
   # std_weight_velocity_hosts:    adapters / hosts a non-default std_weight_velocity applies on ('' = all)
   # std_weight_velocity_with_cmc: Q's velocity weight on hosts that compensate camera motion (0 = std_weight_velocity)
   # measurement_noise_scale:      factor on the detections' measurement noise variances R, [0.01, 100] (1 = host's)
-  # pseudo_gate:                  squared-Mahalanobis gate on GMCS / STMP pseudo-measurements (0 = off)
   # frame_shift:                  move the pool by the gated median offset to the detections before association 1
   # frame_shift_min_iou:          IoU a (track, detection) pair needs to vote, (0, 1]
   # frame_shift_min_pairs:        voting pairs needed

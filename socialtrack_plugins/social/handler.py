@@ -60,8 +60,6 @@ docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
 
 * ``lost_velocity_decay`` (the adapter folds in ``lost_velocity_decay_with_cmc`` on camera-motion hosts): the
   centre velocity of a low track missing its second or later frame in a row is multiplied by it.
-* ``pseudo_gate``: a GMCS / STMP pseudo-measurement c with (c - p)^T (P_xy + R)^-1 (c - p) > ``pseudo_gate``
-  (p, P_xy: the track's current centre and its position covariance; R: the pseudo-update's noise) is dropped.
 * ``reupdate`` (``reupdate(tracks, frame_id, measurements)``, called by the adapter for the tracks updated with a
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
   the track's last real detection (the stored states follow the host's camera motion through ``state_warp``).
@@ -261,10 +259,10 @@ class LowQualityHandler:
         self._compiled_select = (
             _kernels.ENABLED and (config.gmcs or config.stmp)
             and config.lost_velocity_decay == 1.0 and config.lowq_max_missed <= 0
-            and config.gmcs_anchor == "prediction" and config.gmcs_velocity == "kalman" and config.pseudo_gate <= 0
+            and config.gmcs_anchor == "prediction" and config.gmcs_velocity == "kalman"
         )
         self._last_observed: dict[int, int] = {}
-        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0, "gated": 0, "reupdate": 0, "decayed": 0}
+        self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0, "reupdate": 0, "decayed": 0}
         if self._stmp is None and config.stmp:
             _ = self.stmp  # load (and verify) the weights now, not mid-sequence
         self._snapshots: dict[int, tuple[int, np.ndarray, np.ndarray]] = {}
@@ -554,12 +552,6 @@ class LowQualityHandler:
                         sel = cidx[ready]
                         stmp_centres = _stmp_predict(pred, win.centres[ready], size[sel], sel, use_stmp)
 
-        if cfg.pseudo_gate > 0:
-            use_gmcs, gmcs_centres, group_vel = self._gate(use_gmcs, gmcs_centres, group_vel, pos, low_means,
-                                                           low_covs, cfg.gmcs_noise_scale)
-            use_stmp, stmp_centres, _ = self._gate(use_stmp, stmp_centres, None, pos, low_means, low_covs,
-                                                   cfg.stmp_noise_scale)
-
         return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, use_gmcs, gmcs_centres, group_vel,
                                    use_stmp, stmp_centres)
 
@@ -637,23 +629,3 @@ class LowQualityHandler:
         if rows.size:
             stmp_centres = _stmp_predict(pred, windows, sizes, rows, use_stmp)
         return use_gmcs, gmcs_centres, _EMPTY2, use_stmp, stmp_centres
-
-    # ---- SocialTrack+ pieces of ``step`` ---------------------------------------------------------------
-    def _gate(self, mask: np.ndarray, centres: np.ndarray, extra: np.ndarray | None, pos: np.ndarray,
-              means: np.ndarray, covs: np.ndarray, noise_scale: float):
-        """``pseudo_gate``: drop the pseudo-measurements of ``mask`` farther than the gate (squared Mahalanobis
-        distance, 2 dof) from the track's centre; returns (mask, centres, extra) with the dropped rows removed."""
-        idx = np.flatnonzero(mask)
-        if not idx.size:
-            return mask, centres, extra
-        r = self.kf._meas_var(means[idx], 0.0)[:, :2] * float(noise_scale) ** 2
-        S = covs[idx][:, :2, :2] + r[:, :, None] * np.eye(2)
-        e = centres - pos[idx]
-        d2 = np.einsum("ni,ni->n", e, np.linalg.solve(S, e[..., None])[..., 0])
-        keep = d2 <= self.config.pseudo_gate
-        self.stats["gated"] += int((~keep).sum())
-        mask = mask.copy()
-        mask[idx[~keep]] = False
-        if extra is not None and len(extra) == len(keep):
-            extra = extra[keep]
-        return mask, centres[keep], extra

@@ -93,7 +93,7 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     if config != "plus":  # every option of the preset on, its STMP included
         cfg = cfg.replace(stmp=True)
     if config == "plus_reupdate":
-        cfg = cfg.replace(reupdate=True, reupdate_with_cmc=True, pseudo_gate=9.21, lost_velocity_decay=0.9, gmcs=True)
+        cfg = cfg.replace(reupdate=True, reupdate_with_cmc=True, lost_velocity_decay=0.9, gmcs=True)
     if kind == "bytetrack":
         t = ad.patch(ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30, min_conf=0.1), config=cfg)
     else:
@@ -170,6 +170,5 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
                                                       confidence_weight=0.0, output_detection_box=False)
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
-    ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9,
-                                               pseudo_gate=9.21))
+    ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9))
     assert tracker.socialtrack.handler is not None and tracker.socialtrack.mode == "linear"

@@ -234,7 +234,7 @@ def test_compiled_selection_equals_numpy_selection(measurement, options):
     assert handlers[0].stats == handlers[1].stats
 
 
-@pytest.mark.parametrize("options", [{"gmcs_anchor": "history"}, {"gmcs_velocity": "group"}, {"pseudo_gate": 9.0},
+@pytest.mark.parametrize("options", [{"gmcs_anchor": "history"}, {"gmcs_velocity": "group"},
                                      {"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5},
                                      {"gmcs": False, "stmp": False}])
 def test_compiled_selection_is_not_used_where_it_does_not_apply(options):
