@@ -35,7 +35,7 @@ Stable API (other adapters import these names; signatures do not change without 
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
     SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
-    wires (``reupdate``, ``output_detection_box``, ``direction_weight``, the ``confidence_weight*`` fields; the
+    wires (``reupdate``, ``output_detection_box``, the ``confidence_weight*`` fields; the
     ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
     score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
@@ -193,7 +193,7 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc
         return "adaptive" if adaptive else "linear"
     if config.vackf:
         return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
-    if (needs_handler(config) or config.direction_weight > 0 or config.mahalanobis_weight > 0
+    if (needs_handler(config) or config.mahalanobis_weight > 0
             or config.std_weight_position != _DEFAULTS.std_weight_position
             or config.std_weight_velocity != _DEFAULTS.std_weight_velocity
             or config.measurement_noise_scale != _DEFAULTS.measurement_noise_scale):
@@ -240,11 +240,11 @@ _DEFAULTS = SocialTrackConfig()
 #: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
 PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
-                        "frame_shift_with_cmc", "direction_weight", "direction_with_cmc", "mahalanobis_weight",
+                        "frame_shift_with_cmc", "mahalanobis_weight",
                         "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "direction_weight", "confidence_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "confidence_weight")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 
@@ -546,8 +546,6 @@ class SocialTrackState:
     warned_dropped: bool = False
     shifted_frames: int = 0  # frames whose pool ``frame_shift`` moved (cumulative over resets)
     first_cost_frame: int = -1  # the host frame whose first association cost call has run (boxmot ByteTrack)
-    directions: Any = None  # ``config.direction_weight`` > 0: the DirectionMemory (social/direction.py)
-    direction_frames: int = 0  # first associations whose cost got a direction bonus (cumulative over resets)
     mahalanobis_frames: int = 0  # first associations whose cost got a Mahalanobis bonus (cumulative over resets)
     last_shift: Any = None  # the previous ``shift_pool`` call's applied shift (2,), None where none was applied
     confidences: Any = None  # a ``confidence_weight*`` > 0: the ConfidenceMemory (social/confidence.py)
@@ -556,10 +554,6 @@ class SocialTrackState:
     second_cost_frame: int = -1  # the host frame whose second association cost call has run (boxmot ByteTrack)
 
     def __post_init__(self) -> None:
-        if self.directions is None and self.config.direction_weight > 0:
-            from socialtrack_plugins.social.direction import DirectionMemory
-
-            self.directions = DirectionMemory(self.config.direction_delta_t, self.config.direction_min_speed)
         if self.confidences is None and self.config.confidence_weight > 0:
             from socialtrack_plugins.social.confidence import ConfidenceMemory
 
@@ -567,9 +561,8 @@ class SocialTrackState:
 
     @property
     def records(self) -> bool:
-        """Whether the adapter must call ``record`` every frame (a handler, the direction or the confidence memory
-        is on)."""
-        return self.handler is not None or self.directions is not None or self.confidences is not None
+        """Whether the adapter must call ``record`` every frame (a handler or the confidence memory is on)."""
+        return self.handler is not None or self.confidences is not None
 
     @property
     def key(self) -> tuple:
@@ -587,8 +580,6 @@ class SocialTrackState:
         out["dropped_detections"] = self.dropped_detections
         if self.config.frame_shift:
             out["frame_shift"] = self.shifted_frames
-        if self.directions is not None:
-            out["direction"] = self.direction_frames
         if self.config.mahalanobis_weight > 0:
             out["mahalanobis"] = self.mahalanobis_frames
         if self.confidences is not None:
@@ -603,7 +594,7 @@ class SocialTrackState:
         if self.confidences is None or weight <= 0 or not len(tracks) or not len(det_scores):
             return cost
         from socialtrack_plugins.social.confidence import confidence_bonus
-        from socialtrack_plugins.social.direction import apply_bonus
+        from socialtrack_plugins.social.cost import apply_bonus
 
         expected, known = self.confidences.query([getattr(t, id_attr) for t in tracks])
         if not known.any():
@@ -618,7 +609,7 @@ class SocialTrackState:
         this patch's VACKF states (``mean`` (9,), ``covariance`` (9, 9))."""
         if self.config.mahalanobis_weight <= 0 or not len(tracks) or not len(det_boxes):
             return cost
-        from socialtrack_plugins.social.direction import apply_bonus
+        from socialtrack_plugins.social.cost import apply_bonus
         from socialtrack_plugins.social.mahalanobis import mahalanobis_bonus
 
         means = np.array([t.mean for t in tracks], dtype=np.float64)
@@ -631,22 +622,6 @@ class SocialTrackState:
         bonus = mahalanobis_bonus(means[:, :4], S, det_boxes, self.config.mahalanobis_weight,
                                   self.config.mahalanobis_chi2)
         self.mahalanobis_frames += 1
-        return apply_bonus(cost, bonus, thresh)
-
-    def direction_cost(self, tracks: Sequence[Any], cost: Any, det_centres: Any, det_scores: Any, thresh: float,
-                       frame_id: int, id_attr: str = "track_id") -> Any:
-        """``config.direction_weight``: the first association's ``cost`` (len(tracks), len(detections)) with the
-        direction bonus subtracted inside the host's gate ``thresh`` (social/direction.py); ``cost`` itself
-        where the memory is off or nothing has a direction."""
-        if self.directions is None or not len(tracks) or not len(det_centres):
-            return cost
-        from socialtrack_plugins.social.direction import apply_bonus, direction_bonus
-
-        u, anchors, valid = self.directions.query([getattr(t, id_attr) for t in tracks], frame_id)
-        if not valid.any():
-            return cost
-        bonus = direction_bonus(u, anchors, valid, det_centres, det_scores, self.config.direction_weight)
-        self.direction_frames += 1
         return apply_bonus(cost, bonus, thresh)
 
     def shift_pool(self, tracks: Sequence[Any], boxes_xyxy: Any, voting: Any, dets_xyxy: Any) -> np.ndarray | None:
@@ -713,22 +688,17 @@ class SocialTrackState:
         return self.handler.reupdate(make_views(tracks, id_attr), int(frame_id), measurements)
 
     def record(self, tracks: Sequence[Any], frame_id: int, observed: Any, id_attr: str = "track_id") -> None:
-        """Feed the handler's history (and the direction and confidence memories) once per frame with every live
-        track (Tracked and Lost)."""
+        """Feed the handler's history (and the confidence memory) once per frame with every live track (Tracked and
+        Lost)."""
         self.frames += 1
-        if self.handler is None and self.directions is None and self.confidences is None:
+        if self.handler is None and self.confidences is None:
             return
         observed = np.asarray(observed, dtype=bool)
         if observed.shape != (len(tracks),):
             raise ValueError(f"observed must have one flag per track ({len(tracks)}); got shape {observed.shape}")
-        if self.confidences is not None or self.directions is not None:
-            ids = [getattr(t, id_attr) for t in tracks]  # (one list for both memories)
         if self.confidences is not None:  # (the tracks' ``conf``: the score of their last detection, boxmot)
+            ids = [getattr(t, id_attr) for t in tracks]
             self.confidences.record(ids, [float(t.conf) if o else 0.0 for t, o in zip(tracks, observed)], observed)
-        if self.directions is not None:
-            means = [t.mean for t in tracks]
-            self.directions.record(ids, frame_id,
-                                   [m[:2] for m in means], [m[3] for m in means], observed)
         if self.handler is None:
             return
         if _reads_host_tracks(self.handler, "record"):
@@ -737,17 +707,13 @@ class SocialTrackState:
             self.handler.record(make_views(tracks, id_attr), int(frame_id), observed)
 
     def apply_camera_motion(self, warp: Any) -> None:
-        """Move the handler's stored history (and the direction memory) into this frame's coordinates
-        (BoT-SORT-style CMC hosts)."""
-        if self.handler is None and self.directions is None:
+        """Move the handler's stored history into this frame's coordinates (BoT-SORT-style CMC hosts)."""
+        if self.handler is None:
             return
         warp = normalise_warp(warp)
         if is_identity(warp):
             return
-        if self.directions is not None:
-            self.directions.apply_camera_motion(warp)
-        if self.handler is not None:
-            self.handler.apply_camera_motion(warp)
+        self.handler.apply_camera_motion(warp)
 
     def reset(self) -> None:
         """Clear per-sequence history (the host's ``reset()`` calls this)."""
@@ -758,8 +724,6 @@ class SocialTrackState:
         self.last_shift = None
         if self.confidences is not None:
             self.confidences.reset()
-        if self.directions is not None:
-            self.directions.reset()
         if self.handler is not None:
             self.handler.reset()
 

@@ -38,10 +38,7 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's predict and
   camera-motion step) the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
   Tracked tracks vote; ByteTrack: the frame's first ``_fused_association_cost`` call).
-* **SocialTrack+ direction bonus** (``config.direction_weight``, boxmot only): the cost that call returns gets the
-  bonus of ``social/direction.py`` inside the host's ``match_thresh``; the direction memory is fed by the same
-  per-frame ``record`` as the handler and follows BotSort's camera-motion warp.
-* **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``): that cost also gets the bonus of
+* **SocialTrack+ Mahalanobis bonus** (``config.mahalanobis_weight``): the cost that call returns gets the bonus of
   ``social/mahalanobis.py`` inside ``match_thresh``, from the pool's VACKF states and the detections' boxes in
   the filter's measurement space (ByteTrack ``xyah``, BotSort ``xywh``).
 * **SocialTrack+ confidence term** (``config.confidence_weight``, boxmot only): that cost also gets
@@ -295,21 +292,9 @@ def _shift_pool(state: SocialTrackState, tracks, detections, tracked: Any, measu
     state.shift_pool(tracks, state_xyxy(tracks, measurement), [t.state == tracked for t in tracks], dets)
 
 
-def _direction_cost(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int):
-    """``direction_weight``: the first association's cost with the direction bonus (social/direction.py)."""
-    if not len(tracks) or not len(detections):
-        return cost
-    centres = np.array([d.xywh[:2] for d in detections], dtype=np.float64)
-    scores = np.array([float(d.conf) for d in detections])
-    return state.direction_cost(tracks, cost, centres, scores, thresh, frame, id_attr="id")
-
-
-def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, frame: int, boxes: str):
-    """The first association's cost with the SocialTrack+ terms that are on: the direction bonus, the Mahalanobis
-    bonus (detections' ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the confidence term, each inside
-    ``thresh``."""
-    if state.directions is not None:
-        cost = _direction_cost(state, tracks, detections, cost, thresh, frame)
+def _first_cost_terms(state: SocialTrackState, tracks, detections, cost, thresh: float, boxes: str):
+    """The first association's cost with the SocialTrack+ terms that are on: the Mahalanobis bonus (detections'
+    ``boxes``: "xyah" ByteTrack, "xywh" BotSort) and the confidence term, each inside ``thresh``."""
     if state.config.mahalanobis_weight > 0:
         cost = state.mahalanobis_cost(tracks, cost, [getattr(d, boxes) for d in detections], thresh)
     if state.config.confidence_weight > 0:
@@ -354,7 +339,7 @@ class _ByteTrackMixin(_BoxmotMixin):
         finally:
             state.cost_depth -= 1
         if first:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xyah")
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, "xyah")
         return cost
 
     def _byte_camera_motion(self, pool) -> None:
@@ -430,7 +415,7 @@ class _BotSortMixin(_BoxmotMixin):
             _shift_pool(state, tracks, detections, _BSTrackState.Tracked, "xywh")
         cost = super()._first_association_cost(tracks, detections)
         if state is not None:
-            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, self.frame_count, "xywh")
+            cost = _first_cost_terms(state, tracks, detections, cost, self.match_thresh, "xywh")
         return cost
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,

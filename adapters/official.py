@@ -53,7 +53,7 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    (``SocialTrackState.shift_pool``; the Tracked tracks vote) before the host computes the cost.
    ``mahalanobis_weight``: the 1st ``linear_assignment`` gets the host's (fused) cost minus the Mahalanobis bonus
    inside its ``thresh`` (``SocialTrackState.mahalanobis_cost``; the detections from the 1st ``iou_distance``).
-   ``reupdate`` / ``direction_weight`` / ``confidence_weight*`` are boxmot-only and
+   ``reupdate`` / ``confidence_weight*`` are boxmot-only and
    refused. Before the host's ``update``, rows of ``output_results`` with a non-finite value or no area are
    dropped (``SocialTrackState.screen_detections``).
 

@@ -62,8 +62,8 @@ second association's IoU                    ``ordering="before_second"`` (defaul
 ==========================================  ======================================================================
 
 SocialTrack+ camera-aware switches: a BoT-SORT with ``enable_cmc`` and a ``cmc`` (or a ``camera_motion`` source) counts as compensating
-camera motion (decided at patch time). ``reupdate`` / ``direction_weight`` / ``confidence_weight*`` are
-boxmot-only and refused.
+camera motion (decided at patch time). ``reupdate`` / ``confidence_weight*`` are boxmot-only
+and refused.
 
 Track identity for GMCS / STMP: the host's ``tracker_id`` is -1 for every unconfirmed track, so the handler keys
 its history on a serial number of the estimator (``VACKFStateEstimator.key``), which survives ``deepcopy`` and

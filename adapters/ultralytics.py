@@ -43,7 +43,7 @@ counts as compensating camera motion when its GMC has a method (``args.gmc_metho
 ``camera_motion`` source), decided at patch / construction time (also ``frame_shift_with_cmc``). ``reupdate``:
 after the host's ``update``, the tracks updated this frame are re-updated with their detection (the row ``idx``
 names); with the host's GMC the snapshots do not follow the warp and are dropped, so it acts only without camera
-motion. ``direction_weight`` and the ``confidence_weight*`` fields are boxmot-only and
+motion. the ``confidence_weight*`` fields are boxmot-only and
 refused here.
 
 State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for

@@ -12,18 +12,12 @@ step's preset, without VACKF, the frame shift alone, and the host's own tracking
 ``--study host_check --host H``: the shipped preset against the unpatched host H on the same training data (a
 check, no choice).
 
-``--study step4`` (the fourth step): the shipped ``plus`` preset, then the direction-consistency bonus
-(``direction_*``) added to it (the committed table also has the similarity frame motion, since removed:
-docs/findings.md). With
-``--tracker botsort`` only the MOT17 train half is run (the one training set with camera-motion files), with the
-host's camera-motion compensation on.
-
-    python benchmarks/frame_shift_screen.py --study step4 --out benchmarks/results/tune_plus4/screen.md
-    python benchmarks/frame_shift_screen.py --study step4 --tracker botsort \
-        --out benchmarks/results/tune_plus4/screen_botsort.md
+The fourth step's study ``step4`` (the direction-consistency bonus and the similarity frame motion added to the
+shipped ``plus``) went with those options: docs/findings.md.
 
 ``--study step5`` (the fifth step): the shipped ``plus`` preset, then the Mahalanobis bonus
-(``mahalanobis_weight``) at three weights added to it; ``--tracker botsort`` as for ``step4`` (the bonus on with
+(``mahalanobis_weight``) at three weights added to it. With ``--tracker botsort`` only the MOT17 train half is run
+(the one training set with camera-motion files), with the host's camera-motion compensation on (the bonus on with
 the host's CMC: ``mahalanobis_with_cmc`` is True by default).
 
     python benchmarks/frame_shift_screen.py --study step5 --out benchmarks/results/tune_plus5/screen.md
@@ -167,15 +161,6 @@ VARIANTS: dict[str, dict | None] = {
     "min IoU 0.2 + min pairs 3": dict(frame_shift_min_iou=0.2, frame_shift_min_pairs=3),
 }
 DEFAULT_ROW = "frame shift, a-priori settings"
-#: the fourth step's rows: changes to the shipped ``plus`` preset (None: the preset itself); the settings of each
-#: option were set before any of its figures was read (OC-SORT's weight 0.2 and delta_t 3; the config's defaults)
-STEP4: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    "direction 0.1": dict(direction_weight=0.1),
-    "direction 0.2": dict(direction_weight=0.2),
-    "direction 0.2, min speed 0.02": dict(direction_weight=0.2, direction_min_speed=0.02),
-    "direction 0.5": dict(direction_weight=0.5),
-}
 #: the fourth step on roboflow trackers' ByteTrackTracker (``--host trackers``): the third step's preset, its parts,
 #: and the host's own tracking (``host_own_on``)
 STEP4_TRACKERS: dict[str, dict | None] = {
@@ -275,7 +260,6 @@ CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correl
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
 STUDIES = {
     "frame_shift": (A_PRIORI, VARIANTS, DEFAULT_ROW, "Frame-shift screen"),
-    "step4": ({}, STEP4, "plus (shipped)", "Fourth-step screen: direction bonus"),
     "step4_trackers": ({}, STEP4_TRACKERS, "plus of the third step",
                        "Fourth-step screen on trackers' ByteTrackTracker"),
     "host_check": ({}, {"plus (shipped)": None}, "plus (shipped)", "Training-data check of the shipped preset"),

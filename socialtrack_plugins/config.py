@@ -122,15 +122,15 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "gmcs_min_distance", "stmp_noise_scale", "lost_velocity_decay",
                  "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc",
                  "frame_shift_min_iou",
-                 "frame_shift_coherence", "frame_shift_significance", "direction_weight", "direction_min_speed",
+                 "frame_shift_coherence", "frame_shift_significance",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "measurement_noise_scale", "confidence_weight")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
-                "frame_shift", "frame_shift_with_cmc", "direction_with_cmc", "mahalanobis_with_cmc",
+                "frame_shift", "frame_shift_with_cmc", "mahalanobis_with_cmc",
                 "confidence_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
-               "frame_shift_min_pairs", "frame_shift_rounds", "direction_delta_t")
+               "frame_shift_min_pairs", "frame_shift_rounds")
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -170,7 +170,7 @@ HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box":
 #: on a host that compensates camera motion itself: a switch ``<x>_with_cmc`` set False turns these options to the
 #: values given (``vackf_accel_with_cmc`` is read by the adapters' filter choice instead)
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
-                "direction_with_cmc": {"direction_weight": 0.0}, "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
+                "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
                 "confidence_with_cmc": {"confidence_weight": 0.0},
                 "reupdate_with_cmc": {"reupdate": False}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
@@ -361,20 +361,6 @@ class SocialTrackConfig:
     """False: no frame shift on a host that compensates camera motion itself (decided at patch time). "plus": False
     (with BoT-SORT's CMC it cost 0.04 HOTA / 0.16 IDF1 on the MOT17 train half)."""
 
-    direction_weight: float = 0.0
-    """Direction consistency (OC-SORT's momentum term): weight of the bonus subtracted from the host's first-
-    association cost for a detection in the direction the track has been moving (social/direction.py). Unit: cost
-    (1 - IoU) per half turn of agreement, times the detection score; 0 = off (the paper). OC-SORT uses 0.2 on
-    MOT17. Chosen: 0 (the fourth-step screen, benchmarks/results/tune_plus4/: DanceTrack train -0.98 HOTA at 0.1
-    against plus, UAVDT and BoT-SORT with CMC no better)."""
-    direction_delta_t: int = 3
-    """Frames between the two observed centres that give a track's direction, and back from the current frame to
-    the anchor the detection's direction is taken from. Unit: frames, in [1, 8]. OC-SORT's value (3)."""
-    direction_min_speed: float = 0.0
-    """A track moving slower than this between its two direction centres gets no direction bonus. Unit: box heights
-    per frame; 0 = every track with two observed centres (OC-SORT)."""
-    direction_with_cmc: bool = True
-    """False: no direction bonus on a host that compensates camera motion itself (decided at patch time)."""
     mahalanobis_weight: float = 0.0
     """Mahalanobis similarity (after BoostTrack's Mahalanobis term): a bonus ``weight * max(0, 1 - d2 / chi2)``
     subtracted from the host's first-association cost inside its gate, ``d2`` the squared Mahalanobis distance
@@ -474,11 +460,6 @@ class SocialTrackConfig:
             raise ValueError(f"frame_shift_min_iou must be in (0, 1]; got {self.frame_shift_min_iou!r}")
         if self.frame_shift_rounds < 1:
             raise ValueError(f"frame_shift_rounds must be >= 1; got {self.frame_shift_rounds!r}")
-        if not 0 <= self.direction_weight <= 2:
-            raise ValueError("direction_weight must be in [0, 2] (cost per half turn; 0 = off); got "
-                             f"{self.direction_weight!r}")
-        if self.direction_delta_t < 1 or self.direction_delta_t > 8:
-            raise ValueError(f"direction_delta_t must be an int in [1, 8] frames; got {self.direction_delta_t!r}")
         if not 0 <= self.mahalanobis_weight <= 1:
             raise ValueError("mahalanobis_weight must be in [0, 1] (cost at zero distance; 0 = off); got "
                              f"{self.mahalanobis_weight!r}")
@@ -498,8 +479,6 @@ class SocialTrackConfig:
             raise ValueError(f"host_own_on must be a string of comma-separated host names; got {self.host_own_on!r}")
         for name in self.host_own_names:
             _check_host_name("host_own_on", name, families=False)
-        if not self.direction_min_speed >= 0:
-            raise ValueError(f"direction_min_speed must be >= 0 box heights / frame; got {self.direction_min_speed!r}")
         if not 0 < self.lost_velocity_decay <= 1:
             raise ValueError("lost_velocity_decay must be in (0, 1] (a per-frame factor; 1 = off); got "
                              f"{self.lost_velocity_decay!r}")

@@ -62,10 +62,6 @@ socialtrack:
   # frame_shift_rounds:           estimation rounds, >= 1
   # frame_shift_prior:            start each frame's search from the previous frame's shift
   # frame_shift_with_cmc:         false = no frame shift on hosts that compensate camera motion
-  # direction_weight:             first-association bonus toward the track's heading (0 = off; boxmot only)
-  # direction_delta_t:            frames between the observations that give the heading, [1, 8]
-  # direction_min_speed:          no bonus below this speed (box heights / frame)
-  # direction_with_cmc:           false = no bonus on hosts that compensate camera motion
   # mahalanobis_weight:           first-association bonus for the detection likeliest under the filter, [0, 1]
   #                               (0 = off; boxmot, ultralytics, official)
   # mahalanobis_chi2:             squared Mahalanobis distance at which the bonus reaches 0 (9.4877)

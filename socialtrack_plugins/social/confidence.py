@@ -15,7 +15,7 @@ For a detection j with score ``s_j`` the term is the bonus
 
     b_ij = -weight * |c_hat_i - s_j|          (in [-weight, 0])
 
-that ``direction.apply_bonus`` subtracts from the host's cost inside its gate (a pair outside the gate stays
+that ``cost.apply_bonus`` subtracts from the host's cost inside its gate (a pair outside the gate stays
 outside, one inside stays inside); tracks the memory does not know get no term.
 """
 from __future__ import annotations

@@ -8,7 +8,7 @@ space), ``d2_ij = (z_j - H x_i)^T S_i^-1 (z_j - H x_i)`` and
 
     bonus_ij = weight * max(0, 1 - d2_ij / chi2).
 
-The bonus is subtracted from the host's cost only inside the host's gate (``direction.apply_bonus``): a refused
+The bonus is subtracted from the host's cost only inside the host's gate (``cost.apply_bonus``): a refused
 pair stays refused and an admitted one stays admitted, so the bonus only decides between the pairs the host
 already allows, preferring the one its filter finds most likely. That uses what VACKF adds over IoU: the
 uncertainty of each track, large for a track predicted through a gap, small for one matched every frame.

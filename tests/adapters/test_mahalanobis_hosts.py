@@ -15,7 +15,7 @@ import pytest
 
 from socialtrack_plugins.adapters._common import camera_aware
 from socialtrack_plugins.config import SocialTrackConfig
-from socialtrack_plugins.social.direction import apply_bonus
+from socialtrack_plugins.social.cost import apply_bonus
 
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_mh", HERE / "test_plus_hosts.py")
