@@ -241,7 +241,7 @@ _DEFAULTS = SocialTrackConfig()
 PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc", "confidence_weight", "confidence_with_cmc")
+                        "mahalanobis_with_cmc", "confidence_weight")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
 BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "confidence_weight")
@@ -557,7 +557,7 @@ class SocialTrackState:
         if self.confidences is None and self.config.confidence_weight > 0:
             from socialtrack_plugins.social.confidence import ConfidenceMemory
 
-            self.confidences = ConfidenceMemory(self.config.confidence_predict)
+            self.confidences = ConfidenceMemory()
 
     @property
     def records(self) -> bool:

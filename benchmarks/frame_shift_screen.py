@@ -71,20 +71,15 @@ after the one-draw screen had been read, because its choice rested on that one d
 persist along each object (``evaluation.simulator.PERSISTENT``, the lag-1 autocorrelations of the real detections
 on the MOT17 train half) instead of independent frames. Built after the step14b screen had been read, when
 benchmarks/results/detection_errors.md showed the simulated scores without the persistence a real detector's
-have::
-
-    python benchmarks/frame_shift_screen.py --study step14b --sim-persistent --out benchmarks/results/tune_plus14/screen_b_persistent.md
+have (its first use, ``step14b`` on the persistent simulation, went with that study).
 
 ``--study step14_parts --sim-persistent``: a diagnostic, not a choice: the shipped ``plus`` with each of its parts
 removed, on the persistent simulation, where ``plus`` lost UAVDT IDF1 against the unpatched host::
 
     python benchmarks/frame_shift_screen.py --study step14_parts --sim-persistent --out benchmarks/results/tune_plus14/parts_persistent.md
 
-``--study step14b``: the last observed score as the expected one (0.1 first association, 0.25 second), and 0.1
-first + 0.25 second with the linear prediction (built after the step14 screen had been read; the grid set before
-this one ran)::
-
-    python benchmarks/frame_shift_screen.py --study step14b --out benchmarks/results/tune_plus14/screen_b.md
+The fourteenth step's second study ``step14b`` (the last observed score as the expected one,
+``confidence_predict="last"``) went with that option: docs/findings.md.
 
 The fifteenth step's first study ``step15`` (a new track's velocity prior, ``std_weight_velocity_init``) went
 with that option: docs/findings.md.
@@ -221,13 +216,6 @@ STEP14: dict[str, dict | None] = {
     "plus (shipped)": None,
     **{f"confidence {w:g}, first association": dict(confidence_weight=w) for w in (0.1, 0.25, 0.5)},
 }
-#: the fourteenth step's second screen (ByteTrack; built after the step14 screen had been read: every row lost on
-#: UAVDT, whose simulated scores vary from frame to frame, which the linear prediction amplifies): the last observed
-#: score as the expected one, and the two associations' terms together
-STEP14B: dict[str, dict | None] = {
-    "plus (shipped)": None,
-    "confidence 0.1 (last score), first association": dict(confidence_weight=0.1, confidence_predict="last"),
-}
 #: a diagnostic after the fourteenth step: the shipped ``plus`` with each of its parts removed (the ablation's
 #: ``plus_no_*`` rows), for the persistent simulation (``--sim-persistent``), on which ``plus`` lost UAVDT IDF1
 STEP14_PARTS: dict[str, dict | None] = {
@@ -254,7 +242,7 @@ STEP15_HOST: dict[str, dict | None] = {k: v for k, v in STEP15B.items() if k in 
 #: the dataset their rule breaks ties on
 CORRELATED_STUDIES = {"step10": "mot17_correlated", "step10_host": "mot17_correlated",
                       "step13": "mot17_correlated",
-                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated", "step14b": "mot17_correlated",
+                      "step14": "mot17_correlated", "step14_cmc": "mot17_correlated",
                       "step14_parts": "mot17_correlated",
                       "step15b": "mot17_correlated", "step15_host": "mot17_correlated"}
 #: study -> (changes applied to every row but the None one, rows, the row the rule compares against, title)
@@ -271,8 +259,6 @@ STUDIES = {
     "step10_host": ({}, STEP10_HOST, "plus (shipped)", "Tenth-step check: the re-update on this host"),
     "step13": ({}, STEP13, "plus (shipped)", "Thirteenth-step screen: the detections' measurement noise"),
     "step14": ({}, STEP14, "plus (shipped)", "Fourteenth-step screen: the tracklet-confidence term"),
-    "step14b": ({}, STEP14B, "plus (shipped)",
-                "Fourteenth-step second screen: the last score as the expected one, both associations"),
     "step14_parts": ({}, STEP14_PARTS, "plus (shipped)",
                      "Diagnostic after the fourteenth step: the shipped plus with each part removed"),
     "step14_cmc": ({}, STEP14_CMC, "plus (shipped)",

@@ -127,8 +127,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "measurement_noise_scale", "confidence_weight")
 _BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
-                "frame_shift", "frame_shift_with_cmc", "mahalanobis_with_cmc",
-                "confidence_with_cmc")
+                "frame_shift", "frame_shift_with_cmc", "mahalanobis_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
                "frame_shift_min_pairs", "frame_shift_rounds")
 
@@ -171,16 +170,12 @@ HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box":
 #: values given (``vackf_accel_with_cmc`` is read by the adapters' filter choice instead)
 CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"frame_shift": False},
                 "mahalanobis_with_cmc": {"mahalanobis_weight": 0.0},
-                "confidence_with_cmc": {"confidence_weight": 0.0},
                 "reupdate_with_cmc": {"reupdate": False}}
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
               "std_weight_velocity_with_cmc": "std_weight_velocity"}
-#: the expected-score models of ``confidence_predict`` (social/confidence.py)
-CONFIDENCE_PREDICTIONS = ("linear", "last")
 #: the string fields that name one of a few choices: field -> the choices
-_CHOICES = {"ordering": _ORDERINGS,
-            "confidence_predict": CONFIDENCE_PREDICTIONS}
+_CHOICES = {"ordering": _ORDERINGS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
@@ -382,19 +377,14 @@ class SocialTrackConfig:
     confidence_weight: float = 0.0
     """Tracklet confidence (after Hybrid-SORT's tracklet confidence modelling): ``weight * |c_hat - s|`` added to
     the host's association cost inside its gate, ``s`` the detection's score and ``c_hat`` the score the track is
-    expected to have (``confidence_predict``; social/confidence.py), in every association the adapter reaches:
-    ByteTrack's first and second (the low-score detections, under the host's gate 0.5), BoT-SORT's first. Unit: cost
-    (1 - IoU, times the score where the host fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper).
-    boxmot only."""
+    expected to have (its observed scores' last change carried one step on; social/confidence.py), in every
+    association the adapter reaches, on camera-motion hosts too: ByteTrack's first and second (the low-score
+    detections, under the host's gate 0.5), BoT-SORT's first. Unit: cost (1 - IoU, times the score where the host
+    fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper). boxmot only."""
     association_hosts: str = ""
     """Adapters on which ``confidence_weight`` and ``output_detection_box`` apply: comma-separated adapter names
     (``"boxmot"``) or host names (``<adapter>.<class>``); on other hosts a patch resolves them to their defaults.
     "" = every host (an adapter that does not wire them then refuses them)."""
-    confidence_predict: str = "linear"
-    """The expected score ``c_hat`` of a track: "linear" (the last change of its observed detection scores carried
-    one step on, clipped to [0, 1]; Hybrid-SORT's linear prediction) or "last" (its last observed score)."""
-    confidence_with_cmc: bool = True
-    """False: no confidence term on a host that compensates camera motion itself (decided at patch time)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``

@@ -65,6 +65,4 @@ socialtrack:
   #                               expected score, [0, 1] (0 = off; boxmot only)
   # association_hosts:            adapters on which confidence_weight and output_detection_box apply ("" = all)
   # output_detection_box:         a track updated this frame reports its detection's box (boxmot only)
-  # confidence_predict:           the expected score: linear (last change carried on) or last
-  # confidence_with_cmc:          false = no confidence term on hosts that compensate camera motion
   # host_own_on:                  hosts ('<adapter>.<class>', comma-separated) that keep their own tracking

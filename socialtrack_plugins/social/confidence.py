@@ -5,11 +5,8 @@ expected score tells it from the occluder that keeps a high one. This is an inde
 
 ``ConfidenceMemory`` keeps, per track id, the detection scores of the track's last two observed frames (frames
 where it was updated with a real detection): ``c_last`` and the one before it, ``c_prev``. The track's expected
-score at the next association, ``predict``:
-
-* ``"linear"``: ``c_hat = clip(2 c_last - c_prev, 0, 1)`` (the last change carried one step on); ``c_last``
-  while only one score is known;
-* ``"last"``: ``c_hat = c_last``.
+score at the next association is Hybrid-SORT's linear prediction, ``c_hat = clip(2 c_last - c_prev, 0, 1)`` (the
+last change carried one step on); ``c_last`` while only one score is known.
 
 For a detection j with score ``s_j`` the term is the bonus
 
@@ -22,9 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from socialtrack_plugins.config import CONFIDENCE_PREDICTIONS as PREDICTIONS  # the expected-score models
-
-__all__ = ["ConfidenceMemory", "PREDICTIONS", "confidence_bonus"]
+__all__ = ["ConfidenceMemory", "confidence_bonus"]
 
 
 def confidence_bonus(expected: np.ndarray, known: np.ndarray, det_scores: np.ndarray, weight: float) -> np.ndarray:
@@ -49,10 +44,7 @@ class ConfidenceMemory:
     ``reset`` per sequence. Ids not live are dropped once the table holds more than twice the live tracks plus
     64."""
 
-    def __init__(self, predict: str = "linear") -> None:
-        if predict not in PREDICTIONS:
-            raise ValueError(f"predict must be one of {PREDICTIONS}; got {predict!r}")
-        self.predict = predict
+    def __init__(self) -> None:
         self.reset()
 
     def reset(self) -> None:
@@ -98,7 +90,7 @@ class ConfidenceMemory:
                 continue
             prev, last = pair
             known[k] = True
-            if self.predict == "linear" and prev == prev:  # (prev is NaN while only one score is known)
+            if prev == prev:  # (prev is NaN while only one score is known)
                 expected[k] = min(max(2.0 * last - prev, 0.0), 1.0)
             else:
                 expected[k] = last

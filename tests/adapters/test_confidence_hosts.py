@@ -2,7 +2,7 @@
 it), and ``association_hosts``, which scopes it.
 
 A 60 x 80 px box stands at x = 100 for 6 frames while its detection score falls by 0.05 a frame (0.95 .. 0.70), so
-its expected score (``confidence_predict`` "linear") is 0.65. In frame 7 two detections overlap it: one 6.5 px to
+its expected score (the linear prediction) is 0.65. In frame 7 two detections overlap it: one 6.5 px to
 the left (IoU 0.80 with the track's box) and one 7.4 px to the right (IoU 0.78). The left one has the higher IoU;
 the right one's score is the one the track is expected to have. The unpatched host (IoU, score-fused on both
 boxmot hosts as set here) gives the track the left one; with the confidence term the right one wins. The output
@@ -53,10 +53,6 @@ def test_the_detection_with_the_expected_score_wins_the_first_association(host, 
     cx_on, t = _last_centre(drv, OFF.replace(confidence_weight=1.0), frames)
     assert cx_off < 100.0 < cx_on
     assert t.socialtrack.stats["confidence"] >= 1
-    # "last" expects 0.70: the left one's cost is about 0.21 + 0.29 = 0.50, the right one's 0.49 + 0.05 = 0.54, so
-    # the left one keeps it; it is the falling trend ("linear", 0.65) that turns the choice
-    cx_last, _ = _last_centre(drv, OFF.replace(confidence_weight=1.0, confidence_predict="last"), frames)
-    assert cx_last < 100.0
 
 
 def test_a_small_weight_leaves_the_host_choice(tmp_path):
@@ -98,11 +94,11 @@ def test_hosts_that_do_not_wire_it_refuse_it(host, field, value, tmp_path):
         drv.build(OFF.replace(**{field: value}))
 
 
-def test_the_term_is_off_with_host_cmc_when_asked(tmp_path):
-    """``confidence_with_cmc=False`` on a BoT-SORT given camera motion: the patch resolves the weight to 0."""
+def test_the_term_acts_with_host_cmc(tmp_path):
+    """On a BoT-SORT given camera motion the term keeps its weight ("crossing" relies on it on boxmot BotSort)."""
     drv = Driver("boxmot-botsort", None, tmp_path)
-    t = drv.build(OFF.replace(confidence_weight=0.5, confidence_with_cmc=False), warps=np.tile(np.eye(2, 3), (8, 1, 1)))
-    assert t.socialtrack.config.confidence_weight == 0.0 and t.socialtrack.confidences is None
+    t = drv.build(OFF.replace(confidence_weight=0.5), warps=np.tile(np.eye(2, 3), (8, 1, 1)))
+    assert t.socialtrack.config.confidence_weight == 0.5 and t.socialtrack.confidences is not None
 
 
 def test_scores_outside_0_1_are_refused_before_the_host_runs(tmp_path):

@@ -227,8 +227,7 @@ def _value(name: str):
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],
-                   "association_hosts": ["", "boxmot", "boxmot.ByteTrack"],
-                   "confidence_predict": ["linear", "last"]}[name]
+                   "association_hosts": ["", "boxmot", "boxmot.ByteTrack"]}[name]
         return st.one_of(st.sampled_from(choices), st.sampled_from(["sideways", "MEAN", 1, None]))
     return st.one_of(_NUMBERS, st.booleans(), _JUNK)
 

@@ -9,7 +9,7 @@ from socialtrack_plugins.social.confidence import ConfidenceMemory, confidence_b
 
 
 def test_linear_carries_the_last_change_one_step_and_clips():
-    m = ConfidenceMemory("linear")
+    m = ConfidenceMemory()
     m.record([1, 2, 3], [0.9, 0.3, 0.5], [True, True, True])
     exp, known = m.query([1, 2, 3, 4])
     np.testing.assert_array_equal(known, [True, True, True, False])
@@ -19,14 +19,6 @@ def test_linear_carries_the_last_change_one_step_and_clips():
     np.testing.assert_allclose(exp, [0.5, 1.0, 0.5])  # 2 * 0.7 - 0.9; 2 * 0.8 - 0.3 = 1.3 clipped
     m.record([1], [0.1], [True])
     np.testing.assert_allclose(m.query([1])[0], [0.0])  # 2 * 0.1 - 0.7 < 0: clipped
-
-
-def test_last_is_the_last_observed_score():
-    m = ConfidenceMemory("last")
-    m.record([7], [0.9], [True])
-    m.record([7], [0.6], [True])
-    m.record([7], [0.2], [False])
-    np.testing.assert_allclose(m.query([7])[0], [0.6])
 
 
 def test_bonus_is_minus_weight_times_the_score_gap_and_zero_for_unknown_tracks():
@@ -49,8 +41,6 @@ def test_bad_input_is_refused_by_name():
     m.record([1], [float("nan")], [False])  # an unobserved track's score is not read
     with pytest.raises(ValueError, match="det_scores must be finite"):
         confidence_bonus(np.zeros(1), np.ones(1, bool), np.array([np.nan]), 0.3)
-    with pytest.raises(ValueError, match="predict must be one of"):
-        ConfidenceMemory("kalman")
 
 
 def test_ids_no_longer_live_are_dropped():
@@ -61,8 +51,7 @@ def test_ids_no_longer_live_are_dropped():
 
 
 @pytest.mark.parametrize("field, value", [("confidence_weight", -0.1), ("confidence_weight", 1.5),
-                                          ("confidence_weight", float("nan")),
-                                          ("confidence_predict", "kalman")])
+                                          ("confidence_weight", float("nan"))])
 def test_config_refuses_out_of_range_values(field, value):
     with pytest.raises(ValueError, match=field):
         SocialTrackConfig(**{field: value})
