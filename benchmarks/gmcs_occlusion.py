@@ -5,6 +5,9 @@ Run from the repository root (about a minute on one core):
     python benchmarks/gmcs_occlusion.py                 # writes benchmarks/results/gmcs_occlusion.md
     python benchmarks/gmcs_occlusion.py --linear --out benchmarks/results/gmcs_occlusion_linear.md
 
+The committed tables also have the rows of the handler variants that went with their options (GMCS's anchor
+"history", its velocity "group", the pseudo-update covariance "kalman": docs/findings.md).
+
 Why this study, and why the train half: the handler's defaults (pseudo-update covariance, velocity treatment, how
 long a missed track keeps being compensated) must be chosen without touching the MOT17 val half, on which the
 ablation is reported. This replay uses only the train-half ground truth (frames 1 .. N//2 + 1 of each MOT17 train
@@ -199,10 +202,6 @@ def summarise(events):
 VARIANTS = [
     ("no handler (filter only)", dict(), False),
     ("GMCS, package defaults (anchor 'prediction', velocity 'kalman', covariance 'keep', no miss limit)", dict(), True),
-    ("GMCS, paper-literal (anchor 'history', covariance 'kalman')",
-     dict(gmcs_anchor="history", pseudo_update_covariance="kalman"), True),
-    ("GMCS, covariance 'kalman'", dict(pseudo_update_covariance="kalman"), True),
-    ("GMCS, velocity 'group'", dict(gmcs_velocity="group"), True),
     ("GMCS, lowq_max_missed 1", dict(lowq_max_missed=1), True),
     ("GMCS, lowq_max_missed 5", dict(lowq_max_missed=5), True),
 ]

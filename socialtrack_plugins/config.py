@@ -19,8 +19,8 @@ Numbers in YAML: PyYAML (YAML 1.1) reads ``1e-1`` (no decimal point) as the stri
 itself takes Python values only.
 
 Variant switches (kept readable in YAML; the defaults are the paper's): ``vackf_heading`` ("point" is biased),
-``vackf_acc_moments``, ``gmcs_anchor`` (both values gave the same figures), ``gmcs_velocity``, ``ordering``,
-``pseudo_update_covariance``, ``lowq_max_missed``. How each default was chosen, with the measurements: docs/config.md.
+``vackf_acc_moments``, ``ordering``, ``lowq_max_missed``; GMCS's anchor ("prediction"), its velocity ("kalman") and
+the pseudo-update's covariance ("keep") are no longer switches (docs/findings.md). How each default was chosen, with the measurements: docs/config.md.
 """
 from __future__ import annotations
 
@@ -244,12 +244,6 @@ class SocialTrackConfig:
     gmcs_min_distance: float = 0.01
     """Floor of D_sim (Eq. 7) in units of the low track's width, so S stays finite when two centres coincide.
     A numerical guard, not tuned."""
-    gmcs_anchor: str = "prediction"
-    """Variant. Source of Eq. 9's own-motion term: "prediction" (the track's predicted centre; default, right
-    under camera motion) or "history" (last frame's recorded centre + velocity). Same figures (docs/config.md)."""
-    gmcs_velocity: str = "kalman"
-    """Variant. Velocity after a GMCS pseudo-update: "kalman" (through the filter's gain; Algorithm 1, default) or
-    "group" (set to Eq. 9's group-motion velocity, pixels / frame)."""
 
     # ---- STMP (§3.E) ---------------------------------------------------------------------------
     stmp_weights: str = "mot17"
@@ -265,9 +259,6 @@ class SocialTrackConfig:
     """Treat a low-quality track only while its frames since the last detection (this one included) are at most
     this many. Unit: frames; default 0 = no limit (Algorithm 1); "plus": 10 (plus2-bytetrack; inert there, since it
     limits GMCS / STMP only, which "plus" has off)."""
-    pseudo_update_covariance: str = "keep"
-    """Covariance after a GMCS / STMP pseudo-update: "keep" (the predicted covariance; default, the
-    pseudo-measurement is not independent of the prior) or "kalman" (the Kalman posterior). docs/config.md."""
 
     # ---- SocialTrack+ (beyond the paper; docs/plus.md). Every default is off / neutral, so the paper's reading and
     # its figures are unchanged; the "plus" preset sets the chosen values (PRESETS above). "Chosen" below: on the
@@ -403,8 +394,7 @@ class SocialTrackConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
-        for name in ("vackf_heading", "vackf_acc_moments", "gmcs_anchor", "gmcs_velocity", "ordering",
-                     "pseudo_update_covariance"):
+        for name in ("vackf_heading", "vackf_acc_moments", "ordering"):
             if not isinstance(getattr(self, name), str):
                 raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
@@ -416,12 +406,6 @@ class SocialTrackConfig:
             raise ValueError(f"vackf_heading must be 'mean' or 'point'; got {self.vackf_heading!r}")
         if self.vackf_acc_moments not in ("cubature", "gaussian"):
             raise ValueError(f"vackf_acc_moments must be 'cubature' or 'gaussian'; got {self.vackf_acc_moments!r}")
-        if self.gmcs_anchor not in ("history", "prediction"):
-            raise ValueError(f"gmcs_anchor must be 'history' or 'prediction'; got {self.gmcs_anchor!r}")
-        if self.gmcs_velocity not in ("kalman", "group"):
-            raise ValueError(f"gmcs_velocity must be 'kalman' or 'group'; got {self.gmcs_velocity!r}")
-        if self.pseudo_update_covariance not in ("kalman", "keep"):
-            raise ValueError(f"pseudo_update_covariance must be 'kalman' or 'keep'; got {self.pseudo_update_covariance!r}")
         if isinstance(self.lowq_max_missed, bool) or not isinstance(self.lowq_max_missed, int) or self.lowq_max_missed < 0:
             raise ValueError(f"lowq_max_missed must be an int >= 0 frames (0 = no limit); got {self.lowq_max_missed!r}")
         if not (self.gmcs_min_distance > 0 and self.gmcs_min_distance < float("inf")):

@@ -14,7 +14,8 @@ REMOVED_OFF = {"group_comp": False, "observation_recovery": False, "depth_levels
                "velocity_noise_adapt": 1.0, "velocity_noise_adapt_with_cmc": 0.0,
                "measurement_noise_scale_with_cmc": 0.0, "std_weight_velocity_with_cmc_hosts": "",
                "lost_buffer_scale": 1.0, "pseudo_gate": 0.0,
-               "direction_weight": 0.0, "confidence_predict": "linear", "confidence_with_cmc": True}
+               "direction_weight": 0.0, "confidence_predict": "linear", "confidence_with_cmc": True,
+               "gmcs_anchor": "prediction", "gmcs_velocity": "kalman", "pseudo_update_covariance": "keep"}
 #: the removed options' other fields (inert while the option is off): option -> field-name prefix
 REMOVED_PREFIXES = {"group_comp": "group_comp_", "observation_recovery": "observation_recovery_",
                     "depth_levels_second": "depth_", "frame_shift_model": "frame_shift_similarity_",

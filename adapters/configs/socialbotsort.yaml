@@ -35,13 +35,10 @@ socialtrack:
   # gmcs_similarity_threshold: neighbour if S = 1/(D_sim*V_sim) exceeds this (Eq. 7-9)
   # gmcs_min_speed:            px/frame below which a track counts as standing
   # gmcs_min_distance:         floor of D_sim (Eq. 7), in low-track widths
-  # gmcs_anchor:               "prediction" | "history" (the low track's own-motion term of Eq. 9)
-  # gmcs_velocity:             "kalman" | "group"
   # gmcs_noise_scale:          GMCS pseudo-update R std multiplier
   # stmp_weights:              shipped STMP weights ("mot17" | "uavdt") or a .pt path
   # stmp_noise_scale:          STMP pseudo-update R std multiplier
   # lowq_max_missed:           frames since the last detection a low track is still compensated (0 = no limit)
-  # pseudo_update_covariance:  "kalman" | "keep"
   # --- SocialTrack+ (docs/plus.md; all off / neutral by default; `config: plus` preset) ---
   # vackf_accel_with_cmc:         false = VACKF linear on hosts that compensate camera motion
   # stmp_with_cmc:                false = STMP off on hosts that compensate camera motion

@@ -21,7 +21,9 @@ Per frame, the adapter calls
    predicted / pseudo-updated frames ("lost tracks roll the predictor forward"), the window being the last 8
    recorded centres; else **nothing**. Then one batched ``kf.update_position`` with the compensated /
    predicted centres as a pseudo-measurement of the box centre, R = ``gmcs_noise_scale**2`` (or
-   ``stmp_noise_scale**2``) times the host's position R (VACKF docs). One GMCS call, at most one STMP call and
+   ``stmp_noise_scale**2``) times the host's position R (VACKF docs): the mean moves by the Kalman gain, the
+   velocity only through it, and the track keeps its predicted covariance (a pseudo-measurement is partly the
+   track's own prediction, so a covariance update would count that twice; docs/config.md). One GMCS call, at most one STMP call and
    one ``update_position`` call per frame, whatever the number of tracks.
 
 2. ``record(tracks, frame_id, observed)`` once per frame after the host finished its update, with every live
@@ -31,29 +33,19 @@ Quantities taken from the 9-state mean ``[x, y, a|w, h, vx, vy, va|vw, vh, acc]`
 the centre velocity ``mean[4:6]`` (pixels / frame; the host steps one frame at a time), the size
 ``w = a * h`` (xyah) or ``mean[2]`` (xywh) and ``h = mean[3]``.
 
-Choices beyond the paper (each a ``SocialTrackConfig`` field; defaults in brackets, all the paper's reading
-except ``gmcs_anchor`` (its default coincides with the paper for the host's linear filter) and
-``pseudo_update_covariance``, see the config field for why):
+Eq. 9's own-motion term of a low track: ``T̄_p + T̄_v`` := its predicted centre ``T_p`` and ``T̄_v`` := ``T_v``
+(identical to the recorded previous-frame centre and velocity for the host's linear filter without camera motion,
+and immune to camera-motion compensation and to VACKF's acceleration term).
+
+A choice beyond the paper (a ``SocialTrackConfig`` field; default in brackets, the paper's reading):
 
 * ``lowq_max_missed`` [0] (frames; 0 = no limit): Algorithm 1 compensates every track unmatched in the first
   association, Lost ones included, every frame. A positive value restricts GMCS / STMP to tracks whose
   frames since the last real detection (counting the current one) are at most this many.
-* ``pseudo_update_covariance`` ["keep"]: ``"kalman"`` (Algorithm 1's ``VACKF_update``: the covariance shrinks like a
-  real update) or ``"keep"`` (the mean moves by the same Kalman gain but the predicted covariance is kept, so a
-  track that has not seen a detection for a while does not become more confident from pseudo-measurements
-  that are partly its own prediction).
-* ``gmcs_anchor`` ["prediction"]: ``"history"`` (Eq. 9's ``T̄_p``, ``T̄_v`` = the low track's recorded previous-frame centre and
-  velocity) or ``"prediction"`` (``T̄_p + T̄_v`` := its predicted centre ``T_p`` and ``T̄_v`` := ``T_v``; identical
-  to "history" for the host's linear filter without camera motion, and immune to camera-motion compensation
-  and to VACKF's acceleration term).
-* ``gmcs_velocity`` ["kalman"]: ``"kalman"`` (the velocity changes only through the filter's gain, as any position update
-  does) or ``"group"`` (after the update the centre velocity is set to Eq. 9's group-motion velocity
-  ``T̄_v + Σ S_i (T^H_v,i - T̄^H_v,i) / Σ S_i``).
 
 On the MOT17 train-half and UAVDT train-split occlusion replays (``benchmarks/gmcs_occlusion.py``, oracle
 association) GMCS itself barely changed how often a track is re-found after an occlusion (within about a
-point either way), and no choice here changed that by more, except ``gmcs_velocity="group"``, which hurt
-static-camera sequences and helped moving-camera ones; see ``benchmarks/results/gmcs_occlusion*.md``.
+point either way); see ``benchmarks/results/gmcs_occlusion*.md``.
 
 SocialTrack+ options (``SocialTrackConfig`` fields, all off by default, so the paper's reading is unchanged;
 docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
@@ -222,8 +214,8 @@ class LowQualityHandler:
         The tracker's ``VACKF`` (needs ``.measurement`` and ``.update_position``).
     config:
         ``SocialTrackConfig``: ``gmcs``, ``stmp`` toggles; ``gmcs_similarity_threshold``, ``gmcs_min_speed``,
-        ``gmcs_min_distance``, ``gmcs_noise_scale``, ``gmcs_velocity``; ``stmp_weights``, ``stmp_noise_scale``;
-        ``lowq_max_missed``, ``pseudo_update_covariance``; ``ordering`` (documentation only here: the adapter
+        ``gmcs_min_distance``, ``gmcs_noise_scale``; ``stmp_weights``, ``stmp_noise_scale``;
+        ``lowq_max_missed``; ``ordering`` (documentation only here: the adapter
         calls ``step`` at the right seam).
     stmp:
         A predictor with ``.predict(centres (B, L, 2), sizes (B, 2)) -> (B, 2)`` and ``.history_length`` L, or
@@ -259,7 +251,6 @@ class LowQualityHandler:
         self._compiled_select = (
             _kernels.ENABLED and (config.gmcs or config.stmp)
             and config.lost_velocity_decay == 1.0 and config.lowq_max_missed <= 0
-            and config.gmcs_anchor == "prediction" and config.gmcs_velocity == "kalman"
         )
         self._last_observed: dict[int, int] = {}
         self.stats: dict[str, int] = {"gmcs": 0, "stmp": 0, "none": 0, "frames": 0, "steps": 0, "reupdate": 0, "decayed": 0}
@@ -504,20 +495,13 @@ class LowQualityHandler:
         # ---- GMCS (Eq. 7-9) ----
         use_gmcs = np.zeros(n, bool)
         gmcs_centres = _EMPTY2
-        group_vel = _EMPTY2
         if cfg.gmcs and m and idx.size:
             h_pos = high_means[:, 0:2].copy()  # (contiguous operands, as the products were always given)
             h_vel = high_means[:, 4:6].copy()
             h_prev = history.at(high_ids, frame_id - 1)
             h_prev_vel = np.where(h_prev.valid[:, None], h_prev.velocities, h_vel)
             l_pos, l_vel = pos[idx], vel[idx]
-            if cfg.gmcs_anchor == "history":
-                l_prev = history.at(low_ids[idx], frame_id - 1)
-                ok = l_prev.valid[:, None]
-                l_prev_pos = np.where(ok, l_prev.centres, l_pos - l_vel)
-                l_prev_vel = np.where(ok, l_prev.velocities, l_vel)
-            else:  # "prediction": T̄_p + T̄_v := T_p, T̄_v := T_v
-                l_prev_pos, l_prev_vel = l_pos - l_vel, l_vel
+            l_prev_pos, l_prev_vel = l_pos - l_vel, l_vel  # T̄_p + T̄_v := T_p, T̄_v := T_v
             l_width = size[idx, 0]
             if not (l_width > 0).all():
                 raise ValueError(f"low_width must be > 0 pixels; got {l_width[l_width <= 0][:5].tolist()}")
@@ -526,10 +510,6 @@ class LowQualityHandler:
             if res.has_neighbour.any():
                 use_gmcs[idx[res.has_neighbour]] = True
                 gmcs_centres = res.centres[res.has_neighbour]
-                if cfg.gmcs_velocity == "group":
-                    w = np.where(res.neighbours, res.similarity, 0.0)[res.has_neighbour]
-                    dv = h_vel - h_prev_vel
-                    group_vel = l_prev_vel[res.has_neighbour] + (w @ dv) / w.sum(axis=1, keepdims=True)
 
         # ---- STMP (§3.E) ----
         use_stmp = np.zeros(n, bool)
@@ -552,12 +532,12 @@ class LowQualityHandler:
                         sel = cidx[ready]
                         stmp_centres = _stmp_predict(pred, win.centres[ready], size[sel], sel, use_stmp)
 
-        return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, use_gmcs, gmcs_centres, group_vel,
-                                   use_stmp, stmp_centres)
+        return self._pseudo_update(low, low_ids, low_means, low_covs, frame_id, use_gmcs, gmcs_centres, use_stmp,
+                                   stmp_centres)
 
     def _pseudo_update(self, low: Sequence[TrackView], low_ids: np.ndarray, low_means: np.ndarray,
                        low_covs: np.ndarray, frame_id: int, use_gmcs: np.ndarray, gmcs_centres: np.ndarray,
-                       group_vel: np.ndarray, use_stmp: np.ndarray, stmp_centres: np.ndarray) -> HandlerStepResult:
+                       use_stmp: np.ndarray, stmp_centres: np.ndarray) -> HandlerStepResult:
         """The end of ``step``: one batched position-only pseudo-update of the selected low tracks (GMCS rows
         first), written to the tracks, the stats, and the step's result."""
         cfg = self.config
@@ -578,21 +558,12 @@ class LowQualityHandler:
                 scales = np.empty(upd.size)
                 scales[:n_g] = float(cfg.gmcs_noise_scale)
                 scales[n_g:] = float(cfg.stmp_noise_scale)
-            new_means, new_covs = self._update_position(low_means[upd], low_covs[upd], centres, scales)
+            new_means, _ = self._update_position(low_means[upd], low_covs[upd], centres, scales)
             new_means = np.asarray(new_means, float)
-            if cfg.gmcs_velocity == "group" and n_g:
-                new_means[:n_g, 4:6] = group_vel
             # attribute assignment only (the maths above is batched); the rows of this frame's arrays are never
-            # shared between tracks. "keep": the tracks keep their own predicted covariance objects.
-            if cfg.pseudo_update_covariance == "keep":
-                for k, i in enumerate(upd.tolist()):
-                    low[i].mean = new_means[k]
-            else:
-                new_covs = np.asarray(new_covs, float)
-                for k, i in enumerate(upd.tolist()):
-                    t = low[i]
-                    t.mean = new_means[k]
-                    t.covariance = new_covs[k]
+            # shared between tracks. The tracks keep their own predicted covariance objects.
+            for k, i in enumerate(upd.tolist()):
+                low[i].mean = new_means[k]
 
         n_none = n - n_g - n_s
         stats = self.stats
@@ -605,8 +576,8 @@ class LowQualityHandler:
     def _select_compiled(self, low_ids: np.ndarray, low_means: np.ndarray, high_ids: np.ndarray,
                          high_means: np.ndarray, frame_id: int):
         """GMCS / STMP selection by ``kernels.handler_select`` (the NumPy path's values; the configurations of
-        ``_compiled_select``), then STMP's prediction; returns ``(use_gmcs, gmcs_centres, group_vel, use_stmp,
-        stmp_centres)`` for ``_pseudo_update``, or None where the NumPy path must run (an STMP window longer than
+        ``_compiled_select``), then STMP's prediction; returns ``(use_gmcs, gmcs_centres, use_stmp, stmp_centres)``
+        for ``_pseudo_update``, or None where the NumPy path must run (an STMP window longer than
         the history keeps: it raises there)."""
         cfg = self.config
         history = self.history
@@ -628,4 +599,4 @@ class LowQualityHandler:
         stmp_centres = _EMPTY2
         if rows.size:
             stmp_centres = _stmp_predict(pred, windows, sizes, rows, use_stmp)
-        return use_gmcs, gmcs_centres, _EMPTY2, use_stmp, stmp_centres
+        return use_gmcs, gmcs_centres, use_stmp, stmp_centres

@@ -119,35 +119,8 @@ def test_scripted_scene_decisions_gmcs_stmp_none():
     assert handler.stats["gmcs"] == 1 and handler.stats["stmp"] == 2 and handler.stats["none"] == 1
 
 
-@pytest.mark.parametrize("adaptive", [False, True])
-def test_pseudo_update_is_the_kalman_update_towards_tc_and_keeps_covariance_pd(adaptive):
-    kf = make_kf("xyah", adaptive=adaptive)
-    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, pseudo_update_covariance="kalman"))
-    tr = _scene(kf)
-    _run_history(handler, tr, 10)
-    _advance(tr.values())
-    tr[2].mean[4] = 3.0
-    m0, P0 = tr[1].mean.copy(), tr[1].covariance.copy()
-    res = handler.step([tr[1]], [tr[2]], 11)
-    tc = res.gmcs_centres[0]
-    # independent reference: textbook KF update with H = [I2 0], R = (2 * h / 20)^2 I (gmcs_noise_scale 2)
-    H = np.zeros((2, 9))
-    H[0, 0] = H[1, 1] = 1.0
-    R = np.eye(2) * (2.0 * m0[3] / 20) ** 2
-    S = H @ P0 @ H.T + R
-    K = P0 @ H.T @ np.linalg.inv(S)
-    np.testing.assert_allclose(tr[1].mean, m0 + K @ (tc - m0[:2]), rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(tr[1].covariance, (np.eye(9) - K @ H) @ P0, rtol=1e-9, atol=1e-12)
-    P = tr[1].covariance
-    np.testing.assert_allclose(P, P.T, atol=1e-12)
-    assert np.linalg.eigvalsh(P).min() > 0
-    assert np.trace(P[:2, :2]) < np.trace(P0[:2, :2])  # a position measurement shrinks position variance
-    assert np.linalg.norm(tr[1].mean[:2] - tc) < np.linalg.norm(m0[:2] - tc)
-
-
 def test_default_keeps_the_predicted_covariance_and_moves_the_mean_by_the_kalman_gain():
     kf = make_kf("xyah")
-    assert SocialTrackConfig().pseudo_update_covariance == "keep"
     handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False))
     tr = _scene(kf)
     _run_history(handler, tr, 10)
@@ -158,23 +131,6 @@ def test_default_keeps_the_predicted_covariance_and_moves_the_mean_by_the_kalman
     ref_m, _ = kf.update_position(m0[None], P0[None], res.gmcs_centres, 2.0)
     np.testing.assert_allclose(tr[1].mean, ref_m[0], rtol=1e-12)
     np.testing.assert_array_equal(tr[1].covariance, P0)
-
-
-def test_keep_covariance_and_group_velocity_options():
-    kf = make_kf("xyah")
-    cfg = SocialTrackConfig(stmp=False, pseudo_update_covariance="keep", gmcs_velocity="group")
-    handler = LowQualityHandler(kf, cfg)
-    tr = _scene(kf)
-    _run_history(handler, tr, 10)
-    _advance(tr.values())
-    tr[2].mean[4] = 3.0
-    P0 = tr[1].covariance.copy()
-    m0 = tr[1].mean.copy()
-    handler.step([tr[1]], [tr[2]], 11)
-    np.testing.assert_array_equal(tr[1].covariance, P0)
-    # group velocity: prev (2, 0) + (3, 0) - (2, 0) = (3, 0)
-    np.testing.assert_allclose(tr[1].mean[4:6], [3.0, 0.0])
-    assert tr[1].mean[0] > m0[0]
 
 
 def test_lost_tracks_roll_stmp_forward_and_max_missed_limits_them():
@@ -225,14 +181,12 @@ def test_gmcs_off_sends_neighboured_tracks_to_stmp_and_both_off_does_nothing():
     np.testing.assert_array_equal(tr[1].mean, before)
 
 
-@pytest.mark.parametrize("anchor", ["history", "prediction"])
-def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
-    # the handler's GMCS centres equal group_motion_compensation() fed by hand: from the recorded previous frame
-    # ("history") or from
-    # the current prediction ("prediction": prev_pos := T_p - T_v, prev_vel := T_v)
+def test_gmcs_matches_the_pure_function_on_a_random_crowd():
+    # the handler's GMCS centres equal group_motion_compensation() fed by hand, the low tracks' own motion from
+    # the current prediction (prev_pos := T_p - T_v, prev_vel := T_v)
     rng = np.random.default_rng(3)
     kf = make_kf()
-    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_similarity_threshold=0.3, gmcs_anchor=anchor))
+    handler = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_similarity_threshold=0.3))
     tracks = [_track(kf, i, *rng.uniform(0, 400, 2), rng.uniform(40, 120), *rng.normal(0, 2, 2)) for i in range(30)]
     for f in range(1, 4):
         handler.record(tracks, f, np.ones(30, bool))
@@ -243,11 +197,9 @@ def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
             t.mean[0:2] += t.mean[4:6]
     low, high = tracks[:12], tracks[12:]
     lp, lsz, lv = box_geometry(np.stack([t.mean for t in low]), "xyah")
-    pp, _, pv = box_geometry(np.stack(prev[:12]), "xyah")
     hp, _, hv = box_geometry(np.stack([t.mean for t in high]), "xyah")
     _, _, hpv = box_geometry(np.stack(prev[12:]), "xyah")
-    if anchor == "prediction":
-        pp, pv = lp - lv, lv
+    pp, pv = lp - lv, lv
     ref = group_motion_compensation(lp, lv, lsz[:, 0], pp, pv, hp, hv, hpv, threshold=0.3, min_speed=0.5,
                                     min_distance=0.01)
     res = handler.step(low, high, 4)
@@ -256,43 +208,13 @@ def test_gmcs_matches_the_pure_function_on_a_random_crowd(anchor):
     assert 0 < res.n_gmcs < 12  # the scene exercises both outcomes
 
 
-@pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-def test_anchors_coincide_for_the_linear_filter(measurement):
-    # with VACKF(adaptive=False) one predict step is exactly T̄_p + T̄_v, so both anchors give the same T^c
-    out = {}
-    for anchor in ("history", "prediction"):
-        kf = make_kf(measurement)
-        h = LowQualityHandler(kf, SocialTrackConfig(stmp=False, gmcs_anchor=anchor, gmcs_similarity_threshold=0.2))
-        r = np.random.default_rng(5)
-        tracks = [_track(kf, i, *r.uniform(0, 300, 2), r.uniform(60, 120), *r.normal(0, 2, 2)) for i in range(16)]
-        for f in range(1, 6):
-            if f > 1:
-                M, P = kf.multi_predict(np.stack([t.mean for t in tracks]), np.stack([t.covariance for t in tracks]))
-                for t, m, p in zip(tracks, M, P):
-                    t.mean, t.covariance = m, p
-            obs = np.ones(16, bool)
-            if f == 5:
-                obs[:6] = False
-            hi = [t for t, o in zip(tracks, obs) if o]
-            zs = np.stack([t.mean[:4] for t in hi]) + r.normal(0, 1.0, (len(hi), 4)) * [1, 1, 0, 1]
-            M, P = kf.multi_update(np.stack([t.mean for t in hi]), np.stack([t.covariance for t in hi]), zs)
-            for t, m, p in zip(hi, M, P):
-                t.mean, t.covariance = m, p
-            if f == 5:
-                out[anchor] = h.step([t for t, o in zip(tracks, obs) if not o], hi, f)
-            h.record(tracks, f, obs)
-    a, b = out["history"], out["prediction"]
-    np.testing.assert_array_equal(a.gmcs_ids, b.gmcs_ids)
-    assert a.n_gmcs > 0
-    np.testing.assert_allclose(a.gmcs_centres, b.gmcs_centres, rtol=0, atol=1e-9)
-
-
 def test_camera_motion_keeps_the_history_in_current_coordinates():
-    # a host warps its tracks (camera pan of +15 px in x, small rotation); with apply_camera_motion the "history"
-    # anchor and the STMP window follow the warp, so T^c is the warped one and no pseudo-update pulls back
+    # a host warps its tracks (camera pan of +15 px in x, small rotation); with apply_camera_motion the history
+    # (the neighbours' previous velocities, the STMP window) follows the warp, so T^c is the warped one and no
+    # pseudo-update pulls back
     kf = make_kf()
     stmp = FakeSTMP()
-    h = LowQualityHandler(kf, SocialTrackConfig(gmcs_anchor="history"), stmp=stmp)
+    h = LowQualityHandler(kf, SocialTrackConfig(), stmp=stmp)
     tr = _scene(kf)
     _run_history(h, tr, 10)
     _advance(tr.values())  # predict frame 11 (unwarped)
@@ -305,8 +227,7 @@ def test_camera_motion_keeps_the_history_in_current_coordinates():
         tk.mean[4:6] = A @ tk.mean[4:6]
     h.apply_camera_motion(warp)
     res = h.step([tr[1], tr[3]], [tr[2]], 11)
-    # history anchor after warping: prev (118, 200) -> A (118, 200) + t; prev_vel (2, 0) -> A (2, 0); the
-    # neighbour's velocity is unchanged apart from the warp, so T^c = A (118, 200) + t + A (2, 0) = warped (120, 200)
+    # the neighbour's velocity is unchanged apart from the warp, so T^c = the warped prediction A (120, 200) + t
     np.testing.assert_allclose(res.gmcs_centres[0], A @ [120.0, 200.0] + t, atol=1e-9)
     np.testing.assert_allclose(res.gmcs_centres[0], tr[1].mean[:2], atol=0.5)  # ~ its own warped prediction
     # STMP window of track 3 is warped too: last centre = A (900, 582) + t
@@ -404,8 +325,6 @@ def test_bad_inputs_raise_value_errors():
         LowQualityHandler(kf, SocialTrackConfig(), stmp=object())
     with pytest.raises(ValueError, match="lowq_max_missed"):
         SocialTrackConfig(lowq_max_missed=-1)
-    with pytest.raises(ValueError, match="pseudo_update_covariance"):
-        SocialTrackConfig(pseudo_update_covariance="shrink")
 
 
 def test_reset_clears_history_and_empty_low_is_a_no_op():
@@ -427,7 +346,7 @@ def test_long_random_run_with_adaptive_vackf_stays_finite_and_pd(measurement):
     rng = np.random.default_rng(21)
     kf = make_kf(measurement, adaptive=True)
     stmp = FakeSTMP()
-    h = LowQualityHandler(kf, SocialTrackConfig(pseudo_update_covariance="kalman"), stmp=stmp)
+    h = LowQualityHandler(kf, SocialTrackConfig(), stmp=stmp)
     n = 25
     truth = np.c_[rng.uniform(100, 900, (n, 2)), rng.uniform(60, 160, n)]
     vel = rng.normal(0, 2, (n, 2))

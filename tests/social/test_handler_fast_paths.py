@@ -109,8 +109,7 @@ def _assert_same_runs(a, b, result_fields):
 
 
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-@pytest.mark.parametrize("options", [{}, {"gmcs_anchor": "history", "gmcs_velocity": "group",
-                                         "pseudo_update_covariance": "kalman"}, {"lost_velocity_decay": 0.9}])
+@pytest.mark.parametrize("options", [{}, {"lost_velocity_decay": 0.9}])
 def test_host_tracks_and_screened_stmp_equal_views_and_checked_stmp(measurement, options):
     cfg = SocialTrackConfig(**options)
     runs, handlers = [], []
@@ -215,7 +214,7 @@ needs_numba = pytest.mark.skipif(not kernels.ENABLED, reason="numba not installe
 
 @needs_numba
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
-@pytest.mark.parametrize("options", [{}, {"gmcs": False}, {"stmp": False}, {"pseudo_update_covariance": "kalman"},
+@pytest.mark.parametrize("options", [{}, {"gmcs": False}, {"stmp": False},
                                      {"gmcs_similarity_threshold": 0.2, "gmcs_min_speed": 0.0}])
 def test_compiled_selection_equals_numpy_selection(measurement, options):
     cfg = SocialTrackConfig(**options)
@@ -234,8 +233,7 @@ def test_compiled_selection_equals_numpy_selection(measurement, options):
     assert handlers[0].stats == handlers[1].stats
 
 
-@pytest.mark.parametrize("options", [{"gmcs_anchor": "history"}, {"gmcs_velocity": "group"},
-                                     {"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5},
+@pytest.mark.parametrize("options", [{"lost_velocity_decay": 0.9}, {"lowq_max_missed": 5},
                                      {"gmcs": False, "stmp": False}])
 def test_compiled_selection_is_not_used_where_it_does_not_apply(options):
     h = LowQualityHandler(VACKF("xyah"), SocialTrackConfig(**options, **({} if "stmp" in options else {"stmp": False})))
