@@ -18,9 +18,9 @@ Numbers in YAML: PyYAML (YAML 1.1) reads ``1e-1`` (no decimal point) as the stri
 (``_FLOAT_TEXT``: sign, digits, optional fraction and exponent; not ``nan`` / ``inf``) to that float; the constructor
 itself takes Python values only.
 
-Variant switches (kept readable in YAML; the defaults are the paper's): ``vackf_heading`` ("point" is biased),
-``vackf_acc_moments``, ``ordering``, ``lowq_max_missed``; GMCS's anchor ("prediction"), its velocity ("kalman") and
-the pseudo-update's covariance ("keep") are no longer switches (docs/findings.md). How each default was chosen, with the measurements: docs/config.md.
+Variant switches (kept readable in YAML; the defaults are the paper's): ``ordering``, ``lowq_max_missed``; VACKF's
+heading (the mean's) and dead-zone rule (Eq. 4's cubature), GMCS's anchor ("prediction"), its velocity ("kalman")
+and the pseudo-update's covariance ("keep") are no longer switches (docs/findings.md). How each default was chosen, with the measurements: docs/config.md.
 """
 from __future__ import annotations
 
@@ -226,12 +226,6 @@ class SocialTrackConfig:
     """Process-noise std of VACKF's acceleration per frame step, as a fraction of the box scale along the heading
     (pixels / frame^2 per pixel). Default 1/640, chosen on synthetic targets only (docs/config.md); "plus": 7.3e-4
     (plus2-bytetrack)."""
-    vackf_heading: str = "mean"
-    """Variant. Heading the acceleration acts along within a step: "mean" (the prior mean velocity's; default) or
-    "point" (each cubature point's own; biased at low speed, docs/config.md)."""
-    vackf_acc_moments: str = "cubature"
-    """Variant. Time update of Eq. 3's dead zone: "cubature" (the paper's 18-point rule, Eq. 4; default) or
-    "gaussian" (exact Gaussian moments; docs/config.md)."""
 
     # ---- GMCS (Eq. 7-9) ------------------------------------------------------------------------
     gmcs_similarity_threshold: float = 0.5
@@ -394,18 +388,13 @@ class SocialTrackConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
-        for name in ("vackf_heading", "vackf_acc_moments", "ordering"):
-            if not isinstance(getattr(self, name), str):
-                raise ValueError(f"{name} must be a string; got {getattr(self, name)!r}")
+        if not isinstance(self.ordering, str):
+            raise ValueError(f"ordering must be a string; got {self.ordering!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
             raise ValueError(f"stmp_weights must be a weights name or a .pt path; got {self.stmp_weights!r}")
         for name, choices in _CHOICES.items():
             if getattr(self, name) not in choices:
                 raise ValueError(f"{name} must be one of {choices}; got {getattr(self, name)!r}")
-        if self.vackf_heading not in ("mean", "point"):
-            raise ValueError(f"vackf_heading must be 'mean' or 'point'; got {self.vackf_heading!r}")
-        if self.vackf_acc_moments not in ("cubature", "gaussian"):
-            raise ValueError(f"vackf_acc_moments must be 'cubature' or 'gaussian'; got {self.vackf_acc_moments!r}")
         if isinstance(self.lowq_max_missed, bool) or not isinstance(self.lowq_max_missed, int) or self.lowq_max_missed < 0:
             raise ValueError(f"lowq_max_missed must be an int >= 0 frames (0 = no limit); got {self.lowq_max_missed!r}")
         if not (self.gmcs_min_distance > 0 and self.gmcs_min_distance < float("inf")):

@@ -15,7 +15,8 @@ REMOVED_OFF = {"group_comp": False, "observation_recovery": False, "depth_levels
                "measurement_noise_scale_with_cmc": 0.0, "std_weight_velocity_with_cmc_hosts": "",
                "lost_buffer_scale": 1.0, "pseudo_gate": 0.0,
                "direction_weight": 0.0, "confidence_predict": "linear", "confidence_with_cmc": True,
-               "gmcs_anchor": "prediction", "gmcs_velocity": "kalman", "pseudo_update_covariance": "keep"}
+               "gmcs_anchor": "prediction", "gmcs_velocity": "kalman", "pseudo_update_covariance": "keep",
+               "vackf_heading": "mean", "vackf_acc_moments": "cubature"}
 #: the removed options' other fields (inert while the option is off): option -> field-name prefix
 REMOVED_PREFIXES = {"group_comp": "group_comp_", "observation_recovery": "observation_recovery_",
                     "depth_levels_second": "depth_", "frame_shift_model": "frame_shift_similarity_",
@@ -93,16 +94,6 @@ def test_coerce_accepts_every_config_form(tmp_path):
         SocialTrackConfig.coerce(3)
 
 
-def test_vackf_variants_are_config_fields():
-    from socialtrack_plugins.motion import VACKF
-
-    kf = VACKF("xywh", config=SocialTrackConfig(vackf_heading="point", vackf_acc_moments="gaussian"))
-    assert (kf.heading, kf.acc_moments) == ("point", "gaussian")
-    assert (VACKF("xyah").heading, VACKF("xyah").acc_moments) == ("mean", "cubature")
-    with pytest.raises(ValueError, match="vackf_acc_moments"):
-        SocialTrackConfig(vackf_acc_moments="unscented")
-
-
 def test_presets_and_preset_names_as_config(tmp_path):
     from socialtrack_plugins.config import PRESETS
 
@@ -120,7 +111,7 @@ def test_presets_and_preset_names_as_config(tmp_path):
 
 def test_every_value_is_validated_in_the_config():
     for bad in ({"std_weight_position": float("inf")}, {"accel_threshold": float("nan")}, {"vackf": 1},
-                {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"vackf_heading": "sideways"}):
+                {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"ordering": "sideways"}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             SocialTrackConfig(**bad)
 

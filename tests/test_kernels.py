@@ -64,13 +64,10 @@ def test_predict_kernel_equals_numpy(measurement, preset, mode):
 
 @needs_numba
 def test_predict_kernel_is_not_used_where_it_does_not_apply():
-    """A time step dt (continuous-time noise) and the Gaussian dead-zone moments stay on the NumPy path, whose
-    result they give (here checked against the literal 18-point cubature rule)."""
-    cfg = SocialTrackConfig.preset("paper").replace(vackf_acc_moments="gaussian")
-    kf = build_kf("xyah", cfg, "adaptive")
+    """A time step dt (continuous-time noise) stays on the NumPy path, whose result it gives (here checked against
+    the literal 18-point cubature rule)."""
     rng = np.random.default_rng(3)
-    M, P = _states(kf, rng, 8)
-    assert np.array_equal(kf._predict_closed(M, P, None)[1], kf._predict_closed_numpy(M, P, None)[1])
+    M, P = _states(build_kf("xyah", SocialTrackConfig.preset("paper"), "adaptive"), rng, 8)
     kf2 = build_kf("xyah", SocialTrackConfig.preset("paper"), "adaptive")
     got = kf2._predict_closed(M, P, 0.5)
     ref = kf2._predict_points(M, P, 0.5)

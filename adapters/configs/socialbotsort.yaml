@@ -30,8 +30,6 @@ socialtrack:
   # std_weight_position:       host position noise weight (1/20)
   # std_weight_velocity:       host velocity noise weight (1/160)
   # std_weight_acceleration:   acceleration process-noise weight
-  # vackf_heading:             "mean" | "point" (direction the acceleration acts along)
-  # vackf_acc_moments:         "cubature" (Eq. 4) | "gaussian" (exact moments through Eq. 3's dead zone)
   # gmcs_similarity_threshold: neighbour if S = 1/(D_sim*V_sim) exceeds this (Eq. 7-9)
   # gmcs_min_speed:            px/frame below which a track counts as standing
   # gmcs_min_distance:         floor of D_sim (Eq. 7), in low-track widths

@@ -17,7 +17,7 @@ Transition f over a step ``dt`` (1 frame unless the host passes ``dt=``), ``tau 
     (x, y) += v dt + a~ phi2 u,   v += a~ phi1 u,   sizes += size velocities * dt
     a <- a~ exp(-lam dt)                                             (Eq. 3 decay)
 
-The time update is the third-degree cubature rule of Eq. 4 (18 points; closed form when the heading is the
+The time update is the third-degree cubature rule of Eq. 4 (18 points; closed form, the heading being the
 mean's, ``VACKF._predict_closed``). The measurement ``h(x) = x[:4]`` is linear, so Eq. 5-6 are the linear Kalman
 update. Noise: the hosts' P0, Q and R on the first 8 states (``std_weight_position`` 1/20 and
 ``std_weight_velocity`` 1/160 of the box size, NSA confidence scaling, boxmot's ``KalmanNoiseConfig``); the
@@ -39,7 +39,7 @@ API: ``VACKF(measurement="xyah", adaptive=True, *, config=None, noise_config=Non
 states the filter produced, without re-checking their positive definiteness), ``project(mean, cov, confidence)``,
 ``update(mean, cov, z, confidence)``, ``multi_update``, ``update_position(means, covs, centres, noise_scale)``
 (the GMCS / STMP pseudo-update; ``update_position_own`` likewise for the filter's own states),
-``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by filter). Derivations, the heading and dead-zone variants and their measurements: docs/vackf.md.
+``gating_distance(...)``. Instances hash by identity (boxmot groups tracks by filter). Derivations and the measurements behind the heading and the dead-zone rule: docs/vackf.md.
 
 Inputs: every method refuses with a ``ValueError`` a mean or covariance with a NaN / inf, a mean with a size <= 0,
 and a covariance that is not symmetric (to ``PD_SYMMETRY_TOL`` of its largest variance) or not positive definite (a
@@ -133,11 +133,10 @@ class VACKF:
     measurement : ``"xyah"`` (ByteTrack hosts) or ``"xywh"`` (BoT-SORT hosts).
     adaptive : ``True`` for VACKF, ``False`` for the constant-velocity special case (= the host filter).
     config : :class:`SocialTrackConfig` (or a preset name); ``None`` = the "paper" preset. The one source of the
-        Eq. 3 constants, noise weights, ``vackf_heading`` and ``vackf_acc_moments`` (validated there).
+        Eq. 3 constants and noise weights (validated there).
     noise_config : a boxmot ``KalmanNoiseConfig`` (or ``None``); its scales are applied as boxmot does.
-    std_weight_position, std_weight_velocity, heading, acc_moments : deprecated overrides of the config fields
-        ``std_weight_position``, ``std_weight_velocity``, ``vackf_heading``, ``vackf_acc_moments``; pass
-        ``config=SocialTrackConfig(...)`` instead.
+    std_weight_position, std_weight_velocity : deprecated overrides of the config fields ``std_weight_position``,
+        ``std_weight_velocity``; pass ``config=SocialTrackConfig(...)`` instead.
     fixed_noise : ``None`` (the scale-aware host noise) or ``(initial, process, measurement)``: constant
         variances of the 8 host states (P0, Q per frame) and of the 4 measured ones (R) in this face's
         coordinates, for hosts whose filter does not scale its noise with the box (module docstring, "Noise").
@@ -163,8 +162,6 @@ class VACKF:
         noise_config: Any = None,
         std_weight_position: float | None = None,
         std_weight_velocity: float | None = None,
-        heading: str | None = None,
-        acc_moments: str | None = None,
         fixed_noise: Any = None,
         own_states: bool = False,
     ) -> None:
@@ -174,8 +171,7 @@ class VACKF:
             raise TypeError(f"adaptive must be True (VACKF) or False (the constant-velocity filter); got {adaptive!r}")
         config = SocialTrackConfig.coerce(config)
         overrides = {k: v for k, v in (("std_weight_position", std_weight_position),
-                                       ("std_weight_velocity", std_weight_velocity),
-                                       ("vackf_heading", heading), ("vackf_acc_moments", acc_moments))
+                                       ("std_weight_velocity", std_weight_velocity))
                      if v is not None}
         if overrides:
             import warnings
@@ -183,8 +179,6 @@ class VACKF:
             warnings.warn(f"VACKF keyword overrides {sorted(overrides)} are deprecated; pass "
                           "config=SocialTrackConfig(...) with those fields", DeprecationWarning, stacklevel=2)
             config = config.replace(**overrides)  # validated by SocialTrackConfig
-        self.heading = config.vackf_heading
-        self.acc_moments = config.vackf_acc_moments
         self.measurement = measurement
         self.own_states = bool(own_states)
         self._xyah = measurement == "xyah"
@@ -455,7 +449,7 @@ class VACKF:
         Sq = self.square_root(covs)
         offs = _SQRT9 * np.swapaxes(Sq, 1, 2)  # row i = 3 * column i of S
         pts = np.concatenate((means[:, None, :] + offs, means[:, None, :] - offs), axis=1)
-        heading = self._heading(means)[:, None, :] if (self.heading == "mean" and self.adaptive) else None
+        heading = self._heading(means)[:, None, :] if self.adaptive else None
         prop = self.transition(pts, dt, heading)
         m, P = cubature_transform(prop)
         self._add_process_noise(P, means, dt)
@@ -477,9 +471,8 @@ class VACKF:
 
     def _predict_closed(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_predict_closed_numpy`, computed by the compiled kernel ``kernels.predict_closed`` where it
-        applies (numba installed; one frame, ``dt`` None; the cubature moments of the dead zone)."""
-        if (_kernels.ENABLED and dt is None and (not self.adaptive or self.acc_moments != "gaussian")
-                and means.dtype == np.float64 and covs.dtype == np.float64):
+        applies (numba installed; one frame, ``dt`` None)."""
+        if _kernels.ENABLED and dt is None and means.dtype == np.float64 and covs.dtype == np.float64:
             phi1, phi2, decay = self._phi(1.0) if self.adaptive else (0.0, 0.0, 0.0)
             qd = _kernels.process_var_disc(means, self._xyah, self.adaptive, self.fixed_noise is not None, self._qc_h,
                                            self._qc_w, self._qc_0, self._fixed_q9, self._q_disc,
@@ -491,7 +484,7 @@ class VACKF:
 
     def _predict_closed_numpy(self, means: np.ndarray, covs: np.ndarray, dt: float | None,
                               ) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. 4 for ``heading="mean"`` (or ``adaptive=False``) in closed form: the same 18 points, O(n^2).
+        """Eq. 4 with the mean heading (or ``adaptive=False``) in closed form: the same 18 points, O(n^2).
 
         With the heading fixed, ``f(x) = A x + b g(acc)``: A the constant-velocity matrix (acceleration column
         and row zero), ``b = [phi2 u, 0, 0, phi1 u, 0, 0, e^(-lam dt)]`` and g Eq. 3's dead zone. With the
@@ -521,16 +514,13 @@ class VACKF:
         paa = np.maximum(covs[:, 8, 8], 0.0)
         sa = np.sqrt(paa)
         tau = self.accel_threshold
-        if self.acc_moments == "gaussian":
-            mg, vg, k = _dead_zone_moments(a, sa, tau)
-        else:
-            ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
-            gp = ap * (np.abs(ap) > tau)
-            gm = am * (np.abs(am) > tau)
-            g0 = a * (np.abs(a) > tau)
-            mg = (gp + gm + 16.0 * g0) * (1.0 / 18.0)
-            vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) * (1.0 / 18.0)
-            k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
+        ap, am = a + _SQRT9 * sa, a - _SQRT9 * sa
+        gp = ap * (np.abs(ap) > tau)
+        gm = am * (np.abs(am) > tau)
+        g0 = a * (np.abs(a) > tau)
+        mg = (gp + gm + 16.0 * g0) * (1.0 / 18.0)
+        vg = ((gp - mg) ** 2 + (gm - mg) ** 2 + 16.0 * (g0 - mg) ** 2) * (1.0 / 18.0)
+        k = (gp - gm) / (2.0 * _SQRT9 * np.maximum(sa, 1e-300))  # sigma_a = 0 -> g_+ = g_- -> k = 0
         # b (N, 9) = [phi2 u, 0, 0, phi1 u, 0, 0, decay]: the heading part u @ B, then the decay entry
         B = np.zeros((2, 9))
         B[0, 0] = B[1, 1] = phi2
@@ -551,7 +541,7 @@ class VACKF:
 
     def _predict_batch(self, means: np.ndarray, covs: np.ndarray, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 3-4 for a batch (closed form where the model allows it, else the literal point set)."""
-        if self._closed_form and (self.heading == "mean" or not self.adaptive):
+        if self._closed_form:
             return self._predict_closed(means, covs, dt)
         m, P = self._predict_points(means, covs, dt)
         np.maximum(m[:, 2:4], MIN_SIZE, out=m[:, 2:4])
@@ -883,42 +873,6 @@ def _check_fixed_noise(fixed: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if x.shape != (n,) or not np.isfinite(x).all() or not (x > 0).all():
             raise ValueError(f"fixed_noise {name} must be {n} finite variances > 0; got {x!r}")
     return p0, q, r
-
-
-_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
-
-
-def _dead_zone_moments(mu: np.ndarray, sigma: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact Gaussian moments of Eq. 3's dead zone g(a) = a 1{|a| > tau} for a ~ N(mu, sigma^2).
-
-    Returns ``E[g]``, ``Var[g]`` and ``k = Cov(a, g) / sigma^2`` (so that ``Cov(x, g) = P[:, 8] k`` for any
-    x jointly Gaussian with a). With ``t = (a - mu) / sigma``, ``alpha = (-tau - mu) / sigma``,
-    ``beta = (tau - mu) / sigma``, ``Z = Phi(beta) - Phi(alpha)``:
-    ``E[a 1_I] = mu Z + sigma (phi(alpha) - phi(beta))``,
-    ``E[a^2 1_I] = (mu^2 + sigma^2) Z + 2 mu sigma (phi(alpha) - phi(beta)) + sigma^2 (alpha phi(alpha) - beta phi(beta))``
-    over I = [-tau, tau]; then ``E[g] = mu - E[a 1_I]`` and ``E[g^2] = E[a g] = mu^2 + sigma^2 - E[a^2 1_I]``.
-    """
-    from scipy.special import ndtr
-
-    tiny = sigma <= 1e-12 * np.maximum(np.abs(mu), 1.0)
-    s = np.where(tiny, 1.0, sigma)
-    al = (-tau - mu) / s
-    be = (tau - mu) / s
-    Z = ndtr(be) - ndtr(al)
-    pa = np.exp(-0.5 * al * al) * _INV_SQRT_2PI
-    pb = np.exp(-0.5 * be * be) * _INV_SQRT_2PI
-    m1 = mu * Z + s * (pa - pb)
-    m2 = (mu * mu + s * s) * Z + 2.0 * mu * s * (pa - pb) + s * s * (al * pa - be * pb)
-    eg = mu - m1
-    eg2 = mu * mu + s * s - m2
-    vg = np.maximum(eg2 - eg * eg, 0.0)
-    k = (eg2 - mu * eg) / (s * s)
-    # sigma -> 0: the deterministic dead zone
-    out = np.abs(mu) > tau
-    eg = np.where(tiny, np.where(out, mu, 0.0), eg)
-    vg = np.where(tiny, 0.0, vg)
-    k = np.where(tiny, out.astype(float), k)
-    return eg, vg, k
 
 
 def _solve_spd(S: np.ndarray, B: np.ndarray) -> np.ndarray:

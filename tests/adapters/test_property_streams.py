@@ -220,8 +220,7 @@ def _value(name: str):
     if name == "stmp_weights":
         return st.sampled_from(["mot17", "uavdt", "mot71", "missing.pt", "", 3])
     if isinstance(default, str):
-        choices = {"vackf_heading": ["mean", "point"], "vackf_acc_moments": ["cubature", "gaussian"],
-                   "ordering": ["before_second", "after_second"],
+        choices = {"ordering": ["before_second", "after_second"],
                    "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],

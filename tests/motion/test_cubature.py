@@ -129,9 +129,10 @@ def test_time_update_matches_filterpy_ckf_on_nonlinear_model():
 
 
 def test_time_update_matches_filterpy_on_vackf_pointwise_model():
-    """filterpy as the oracle for the cubature rule applied to VACKF's own f (point-wise heading)."""
+    """filterpy as the oracle for the cubature rule applied to VACKF's own f (``transition`` without a fixed
+    heading: each point's own)."""
     kalman = pytest.importorskip("filterpy.kalman")
-    kf = VACKF("xyah", config=SocialTrackConfig(vackf_heading="point"))
+    kf = VACKF("xyah")
     rng = np.random.default_rng(5)
     m = np.array([300.0, 200.0, 0.5, 60.0, 2.0, -1.0, 0.0, 0.1, 0.4])
     A = rng.normal(size=(9, 9)) * 0.2

@@ -223,10 +223,6 @@ def test_bad_inputs_raise_value_error_naming_the_problem():
         kf.gating_distance(m, P, np.zeros((1, 4)), metric="cosine")
     with pytest.raises(ValueError, match="measurement must be"):
         VACKF("xyxy")
-    with pytest.raises(ValueError, match="heading"):
-        VACKF("xyah", config={"vackf_heading": "sideways"})
-    with pytest.warns(DeprecationWarning, match="deprecated"):
-        assert VACKF("xyah", heading="point").heading == "point"  # the old keyword still works
     neg_h = m.copy()
     neg_h[3] = -1.0
     with pytest.raises(ValueError, match="height h must be > 0"):
@@ -240,45 +236,6 @@ def test_initiate_noise_and_api_attributes():
     np.testing.assert_array_equal(m, [10, 20, 0.5, 64, 0, 0, 0, 0, 0])
     assert P[8, 8] == pytest.approx((64 / 640) ** 2)  # one step of acceleration process noise
     assert np.count_nonzero(P - np.diag(np.diag(P))) == 0
-
-
-@pytest.mark.parametrize("mu,sigma", [(0.02, 0.35), (0.5, 0.1), (-0.3, 1.0), (0.09, 0.02), (0.0, 3.0)])
-def test_exact_dead_zone_moments_against_numerical_integration(mu, sigma):
-    from scipy.integrate import quad
-
-    from socialtrack_plugins.motion.vackf import _dead_zone_moments
-
-    tau = 0.1
-    pdf = lambda a: math.exp(-0.5 * ((a - mu) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))  # noqa: E731
-    lo, hi = mu - 12 * sigma, mu + 12 * sigma
-
-    def integral(fn):
-        pts = [p for p in (-tau, tau) if lo < p < hi]
-        return quad(lambda a: fn(a) * pdf(a), lo, hi, points=pts or None, limit=200, epsabs=1e-13)[0]
-
-    g = lambda a: a if abs(a) > tau else 0.0  # noqa: E731
-    eg = integral(g)
-    vg = integral(lambda a: g(a) ** 2) - eg**2
-    k = (integral(lambda a: a * g(a)) - mu * eg) / sigma**2
-    m, v, kk = _dead_zone_moments(np.array([mu]), np.array([sigma]), tau)
-    np.testing.assert_allclose([m[0], v[0], kk[0]], [eg, vg, k], rtol=1e-7, atol=1e-10)
-
-
-def test_gaussian_moment_option_predicts_like_monte_carlo():
-    """acc_moments="gaussian": the time update equals the Monte-Carlo mean / covariance of f(x), x ~ N(m, P)."""
-    kf = VACKF("xyah", config={"vackf_acc_moments": "gaussian"})
-    m = np.array([100.0, 50.0, 0.5, 80.0, 3.0, 4.0, 0.0, 0.1, 0.05])
-    rng = np.random.default_rng(13)
-    A = rng.normal(size=(9, 9)) * 0.1
-    P = A @ A.T + np.diag([4, 4, 1e-4, 4, 1, 1, 1e-8, 0.1, 0.09])
-    mp, Pp = kf._predict_closed(m[None], P[None], None)
-    X = rng.multivariate_normal(m, P, size=400_000)
-    u = m[4:6] / np.linalg.norm(m[4:6])
-    Y = kf.transition(X, heading=np.broadcast_to(u, (len(X), 2)))
-    Q = np.zeros((1, 9, 9))
-    kf._add_process_noise(Q, m[None], None)
-    np.testing.assert_allclose(mp[0], Y.mean(0), atol=0.02)
-    np.testing.assert_allclose(Pp[0] - Q[0], np.cov(Y.T), atol=0.03, rtol=0.02)
 
 
 @pytest.mark.parametrize("face", ["xyah", "xywh"])

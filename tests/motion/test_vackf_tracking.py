@@ -6,9 +6,9 @@ frames 11..159, averaged over 16 noise seeds. The margins asserted are the measu
 (measured with the defaults: accelerating + turning 0.85 (xyah) / 0.82 (xywh) of the CV error;
 constant velocity 1.045 / 1.049).
 
-What the acceleration state learns is pinned too: with the paper's rule (default ``acc_moments="cubature"``)
-only ~6 % of the true acceleration survives Eq. 3's dead zone, so most of the gain comes from the extra
-along-heading velocity uncertainty the acceleration adds; ``acc_moments="gaussian"`` learns ~30 %.
+What the acceleration state learns is pinned too: with the paper's rule (Eq. 4's cubature) only ~6 % of the true
+acceleration survives Eq. 3's dead zone, so most of the gain comes from the extra along-heading velocity
+uncertainty the acceleration adds.
 """
 from __future__ import annotations
 
@@ -54,10 +54,10 @@ def _run(kf: VACKF, pos: np.ndarray, seed: int):
     return float(np.sqrt(np.mean(err[10:] ** 2))), np.asarray(acc)
 
 
-def _ratio(face: str, kind: str, acc_moments: str = "cubature", **cfg):
+def _ratio(face: str, kind: str, **cfg):
     pos = _truth(kind)
     cv = np.mean([_run(VACKF(face, adaptive=False), pos, s)[0] for s in SEEDS])
-    runs = [_run(VACKF(face, config=SocialTrackConfig(vackf_acc_moments=acc_moments, **cfg)), pos, s) for s in SEEDS]
+    runs = [_run(VACKF(face, config=SocialTrackConfig(**cfg)), pos, s) for s in SEEDS]
     va = np.mean([r[0] for r in runs])
     return va / cv, np.mean([r[1] for r in runs], axis=0)
 
@@ -86,16 +86,3 @@ def test_dead_zone_limits_how_much_acceleration_is_learned():
     assert 0 < acc_paper[29:48].mean() < 0.05
     assert acc_free[29:48].mean() > 2 * acc_paper[29:48].mean()
     assert r_free < r_paper
-
-
-def test_exact_gaussian_moments_learn_a_useful_acceleration():
-    """acc_moments="gaussian" (exact moments of Eq. 3's dead zone instead of the 18-point rule) learns ~30 %
-    of the true +-0.3 px/frame^2 (measured 0.092 / -0.09) instead of ~6 %, predicts better on the
-    accelerating target (measured 0.81 of CV vs 0.85) and is no worse on the constant-velocity one (1.046)."""
-    r_acc, acc = _ratio("xyah", "accel", acc_moments="gaussian")
-    r_cv, acc_cv = _ratio("xyah", "cv", acc_moments="gaussian")
-    r_cub, _ = _ratio("xyah", "accel")
-    assert acc[29:48].mean() > 0.075 and acc[89:108].mean() < -0.05
-    assert r_acc < 0.84 and r_acc < r_cub
-    assert r_cv <= 1.05
-    assert np.abs(acc_cv[20:]).max() < 0.1

@@ -1,1 +1,0 @@
-vackf_acc_moments: gaussian
