@@ -5,6 +5,7 @@ worker pool at once, leaving no worker, no temporary folder and no partial outpu
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -331,3 +332,16 @@ def test_bad_motchallenge_data_is_one_line_naming_file_and_line_before_any_job(t
                         "--rows", "baseline", "--workers", "1", "--no-progress"], capsys)
         _assert_one_line_error(rc, err, needle)
     assert not (tmp_path / "runs").exists()
+
+
+def test_ablation_rows_help_names_every_row(capsys, monkeypatch):
+    """``socialtrack ablation --help`` lists every row key the runner knows (the paper's, the presets', the parts)."""
+    from socialtrack_plugins.cli import main
+    from socialtrack_plugins.evaluation import ablation as A
+
+    monkeypatch.setenv("COLUMNS", "100000")  # argparse wraps at the terminal width: one line per option
+    with pytest.raises(SystemExit):
+        main(["ablation", "--help"])
+    rows_help = next(ln for ln in capsys.readouterr().out.splitlines() if ln.strip().startswith("--rows ROWS "))
+    named = set(re.findall(r"[a-z_]+", rows_help))
+    assert [r.key for r in (*A.ROWS, *A.PLUS_ROWS) if r.key not in named] == []
