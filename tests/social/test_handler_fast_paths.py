@@ -26,10 +26,11 @@ from socialtrack_plugins.social.stmp import STMP
 
 
 class HostTrack:
-    """A host track whose id attribute is not ``track_id`` (boxmot's ``id``)."""
+    """A host track whose id attribute is not ``track_id`` (boxmot's ``id``), with boxmot's score attribute
+    ``conf`` (read by the tracklet-confidence term, which "plus" turns on)."""
 
-    def __init__(self, tid, mean, cov):
-        self.id, self.mean, self.covariance = tid, mean, cov
+    def __init__(self, tid, mean, cov, conf=0.9):
+        self.id, self.mean, self.covariance, self.conf = tid, mean, cov, conf
 
 
 class CheckedSTMP(STMP):
