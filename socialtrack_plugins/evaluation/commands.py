@@ -113,6 +113,9 @@ def register(subparsers) -> None:
                               ("--min-box-area", "min_box_area", non_negative_float)):
         a.add_argument(flag, dest=f"proto_{field}", type=kind, default=None,
                        help=f"protocol {field} (default: the official MOT17 value of each tracker)")
+    a.add_argument("--max-aspect-ratio", dest="proto_max_aspect_ratio", type=non_negative_float, default=None,
+                   help="output filter: drop boxes with w/h above this (default: the official MOT17 value, 1.6; "
+                        "0 = no aspect-ratio filter)")
     a.add_argument("--workers", type=positive_int, default=2,
                    help="worker processes over (row, sequence) jobs (default 2)")
     a.add_argument("--out", default=None, help="folder for the .md/.json/.png (default: a fresh runs/ablation/expN "
@@ -318,6 +321,8 @@ def _ablation_data(args, trackers: list[str], workdir: Path):
     if ds.config_overrides:
         base_cfg = base_cfg.replace(**ds.config_overrides)
     overrides = {k[len("proto_"):]: v for k, v in vars(args).items() if k.startswith("proto_") and v is not None}
+    if overrides.get("max_aspect_ratio") == 0:  # 0: the filter off
+        overrides["max_aspect_ratio"] = None
     if overrides:
         protocols = {t: dataclasses.replace(p, **overrides) for t, p in protocols.items()}
         extra_meta["protocol_overrides"] = overrides

@@ -196,3 +196,17 @@ def test_partial_run_said_only_of_a_subset(tmp_path, capsys):
     assert "**Partial run**" in md
     md, _, _ = _run(TINY, tmp_path / "v", capsys)  # the MOT17 val half cut to 20 frames of one sequence
     assert "**Partial run**" in md
+
+
+def test_max_aspect_ratio_flag_sets_or_removes_the_output_filter(tmp_path, capsys):
+    """``--max-aspect-ratio R`` replaces the protocols' w/h output filter (1.6, a pedestrian prior); 0 removes it.
+    The run's JSON records the protocol used, and the report's protocol line says so."""
+    md, data, _ = _run([*TINY, "--max-aspect-ratio", "0"], tmp_path / "off", capsys)
+    assert data["protocols"]["bytetrack"]["max_aspect_ratio"] is None
+    line = next(ln for ln in md.splitlines() if ln.startswith("- **ByteTrack**"))
+    assert "w/h" not in line
+    md, data, _ = _run([*TINY, "--max-aspect-ratio", "2.5"], tmp_path / "wide", capsys)
+    assert data["protocols"]["bytetrack"]["max_aspect_ratio"] == 2.5
+    assert "not w/h > 2.5" in next(ln for ln in md.splitlines() if ln.startswith("- **ByteTrack**"))
+    md, data, _ = _run(TINY, tmp_path / "default", capsys)
+    assert data["protocols"]["bytetrack"]["max_aspect_ratio"] == 1.6
