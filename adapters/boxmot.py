@@ -26,9 +26,8 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   subclass remembers the pool at the first call; at the second, low-quality tracks = pool tracks not updated this
   frame (``track.frame_id != frame_count``: boxmot stamps ``frame_id`` only in activate / update / re_activate)
   and high = the updated ones, in pool order (the host's assignment lists matches and leftovers in track order);
-  the handler runs there (``ordering="before_second"``) or at the third call for the tracks the second stage left
-  too (``"after_second"``). After each frame ``handler.record`` gets every live track (``active_tracks +
-  lost_stracks``) with ``observed = track.frame_id == tracker.frame_count``.
+  the handler runs there, before the second association (Algorithm 1). After each frame ``handler.record`` gets
+  every live track (``active_tracks + lost_stracks``) with ``observed = track.frame_id == tracker.frame_count``.
 * **SocialTrack+ camera-aware switches** (``vackf_accel_with_cmc``, ``stmp_with_cmc``,
   ``lost_velocity_decay_with_cmc``; docs/plus.md) count a BotSort as compensating camera motion when it has a ``cmc`` (its
   own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
@@ -368,15 +367,8 @@ class _ByteTrackMixin(_BoxmotMixin):
         if state is None:
             return super()._fused_association_cost(tracks, detections)
         seam = state.seam
-        if seam.depth == 0:
-            if seam.stage == 0:  # first association: the pool, before any update of this frame
-                seam.pool, seam.stage = list(tracks), 1
-            elif seam.stage == 2:  # unconfirmed stage: the second stage's updates and mark_lost are done
-                if state.config.ordering == "after_second":
-                    frame = self.frame_count
-                    still = [t for t in seam.low if t.frame_id != frame]
-                    state.step(still, seam.high, frame, id_attr="id")
-                seam.stage = 3
+        if seam.depth == 0 and seam.stage == 0:  # first association: the pool, before any update of this frame
+            seam.pool, seam.stage = list(tracks), 1
         seam.depth += 1
         try:
             return super()._fused_association_cost(tracks, detections)
@@ -400,8 +392,7 @@ class _ByteTrackMixin(_BoxmotMixin):
             seam, frame = state.seam, self.frame_count
             seam.high = [t for t in seam.pool if t.frame_id == frame]
             seam.low = [t for t in seam.pool if t.frame_id != frame]
-            if state.config.ordering == "before_second":
-                state.step(seam.low, seam.high, frame, id_attr="id")
+            state.step(seam.low, seam.high, frame, id_attr="id")
             seam.stage = 2
         return super().association_distance(atracks, btracks)
 
@@ -426,16 +417,8 @@ class _BotSortMixin(_BoxmotMixin):
             return super()._second_association(*args)
         low = [strack_pool[i] for i in u_track_first]
         high = list(activated_stracks) + list(refind_stracks)  # = the first-stage matches, updated
-        if state.config.ordering == "before_second":
-            state.step(low, high, self.frame_count, id_attr="id")
-            return super()._second_association(*args)
-        r_tracked = [t for t in low if t.state == _BSTrackState.Tracked]
-        out = super()._second_association(*args)
-        matches = out[0]
-        matched = {id(r_tracked[i]) for i in np.asarray(matches).reshape(-1, 2)[:, 0]}
-        still_low = [t for t in low if id(t) not in matched]
-        state.step(still_low, high, self.frame_count, id_attr="id")
-        return out
+        state.step(low, high, self.frame_count, id_attr="id")
+        return super()._second_association(*args)
 
     def _apply_aabb_camera_motion_compensation(self, dets, img, strack_pool, unconfirmed):
         state = get_state(self)

@@ -41,11 +41,9 @@ Seams (decided here, because ``update()`` is one inline function with no hook):
    The GMCS / STMP pseudo-update (paper Algorithm 1) runs at the start of the 2nd ``iou_distance`` call with
    ``low = [strack_pool[i] for i in u_track]`` (Tracked and Lost) and ``high`` = the first-stage matches, already
    updated — i.e. after the first association and before the second, so the second association sees the
-   compensated boxes (``config.ordering == "before_second"``). With ``"after_second"`` it runs at the 3rd
-   ``iou_distance`` call (unconfirmed tracks) for the low tracks the second stage did not match either. The
-   wrapper checks that the 2nd call's tracks are a subset of ``low`` and that all three calls happened; if the
-   host's call order differs it raises ``RuntimeError`` instead of patching the wrong place. After the host's
-   update it records every live track for STMP's history.
+   compensated boxes. The wrapper checks that the 2nd call's tracks are a subset of ``low`` and that all three
+   calls happened; if the host's call order differs it raises ``RuntimeError`` instead of patching the wrong
+   place. After the host's update it records every live track for STMP's history.
 
    SocialTrack+ camera-aware switches:
    a BoT-SORT whose ``gmc.method`` is not "none" counts as compensating camera motion (decided at patch time).
@@ -354,14 +352,9 @@ class _UpdateSession:
                     "association; this module's update() does not follow the ByteTrack / BoT-SORT call order "
                     "the socialtrack adapter relies on"
                 )
-            if self.state.config.ordering == "before_second":
-                self.state.step(self.low, self.high, self.tracker.frame_id)
+            self.state.step(self.low, self.high, self.tracker.frame_id)
             self.stage = 3
         elif self.stage == 4:  # unconfirmed tracks: iou_distance(unconfirmed, detections)
-            if self.state.config.ordering == "after_second":
-                frame = self.tracker.frame_id
-                still = [t for t in self.low if t.frame_id != frame]  # frame_id stamped by update / re_activate
-                self.state.step(still, self.high, frame)
             self.stage = 5
 
     def first_cost(self, cost_matrix, thresh):

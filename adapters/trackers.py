@@ -38,16 +38,16 @@ argument, read by every new tracklet)       ``BaseStateEstimator`` holding a 9-s
                                             BoT-SORT with CMC, whose CMC comes after this seam).
 ``_get_associated_indices`` (1st call)      remembers the first association's pool and its matched / unmatched
                                             rows.
-second association's IoU                    ``ordering="before_second"`` (default, Algorithm 1): after the host
-                                            has updated the first-stage matches, GMCS / STMP pseudo-update the
-                                            unmatched tracks, and the second association's IoU is computed from
-                                            the *pseudo-updated* boxes. ByteTrack computes the boxes of the second
-                                            association before the first one, so its IoU object (``tracker.iou``)
-                                            is wrapped: the second ``compute`` call of a frame gets the
-                                            compensated tracks' current boxes. BoT-SORT: ``_get_iou_matrix`` (2nd
-                                            call) with an updated box cache.
-``_spawn_new_tracks``                       ``ordering="after_second"``: the pseudo-update runs here, after the
-                                            second association, for the tracks it left unmatched as well.
+second association's IoU                    Algorithm 1's seam: after the host has updated the first-stage
+                                            matches, GMCS / STMP pseudo-update the unmatched tracks, and the
+                                            second association's IoU is computed from the *pseudo-updated* boxes.
+                                            ByteTrack computes the boxes of the second association before the
+                                            first one, so its IoU object (``tracker.iou``) is wrapped: the second
+                                            ``compute`` call of a frame gets the compensated tracks' current
+                                            boxes. BoT-SORT: ``_get_iou_matrix`` (2nd call) with an updated box
+                                            cache.
+``_spawn_new_tracks``                       if no second association ran this frame (it always does on these
+                                            hosts; defensive), the pseudo-update runs here.
 ``tracker.cmc`` (BoT-SORT)                  wrapped: ``estimate`` returns the host's warp to nobody — it warps the
                                             9-state tracks itself with ``motion.cmc.camera_motion(...,
                                             sizes="keep")`` (the host's ``CMC.apply_batch`` formula for this
@@ -312,11 +312,11 @@ def _frame(state: SocialTrackState) -> int:
     return state.frames + 1
 
 
-def _before_second(state: SocialTrackState) -> list:
-    """Run the handler at the seam between the associations (``before_second``); returns the tracks it moved."""
+def _between_associations(state: SocialTrackState) -> list:
+    """Run the handler at the seam between the associations (Algorithm 1); returns the tracks it moved."""
     seam = state.seam
     seam.stage = 2
-    if state.config.ordering != "before_second" or state.handler is None:
+    if state.handler is None:
         return []
     low = [e for e in seam.low]
     state.step(low, seam.high, _frame(state), id_attr="key")
@@ -344,7 +344,7 @@ class _SeamIoU:
     def compute(self, boxes_1: np.ndarray, boxes_2: np.ndarray) -> np.ndarray:
         state = self.state
         if state.seam.stage == 1:  # the second association
-            moved = _before_second(state)
+            moved = _between_associations(state)
             if moved:
                 if len(moved) != len(boxes_1):
                     raise RuntimeError(f"trackers ByteTrack: the second association has {len(boxes_1)} rows but the "
@@ -536,11 +536,7 @@ class _TrackersMixin(BaseTracker, SubclassPickleMixin):
         state = get_state(self)
         if state is not None and state.handler is not None:
             if state.seam.stage == 1:  # no second association ran (it always does on these hosts; defensive)
-                _before_second(state)
-            if state.config.ordering == "after_second":
-                pool = {id(t.state_estimator): t for t in state.seam.pool}
-                still = [e for e in state.seam.low if pool[id(e)].time_since_update != 0]
-                state.step(still, state.seam.high, _frame(state), id_attr="key")
+                _between_associations(state)
             state.seam.stage = 3
         return super()._spawn_new_tracks(*args, **kwargs)
 
@@ -558,7 +554,7 @@ class _BoTSORTMixin(_TrackersMixin):
             if seam.stage == 0:
                 seam.pool = list(tracklets)  # strack_pool = confirmed + lost
             elif seam.stage == 1:
-                moved = _before_second(state)
+                moved = _between_associations(state)
                 if moved:
                     tracklet_boxes_by_id = dict(tracklet_boxes_by_id)
                     for t in seam.pool:

@@ -23,14 +23,12 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    (centre and centre velocity follow the warp), history warped alike.
 ``_post_first_association``       the paper's seam (Algorithm 1): tracks left unmatched by the first,
                                    high-score association get a GMCS (Eq. 7-9) or STMP (§3.E) pseudo-update
-                                   before the second association (``config.ordering == "before_second"``).
+                                   before the second association.
                                    SocialTrack+ ``frame_shift``: ``_pre_first_associate`` (after predict
                                    and, on BOTSORT, the camera-motion step) moves the pool by the frame
                                    shift of ``results_high`` (``SocialTrackState.shift_pool``).
 ``get_dists`` (1st association)   ``mahalanobis_weight``: the host's cost minus the Mahalanobis bonus inside
                                    ``match_thresh`` (``SocialTrackState.mahalanobis_cost``).
-``_second_association``           with ``ordering == "after_second"`` the pseudo-update runs here instead, for
-                                   the tracks the second association did not match either.
 ``update`` / ``reset``             ``update`` refuses OBB input, drops detection rows with a non-finite value
                                    or no area (``SocialTrackState.screen_detections``; the output's ``idx``
                                    column still indexes the caller's rows) and, after the host's update,
@@ -265,19 +263,8 @@ class _SocialMixin(SubclassPickleMixin):
         if state is not None and state.handler is not None:
             low = [strack_pool[i] for i in u_track]
             high = list(activated) + list(refind)  # only first-stage matches so far, already KF-updated
-            state.seam.low, state.seam.high = low, high
-            if state.config.ordering == "before_second":
-                state.step(low, high, self.frame_id)
+            state.step(low, high, self.frame_id)
         return u_track, u_detection
-
-    def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost):
-        super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
-        state = get_state(self)
-        if state is not None and state.handler is not None and state.config.ordering == "after_second":
-            low, high = state.seam.low, state.seam.high
-            state.seam.clear()
-            still = [t for t in low if t.frame_id != self.frame_id]  # frame_id is stamped by update/re_activate
-            state.step(still, high, self.frame_id)
 
     def update(self, results, img=None, feats=None, **kwargs):
         if hasattr(results, "xywhr"):

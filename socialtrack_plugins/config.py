@@ -8,19 +8,20 @@ One frozen dataclass, validated once in ``__post_init__`` (every other module tr
 Validation (``__post_init__``, every way of building one: the constructor, ``replace``, ``from_dict``, ``from_yaml``,
 ``coerce``, an ultralytics tracker YAML's ``socialtrack:`` section, boxmot's ``SOCIALTRACK_CONFIG``): a ``ValueError``
 naming the field for a switch that is not a real ``bool`` (the string ``"false"`` is an error, not False), a number
-that is a bool, a string, NaN / inf or out of its range, an int field given a float, an unknown variant name, and
-``stmp_weights`` (when ``stmp`` is on) that is not a shipped name or an existing ``.pt`` file with a model card whose
-sha256 matches (``social/stmp_weights.verify``: hashed once per file version, no torch; the tensors themselves, NaN
-/ inf included, are checked when a patched tracker loads them at patch time).
+that is a bool, a string, NaN / inf or out of its range, an int field given a float, an unknown adapter or host
+name, and ``stmp_weights`` (when ``stmp`` is on) that is not a shipped name or an existing ``.pt`` file with a model
+card whose sha256 matches (``social/stmp_weights.verify``: hashed once per file version, no torch; the tensors
+themselves, NaN / inf included, are checked when a patched tracker loads them at patch time).
 
 Numbers in YAML: PyYAML (YAML 1.1) reads ``1e-1`` (no decimal point) as the string ``"1e-1"``. ``from_dict`` (and so
 ``from_yaml``, ``replace``, ``coerce`` of a dict) converts a string of a float field that is a plain decimal number
 (``_FLOAT_TEXT``: sign, digits, optional fraction and exponent; not ``nan`` / ``inf``) to that float; the constructor
 itself takes Python values only.
 
-Variant switches (kept readable in YAML; the defaults are the paper's): ``ordering``, ``lowq_max_missed``; VACKF's
-heading (the mean's) and dead-zone rule (Eq. 4's cubature), GMCS's anchor ("prediction"), its velocity ("kalman")
-and the pseudo-update's covariance ("keep") are no longer switches (docs/findings.md). How each default was chosen, with the measurements: docs/config.md.
+Variant switch (kept readable in YAML; the default is the paper's): ``lowq_max_missed``; the pseudo-updates' place
+(before the host's second association, Algorithm 1), VACKF's heading (the mean's) and dead-zone rule (Eq. 4's
+cubature), GMCS's anchor ("prediction"), its velocity ("kalman") and the pseudo-update's covariance ("keep") are
+no longer switches (docs/findings.md). How each default was chosen, with the measurements: docs/config.md.
 """
 from __future__ import annotations
 
@@ -32,8 +33,6 @@ from dataclasses import dataclass, fields
 from numbers import Real
 from pathlib import Path
 from typing import Any, Mapping
-
-_ORDERINGS = ("before_second", "after_second")
 
 #: named presets: field overrides of the defaults. "paper" = the defaults, which reproduce the paper's Tables 3/4
 #: (benchmarks/results/mot17_ablation.md).
@@ -174,8 +173,6 @@ CMC_SWITCHES = {"stmp_with_cmc": {"stmp": False}, "frame_shift_with_cmc": {"fram
 #: on a host that compensates camera motion itself: a value ``<x>_with_cmc`` other than 0 replaces option ``<x>``
 CMC_VALUES = {"lost_velocity_decay_with_cmc": "lost_velocity_decay",
               "std_weight_velocity_with_cmc": "std_weight_velocity"}
-#: the string fields that name one of a few choices: field -> the choices
-_CHOICES = {"ordering": _ORDERINGS}
 #: the ranges of the scale fields: far beyond any useful value at both ends; they keep the filter's arithmetic finite
 #: and its covariances positive definite (a noise std of 1e300 box heights overflows its variance, one of 1e-200
 #: underflows to a zero variance; a pseudo-measurement with a noise scale near 0 collapses the position variance)
@@ -246,9 +243,6 @@ class SocialTrackConfig:
     """Measurement-noise std multiplier for an STMP pseudo-update relative to a real detection's R."""
 
     # ---- handler -------------------------------------------------------------------------------
-    ordering: str = "before_second"
-    """When pseudo-updates run: "before_second" (before the host's second association; Algorithm 1, default) or
-    "after_second" (only for tracks still unmatched after it)."""
     lowq_max_missed: int = 0
     """Treat a low-quality track only while its frames since the last detection (this one included) are at most
     this many. Unit: frames; default 0 = no limit (Algorithm 1); "plus": 10 (plus2-bytetrack; inert there, since it
@@ -388,13 +382,8 @@ class SocialTrackConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"{name} must be an int; got {v!r}")
-        if not isinstance(self.ordering, str):
-            raise ValueError(f"ordering must be a string; got {self.ordering!r}")
         if not isinstance(self.stmp_weights, str) or not self.stmp_weights:
             raise ValueError(f"stmp_weights must be a weights name or a .pt path; got {self.stmp_weights!r}")
-        for name, choices in _CHOICES.items():
-            if getattr(self, name) not in choices:
-                raise ValueError(f"{name} must be one of {choices}; got {getattr(self, name)!r}")
         if isinstance(self.lowq_max_missed, bool) or not isinstance(self.lowq_max_missed, int) or self.lowq_max_missed < 0:
             raise ValueError(f"lowq_max_missed must be an int >= 0 frames (0 = no limit); got {self.lowq_max_missed!r}")
         if not (self.gmcs_min_distance > 0 and self.gmcs_min_distance < float("inf")):

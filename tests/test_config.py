@@ -16,7 +16,7 @@ REMOVED_OFF = {"group_comp": False, "observation_recovery": False, "depth_levels
                "lost_buffer_scale": 1.0, "pseudo_gate": 0.0,
                "direction_weight": 0.0, "confidence_predict": "linear", "confidence_with_cmc": True,
                "gmcs_anchor": "prediction", "gmcs_velocity": "kalman", "pseudo_update_covariance": "keep",
-               "vackf_heading": "mean", "vackf_acc_moments": "cubature"}
+               "vackf_heading": "mean", "vackf_acc_moments": "cubature", "ordering": "before_second"}
 #: the removed options' other fields (inert while the option is off): option -> field-name prefix
 REMOVED_PREFIXES = {"group_comp": "group_comp_", "observation_recovery": "observation_recovery_",
                     "depth_levels_second": "depth_", "frame_shift_model": "frame_shift_similarity_",
@@ -47,7 +47,7 @@ def test_defaults_are_the_paper_and_host_constants():
 
 
 def test_yaml_round_trip(tmp_path):
-    c = SocialTrackConfig().replace(gmcs=False, gmcs_similarity_threshold=0.75, ordering="after_second")
+    c = SocialTrackConfig().replace(gmcs=False, gmcs_similarity_threshold=0.75, lowq_max_missed=5)
     path = tmp_path / "st.yaml"
     c.to_yaml(path)
     assert SocialTrackConfig.from_yaml(path) == c
@@ -67,7 +67,7 @@ def test_unknown_key_is_named():
 
 @pytest.mark.parametrize(
     "change, word",
-    [({"ordering": "sideways"}, "ordering"), ({"stmp_noise_scale": 0.0}, "stmp_noise_scale"),
+    [({"lowq_max_missed": -1}, "lowq_max_missed"), ({"stmp_noise_scale": 0.0}, "stmp_noise_scale"),
      ({"accel_threshold": -1.0}, "accel_threshold"), ({"std_weight_position": float("nan")}, "std_weight_position")],
 )
 def test_invalid_values_raise_naming_the_field(change, word):
@@ -111,7 +111,7 @@ def test_presets_and_preset_names_as_config(tmp_path):
 
 def test_every_value_is_validated_in_the_config():
     for bad in ({"std_weight_position": float("inf")}, {"accel_threshold": float("nan")}, {"vackf": 1},
-                {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"ordering": "sideways"}):
+                {"gmcs_noise_scale": True}, {"stmp_weights": ""}, {"host_own_on": 3}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             SocialTrackConfig(**bad)
 

@@ -120,7 +120,6 @@ def test_row4_the_constructor_takes_python_values_only():
     ({"frame_shift_rounds": True}, "frame_shift_rounds"),
     ({"frame_shift_min_pairs": "3"}, "frame_shift_min_pairs"),
     ({"reupdate_max_gap": -1}, "reupdate_max_gap"),
-    ({"ordering": ["before_second"]}, "ordering"),
     ({"lost_velocity_decay": 1.5}, "lost_velocity_decay"),
     ({"lost_velocity_decay_with_cmc": 1.2}, "lost_velocity_decay_with_cmc"),
     ({"lost_velocity_decay_with_cmc": -0.5}, "lost_velocity_decay_with_cmc"),

@@ -24,7 +24,6 @@ socialtrack:
   vackf: true # VACKF replaces the linear Kalman filter (paper §3.C)
   gmcs: true # group motion compensation for tracks unmatched after the first association (§3.D)
   stmp: true # cascade-LSTM fallback where GMCS finds no neighbour (§3.E)
-  ordering: before_second # pseudo-updates before ("before_second", Algorithm 1) or after ("after_second") the 2nd association
   # accel_threshold:           |a| at or below -> 0 (Eq. 3), px/frame^2
   # accel_decay_rate:          lambda of a*exp(-lambda dt) (Eq. 3), 1/frame
   # std_weight_position:       host position noise weight (1/20)

@@ -15,7 +15,7 @@ Search-space YAML::
       std_weight_acceleration: {type: float, low: 1.0e-4, high: 1.0e-2, log: true, when: vackf}
       gmcs_similarity_threshold: {type: float, low: 0.1, high: 2.0, when: gmcs}
       lowq_max_missed: {type: int, low: 0, high: 30}
-      ordering: {type: categorical, choices: [before_second, after_second]}
+      stmp_weights: {type: categorical, choices: [mot17, uavdt], when: stmp}
 
 ``type`` is ``bool``, ``float`` (``low``, ``high``, optional ``log``, ``step``), ``int`` (``low``, ``high``, optional
 ``step``) or ``categorical`` (``choices``). ``when: FIELD`` makes a parameter conditional: it is sampled only in

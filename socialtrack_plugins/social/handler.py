@@ -5,16 +5,10 @@ The only place that orders the two social modules. It works on arrays plus a tin
 
 Per frame, the adapter calls
 
-1. ``step(low, high, frame_id)`` at the seam chosen by ``config.ordering``:
-
-   * ``"before_second"`` (default, Algorithm 1): right after the host's first (high-score) association.
-     ``low`` = every track of the first-association pool left unmatched (Tracked and Lost alike), already
-     predicted for this frame; ``high`` = the tracks matched there, already updated with their detection.
-     The pseudo-updated states then enter the host's second (low-score) association, so GMCS/STMP can help it.
-   * ``"after_second"``: after the host's second association. ``low`` = the tracks still unmatched after it
-     (Tracked ones that also missed the low-score detections, plus the Lost ones); ``high`` = the tracks
-     matched in the first association (as before). A track matched in the second association then receives
-     only its real detection update, never a pseudo-update on top of it.
+1. ``step(low, high, frame_id)`` right after the host's first (high-score) association (Algorithm 1):
+   ``low`` = every track of the first-association pool left unmatched (Tracked and Lost alike), already
+   predicted for this frame; ``high`` = the tracks matched there, already updated with their detection.
+   The pseudo-updated states then enter the host's second (low-score) association, so GMCS/STMP can help it.
 
    For each low track, in this order: **GMCS** (Eq. 7-9) if it has a neighbour among ``high``; else **STMP** if its
    history holds ``stmp.history_length`` (8) consecutive observed frames, possibly followed by gap-free
@@ -215,8 +209,7 @@ class LowQualityHandler:
     config:
         ``SocialTrackConfig``: ``gmcs``, ``stmp`` toggles; ``gmcs_similarity_threshold``, ``gmcs_min_speed``,
         ``gmcs_min_distance``, ``gmcs_noise_scale``; ``stmp_weights``, ``stmp_noise_scale``;
-        ``lowq_max_missed``; ``ordering`` (documentation only here: the adapter
-        calls ``step`` at the right seam).
+        ``lowq_max_missed`` (the adapter calls ``step`` at the seam after the first association).
     stmp:
         A predictor with ``.predict(centres (B, L, 2), sizes (B, 2)) -> (B, 2)`` and ``.history_length`` L, or
         None: ``STMP.pretrained(config.stmp_weights)`` is loaded here, when the handler is built (at patch
@@ -283,10 +276,6 @@ class LowQualityHandler:
             self._check_predictor(pred)
             self._stmp = pred
         return self._stmp
-
-    @property
-    def ordering(self) -> str:
-        return self.config.ordering
 
     # ---- lifecycle -----------------------------------------------------------------------------
     def apply_camera_motion(self, warp) -> None:

@@ -274,10 +274,9 @@ def test_file_cmc_indexing_follows_official_applyfile():
 @pytest.mark.parametrize("host", HOSTS)
 def test_modules_on_valid_on_all_val_sequences(host):
     total = {"gmcs": 0, "stmp": 0}
-    for k, seq in enumerate(MOT17_VAL_SEQUENCES):
-        ordering = ("before_second", "after_second")[k % 2]
+    for seq in MOT17_VAL_SEQUENCES:
         pred = CVPredictor()
-        t = _make(host, seq, config={"ordering": ordering}, stmp_model=pred)
+        t = _make(host, seq, stmp_model=pred)
         assert isinstance(t.kalman_filter, VACKF) and t.kalman_filter.adaptive
         rows = _assert_valid(_run(t, _frames(seq, 40)))
         assert rows > 0, seq
@@ -314,9 +313,8 @@ class _Spy:
         assert all(tr.frame_id < frame_id for tr in low_t)  # unmatched: not updated this frame
         assert not ({id(x) for x in low_t} & {id(x) for x in high_t})
         assert len({v.track_id for v in low + high}) == len(low) + len(high)
-        if t.socialtrack.config.ordering == "before_second":
-            pool = [tr for tr in t.active_tracks if tr.is_activated] + list(t.lost_stracks)
-            assert {id(x) for x in low_t + high_t} == {id(x) for x in pool}
+        pool = [tr for tr in t.active_tracks if tr.is_activated] + list(t.lost_stracks)
+        assert {id(x) for x in low_t + high_t} == {id(x) for x in pool}
         self.steps += 1
         return self.h.step(low, high, frame_id)
 
@@ -335,9 +333,8 @@ class _Spy:
 
 
 @pytest.mark.parametrize("host", HOSTS)
-@pytest.mark.parametrize("ordering", ["before_second", "after_second"])
-def test_seam_inputs_and_record(host, ordering):
-    t = _make(host, "MOT17-04-FRCNN", config={"ordering": ordering}, stmp_model=CVPredictor())
+def test_seam_inputs_and_record(host):
+    t = _make(host, "MOT17-04-FRCNN", stmp_model=CVPredictor())
     spy = _Spy(t.socialtrack.handler, t)
     t.socialtrack.handler = spy
     _run(t, _frames("MOT17-04-FRCNN", 25))
@@ -373,8 +370,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
     def fresh():
         return (
             _make(host, "MOT17-02-FRCNN", stmp_model=CVPredictor()),
-            _make(host, "MOT17-02-FRCNN", config={"ordering": "after_second", "gmcs_noise_scale": 1.0},
-                  stmp=False),
+            _make(host, "MOT17-02-FRCNN", config={"gmcs_noise_scale": 1.0}, stmp=False),
             _host(host, "MOT17-02-FRCNN"),
         )
 
@@ -439,13 +435,13 @@ def test_subclasses_and_register_unregister(tmp_path):
     b = ad.SocialBotSort(use_embeddings=False, use_cmc=False, vackf=False, gmcs=False, stmp=False)
     assert b.socialtrack.mode == "host"
     cfg = tmp_path / "st.yaml"
-    SocialTrackConfig(stmp=False, ordering="after_second").to_yaml(cfg)
+    SocialTrackConfig(stmp=False, lowq_max_missed=5).to_yaml(cfg)
     try:
         ad.register(cfg)
         bt = create_tracker(TrackerSpec("bytetrack"))
         bs = create_tracker(TrackerSpec("botsort", options=(("use_embeddings", False),)))
         assert isinstance(bt, ad.SocialByteTrack) and isinstance(bs, ad.SocialBotSort)
-        assert bt.socialtrack.config.ordering == "after_second" and not bt.socialtrack.config.stmp
+        assert bt.socialtrack.config.lowq_max_missed == 5 and not bt.socialtrack.config.stmp
         assert bt.track_thresh == 0.6  # boxmot's YAML defaults still apply
         assert isinstance(bs.kalman_filter, VACKF) and bs.kalman_filter.measurement == "xywh"
     finally:

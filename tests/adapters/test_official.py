@@ -218,9 +218,8 @@ def test_patch_module_is_behaviour_neutral_for_unpatched_trackers(hosts, flavour
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_modules_on_valid_on_all_val_half_sequences(hosts, flavour):
     totals = {"gmcs": 0, "stmp": 0}
-    for i, seq in enumerate(MOT17_VAL_SEQUENCES):
-        ordering = "after_second" if i % 2 else "before_second"
-        tracker = ad.patch(_make(hosts, flavour, seq), config={"ordering": ordering}, stmp_model=_stmp_model())
+    for seq in MOT17_VAL_SEQUENCES:
+        tracker = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model())
         assert isinstance(tracker.kalman_filter, VACKF) and tracker.kalman_filter.adaptive
         out = _run(tracker, seq, 40)
         assert sum(len(f) for f in out) > 0, seq
@@ -234,12 +233,11 @@ def test_modules_on_valid_on_all_val_half_sequences(hosts, flavour):
     assert totals["gmcs"] > 0 and totals["stmp"] > 0, totals
 
 
-@pytest.mark.parametrize("ordering,position", [("before_second", 1), ("after_second", 2)])
-def test_seam_position_in_the_official_call_order(hosts, monkeypatch, ordering, position):
-    """handler.step runs between the 1st and 2nd association (or the 2nd and unconfirmed one), with 'high' tracks
-    already updated in this frame and 'low' tracks not."""
+def test_seam_position_in_the_official_call_order(hosts, monkeypatch):
+    """handler.step runs between the 1st and 2nd association, with 'high' tracks already updated in this frame and
+    'low' tracks not."""
     seq = "MOT17-04-FRCNN"
-    tracker = ad.patch(_make(hosts, "bytetrack", seq), config={"ordering": ordering}, stmp_model=_stmp_model())
+    tracker = ad.patch(_make(hosts, "bytetrack", seq), stmp_model=_stmp_model())
     events: list = []
     real = hosts.bt.matching._real
     real_iou = real.iou_distance
@@ -259,7 +257,7 @@ def test_seam_position_in_the_official_call_order(hosts, monkeypatch, ordering, 
         kinds = [k for k, f in events if f == frame]
         if "step" in kinds:
             steps += 1
-            assert kinds.index("step") == position, (frame, kinds)
+            assert kinds.index("step") == 1, (frame, kinds)
             assert kinds.count("iou") == 4  # pool, second/r_tracked, unconfirmed, duplicates
     assert steps > 10
 
@@ -354,10 +352,10 @@ def test_unexpected_update_flow_is_refused(hosts):
 
 def test_config_from_yaml_and_top_level_dispatch(hosts, tmp_path):
     path = tmp_path / "st.yaml"
-    path.write_text("socialtrack:\n  stmp: false\n  gmcs_similarity_threshold: 0.7\n  ordering: after_second\n")
+    path.write_text("socialtrack:\n  stmp: false\n  gmcs_similarity_threshold: 0.7\n  lowq_max_missed: 5\n")
     t = ad.patch(hosts.bs.BoTSORT(_bot_args("unused", cmc_method="none")), config=path)
     cfg = t.socialtrack.config
-    assert (cfg.stmp, cfg.gmcs, cfg.gmcs_similarity_threshold, cfg.ordering) == (False, True, 0.7, "after_second")
+    assert (cfg.stmp, cfg.gmcs, cfg.gmcs_similarity_threshold, cfg.lowq_max_missed) == (False, True, 0.7, 5)
     assert t.kalman_filter.measurement == "xywh" and t.socialtrack.handler is not None
     import socialtrack_plugins
 

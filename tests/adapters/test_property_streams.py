@@ -220,8 +220,7 @@ def _value(name: str):
     if name == "stmp_weights":
         return st.sampled_from(["mot17", "uavdt", "mot71", "missing.pt", "", 3])
     if isinstance(default, str):
-        choices = {"ordering": ["before_second", "after_second"],
-                   "host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
+        choices = {"host_own_on": ["", "trackers.ByteTrackTracker", "boxmot.ByteTrack,boxmot.BotSort"],
                    "mahalanobis_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.BotSort"],
                    "std_weight_velocity_hosts": ["", "boxmot,official", "ultralytics.BYTETracker"],
                    "reupdate_hosts": ["", "boxmot", "ultralytics.BYTETracker,boxmot.ByteTrack"],

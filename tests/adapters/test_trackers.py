@@ -164,9 +164,8 @@ def test_botsort_camera_motion_reaches_patched_tracks():
 @pytest.mark.parametrize("host", HOSTS)
 def test_modules_on_valid_on_all_val_sequences(host):
     total = {"gmcs": 0, "stmp": 0}
-    for k, seq in enumerate(MOT17_VAL_SEQUENCES):
-        ordering = ("before_second", "after_second")[k % 2]
-        t = _make(host, seq, config={"ordering": ordering})  # shipped STMP weights
+    for seq in MOT17_VAL_SEQUENCES:
+        t = _make(host, seq)  # shipped STMP weights
         assert t.socialtrack.kf.adaptive and t.socialtrack.handler is not None
         outs = _run(t, _frames(seq, 60))
         assert _assert_valid(outs) > 0, seq
@@ -201,13 +200,12 @@ class _Spy:
         assert all(tr.time_since_update == 0 for tr in high_t)  # matched: already updated this frame
         assert all(tr.time_since_update > 0 for tr in low_t)  # unmatched: not updated this frame
         assert not ({id(x) for x in low_t} & {id(x) for x in high_t})
-        if t.socialtrack.config.ordering == "before_second":
-            if isinstance(t, BoTSORTTracker):  # pool = confirmed + lost (time_since_update > 1 after predict)
-                pool = [tr for tr in t.tracks if tr.time_since_update > 1 or tr.tracker_id != -1
-                        or tr.number_of_successful_updates >= t.minimum_consecutive_frames]
-            else:
-                pool = list(t.tracks)
-            assert {id(x) for x in low_t + high_t} == {id(x) for x in pool}
+        if isinstance(t, BoTSORTTracker):  # pool = confirmed + lost (time_since_update > 1 after predict)
+            pool = [tr for tr in t.tracks if tr.time_since_update > 1 or tr.tracker_id != -1
+                    or tr.number_of_successful_updates >= t.minimum_consecutive_frames]
+        else:
+            pool = list(t.tracks)
+        assert {id(x) for x in low_t + high_t} == {id(x) for x in pool}
         res = self.h.step(low, high, frame_id)
         self.after_step.append(np.array([v.track.state_to_bbox() for v in low]).reshape(-1, 4))
         self.steps += 1
@@ -235,10 +233,9 @@ class _IoURecorder:
 
 
 @pytest.mark.parametrize("host", HOSTS)
-@pytest.mark.parametrize("ordering", ["before_second", "after_second"])
-def test_seam_inputs_record_and_second_association_boxes(host, ordering):
+def test_seam_inputs_record_and_second_association_boxes(host):
     seq = "MOT17-04-FRCNN"
-    t = _make(host, seq, config={"ordering": ordering}, stmp_model=CVPredictor())
+    t = _make(host, seq, stmp_model=CVPredictor())
     spy = _Spy(t.socialtrack.handler, t)
     t.socialtrack.handler = spy
     if host == "bytetrack":
@@ -253,7 +250,7 @@ def test_seam_inputs_record_and_second_association_boxes(host, ordering):
         before = len(spy.after_step)
         _step(t, f)
         assert len(spy.after_step) == before + 1
-        if ordering == "before_second" and host == "bytetrack":
+        if host == "bytetrack":
             # the second IoU call's rows are the low tracks' boxes *after* the pseudo-update
             assert len(rec.calls) == 2
             np.testing.assert_array_equal(rec.calls[1], spy.after_step[-1], err_msg=f"frame {k + 1}")
@@ -272,7 +269,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
 
     def fresh():
         return (_make(host, seq, stmp_model=CVPredictor()),
-                _make(host, seq, config={"ordering": "after_second", "gmcs_noise_scale": 1.0}, stmp=False),
+                _make(host, seq, config={"gmcs_noise_scale": 1.0}, stmp=False),
                 _host(host, seq))
 
     alone = [_run(t, frames) for t in fresh()]

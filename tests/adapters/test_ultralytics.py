@@ -161,10 +161,9 @@ def test_linear_vackf_reproduces_host_including_camera_motion(host):
 @pytest.mark.parametrize("host", [BYTETracker, BOTSORT])
 def test_modules_on_valid_on_all_val_half_sequences(host):
     totals = {"gmcs": 0, "stmp": 0, "none": 0}
-    for i, seq in enumerate(MOT17_VAL_SEQUENCES):
+    for seq in MOT17_VAL_SEQUENCES:
         boxes, warps = _seq(seq, 40)
-        ordering = "after_second" if i % 2 else "before_second"
-        tracker = ad.patch(host(_args()), config={"ordering": ordering}, stmp_model=_stmp_model())
+        tracker = ad.patch(host(_args()), stmp_model=_stmp_model())
         assert tracker.socialtrack.mode == "adaptive"
         out = _run(tracker, boxes, warps if host is BOTSORT else None)
         _assert_valid(out)

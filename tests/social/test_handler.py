@@ -337,7 +337,6 @@ def test_reset_clears_history_and_empty_low_is_a_no_op():
     assert len(h.history) == 0
     res = h.step([], list(tr.values()), 11)
     assert res.counts == {"gmcs": 0, "stmp": 0, "none": 0}
-    assert h.ordering == "before_second"
 
 
 @pytest.mark.parametrize("measurement", ["xyah", "xywh"])
