@@ -35,7 +35,7 @@ Stable API (other adapters import these names; signatures do not change without 
 ``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
     their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
     SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
-    wires (``reupdate``, ``output_detection_box``, the ``confidence_weight*`` fields; the
+    wires (``reupdate``, ``output_detection_box``, the ``confidence_weight*`` fields, ``height_modulated_iou``; the
     ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
     score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
@@ -241,10 +241,10 @@ _DEFAULTS = SocialTrackConfig()
 PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc",
                         "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
                         "frame_shift_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc", "confidence_weight")
+                        "mahalanobis_with_cmc", "confidence_weight", "height_modulated_iou")
 #: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
 #: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "confidence_weight")
+BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "confidence_weight", "height_modulated_iou")
 #: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
 ULTRALYTICS_WIRES = ("reupdate",)
 

@@ -46,6 +46,9 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   call outside the fused cost calls (the second association, the low-score detections) gets the same term inside
   the host's gate 0.5. With it on, ``update`` refuses a frame whose detection scores leave [0, 1], before the host
   runs.
+* **SocialTrack+ height-modulated IoU** (``config.height_modulated_iou``, boxmot only): ``association_distance``,
+  which every association stage of both hosts calls (inside the score fusion where the host fuses), returns
+  ``1 - IoU x HIoU`` (``social/cost.py`` ``height_iou``) instead of ``1 - IoU``; the terms above act on that cost.
 * **SocialTrack+ detection-box output** (``config.output_detection_box``): ``_track_box_for_output`` reports, for
   a track updated with a detection this frame, that detection's box instead of the filter's posterior.
 * **Bad detections**: ``update`` with NumPy rows drops those with a non-finite value or no area before the host
@@ -136,6 +139,7 @@ from socialtrack_plugins.adapters._common import (
 )
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
+from socialtrack_plugins.social.cost import height_iou
 from socialtrack_plugins.data.protocols import PROTOCOLS
 from socialtrack_plugins.motion.cmc import (  # noqa: F401  (aabb_camera_motion: its old name here)
     aabb_camera_motion,
@@ -217,6 +221,17 @@ class _BoxmotMixin(ConstructorPatchMixin):
             out = np.array(out, copy=True)
             out[:, -1] = np.flatnonzero(keep)[out[:, -1].astype(np.int64)]
         return out
+
+    def association_distance(self, atracks, btracks):
+        """``height_modulated_iou``: the host's IoU distance ``1 - IoU`` as ``1 - IoU x HIoU`` (social/cost.py
+        ``height_iou`` of the same boxes the host scores); every association stage reads it, ByteTrack's and
+        BotSort's score fusion included."""
+        cost = super().association_distance(atracks, btracks)
+        state = get_state(self)
+        if state is None or not state.config.height_modulated_iou or not np.size(cost):
+            return cost
+        hiou = height_iou(self._association_boxes(atracks), self._association_boxes(btracks))
+        return (1.0 - (1.0 - np.asarray(cost, dtype=np.float64)) * hiou).astype(np.asarray(cost).dtype, copy=False)
 
     def reset(self) -> None:
         super().reset()  # the host rebuilds its linear filter: put the VACKF back

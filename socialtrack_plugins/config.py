@@ -124,7 +124,7 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_coherence", "frame_shift_significance",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "measurement_noise_scale", "confidence_weight")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "height_modulated_iou", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "mahalanobis_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
@@ -163,6 +163,7 @@ def _check_host_name(field_name: str, name: str, *, families: bool) -> None:
 #: the options a host list scopes: option -> its host-list field (comma-separated adapter or host names; "" = every
 #: host). On a host the list does not name, a patch resolves the option to its default
 HOST_SCOPED = {"confidence_weight": "association_hosts", "output_detection_box": "association_hosts",
+               "height_modulated_iou": "association_hosts",
                "mahalanobis_weight": "mahalanobis_hosts", "std_weight_velocity": "std_weight_velocity_hosts",
                "reupdate": "reupdate_hosts"}
 #: on a host that compensates camera motion itself: a switch ``<x>_with_cmc`` set False turns these options to the
@@ -360,8 +361,15 @@ class SocialTrackConfig:
     association the adapter reaches, on camera-motion hosts too: ByteTrack's first and second (the low-score
     detections, under the host's gate 0.5), BoT-SORT's first. Unit: cost (1 - IoU, times the score where the host
     fuses it) per unit of score difference, in [0, 1]; 0 = off (the paper). boxmot only."""
+    height_modulated_iou: bool = False
+    """Height-modulated IoU (after M. Yang et al., Hybrid-SORT, AAAI 2024): in every association the host scores by
+    IoU, the IoU is multiplied by the height IoU (the overlap of the two boxes' ``[y1, y2]`` intervals over their
+    union, 0 when disjoint; social/cost.py ``height_iou``), so the cost ``1 - IoU`` becomes ``1 - IoU x HIoU``
+    (with the host's score fusion ``1 - IoU x HIoU x score``), before the other terms. boxmot ByteTrack (its
+    first, second and unconfirmed associations) and BotSort (every association). Unitless switch; False = the
+    host's IoU (the paper). boxmot only."""
     association_hosts: str = ""
-    """Adapters on which ``confidence_weight`` and ``output_detection_box`` apply: comma-separated adapter names
+    """Adapters on which ``confidence_weight``, ``output_detection_box`` and ``height_modulated_iou`` apply: comma-separated adapter names
     (``"boxmot"``) or host names (``<adapter>.<class>``); on other hosts a patch resolves them to their defaults.
     "" = every host (an adapter that does not wire them then refuses them)."""
     host_own_on: str = ""

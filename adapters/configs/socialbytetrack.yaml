@@ -57,6 +57,8 @@ socialtrack:
   # mahalanobis_hosts:            adapters / hosts the bonus runs on ('' = all); elsewhere resolved off
   # confidence_weight:            association cost per unit gap between a detection's score and the track's
   #                               expected score, [0, 1] (0 = off; boxmot only)
-  # association_hosts:            adapters on which confidence_weight and output_detection_box apply ("" = all)
+  # height_modulated_iou:         association IoU times the boxes' height IoU (Hybrid-SORT's HMIoU; boxmot only)
+  # association_hosts:            adapters on which confidence_weight, output_detection_box and height_modulated_iou
+  #                               apply ("" = all)
   # output_detection_box:         a track updated this frame reports its detection's box (boxmot only)
   # host_own_on:                  hosts ('<adapter>.<class>', comma-separated) that keep their own tracking
