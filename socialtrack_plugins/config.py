@@ -109,11 +109,18 @@ PRESETS: dict[str, dict[str, Any]] = {
         # the tracklet-confidence term and the detection-box output on boxmot's ByteTrack, chosen on DanceTrack
         # val-A (real detections) and the MOT17 train half (docs/findings.md, "Catching the peers")
         "confidence_weight": 0.5, "output_detection_box": True, "association_hosts": "boxmot.ByteTrack",
+        # Hybrid-SORT's height-modulated IoU on the same hosts, chosen on DanceTrack val-A (real detections) and the
+        # MOT17 train half (`socialtrack ablation --rows plus --plus-config` the preset with the option on):
+        # ByteTrack + crossing on val-A 62.75 -> 65.34 HOTA (IDF1 64.36 -> 67.85, IDSW 521 -> 502), BoT-SORT +
+        # crossing 61.82 -> 63.28; ByteTrack + plus on val-A 60.83 -> 62.44, on the MOT17 train half 77.87 -> 78.43
+        # (IDF1 87.92 -> 88.75, IDSW 160 -> 149)
+        "height_modulated_iou": True,
     },
 }
-#: "crossing": "plus" with the detections trusted ten times more in the filter (R x 0.1) and the confidence term and
-#: detection-box output on boxmot's BotSort too, for non-linear, crossing motion (dancers, sports); chosen on
-#: DanceTrack val-A, where it leads "plus" on both trackers (docs/findings.md, "Catching the peers")
+#: "crossing": "plus" with the detections trusted ten times more in the filter (R x 0.1) and the confidence term,
+#: the detection-box output and the height-modulated IoU on boxmot's BotSort too, for non-linear, crossing motion
+#: (dancers, sports); chosen on DanceTrack val-A, where it leads "plus" on both trackers (docs/findings.md,
+#: "Catching the peers")
 PRESETS["crossing"] = {**PRESETS["plus"], "measurement_noise_scale": 0.1, "association_hosts": "boxmot"}
 
 _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "std_weight_velocity",
@@ -124,7 +131,8 @@ _FLOAT_FIELDS = ("accel_threshold", "accel_decay_rate", "std_weight_position", "
                  "frame_shift_coherence", "frame_shift_significance",
                  "mahalanobis_weight", "mahalanobis_chi2",
                  "measurement_noise_scale", "confidence_weight")
-_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "height_modulated_iou", "vackf_accel_with_cmc", "stmp_with_cmc", "reupdate",
+_BOOL_FIELDS = ("vackf", "gmcs", "stmp", "output_detection_box", "height_modulated_iou", "vackf_accel_with_cmc",
+                "stmp_with_cmc", "reupdate",
                 "reupdate_with_cmc", "frame_shift_prior",
                 "frame_shift", "frame_shift_with_cmc", "mahalanobis_with_cmc")
 _INT_FIELDS = ("lowq_max_missed", "reupdate_max_gap",
@@ -367,11 +375,12 @@ class SocialTrackConfig:
     union, 0 when disjoint; social/cost.py ``height_iou``), so the cost ``1 - IoU`` becomes ``1 - IoU x HIoU``
     (with the host's score fusion ``1 - IoU x HIoU x score``), before the other terms. boxmot ByteTrack (its
     first, second and unconfirmed associations) and BotSort (every association). Unitless switch; False = the
-    host's IoU (the paper). boxmot only."""
+    host's IoU (the paper); "plus" (on ``association_hosts``, so boxmot ByteTrack) and "crossing" (boxmot ByteTrack
+    and BotSort): True, chosen on DanceTrack val-A and the MOT17 train half (PRESETS). boxmot only."""
     association_hosts: str = ""
-    """Adapters on which ``confidence_weight``, ``output_detection_box`` and ``height_modulated_iou`` apply: comma-separated adapter names
-    (``"boxmot"``) or host names (``<adapter>.<class>``); on other hosts a patch resolves them to their defaults.
-    "" = every host (an adapter that does not wire them then refuses them)."""
+    """Adapters on which ``confidence_weight``, ``output_detection_box`` and ``height_modulated_iou`` apply:
+    comma-separated adapter names (``"boxmot"``) or host names (``<adapter>.<class>``); on other hosts a patch
+    resolves them to their defaults. "" = every host (an adapter that does not wire them then refuses them)."""
     host_own_on: str = ""
     """Host trackers on which a patch runs the host's own tracking: every option (the module toggles too) resolved
     off at patch time. Comma-separated adapter host names, ``<adapter>.<class>`` as ``tracker.socialtrack.host``

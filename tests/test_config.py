@@ -142,7 +142,8 @@ def test_plus_preset_is_the_committed_choice_of_the_frame_shift_screens():
     step15 = dict(frame_shift_prior=True)
     # catching the peers: the choice made on DanceTrack val-A and the MOT17 train half (docs/findings.md), on the
     # host where the train half kept it
-    peers = dict(confidence_weight=0.5, output_detection_box=True, association_hosts="boxmot.ByteTrack")
+    peers = dict(confidence_weight=0.5, output_detection_box=True, association_hosts="boxmot.ByteTrack",
+                 height_modulated_iou=True)
     later = dict(**step10, **step15, **peers)
     assert _committed(results / "tune_plus8" / "sv_640.yaml").replace(**step8, **later) == plus
     fifth = _committed(results / "tune_plus5" / "chosen.yaml")

@@ -53,6 +53,8 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
             overrides=(("confidence_weight", 0.0),)),
     RowSpec("plus_no_detection_box", "{host}+plus-detection_box", patched=True, preset="plus",
             overrides=(("output_detection_box", False),)),
+    RowSpec("plus_no_hmiou", "{host}+plus-hmiou", patched=True, preset="plus",
+            overrides=(("height_modulated_iou", False),)),
     RowSpec("crossing", "{host}+crossing", patched=True, preset="crossing"),
     RowSpec("plus_no_shift_prior", "{host}+plus-shift_prior", patched=True, preset="plus",
             overrides=(("frame_shift_prior", False),)),

@@ -49,7 +49,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp (the default) "
                         "and the presets crossing and plus, with plus's parts one at a time: plus_no_vackf,"
                         "plus_no_stmp,plus_no_decay,plus_no_shift,plus_no_mahalanobis,plus_no_velocity_noise,"
-                        "plus_no_reupdate,plus_no_confidence,plus_no_detection_box,plus_no_shift_prior, and with the "
+                        "plus_no_reupdate,plus_no_confidence,plus_no_detection_box,plus_no_hmiou,plus_no_shift_prior, "
+                        "and with the "
                         "sequence's camera motion (GMC files; ByteTrack on boxmot and trackers, patched rows on ultralytics) "
                         "baseline_cmc,plus_cmc (docs/plus.md), e.g. --rows baseline,plus,plus_no_vackf,plus_no_decay")
     p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")

@@ -200,10 +200,10 @@ def test_unpatch_keeps_the_camera_motion_and_copies_continue_alike():
 
 def test_on_real_data_plus_with_camera_motion_equals_the_host_with_camera_motion():
     """MOT17-05 val half (bundled detections and GMC warps), 200 frames: ``plus`` given camera motion resolves to
-    the host's linear filter with the warp (VACKF linear, numerically the host's filter); without its two
-    association-side options on boxmot ByteTrack (the tracklet-confidence term and the detection-box output, which
-    act whatever the motion model) it gives the same tracks as the unpatched host with the same warps; both differ
-    from the host without them."""
+    the host's linear filter with the warp (VACKF linear, numerically the host's filter); without its three
+    association-side options on boxmot ByteTrack (the tracklet-confidence term, the height-modulated IoU and the
+    detection-box output, which act whatever the motion model) it gives the same tracks as the unpatched host with
+    the same warps; both differ from the host without them."""
     from socialtrack_plugins.data import iter_frames, to_tracker_input
     from socialtrack_plugins.evaluation.datasets import load_mot17
 
@@ -212,7 +212,8 @@ def test_on_real_data_plus_with_camera_motion_equals_the_host_with_camera_motion
     warps = np.asarray(seq.warps)[:200]
     host = ad.apply_protocol(_bytetrack(), camera_motion=warps)
     assert ad.patch(_bytetrack(), config="plus", camera_motion=warps).socialtrack.config.confidence_weight == 0.5
-    motion_only = SocialTrackConfig.preset("plus").replace(confidence_weight=0.0, output_detection_box=False)
+    motion_only = SocialTrackConfig.preset("plus").replace(confidence_weight=0.0, output_detection_box=False,
+                                                           height_modulated_iou=False)
     plus = ad.patch(_bytetrack(), config=motion_only, camera_motion=warps)
     plain = _bytetrack()
     outs = [(host.update(f), plus.update(f), plain.update(f)) for f in frames]

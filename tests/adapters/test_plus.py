@@ -162,12 +162,14 @@ def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, optio
     assert plus.mahalanobis_weight > 0 and "ultralytics" not in plus.mahalanobis_hosts
     assert plus.std_weight_velocity != 1 / 160 and "ultralytics" not in plus.std_weight_velocity_hosts
     family = ad.__name__.rpartition(".")[2]
-    # and association_hosts ("boxmot") the confidence term and the detection-box output
+    # and association_hosts ("boxmot") the confidence term, the detection-box output and the height-modulated IoU
     assert plus.confidence_weight > 0 and plus.output_detection_box and plus.host_names("confidence_weight") == (
         "boxmot.ByteTrack",)
+    assert plus.height_modulated_iou and plus.host_names("height_modulated_iou") == ("boxmot.ByteTrack",)
     assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160,
                                                       reupdate=family in plus.host_names("reupdate"),
-                                                      confidence_weight=0.0, output_detection_box=False)
+                                                      confidence_weight=0.0, output_detection_box=False,
+                                                      height_modulated_iou=False)
     assert tracker.socialtrack.handler is not None
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9))
