@@ -116,6 +116,25 @@ def _stop_workers(p: subprocess.Popen, log: Path, at_least: int) -> dict[int, st
     return {**stopped, **late}
 
 
+def _start_stopped(argv: list[str], tmp_path: Path, at_least: int) -> tuple[subprocess.Popen, dict[int, str], Path,
+                                                                             Path]:
+    """``_start`` the command in ``tmp_path`` (its TMPDIR ``tmp_path/tmp``, its output ``tmp_path/log.txt``) and
+    ``_stop_workers`` it; the command is killed if its workers were not found. Returns (process, stopped workers,
+    log, TMPDIR)."""
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    log = tmp_path / "log.txt"
+    p = _start(argv, tmp_path, log, tmpdir)
+    workers: dict[int, str] = {}
+    try:
+        workers = _stop_workers(p, log, at_least)
+    finally:
+        if not workers:
+            p.kill()
+            p.wait()
+    return p, workers, log, tmpdir
+
+
 def _kill_left(procs: dict[int, str]) -> None:
     """End what a failed test left running (only the processes this test started, by pid)."""
     for pid, start in procs.items():
@@ -156,18 +175,8 @@ def _sigterm_and_check(p: subprocess.Popen, log: Path, workers: dict[int, str], 
 def test_item8_sigterm_ends_the_ablation_pool_and_leaves_nothing(tmp_path):
     """SIGTERM to ``ablation --workers 2`` while its worker runs: exit status 143, no worker left (the stopped one
     included), no temporary folder, no ``--out`` folder (it held only this run's reservation), no lock left."""
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    log = tmp_path / "log.txt"
     out = tmp_path / "out"
-    p = _start([*ABLATION, "--workers", "2", "--out", str(out)], tmp_path, log, tmpdir)
-    workers: dict[int, str] = {}
-    try:
-        workers = _stop_workers(p, log, at_least=1)
-    finally:
-        if not workers:
-            p.kill()
-            p.wait()
+    p, workers, log, tmpdir = _start_stopped([*ABLATION, "--workers", "2", "--out", str(out)], tmp_path, at_least=1)
     text = _sigterm_and_check(p, log, workers, tmpdir)
     assert "socialtrack: terminated (SIGTERM)" in text and "Traceback" not in text, text[-3000:]
     assert not out.exists(), sorted(out.rglob("*"))
@@ -178,17 +187,8 @@ def test_item8_sigterm_ends_the_ablation_pool_and_leaves_nothing(tmp_path):
 def test_item8_sigterm_ends_the_tune_workers_and_leaves_nothing(tmp_path):
     """SIGTERM to ``tune --workers 2`` while both trial processes run: exit status 143, both ended (stopped or
     not), the temporary folder removed."""
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    log = tmp_path / "log.txt"
-    p = _start(["tune", *TINY, "--tracker", "bytetrack", "--workers", "2", "--trials", "2"], tmp_path, log, tmpdir)
-    workers: dict[int, str] = {}
-    try:
-        workers = _stop_workers(p, log, at_least=2)
-    finally:
-        if not workers:
-            p.kill()
-            p.wait()
+    p, workers, log, tmpdir = _start_stopped(["tune", *TINY, "--tracker", "bytetrack", "--workers", "2", "--trials",
+                                              "2"], tmp_path, at_least=2)
     _sigterm_and_check(p, log, workers, tmpdir)
 
 
@@ -347,14 +347,9 @@ def test_item9_a_folder_held_by_a_run_is_refused_to_another(tmp_path, monkeypatc
 def test_item9_two_runs_with_the_same_out_at_once_cannot_both_start(tmp_path, monkeypatch, capsys):
     """Run A holds ``--out`` while its (stopped) worker runs; run B naming the same ``--out`` is refused before any
     job, although A has written nothing there yet. A then finishes normally and releases the folder."""
-    tmpdir = tmp_path / "tmp"
-    tmpdir.mkdir()
-    log = tmp_path / "log.txt"
     out = tmp_path / "out"
-    p = _start([*ABLATION, "--workers", "2", "--out", str(out)], tmp_path, log, tmpdir)
-    workers: dict[int, str] = {}
+    p, workers, log, _ = _start_stopped([*ABLATION, "--workers", "2", "--out", str(out)], tmp_path, at_least=1)
     try:
-        workers = _stop_workers(p, log, at_least=1)
         assert not (out / "mot17_ablation.md").exists()
         monkeypatch.chdir(tmp_path)
         capsys.readouterr()
