@@ -3,40 +3,32 @@
 Stable API (other adapters import these names; signatures do not change without telling every adapter owner):
 
 ``resolve_config(config=None, *, vackf=None, gmcs=None, stmp=None) -> SocialTrackConfig``
-    ``config`` is a ``SocialTrackConfig``, a mapping of its keys, a YAML path (``str`` / ``os.PathLike``; keys at
-    top level or under ``socialtrack:``) or ``None`` (defaults). A keyword that is not ``None`` overrides the
-    config's toggle; ``None`` keeps it. Anything else -> ``TypeError``; bad keys / values -> ``ValueError``
-    (raised by ``SocialTrackConfig``).
+    ``config`` is a ``SocialTrackConfig``, a preset name, a mapping of its keys, a YAML path (``str`` /
+    ``os.PathLike``; keys at top level or under ``socialtrack:``) or ``None`` (``DEFAULT_PRESET``, "plus"). A
+    keyword that is not ``None`` overrides the config's toggle; ``None`` keeps it. Anything else -> ``TypeError``;
+    bad keys / values -> ``ValueError`` (raised by ``SocialTrackConfig``).
 
-``kf_mode(config, adaptive=None, *, host_cmc=False) -> "host" | "linear" | "adaptive"``
+``for_host(config, table, host, host_cmc) -> SocialTrackConfig``
+    What a config means on one host: a config equal to a shipped preset takes the settings the adapter's
+    ``PRESET_TABLE`` declares for that preset on ``(host, host_cmc)`` (``host`` as ``tracker.socialtrack.host``
+    shows it; ``host_cmc``: the host compensates camera motion itself, decided by the adapter at patch time); any
+    other config is returned as it is. The building blocks of the tables: ``HOST_MOTION``, ``HOST_ASSOCIATION``,
+    ``HOST_TRACKING``. The adapter stores the result as ``state.config``.
+
+``kf_mode(config, adaptive=None) -> "host" | "linear" | "adaptive"``
     Which motion filter a patched tracker runs. ``"host"``: every module off (``needs_handler`` False, VACKF off)
     and ``adaptive`` not given -> the host's own filter is left in place (output identical to unpatched).
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
     ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
-    VACKF is off, because the pseudo-updates need ``VACKF.update_position``, when VACKF is off but the
-    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's or
-    ``measurement_noise_scale`` is not 1 (the host's filter would ignore them), and for VACKF on a host that
-    compensates camera motion (``host_cmc``) when ``config.vackf_accel_with_cmc`` is False. ``adaptive`` (True /
-    False) forces the VACKF kind regardless of the config.
+    VACKF is off, because the pseudo-updates need ``VACKF.update_position``, and when VACKF is off but the
+    ``std_weight_position`` / ``std_weight_velocity`` differ from the host's, ``measurement_noise_scale`` is not 1
+    or the Mahalanobis bonus is on (the host's filter would ignore them). ``adaptive`` (True / False) forces the
+    VACKF kind regardless of the config.
 
-``camera_aware(config, host_cmc) -> SocialTrackConfig``
-    The config a patch runs on a host that compensates camera motion itself (``host_cmc``: decided by the adapter
-    at patch time): ``stmp`` off when ``stmp_with_cmc`` is False, ``frame_shift`` off when
-    ``frame_shift_with_cmc`` is False, ``reupdate`` off when ``reupdate_with_cmc`` is False,
-    ``lost_velocity_decay`` replaced by ``lost_velocity_decay_with_cmc`` and ``std_weight_velocity`` by
-    ``std_weight_velocity_with_cmc`` when those are set (non-zero). On every host, with or
-    without ``host_cmc``: ``mahalanobis_weight`` 0 on a host ``mahalanobis_hosts`` does not name, ``reupdate``
-    off on a host ``reupdate_hosts`` does not name, and
-    ``std_weight_velocity`` the default 1/160 on a host ``std_weight_velocity_hosts`` does not name; ``host_own_on``
-    hosts get every option off. ``kf_mode`` applies ``vackf_accel_with_cmc``. The adapter stores the result as
-    ``state.config``.
 ``needs_handler(config) -> bool``  — a ``LowQualityHandler`` module is on (GMCS, STMP, reupdate,
-    lost_velocity_decay != 1, on the config after ``camera_aware``).
-``refuse_options(config, host, names)``  — ``ValueError`` naming the options among ``names`` that differ from
-    their defaults although this host's adapter does not implement them; ``PLUS_ADAPTER_OPTIONS``: the
-    SocialTrack+ options that need adapter wiring; ``BOXMOT_ONLY_OPTIONS``: those of them only the boxmot adapter
-    wires (``reupdate``, ``output_detection_box``, the ``confidence_weight*`` fields, ``height_modulated_iou``; the
-    ultralytics, official and trackers adapters refuse them, but for ``ULTRALYTICS_WIRES``).
+    lost_velocity_decay != 1).
+``refuse_unwired(config, adapter, wired)``  — ``ValueError`` naming the options of ``ADAPTER_OPTIONS`` (those that
+    need wiring in an adapter) that differ from their defaults although the adapter's ``WIRES`` does not list them.
 ``valid_detection_mask(xyxy, scores=None) -> np.ndarray[bool]``  — per detection row: every coordinate (and
     score column) finite and ``x2 > x1``, ``y2 > y1`` (a box with area). ``SocialTrackState.screen_detections``
     counts and warns about the rows it rejects; every adapter calls it at its ``update`` entry.
@@ -115,15 +107,19 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 import socialtrack_plugins.kernels as _kernels
-from socialtrack_plugins.config import CMC_SWITCHES, CMC_VALUES, HOST_SCOPED, SocialTrackConfig
+from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.motion.cmc import is_identity, normalise_warp
 
 __all__ = [
     "OPTIONS_ATTR",
-    "BOXMOT_ONLY_OPTIONS",
-    "ULTRALYTICS_WIRES",
+    "ADAPTER_OPTIONS",
+    "DEFAULT_PRESET",
+    "HOST_ASSOCIATION",
+    "HOST_MOTION",
+    "HOST_TRACKING",
+    "for_host",
+    "refuse_unwired",
     "tlwh_to_measurement",
-    "PLUS_ADAPTER_OPTIONS",
     "STATE_ATTR",
     "HostOptions",
     "StageSeam",
@@ -142,9 +138,7 @@ __all__ = [
     "attach_state",
     "build_handler",
     "build_kf",
-    "camera_aware",
     "needs_handler",
-    "refuse_options",
     "state_xyxy",
     "xywh_to_xyxy",
     "check_repatch",
@@ -173,8 +167,9 @@ def resolve_config(
     gmcs: bool | None = None,
     stmp: bool | None = None,
 ) -> SocialTrackConfig:
-    """Turn any accepted config form into a ``SocialTrackConfig`` and apply the toggle keywords."""
-    cfg = SocialTrackConfig.coerce(config)
+    """Turn any accepted config form into a ``SocialTrackConfig`` (``None``: ``DEFAULT_PRESET``) and apply the toggle
+    keywords."""
+    cfg = SocialTrackConfig.coerce(DEFAULT_PRESET if config is None else config)
     changes: dict[str, bool] = {}
     for name, value in (("vackf", vackf), ("gmcs", gmcs), ("stmp", stmp)):
         if value is None:
@@ -185,14 +180,14 @@ def resolve_config(
     return cfg.replace(**changes) if changes else cfg
 
 
-def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None, *, host_cmc: bool = False) -> str:
+def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None) -> str:
     """Which filter a patched tracker runs ("host", "linear" or "adaptive"); see the module docstring."""
     if adaptive is not None:
         if not isinstance(adaptive, (bool, np.bool_)):
             raise TypeError(f"adaptive must be True, False or None; got {adaptive!r}")
         return "adaptive" if adaptive else "linear"
     if config.vackf:
-        return "linear" if host_cmc and not config.vackf_accel_with_cmc else "adaptive"
+        return "adaptive"
     if (needs_handler(config) or config.mahalanobis_weight > 0
             or config.std_weight_position != _DEFAULTS.std_weight_position
             or config.std_weight_velocity != _DEFAULTS.std_weight_velocity
@@ -207,46 +202,40 @@ def needs_handler(config: SocialTrackConfig) -> bool:
                 or config.lost_velocity_decay != 1.0)
 
 
-def _names_host(names: tuple[str, ...], host: str | None) -> bool:
-    """Whether a host list (adapter or ``<adapter>.<class>`` names; empty = every host) includes ``host`` (None:
-    unknown, included)."""
-    return not names or host is None or host in names or host.partition(".")[0] in names
-
-
-def camera_aware(config: SocialTrackConfig, host_cmc: bool, host: str | None = None) -> SocialTrackConfig:
-    """The config a patch runs with on a host that does (``host_cmc``) or does not compensate camera motion; on a
-    ``host`` (``<adapter>.<class>``) that ``config.host_own_on`` names, every option off (the host's own tracking)."""
-    if host is not None and host in config.host_own_names:
-        return SocialTrackConfig(vackf=False, gmcs=False, stmp=False, host_own_on=config.host_own_on)
-    changes: dict[str, Any] = {}
-    for option in HOST_SCOPED:  # not a host the option is meant for: its default
-        if getattr(config, option) != getattr(_DEFAULTS, option) and not _names_host(config.host_names(option), host):
-            changes[option] = getattr(_DEFAULTS, option)
-    if not host_cmc:
-        return config.replace(**changes) if changes else config
-    for switch, offs in CMC_SWITCHES.items():
-        if not getattr(config, switch):
-            changes.update((name, off) for name, off in offs.items() if getattr(config, name) != off)
-    for field_name, option in CMC_VALUES.items():
-        value = getattr(config, field_name)
-        if value:
-            changes[option] = value
-            changes[field_name] = 0.0
-    return config.replace(**changes) if changes else config
-
-
 _DEFAULTS = SocialTrackConfig()
-#: SocialTrack+ options that need wiring in the adapter (re-update rows, host attributes, the
-#: camera-motion decision); an adapter refuses those it does not wire with ``refuse_options``
-PLUS_ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "vackf_accel_with_cmc", "stmp_with_cmc",
-                        "lost_velocity_decay_with_cmc", "std_weight_velocity_with_cmc", "frame_shift",
-                        "frame_shift_with_cmc", "mahalanobis_weight",
-                        "mahalanobis_with_cmc", "confidence_weight", "height_modulated_iou")
-#: the options of ``PLUS_ADAPTER_OPTIONS`` that the boxmot adapter wires and the others refuse, but for those
-#: ``ULTRALYTICS_WIRES`` names
-BOXMOT_ONLY_OPTIONS = ("reupdate", "output_detection_box", "confidence_weight", "height_modulated_iou")
-#: the options of ``BOXMOT_ONLY_OPTIONS`` that the ultralytics adapter wires too
-ULTRALYTICS_WIRES = ("reupdate",)
+#: the preset ``patch()`` and ``register()`` use when no config is given
+DEFAULT_PRESET = "plus"
+#: a host that compensates camera motion itself keeps its own motion model: its Kalman filter and noise, no frame
+#: shift, no re-update of re-found tracks, no lost-track velocity decay, no Mahalanobis bonus
+HOST_MOTION: dict[str, Any] = {"vackf": False, "std_weight_velocity": _DEFAULTS.std_weight_velocity,
+                               "frame_shift": False, "reupdate": False, "lost_velocity_decay": 1.0,
+                               "mahalanobis_weight": 0.0}
+#: the host's own association cost and output box
+HOST_ASSOCIATION: dict[str, Any] = {"confidence_weight": 0.0, "output_detection_box": False,
+                                    "height_modulated_iou": False}
+#: the host's own tracking: every module and option off
+HOST_TRACKING: dict[str, Any] = {**_DEFAULTS.to_dict(), "vackf": False, "gmcs": False, "stmp": False}
+#: the options that need wiring in an adapter (host attributes, association seams, the output); each adapter lists
+#: those it wires in its ``WIRES`` and refuses the others (``refuse_unwired``)
+ADAPTER_OPTIONS = ("reupdate", "output_detection_box", "frame_shift", "mahalanobis_weight", "confidence_weight",
+                   "height_modulated_iou")
+
+#: an adapter's ``PRESET_TABLE``: (host, the host compensates camera motion) -> {preset name: settings}
+PresetTable = Mapping[tuple[str, bool], Mapping[str, Mapping[str, Any]]]
+
+
+def for_host(config: SocialTrackConfig, table: PresetTable, host: str, host_cmc: bool) -> SocialTrackConfig:
+    """``config`` as it runs on ``host`` (with or without its own camera motion, ``host_cmc``): a config equal to a
+    shipped preset takes the settings ``table`` declares for that preset there; any other config runs as given."""
+    name = config.preset_name
+    if name is None:
+        return config
+    try:
+        settings = table[(host, bool(host_cmc))]
+    except KeyError:
+        raise ValueError(f"no preset table entry for host {host!r} (camera motion {bool(host_cmc)}); the adapter's "
+                         f"PRESET_TABLE has {sorted(table)}") from None
+    return config.replace(**settings[name]) if settings.get(name) else config
 
 
 def tlwh_to_measurement(tlwh: Any, measurement: str) -> np.ndarray:
@@ -258,13 +247,13 @@ def tlwh_to_measurement(tlwh: Any, measurement: str) -> np.ndarray:
     return np.stack([b[:, 0] + w / 2, b[:, 1] + h / 2, size, h], axis=1)
 
 
-def refuse_options(config: SocialTrackConfig, host: str, names: Sequence[str]) -> None:
-    """``ValueError`` naming the options in ``names`` that differ from their defaults (this host's adapter does
-    not implement them)."""
-    bad = [n for n in names if getattr(config, n) != getattr(_DEFAULTS, n)]
+def refuse_unwired(config: SocialTrackConfig, adapter: str, wired: Sequence[str]) -> None:
+    """``ValueError`` naming the options of ``ADAPTER_OPTIONS`` that differ from their defaults although ``wired``
+    (the adapter's ``WIRES``) does not list them."""
+    bad = [n for n in ADAPTER_OPTIONS if n not in wired and getattr(config, n) != getattr(_DEFAULTS, n)]
     if bad:
-        raise ValueError(f"{host}: SocialTrackConfig option(s) {bad} are not wired into this host's adapter yet "
-                         "(boxmot has them); leave them at their defaults here")
+        raise ValueError(f"{adapter}: SocialTrackConfig option(s) {bad} are not wired into this host's adapter; it "
+                         f"wires {list(wired) or 'none of them'}; leave the others at their defaults here")
 
 
 def settings_key(config: SocialTrackConfig, mode: str) -> tuple:
@@ -635,7 +624,7 @@ class SocialTrackState:
         res = frame_shift(boxes[np.asarray(voting, dtype=bool)], dets_xyxy, min_iou=cfg.frame_shift_min_iou,
                           min_pairs=cfg.frame_shift_min_pairs, coherence=cfg.frame_shift_coherence,
                           significance=cfg.frame_shift_significance, rounds=cfg.frame_shift_rounds,
-                          prior=self.last_shift if cfg.frame_shift_prior else None)
+                          prior=self.last_shift)
         self.last_shift = np.array(res.shift, dtype=np.float64) if res.applied else None
         if not res.applied:
             return None

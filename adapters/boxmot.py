@@ -4,7 +4,7 @@ Use it in your tracker::
 
     from boxmot import ByteTrack
     from socialtrack_plugins.adapters.boxmot import patch
-    tracker = patch(ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30))   # VACKF + GMCS + STMP
+    tracker = patch(ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30))   # preset "plus"
 
 or ``SocialByteTrack(...)`` / ``SocialBotSort(...)`` (same keywords as the host plus ``socialtrack=`` config), or
 ``register()`` so that ``boxmot.create_tracker(TrackerSpec("bytetrack"))`` builds the patched classes.
@@ -28,11 +28,12 @@ and ``copy.deepcopy`` / ``pickle`` keep the patch. The subclass overrides, each 
   and high = the updated ones, in pool order (the host's assignment lists matches and leftovers in track order);
   the handler runs there, before the second association (Algorithm 1). After each frame ``handler.record`` gets
   every live track (``active_tracks + lost_stracks``) with ``observed = track.frame_id == tracker.frame_count``.
-* **SocialTrack+ camera-aware switches** (``vackf_accel_with_cmc``, ``stmp_with_cmc``,
-  ``lost_velocity_decay_with_cmc``; docs/plus.md) count a BotSort as compensating camera motion when it has a ``cmc`` (its
-  own, or a ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``; decided at patch
-  time). ``reupdate``: after the host's update, the tracks updated this frame are re-updated with their
-  detection rows (``dets[det_ind]``).
+* **Presets per host** (``PRESET_TABLE``, docs/adapters.md): a BotSort with a ``cmc`` (its own, or a
+  ``camera_motion`` / ``install_file_cmc`` source given before or in ``patch``) and a ByteTrack given a
+  ``camera_motion`` source compensate camera motion (decided at patch time); there a shipped preset keeps the
+  host's motion model. ``effective_config`` tells what a patch would run.
+* **SocialTrack+ re-update** (``config.reupdate``): after the host's update, the tracks updated this frame are
+  re-updated with their detection rows (``dets[det_ind]``).
 * **SocialTrack+ frame shift** (``config.frame_shift``): at the first association's cost call (ByteTrack: the
   first ``_fused_association_cost``; BotSort: ``_first_association_cost``, after the host's predict and
   camera-motion step) the pool is moved by the frame shift of the detections (``SocialTrackState.shift_pool``; the host's
@@ -114,6 +115,9 @@ from boxmot.trackers.box.botsort.track import TrackState as _BSTrackState
 from boxmot.trackers.box.bytetrack.track import TrackState as _BTTrackState
 
 from socialtrack_plugins.adapters._common import (
+    ADAPTER_OPTIONS,
+    HOST_ASSOCIATION,
+    HOST_MOTION,
     check_host_option_names,
     SocialTrackState,
     ConstructorPatchMixin,
@@ -121,8 +125,8 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
-    camera_aware,
     check_repatch,
+    for_host,
     detach_state,
     get_options,
     get_state,
@@ -148,6 +152,9 @@ from socialtrack_plugins.motion.cmc import (  # noqa: F401  (aabb_camera_motion:
 )
 
 __all__ = [
+    "PRESET_TABLE",
+    "WIRES",
+    "effective_config",
     "FileCMC",
     "SocialBotSort",
     "SocialByteTrack",
@@ -618,6 +625,30 @@ def install_file_cmc(tracker: Any, source: str | os.PathLike | np.ndarray | File
 
 
 # ---------------------------------------------------------------------------------------------------------------
+# presets on these hosts
+# ---------------------------------------------------------------------------------------------------------------
+#: the options of ``_common.ADAPTER_OPTIONS`` this adapter wires: all of them
+WIRES = ADAPTER_OPTIONS
+#: what each shipped preset means on boxmot's hosts: (host, compensates camera motion) -> preset -> the settings
+#: that replace the preset's (docs/adapters.md). The association options of "plus" run on ByteTrack only
+PRESET_TABLE = {
+    ("boxmot.ByteTrack", False): {},
+    ("boxmot.ByteTrack", True): {"plus": HOST_MOTION, "crossing": HOST_MOTION},
+    ("boxmot.BotSort", False): {"plus": HOST_ASSOCIATION},
+    ("boxmot.BotSort", True): {"plus": {**HOST_MOTION, **HOST_ASSOCIATION}, "crossing": HOST_MOTION},
+}
+
+
+def effective_config(tracker: Any, config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+                     stmp: bool | None = None, **host_options: Any) -> SocialTrackConfig:
+    """The ``SocialTrackConfig`` that ``patch(tracker, config=config, ...)`` with these arguments runs on this
+    tracker (a shipped preset resolved by ``PRESET_TABLE``; any other config as given)."""
+    host_cmc = has_camera_motion(tracker) or host_options.get("camera_motion") is not None
+    cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    return for_host(cfg, PRESET_TABLE, _host_name(tracker), host_cmc)
+
+
+# ---------------------------------------------------------------------------------------------------------------
 # patch / unpatch
 # ---------------------------------------------------------------------------------------------------------------
 def is_patched(tracker: Any) -> bool:
@@ -639,7 +670,7 @@ def patch(
     """Patch a boxmot ``ByteTrack`` / ``BotSort`` instance in place and return it.
 
     ``vackf`` / ``gmcs`` / ``stmp``: ``None`` keeps the config's toggle (all True by default), a bool overrides it.
-    ``config``: SocialTrackConfig, preset name, dict, YAML path or None. ``adaptive``: force VACKF with (True) or
+    ``config``: SocialTrackConfig, preset name, dict, YAML path or None ("plus"). ``adaptive``: force VACKF with (True) or
     without (False) its acceleration law — ``adaptive=False`` with all modules off is the linear-equivalence check.
     ``stmp_model``: an ``STMP`` instance for the handler (default: ``STMP.pretrained(config.stmp_weights)`` on
     first need). ``host_options``: :func:`apply_protocol`'s keywords (``new_track_thresh``, ``iou``, ``cmc``,
@@ -648,9 +679,8 @@ def patch(
     """
     host = _host_name(tracker)
     check_host_option_names(host_options)
-    host_cmc = has_camera_motion(tracker) or host_options.get("camera_motion") is not None
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, host)
-    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
+    cfg = effective_config(tracker, config, vackf=vackf, gmcs=gmcs, stmp=stmp, **host_options)
+    mode = kf_mode(cfg, adaptive)
     if host_options.get("cmc") is not None and host_options["cmc"] not in CMC_FORMULAS:
         raise ValueError(f"cmc must be one of {CMC_FORMULAS}; got {host_options['cmc']!r}")
     if check_repatch(tracker, settings_key(cfg, mode)):

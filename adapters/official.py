@@ -74,7 +74,8 @@ from typing import Any, Callable
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
-    BOXMOT_ONLY_OPTIONS,
+    HOST_ASSOCIATION,
+    HOST_MOTION,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -83,22 +84,33 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
-    camera_aware,
     check_repatch,
+    for_host,
     detach_state,
     get_state,
     kf_mode,
     observed_mask,
-    refuse_options,
+    refuse_unwired,
     tlwh_to_measurement,
     resolve_config,
     settings_key,
 )
+from socialtrack_plugins.config import SocialTrackConfig
 
-__all__ = ["FLAVOURS", "UnsupportedHostError", "apply_protocol", "install_gmc", "is_patched", "patch", "patch_module",
+__all__ = ["FLAVOURS", "PRESET_TABLE", "WIRES", "effective_config", "UnsupportedHostError", "apply_protocol", "install_gmc", "is_patched", "patch", "patch_module",
            "register", "social_class_for", "unpatch", "unpatch_module", "unregister"]
 
 _MARK = "_socialtrack_module_patch"
+
+#: the options of ``_common.ADAPTER_OPTIONS`` this adapter wires
+WIRES = ("frame_shift", "mahalanobis_weight")
+#: what each shipped preset means on the official layouts: (host, compensates camera motion) -> preset -> the
+#: settings that replace the preset's (docs/adapters.md): the host's association and lifecycle
+PRESET_TABLE = {
+    (f"official.{name}", cmc): dict.fromkeys(("plus", "crossing"),
+                                             {**HOST_ASSOCIATION, "reupdate": False, **(HOST_MOTION if cmc else {})})
+    for name in ("BYTETracker", "BoTSORT") for cmc in (False, True)
+}
 
 
 @dataclass(frozen=True)
@@ -477,6 +489,18 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
     return tracker
 
 
+def effective_config(tracker: Any, config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+                     stmp: bool | None = None, **host_options: Any) -> SocialTrackConfig:
+    """The ``SocialTrackConfig`` that ``patch(tracker, config=config, ...)`` with these arguments runs on this
+    tracker (``config`` None: "plus"; a shipped preset resolved by ``PRESET_TABLE``; any other config as given).
+    A BoT-SORT whose ``gmc`` has a method compensates camera motion."""
+    _, flavour = _host_module(tracker)
+    host_cmc = flavour.has_multi_gmc and getattr(getattr(tracker, "gmc", None), "method", None) not in (
+        None, "none", "None")
+    return for_host(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), PRESET_TABLE,
+                    f"official.{flavour.tracker_class}", host_cmc)
+
+
 def patch(
     tracker: Any,
     *,
@@ -490,7 +514,7 @@ def patch(
 ) -> Any:
     """Patch one official ``BYTETracker`` / ``BoTSORT`` in place and return it (``patch_module`` runs first).
 
-    Keywords as for every adapter: ``config`` (``SocialTrackConfig`` / preset name / dict / YAML path / ``None``),
+    Keywords as for every adapter: ``config`` (``SocialTrackConfig`` / preset name / dict / YAML path / ``None``: "plus"),
     ``vackf`` / ``gmcs`` / ``stmp`` (``None`` keeps the config's toggle), ``adaptive`` (``False``: VACKF in linear
     mode, the host KF in the 9-state layout), ``stmp_model`` (an STMP predictor instead of ``STMP.pretrained(config.
     stmp_weights)``), ``host_options`` (:func:`apply_protocol`: host values only). The tracker must be fresh (no
@@ -499,12 +523,9 @@ def patch(
     module, flavour = _host_module(tracker)
     check_host_option_names(host_options)
     apply_protocol(tracker, **host_options)
-    host_cmc = flavour.has_multi_gmc and getattr(getattr(tracker, "gmc", None), "method", None) not in (
-        None, "none", "None")
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
-                       f"official.{flavour.tracker_class}")
-    refuse_options(cfg, "official", BOXMOT_ONLY_OPTIONS)
-    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
+    cfg = effective_config(tracker, config, vackf=vackf, gmcs=gmcs, stmp=stmp)
+    refuse_unwired(cfg, "official", WIRES)
+    mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
         return tracker
     if tracker.frame_id != 0 or tracker.tracked_stracks or tracker.lost_stracks:
@@ -546,10 +567,11 @@ def unpatch(tracker: Any) -> Any:
 
 
 def register(config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
-             stmp: bool | None = None) -> list[type]:
+             stmp: bool | None = None) -> tuple[type, ...]:
     """Replace ``BYTETracker`` / ``BoTSORT`` in every official tracker module already imported
     (``yolox.tracker.byte_tracker``, ``tracker.bot_sort``) by a generated subclass that patches itself on
-    construction with this config / toggles; returns the registered classes. Code that imports the class *after*
+    construction with this config / toggles; returns the registered classes (a tuple, in the order ByteTrack,
+    BoT-SORT, of those whose module is imported). Code that imports the class *after*
     ``register()`` (``from yolox.tracker.byte_tracker import BYTETracker``) builds patched trackers. Undo with
     ``unregister()``."""
     cfg = resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp)
@@ -566,7 +588,7 @@ def register(config: Any = None, *, vackf: bool | None = None, gmcs: bool | None
             "__qualname__": host.__qualname__, "__doc__": host.__doc__})
         setattr(module, flavour.tracker_class, cls)
         out.append(cls)
-    return out
+    return tuple(out)
 
 
 def unregister() -> None:

@@ -104,19 +104,21 @@ from trackers.core.bytetrack.tracker import ByteTrackTracker
 from trackers.utils.state_representations import BaseStateEstimator, XCYCWHStateEstimator, XYXYStateEstimator
 
 from socialtrack_plugins.adapters._common import (
-    BOXMOT_ONLY_OPTIONS,
+    HOST_ASSOCIATION,
+    HOST_MOTION,
+    HOST_TRACKING,
     SocialTrackState,
     SubclassPickleMixin,
     UnsupportedHostError,
     attach_state,
     build_handler,
-    camera_aware,
     check_host_option_names,
     check_repatch,
+    for_host,
     detach_state,
     get_state,
     kf_mode,
-    refuse_options,
+    refuse_unwired,
     resolve_config,
     settings_key,
     state_xyxy,
@@ -126,7 +128,22 @@ from socialtrack_plugins.data.gmc import FileCMC as _FileCMC
 from socialtrack_plugins.data.protocols import PROTOCOLS
 from socialtrack_plugins.motion.cmc import camera_motion, is_identity, normalise_warp
 
+#: the options of ``_common.ADAPTER_OPTIONS`` this adapter wires
+WIRES = ("frame_shift",)
+#: "plus" and "crossing" on BoTSORTTracker: VACKF, the lost-track decay and the frame shift
+_BOTSORT_HERE = {**HOST_ASSOCIATION, "mahalanobis_weight": 0.0, "std_weight_velocity": 1 / 160, "reupdate": False}
+#: what each shipped preset means on roboflow trackers' hosts: (host, compensates camera motion) -> preset -> the
+#: settings that replace the preset's (docs/adapters.md). On ByteTrackTracker, the host's own tracking
+PRESET_TABLE = {
+    **{("trackers.ByteTrackTracker", cmc): dict.fromkeys(("plus", "crossing"), HOST_TRACKING) for cmc in (False, True)},
+    ("trackers.BoTSORTTracker", False): dict.fromkeys(("plus", "crossing"), _BOTSORT_HERE),
+    ("trackers.BoTSORTTracker", True): dict.fromkeys(("plus", "crossing"), {**_BOTSORT_HERE, **HOST_MOTION}),
+}
+
 __all__ = [
+    "PRESET_TABLE",
+    "WIRES",
+    "effective_config",
     "FileCMC",
     "PROTOCOL_MAPPING",
     "SocialBoTSORTTracker",
@@ -671,6 +688,21 @@ def _has_run(tracker: Any) -> bool:
     return bool(tracker.tracks) or tracker._next_track_id != 0 or getattr(tracker, "frame_id", 0) != 0
 
 
+def _host_cmc(tracker: Any, host_options: Mapping[str, Any]) -> bool:
+    """Whether the tracker compensates camera motion: a ``camera_motion`` source (given now or before), or a
+    BoTSORTTracker with its CMC enabled."""
+    return host_options.get("camera_motion") is not None or tracker.__dict__.get(_CAMERA_ATTR) is not None or (
+        _host_base(tracker) is BoTSORTTracker and bool(tracker.enable_cmc) and tracker.cmc is not None)
+
+
+def effective_config(tracker: Any, config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+                     stmp: bool | None = None, **host_options: Any) -> SocialTrackConfig:
+    """The ``SocialTrackConfig`` that ``patch(tracker, config=config, ...)`` with these arguments runs on this
+    tracker (``config`` None: "plus"; a shipped preset resolved by ``PRESET_TABLE``; any other config as given)."""
+    return for_host(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), PRESET_TABLE,
+                    f"trackers.{_host_base(tracker).__name__}", _host_cmc(tracker, host_options))
+
+
 def patch(
     tracker: Any,
     *,
@@ -685,22 +717,20 @@ def patch(
     """Patch one ``trackers`` ``ByteTrackTracker`` / ``BoTSORTTracker`` instance in place and return it.
 
     ``vackf`` / ``gmcs`` / ``stmp``: ``None`` keeps the config's toggle, a bool overrides it. ``config``:
-    ``SocialTrackConfig``, dict, YAML path or ``None``. ``adaptive``: ``False`` forces VACKF's linear mode (the
+    ``SocialTrackConfig``, preset name, dict, YAML path or ``None`` ("plus"). ``adaptive``: ``False`` forces VACKF's linear mode (the
     host filter in the 9-state layout), ``True`` forces VACKF even when ``vackf`` is off. ``stmp_model``: an STMP
     predictor instead of ``STMP.pretrained(config.stmp_weights)``. ``host_options``: :func:`apply_protocol`'s
     keywords. All modules off and ``adaptive=None`` attach ``tracker.socialtrack`` and change nothing else.
     """
     base = _host_base(tracker)
     check_host_option_names(host_options)
-    host_cmc = host_options.get("camera_motion") is not None or tracker.__dict__.get(_CAMERA_ATTR) is not None or (
-        base is BoTSORTTracker and bool(tracker.enable_cmc) and tracker.cmc is not None)
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc, f"trackers.{base.__name__}")
-    refuse_options(cfg, "trackers", (*BOXMOT_ONLY_OPTIONS, "mahalanobis_weight"))
-    if cfg.frame_shift and host_cmc and base is BoTSORTTracker:
+    cfg = effective_config(tracker, config, vackf=vackf, gmcs=gmcs, stmp=stmp, **host_options)
+    refuse_unwired(cfg, "trackers", WIRES)
+    if cfg.frame_shift and _host_cmc(tracker, host_options) and base is BoTSORTTracker:
         raise ValueError("trackers BoTSORTTracker with camera-motion compensation: this host applies its CMC after "
                          "the predict, where the frame shift runs, so frame_shift is refused with CMC here; set "
-                         "frame_shift_with_cmc=False (as preset 'plus' does) or switch the host's CMC off")
-    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
+                         "frame_shift=False (preset 'plus' does so here) or switch the host's CMC off")
+    mode = kf_mode(cfg, adaptive)
     if cfg.frame_shift and mode == "host":
         mode = "linear"  # the shift moves VACKF estimators (the host's own keep their state elsewhere)
     if check_repatch(tracker, settings_key(cfg, mode)):

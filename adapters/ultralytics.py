@@ -36,13 +36,13 @@ host seam (``byte_tracker.py``)    what the subclass does
                                    history.
 =================================  ===========================================================================
 
-Camera-aware switches (``vackf_accel_with_cmc``, ``stmp_with_cmc``, ``lost_velocity_decay_with_cmc``): a BOTSORT
-counts as compensating camera motion when its GMC has a method (``args.gmc_method`` not "none" / None, or a
-``camera_motion`` source), decided at patch / construction time (also ``frame_shift_with_cmc``). ``reupdate``:
-after the host's ``update``, the tracks updated this frame are re-updated with their detection (the row ``idx``
-names); with the host's GMC the snapshots do not follow the warp and are dropped, so it acts only without camera
-motion. the ``confidence_weight*`` fields are boxmot-only and
-refused here.
+Presets per host (``PRESET_TABLE``, docs/adapters.md): a tracker counts as compensating camera motion when its GMC
+has a method (``args.gmc_method`` not "none" / None, or a ``camera_motion`` source), decided at patch /
+construction time; there a shipped preset keeps the host's motion model. ``reupdate``: after the host's
+``update``, the tracks updated this frame are re-updated with their detection (the row ``idx`` names); with the
+host's GMC the snapshots do not follow the warp and are dropped, so it acts only without camera motion. The
+association options ``WIRES`` leaves out (confidence term, height-modulated IoU, detection-box output) are refused
+here.
 
 State layout: the host's 8 states first (xyah + velocities for ``BYTETracker``, xywh + velocities for
 ``BOTSORT``), acceleration at index 8, so every host index (``mean[:4]``, ``mean[6]``, ``mean[7]``,
@@ -66,8 +66,8 @@ from typing import Any
 import numpy as np
 
 from socialtrack_plugins.adapters._common import (
-    BOXMOT_ONLY_OPTIONS,
-    ULTRALYTICS_WIRES,
+    HOST_ASSOCIATION,
+    HOST_MOTION,
     check_host_option_names,
     HostOptions,
     SocialTrackState,
@@ -76,13 +76,13 @@ from socialtrack_plugins.adapters._common import (
     attach_state,
     build_handler,
     build_kf,
-    camera_aware,
     check_repatch,
+    for_host,
     detach_state,
     get_state,
     kf_mode,
     observed_mask,
-    refuse_options,
+    refuse_unwired,
     resolve_config,
     settings_key,
     state_xyxy,
@@ -96,10 +96,24 @@ from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT
 from ultralytics.trackers.byte_tracker import BYTETracker
 
-#: the SocialTrack+ options this adapter does not wire (``refuse_options``)
-_REFUSED = tuple(o for o in BOXMOT_ONLY_OPTIONS if o not in ULTRALYTICS_WIRES)
+from socialtrack_plugins.config import SocialTrackConfig
+
+#: the options of ``_common.ADAPTER_OPTIONS`` this adapter wires
+WIRES = ("reupdate", "frame_shift", "mahalanobis_weight")
+#: "plus" and "crossing" here: the host's association, velocity noise and lifecycle; VACKF, the lost-track decay
+#: and the frame shift
+_PRESETS_HERE = {**HOST_ASSOCIATION, "mahalanobis_weight": 0.0, "std_weight_velocity": 1 / 160, "reupdate": False}
+#: what each shipped preset means on ultralytics' hosts: (host, compensates camera motion) -> preset -> the settings
+#: that replace the preset's (docs/adapters.md)
+PRESET_TABLE = {
+    (f"ultralytics.{name}", cmc): dict.fromkeys(("plus", "crossing"), {**_PRESETS_HERE, **(HOST_MOTION if cmc else {})})
+    for name in ("BYTETracker", "BOTSORT") for cmc in (False, True)
+}
 
 __all__ = [
+    "PRESET_TABLE",
+    "WIRES",
+    "effective_config",
     "SocialBYTETracker",
     "SocialBOTSORT",
     "apply_protocol",
@@ -159,10 +173,10 @@ class _SocialMixin(SubclassPickleMixin):
         if config is None:
             config = type(self)._socialtrack_default_config
         host_cmc = _gmc_method_on(getattr(args, "gmc_method", None))  # BYTETracker too: below
-        cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
-                           f"ultralytics.{self._st_host_class.__name__}")
-        refuse_options(cfg, "ultralytics", _REFUSED)
-        state = _new_state(cfg, kf_mode(cfg, adaptive, host_cmc=host_cmc), self._st_measurement,
+        cfg = for_host(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), PRESET_TABLE,
+                       f"ultralytics.{self._st_host_class.__name__}", host_cmc)
+        refuse_unwired(cfg, "ultralytics", WIRES)
+        state = _new_state(cfg, kf_mode(cfg, adaptive), self._st_measurement,
                            self._st_host_class, stmp_model)
         state.host_class = self._st_host_class
         attach_state(self, state)  # before the host __init__, which calls get_kalmanfilter()
@@ -468,6 +482,20 @@ def apply_protocol(tracker: Any, *, new_track_thresh: float | None = None, iou: 
     return tracker
 
 
+def effective_config(tracker: Any, config: Any = None, *, vackf: bool | None = None, gmcs: bool | None = None,
+                     stmp: bool | None = None, **host_options: Any) -> SocialTrackConfig:
+    """The ``SocialTrackConfig`` that ``patch(tracker, config=config, ...)`` with these arguments runs on this
+    tracker (``config`` None: the tracker YAML's ``socialtrack:`` section if it has one, else "plus"; a shipped
+    preset resolved by ``PRESET_TABLE``; any other config as given)."""
+    base = _host_base(tracker)
+    if config is None and get_state(tracker) is None:
+        config = getattr(getattr(tracker, "args", None), "socialtrack", None)
+    host_cmc = host_options.get("camera_motion") is not None or (
+        base is BOTSORT and _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
+    return for_host(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), PRESET_TABLE,
+                    f"ultralytics.{base.__name__}", host_cmc)
+
+
 def patch(
     tracker: Any,
     *,
@@ -482,7 +510,7 @@ def patch(
     """Patch one ultralytics ``BYTETracker`` / ``BOTSORT`` instance in place and return it.
 
     ``config``: ``SocialTrackConfig``, dict, YAML path or ``None`` (then ``tracker.args.socialtrack`` if the tracker
-    YAML has that section, else defaults). ``vackf`` / ``gmcs`` / ``stmp``: ``None`` keeps the config's toggle,
+    YAML has that section, else "plus"). ``vackf`` / ``gmcs`` / ``stmp``: ``None`` keeps the config's toggle,
     ``True`` / ``False`` overrides it. ``adaptive``: ``False`` forces VACKF's linear mode (the host KF in 9-state
     layout; for equivalence checks), ``True`` forces VACKF even when ``vackf`` is off. ``stmp_model``: an STMP
     predictor (``predict(centres, sizes)``, ``history_length``) instead of ``STMP.pretrained(config.stmp_weights)``.
@@ -496,14 +524,9 @@ def patch(
     """
     base = _host_base(tracker)
     check_host_option_names(host_options)
-    if config is None and get_state(tracker) is None:
-        config = getattr(getattr(tracker, "args", None), "socialtrack", None)
-    host_cmc = host_options.get("camera_motion") is not None or (
-        base is BOTSORT and _gmc_method_on(getattr(getattr(tracker, "gmc", None), "method", None)))
-    cfg = camera_aware(resolve_config(config, vackf=vackf, gmcs=gmcs, stmp=stmp), host_cmc,
-                       f"ultralytics.{base.__name__}")
-    refuse_options(cfg, "ultralytics", _REFUSED)
-    mode = kf_mode(cfg, adaptive, host_cmc=host_cmc)
+    cfg = effective_config(tracker, config, vackf=vackf, gmcs=gmcs, stmp=stmp, **host_options)
+    refuse_unwired(cfg, "ultralytics", WIRES)
+    mode = kf_mode(cfg, adaptive)
     if check_repatch(tracker, settings_key(cfg, mode)):
         if host_options:
             apply_protocol(tracker, **host_options)

@@ -39,8 +39,10 @@ def patch(tracker: Any, *, vackf: bool | None = None, gmcs: bool | None = None, 
           config: Any = None, **options: Any) -> Any:
     """Patch a host tracker instance in place, choosing the adapter from the tracker's class.
 
-    ``config`` is a ``SocialTrackConfig``, a preset name, a dict, a YAML path or None (all modules on); a keyword
-    that is not None overrides the config's toggle of that module. Every other keyword (``adaptive``,
+    ``config`` is a ``SocialTrackConfig``, a preset name, a dict, a YAML path or None (preset "plus"; "paper" is the
+    paper's three modules as its Tables 3/4 ran them); a keyword that is not None overrides the config's toggle of
+    that module. A preset runs as the host's adapter declares it for that host (``PRESET_TABLE``, docs/adapters.md);
+    any other config runs as given. ``tracker.socialtrack.config`` is what the patched tracker runs. Every other keyword (``adaptive``,
     ``stmp_model``, the host options ``new_track_thresh`` / ``iou`` / ``cmc`` / ``camera_motion``) is forwarded to
     the adapter's ``patch`` unchanged.
 

@@ -1,7 +1,7 @@
 """Fixtures shared across the test folders."""
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import sys
 from pathlib import Path
 
@@ -14,12 +14,9 @@ def _load_benchmark(name: str):
     """``benchmarks/<name>.py`` as a module; its imports of sibling scripts (``_report``, ...) resolve while it loads."""
     sys.path.insert(0, str(BENCHMARKS))
     try:
-        spec = importlib.util.spec_from_file_location(f"_{name}", BENCHMARKS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        return importlib.import_module(name)
     finally:
         sys.path.remove(str(BENCHMARKS))
-    return module
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -33,14 +33,14 @@ ROWS: tuple[RowSpec, ...] = (
     RowSpec("stmp", "{host}+STMP", stmp=True, patched=True),
 )
 ROW_KEYS = tuple(r.key for r in ROWS)
-#: SocialTrack+ rows (docs/plus.md): ``SocialTrackConfig.preset("plus")`` (or ``--plus-config``), then with each part
-#: removed. Not in the default ``--rows``; select them with e.g. ``--rows baseline,plus,plus_no_vackf``.
+#: the shipped presets' rows (docs/plus.md): ``SocialTrackConfig.preset("plus")`` (or ``--plus-config``) as the host
+#: runs it (its adapter's ``PRESET_TABLE``), then with each of its parts removed, and "crossing". The main job runs
+#: "plus" beside the paper's rows; select the others with e.g. ``--rows baseline,plus,plus_no_vackf``.
 PLUS_ROWS: tuple[RowSpec, ...] = (
     RowSpec("plus", "{host}+plus", patched=True, preset="plus"),
     RowSpec("plus_no_vackf", "{host}+plus-VACKF", patched=True, preset="plus", overrides=(("vackf", False),)),
-    RowSpec("plus_no_stmp", "{host}+plus-STMP", patched=True, preset="plus", overrides=(("stmp", False),)),
     RowSpec("plus_no_decay", "{host}+plus-decay", patched=True, preset="plus",
-            overrides=(("lost_velocity_decay", 1.0), ("lost_velocity_decay_with_cmc", 0.0))),
+            overrides=(("lost_velocity_decay", 1.0),)),
     RowSpec("plus_no_shift", "{host}+plus-frame_shift", patched=True, preset="plus",
             overrides=(("frame_shift", False),)),
     RowSpec("plus_no_mahalanobis", "{host}+plus-mahalanobis", patched=True, preset="plus",
@@ -56,8 +56,6 @@ PLUS_ROWS: tuple[RowSpec, ...] = (
     RowSpec("plus_no_hmiou", "{host}+plus-hmiou", patched=True, preset="plus",
             overrides=(("height_modulated_iou", False),)),
     RowSpec("crossing", "{host}+crossing", patched=True, preset="crossing"),
-    RowSpec("plus_no_shift_prior", "{host}+plus-shift_prior", patched=True, preset="plus",
-            overrides=(("frame_shift_prior", False),)),
     # with the sequence's camera motion (BoT-SORT's GMC files) on a host whose protocol has none (ByteTrack on
     # boxmot); on BoT-SORT the same as baseline / plus
     RowSpec("baseline_cmc", "{host}+CMC", patched=False, camera_motion=True),
@@ -115,10 +113,15 @@ BASELINE_CHECKS = (
 )
 
 
+#: the rows of the main job (``--rows`` not given): the paper's, then "plus"
+DEFAULT_ROW_KEYS = (*ROW_KEYS, "plus")
+
+
 def select_rows(keys: Sequence[str] | None) -> list[RowSpec]:
-    """The rows named by ``keys`` in table order (paper rows, then plus rows); ``None`` / empty: the paper rows."""
+    """The rows named by ``keys`` in table order (paper rows, then plus rows); ``None`` / empty:
+    ``DEFAULT_ROW_KEYS``."""
     if not keys:
-        return list(ROWS)
+        keys = DEFAULT_ROW_KEYS
     known = ROW_KEYS + PLUS_ROW_KEYS
     unknown = [k for k in keys if k not in known]
     if unknown:
@@ -170,21 +173,31 @@ def offline_rows(rows: Sequence[RowSpec], method: str) -> list[RowSpec]:
                                 postprocess=method) for r in rows if r.key in OFFLINE_SOURCES]
 
 
+class PresetRowConfig(NamedTuple):
+    """A preset row's settings: the preset's config (or ``--plus-config``), which the runner resolves for its host
+    with the adapter's ``effective_config``, and the row's changes applied after that."""
+
+    config: Any
+    changes: dict
+
+
 def row_config(row: RowSpec, base: Any = None, plus: Any = None):
-    """The ``SocialTrackConfig`` of a row. Paper rows: ``base`` (config / dict / YAML path / None) with the row's
-    toggles. Preset rows: ``plus`` (config / YAML path; e.g. ``--plus-config``) if given, else the row's preset
-    with ``base``'s ``stmp_weights`` (so a UAVDT run keeps its STMP weights), then the row's overrides. ``plus``
-    replaces the "plus" preset only (not "crossing")."""
+    """The settings of a patched row. Paper rows: the ``SocialTrackConfig`` ``base`` (config / dict / YAML path /
+    None: the paper's defaults) with the row's toggles. Preset rows: a :class:`PresetRowConfig` of ``plus`` (config
+    / YAML path / preset name; e.g. ``--plus-config``) if given, else the row's preset, with the row's overrides and
+    ``base``'s ``stmp_weights`` (so a UAVDT run keeps its STMP weights) as changes. ``plus`` replaces the "plus"
+    preset only (not "crossing")."""
     from socialtrack_plugins.config import SocialTrackConfig
 
-    cfg = SocialTrackConfig.coerce(base)
+    cfg = SocialTrackConfig.coerce("paper" if base is None else base)
     if row.preset is None:
         return cfg.replace(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
-    if plus is not None and row.preset == "plus":
-        out = SocialTrackConfig.coerce(plus)
-    else:
-        out = SocialTrackConfig.preset(row.preset).replace(stmp_weights=cfg.stmp_weights)
-    return out.replace(**dict(row.overrides)) if row.overrides else out
+    preset = SocialTrackConfig.coerce(plus) if plus is not None and row.preset == "plus" else \
+        SocialTrackConfig.preset(row.preset)
+    changes = dict(row.overrides)
+    if cfg.stmp_weights != preset.stmp_weights:
+        changes["stmp_weights"] = cfg.stmp_weights
+    return PresetRowConfig(preset, changes)
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -293,6 +306,44 @@ def markdown_table(table: TrackerTable, *, host: str, paper: dict | None, column
     return "\n".join(lines)
 
 
+def preset_table(table: TrackerTable, *, host: str) -> str:
+    """Markdown: the unpatched host and every row that is not a paper row (the presets' rows, peers), with HOTA,
+    IDF1, IDSW and their change against the host."""
+    label = TRACKER_LABELS.get(table.tracker, table.tracker)
+    base = next((r for r in table.rows if r.row.key == "baseline"), None)
+    others = [r for r in table.rows if r.row.key not in ROW_KEYS]
+    lines = ["| Method | HOTA | IDF1 | IDSW | HOTA vs host | IDF1 vs host | IDSW vs host |", "|---|---|---|---|---|---|---|"]
+    for r in ([base] if base is not None else []) + others:
+        sm = r.summary
+        cells = [r.row.label.format(host=label), _fmt("HOTA", sm.get("HOTA")), _fmt("IDF1", sm.get("IDF1")),
+                 _fmt("IDSW", sm.get("IDSW"))]
+        if base is None or r is base:
+            cells += ["–"] * 3
+        else:
+            b = base.summary
+            cells += [f"{sm['HOTA'] - b['HOTA']:+.2f}", f"{sm['IDF1'] - b['IDF1']:+.2f}", f"{int(sm['IDSW'] - b['IDSW']):+d}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def effective_settings_lines(tables: Sequence[TrackerTable]) -> list[str]:
+    """Markdown lines: per tracker and patched row, the settings its trackers ran (``tracker.socialtrack.config``)
+    that differ from the paper's defaults."""
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    paper = SocialTrackConfig().to_dict()
+    lines = []
+    for t in tables:
+        label = TRACKER_LABELS.get(t.tracker, t.tracker)
+        for r in t.rows:
+            if not r.row.patched or r.config is None:
+                continue
+            diff = {k: v for k, v in r.config.items() if paper.get(k) != v}
+            text = ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in diff.items())
+            lines.append(f"- {r.row.label.format(host=label)}: {text or 'the paper defaults'}")
+    return lines
+
+
 def per_sequence_table(table: TrackerTable, keys: Sequence[str] = ("IDF1", "HOTA", "IDSW")) -> str:
     """IDF1 / HOTA / IDSW per sequence and row; the GMCS/STMP counts per sequence for patched rows."""
     seqs = sorted({s for r in table.rows for s in r.per_seq})
@@ -345,6 +396,7 @@ def results_json(tables: Sequence[TrackerTable], *, host: str, protocols: dict[s
                 "frames": r.frames,
                 "socialtrack_stats": r.stats,
                 "socialtrack_stats_per_sequence": r.per_seq_stats,
+                "effective_config": r.config,
             }
             for r in t.rows
         ]

@@ -142,8 +142,8 @@ class Emulation:
 @dataclass
 class RowSpec:
     """One ablation row: which modules are on (all False and ``patched=False`` = the unpatched host), or, with
-    ``preset`` (e.g. "plus"), that ``SocialTrackConfig`` preset with the field ``overrides`` ((name, value) pairs;
-    the toggles are then ignored). See ``ablation.row_config``."""
+    ``preset`` (e.g. "plus"), that ``SocialTrackConfig`` preset as the host's adapter resolves it, then the field
+    ``overrides`` ((name, value) pairs; the toggles are then ignored). See ``ablation.row_config``."""
 
     key: str
     label: str
@@ -381,8 +381,14 @@ class TrackerRunner:
             adapter.install_gmc(tracker, self.cmc)  # (before patch decides that the host compensates camera motion)
         options = emulation.host_options(host, protocol, self.cmc)
         if row.patched:
-            toggles = {} if row.preset is not None else dict(vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp)
-            tracker = adapter.patch(tracker, config=config, **toggles, **options)
+            if row.preset is not None:  # the preset as this host runs it, then the row's changes
+                preset, changes = config
+                config = adapter.effective_config(tracker, preset, **options)
+                config = config.replace(**changes) if changes else config
+                tracker = adapter.patch(tracker, config=config, **options)
+            else:
+                tracker = adapter.patch(tracker, config=config, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp,
+                                        **options)
         elif options:
             tracker = adapter.apply_protocol(tracker, **options)
         self.tracker = tracker
@@ -494,6 +500,11 @@ class TrackerRunner:
         conf = res.confidence[keep] if res.confidence is not None else np.ones(int(keep.sum()))
         return np.column_stack([res.xyxy[keep], ids[keep] + 1, conf, np.zeros(int(keep.sum())),
                                 -np.ones(int(keep.sum()))]).astype(np.float64)
+
+    def effective_config(self) -> dict | None:
+        """The ``SocialTrackConfig`` the patched tracker runs (``tracker.socialtrack.config``) as a dict, or None."""
+        st = getattr(self.tracker, "socialtrack", None)
+        return None if st is None else st.config.to_dict()
 
     def stats(self) -> dict | None:
         st = getattr(self.tracker, "socialtrack", None)

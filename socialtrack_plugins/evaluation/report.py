@@ -301,19 +301,30 @@ def write_ablation_report(out_dir: Path, stem: str, tables: Sequence[A.TrackerTa
 
             L += [f"- This run: {official_modules()[2]}."]
         L += [""]
-    L += ["SocialTrack settings (patched rows): the `SocialTrackConfig` defaults"
+    L += ["SocialTrack settings of the paper's rows: the `SocialTrackConfig` defaults (preset \"paper\")"
           + (" with `stmp_weights=\"uavdt\"`" if uavdt else "") + ", **none tuned on the MOT17 val half** "
-          "(each field's docstring in `socialtrack_plugins/config.py` says how it was chosen):", "",
-          "```", json.dumps(config), "```", ""]
+          "(docs/config.md):", "", "```", json.dumps(config), "```", ""]
+    settings = A.effective_settings_lines(tables)
+    if settings:
+        L += ["What each patched row ran on this host (`tracker.socialtrack.config`: the settings that differ from "
+              "the paper's defaults; a preset as the adapter's `PRESET_TABLE` resolves it, docs/adapters.md):", "",
+              *settings, ""]
     main: list[str] = []
+    split = any(r.row.key in A.ROW_KEYS and r.row.key != "baseline" for t in tables for r in t.rows) and any(
+        r.row.key not in A.ROW_KEYS for t in tables for r in t.rows)  # paper rows and others: two tables each
     for t in tables:
+        shown = A.TrackerTable(t.tracker, [r for r in t.rows if r.row.key in A.ROW_KEYS]) if split else t
         if uavdt:
             main += [f"## {titles[t.tracker]}", "",
-                     A.markdown_table(t, host=host, paper=None, columns=A.UAVDT_COLUMNS, extra=("HOTA", "FP", "FN")),
-                     ""]
+                     A.markdown_table(shown, host=host, paper=None, columns=A.UAVDT_COLUMNS,
+                                      extra=("HOTA", "FP", "FN")), ""]
         else:
             main += [f"## {titles[t.tracker]}", "",
-                     A.markdown_table(t, host=host, paper=(paper or {}).get(t.tracker)), ""]
+                     A.markdown_table(shown, host=host, paper=(paper or {}).get(t.tracker)), ""]
+    if split:
+        for t in tables:
+            main += [f"## Baseline vs plus: {A.TRACKER_LABELS.get(t.tracker, t.tracker)} ({host})", "",
+                     A.preset_table(t, host=host), ""]
     main += [f"Speed: {A.SPEED_NOTE}", ""]
     L += main
     if uavdt:
@@ -367,7 +378,8 @@ def rebuild_report(json_path: str | Path, out_dir: str | Path | None = None, ste
                                 per_seq=r["per_sequence"], fps=r.get("tracker_fps", float("nan")),
                                 frames=r["frames"], seconds=r.get("tracker_seconds", float("nan")),
                                 stats=r["socialtrack_stats"],
-                                per_seq_stats=r["socialtrack_stats_per_sequence"]))
+                                per_seq_stats=r["socialtrack_stats_per_sequence"],
+                                config=r.get("effective_config")))
         tables.append(A.TrackerTable(tr, rr))
     protocols = {k: Protocol(**v) for k, v in d["protocols"].items()}
     meta = d["meta"]

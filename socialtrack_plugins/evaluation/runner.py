@@ -66,6 +66,8 @@ class JobResult:
     """``{"gmcs" | "stmp": (frames, track ids)}`` of a patched tracker's pseudo-updates."""
     switches: dict | None = None
     """:func:`idsw.switch_events` of the written result file (when the job asked for it)."""
+    config: dict | None = None
+    """The ``SocialTrackConfig`` the patched tracker ran (``tracker.socialtrack.config``), as a dict."""
 
 
 def _drop_ignored(tlwh: np.ndarray, frame: int, regions: np.ndarray | None) -> np.ndarray:
@@ -170,6 +172,7 @@ def run_job(job: Job) -> JobResult:
         wall_seconds=time.perf_counter() - t0,
         trace=runner.trace(),
         switches=switches,
+        config=runner.effective_config(),
     )
 
 
@@ -261,6 +264,8 @@ class RowResult:
     seconds: float
     stats: dict[str, int] | None
     per_seq_stats: dict[str, dict] = field(default_factory=dict)
+    config: dict | None = None
+    """The ``SocialTrackConfig`` the row's patched trackers ran (the same on every sequence), as a dict."""
 
 
 def aggregate(results: Iterable[JobResult], rows: Sequence[RowSpec]) -> list[RowResult]:
@@ -290,7 +295,7 @@ def aggregate(results: Iterable[JobResult], rows: Sequence[RowSpec]) -> list[Row
         out.append(RowResult(
             tracker_name=rs[0].tracker_name, row=row, summary=summary, per_seq=per_seq,
             fps=frames / seconds if seconds > 0 else float("nan"), frames=frames, seconds=seconds,
-            stats=stats, per_seq_stats=dict(sorted(per_seq_stats.items())),
+            stats=stats, per_seq_stats=dict(sorted(per_seq_stats.items())), config=rs[0].config,
         ))
     return out
 

@@ -44,7 +44,7 @@ point either way); see ``benchmarks/results/gmcs_occlusion*.md``.
 SocialTrack+ options (``SocialTrackConfig`` fields, all off by default, so the paper's reading is unchanged;
 docs/plus.md), in the order ``step`` applies them, all before GMCS / STMP:
 
-* ``lost_velocity_decay`` (the adapter folds in ``lost_velocity_decay_with_cmc`` on camera-motion hosts): the
+* ``lost_velocity_decay``: the
   centre velocity of a low track missing its second or later frame in a row is multiplied by it.
 * ``reupdate`` (``reupdate(tracks, frame_id, measurements)``, called by the adapter for the tracks updated with a
   real detection this frame, before ``record``): OC-SORT's observation-centric re-update from the state stored at
@@ -403,8 +403,7 @@ class LowQualityHandler:
         """OC-SORT's re-update (``config.reupdate``) of tracks updated with a real detection in ``frame_id``.
 
         ``measurements`` (N, 4): each track's detection in the filter's measurement space (xyah / xywh). A track
-        whose last real detection (its snapshot from ``record``) is ``gap`` >= 2 frames old (and, with
-        ``reupdate_max_gap`` > 0, at most that) is rebuilt from the snapshot: ``gap`` times ``predict`` then
+        whose last real detection (its snapshot from ``record``) is ``gap`` >= 2 frames old is rebuilt from the snapshot: ``gap`` times ``predict`` then
         ``update``, with the box linearly interpolated between the snapshot's box and the detection, the last
         update with the detection itself. Call before ``record``. Returns how many tracks were rebuilt.
         ``id_attr``: the tracks' id attribute.
@@ -422,7 +421,7 @@ class LowQualityHandler:
                 continue
             f0, m, P = snap
             gap = int(frame_id) - f0
-            if gap < 2 or (cfg.reupdate_max_gap and gap > cfg.reupdate_max_gap):
+            if gap < 2:
                 continue
             z0 = m[:4].copy()
             for k in range(1, gap + 1):

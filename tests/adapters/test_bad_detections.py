@@ -10,7 +10,6 @@ without bad rows, and on the bad frames equals the host fed the same frames with
 """
 from __future__ import annotations
 
-import importlib.util
 import warnings
 from pathlib import Path
 
@@ -21,23 +20,15 @@ from socialtrack_plugins.adapters._common import valid_detection_mask
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)  # the per-host drivers (tests run with --import-mode=importlib)
-Driver, _real, official_modules = _hosts.Driver, _hosts._real, _hosts.official_modules  # noqa: F811
+from host_drivers import HOSTS, Driver, real_frames  # noqa: F401
 
-HOSTS = ["boxmot-bytetrack", "boxmot-botsort"] + _hosts.HOSTS
+HOSTS = ["boxmot-bytetrack", "boxmot-botsort"] + HOSTS
 BAD = np.array([[np.nan, 300.0, 340.0, 380.0, 0.9, 0.0],     # NaN corner
                 [500.0, 300.0, np.inf, 380.0, 0.9, 0.0],     # inf corner
                 [700.0, 300.0, 700.0, 380.0, 0.9, 0.0]],     # zero width
                dtype=np.float32)
 BAD_FRAMES = (3, 4, 11)
 ALL_OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
-
-
-@pytest.fixture
-def driver(request, official_modules, tmp_path):
-    return Driver(request.param, official_modules, tmp_path)
 
 
 def _with_bad(frames):
@@ -67,7 +58,7 @@ def test_valid_detection_mask():
 @pytest.mark.parametrize("config", ["plus", "all_off"])
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
 def test_bad_rows_are_dropped_counted_and_warned_once(driver, config):
-    frames, warps = _real(30)
+    frames, warps = real_frames(30)
     bad_frames, good = _with_bad(frames)
     cfg = ALL_OFF if config == "all_off" else config
     w = warps if driver.kind == "botsort" else None
@@ -95,7 +86,7 @@ def test_bad_rows_are_dropped_counted_and_warned_once(driver, config):
 
 @pytest.mark.parametrize("driver", HOSTS, indirect=True)
 def test_all_off_equals_the_host_on_the_frames_without_the_bad_rows(driver):
-    frames, warps = _real(30)
+    frames, warps = real_frames(30)
     bad_frames, _ = _with_bad(frames)
     w = warps if driver.kind == "botsort" else None
     patched, host = driver.build(ALL_OFF, warps=w), driver.build(None, warps=w, patched=False)
@@ -114,7 +105,7 @@ def test_all_off_equals_the_host_on_the_frames_without_the_bad_rows(driver):
                          indirect=True)
 def test_what_the_unpatched_host_does_with_a_bad_row(driver):
     """The reason all-off drops too: boxmot and trackers refuse the frame, ultralytics returns NaN for an inf."""
-    frames, _ = _real(6)
+    frames, _ = real_frames(6)
     host = driver.build(None, patched=False)
     bad = np.vstack([frames[0], BAD[1:2]])
     if driver.family == "ultralytics":

@@ -10,7 +10,6 @@ boxes are the filtered states, so each lies on the side of the detection it was 
 """
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +18,7 @@ import pytest
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_conf", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)
-Driver = _hosts.Driver
+from host_drivers import Driver, real_frames  # noqa: F401
 W, H = 60.0, 80.0
 OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 

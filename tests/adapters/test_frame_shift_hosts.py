@@ -8,7 +8,6 @@ incoherent jumps the gates close and the output is that of the tracker without `
 """
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -17,10 +16,7 @@ import pytest
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_fs", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)  # its Driver builds and feeds each host (tests run with --import-mode=importlib)
-Driver = _hosts.Driver
+from host_drivers import HOSTS, Driver, real_frames  # noqa: F401
 
 HOSTS = ["boxmot-bytetrack", "boxmot-botsort", "ultralytics-bytetrack", "ultralytics-botsort", "official-bytetrack",
          "official-botsort", "trackers-bytetrack", "trackers-botsort"]
@@ -117,7 +113,6 @@ def test_trackers_botsort_with_cmc_refuses_frame_shift_but_takes_plus():
     assert tracker.socialtrack.config.frame_shift is False
 
 
-official_modules = _hosts.official_modules
 
 
 def test_trackers_tentative_tracks_do_not_vote():

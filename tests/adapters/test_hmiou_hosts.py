@@ -9,7 +9,6 @@ of the boxes the stage saw: ``1 - cost_on = (1 - cost_off) x HIoU``.
 """
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +18,7 @@ from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.cost import height_iou
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_hmiou", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)
-Driver = _hosts.Driver
+from host_drivers import Driver, real_frames  # noqa: F401
 W, H = 60.0, 80.0
 OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 ON = OFF.replace(height_modulated_iou=True)
@@ -117,7 +113,7 @@ def test_the_fused_first_cost_is_one_minus_iou_hiou_score(host, tmp_path):
 def test_off_by_default_the_host_output_bit_for_bit_on_bundled_data(host, tmp_path):
     """MOT17-05 val half (bundled detections), 200 frames: a patch with every module off and the option at its
     default gives the unpatched host's output bit for bit; with the option on the output changes."""
-    frames, _ = _hosts._real(200)
+    frames, _ = real_frames(200)
     drv = Driver(host, None, tmp_path)
     assert SocialTrackConfig().height_modulated_iou is False
     base, off, on = drv.build(None, patched=False), drv.build(OFF), drv.build(ON)
@@ -151,4 +147,3 @@ def test_hosts_that_do_not_wire_it_refuse_it_by_name(host, official_modules, tmp
         drv.build(ON)
 
 
-official_modules = _hosts.official_modules

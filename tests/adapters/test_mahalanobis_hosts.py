@@ -7,7 +7,6 @@ aspect ratio, larger for the centre) makes the shifted box of the same shape the
 """
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +17,7 @@ from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.cost import apply_bonus
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_mh", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)
-Driver = _hosts.Driver
-official_modules = _hosts.official_modules  # fixture: the official stand-in modules
+from host_drivers import Driver, real_frames  # noqa: F401
 W, H = 60.0, 80.0
 OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 

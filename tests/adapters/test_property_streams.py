@@ -20,7 +20,6 @@ examples).
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 import os
 import warnings
@@ -36,12 +35,9 @@ from hypothesis import strategies as st  # noqa: E402
 from socialtrack_plugins.config import SocialTrackConfig  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_prop", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)  # the per-host drivers (tests run with --import-mode=importlib)
-Driver, official_modules = _hosts.Driver, _hosts.official_modules  # noqa: F811
+from host_drivers import HOSTS, Driver, real_frames  # noqa: F401
 
-HOSTS = ["boxmot-bytetrack", "boxmot-botsort"] + _hosts.HOSTS
+HOSTS = ["boxmot-bytetrack", "boxmot-botsort"] + HOSTS
 ALL_OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 W, H = 1920.0, 1080.0
 BURST = 1000
@@ -162,11 +158,6 @@ def _warps(drv: Driver, n: int, rng_seed: int):
 EVERYTHING = make_stream(11, 14, 10, EVENTS)
 EVERYTHING_CLEAN = make_stream(12, 14, 10, EVENTS[:-1])
 BUSY_BURST = make_stream(13, 6, 25, ("burst", "duplicates", "low"))
-
-
-@pytest.fixture
-def driver(request, official_modules, tmp_path):
-    return Driver(request.param, official_modules, tmp_path)
 
 
 @pytest.mark.parametrize("preset", ["paper", "plus"])

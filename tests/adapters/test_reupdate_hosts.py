@@ -3,7 +3,6 @@ where it runs; the adapters that do not wire it accept a config whose host list 
 does not."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -13,11 +12,7 @@ from socialtrack_plugins.adapters._common import camera_aware
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("_socialtrack_test_plus_hosts_ru", HERE / "test_plus_hosts.py")
-_hosts = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_hosts)
-Driver = _hosts.Driver
-official_modules = _hosts.official_modules  # fixture: the official stand-in modules
+from host_drivers import Driver, real_frames  # noqa: F401
 OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 
 
