@@ -2,8 +2,8 @@
 
 One frozen dataclass of 29 fields: the paper's hyperparameters (VACKF, GMCS, STMP) and the options a shipped preset
 sets. It is validated once, in ``__post_init__``, from one table (``_RANGES``), whichever way it was built (the
-constructor, ``replace``, ``from_dict``, ``from_yaml``, ``coerce``, an ultralytics tracker YAML's ``socialtrack:``
-section, boxmot's ``SOCIALTRACK_CONFIG``): a ``ValueError`` names the field for a switch that is not a real ``bool``
+constructor, ``replace``, ``from_dict``, ``from_yaml``, ``coerce``, a tracker YAML's ``socialtrack:`` section, a
+config file named by an environment variable): a ``ValueError`` names the field for a switch that is not a real ``bool``
 (the string ``"false"`` is an error, not False), a number that is a bool, a string, NaN / inf or outside its range,
 an int field given a float, and ``stmp_weights`` (when ``stmp`` is on) that is not a shipped name or an existing
 ``.pt`` file whose model card's sha256 matches (``social/stmp_weights.verify``; the tensors themselves are checked
@@ -146,7 +146,7 @@ class SocialTrackConfig:
     # ---- measurement and output ---------------------------------------------------------------------
     measurement_noise_scale: float = 1.0
     """A factor on the variances of R, the detections' measurement noise (the hosts' position std of
-    ``std_weight_position`` box heights / widths; on boxmot times its ``measurement_noise_scale``), leaving Q and P0
+    ``std_weight_position`` box heights / widths, times a host's own noise factor where it has one), leaving Q and P0
     as they are; the pseudo-measurements' R (GMCS / STMP ``*_noise_scale``) scales with it. Unit: a factor on a
     variance, in [0.01, 100]; 1 = the hosts' R."""
     output_detection_box: bool = False

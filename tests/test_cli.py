@@ -166,6 +166,34 @@ def test_ablation_writes_fresh_run_folders_and_prints_the_table(tmp_path, capsys
     assert list(tmp.iterdir()) == []
 
 
+def test_the_main_job_adds_baseline_vs_plus_and_prints_what_each_patched_row_ran(tmp_path, capsys, monkeypatch):
+    """The default rows (the paper's and "plus"): Tables 3/4 hold the paper's rows, a "Baseline vs plus" table per
+    tracker follows, and the report lists each patched row's effective settings as its tracker ran them."""
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    quick = ["--sequences", "MOT17-09-FRCNN", "--frames", "12", "--workers", "1", "--no-progress",
+             "--no-idsw-analysis", "--out", "out"]
+    assert main(["ablation", *quick]) == 0
+    out = capsys.readouterr().out
+    table3 = out[out.index("## Table 3: ByteTrack (boxmot)"):out.index("## Table 4")]
+    assert "| ByteTrack+VACKF+GMCS+STMP |" in table3 and "ByteTrack+plus" not in table3
+    for tracker in ("ByteTrack", "BoT-SORT"):
+        section = out[out.index(f"## Baseline vs plus: {tracker} (boxmot)"):]
+        assert f"| {tracker}+plus |" in section.split("\n\n")[1]
+    report = (tmp_path / "out" / "mot17_ablation.md").read_text()
+    data = json.loads((tmp_path / "out" / "mot17_ablation.json").read_text())
+    from socialtrack_plugins.config import SocialTrackConfig
+
+    ran = {t: {r["row"]["key"]: r["effective_config"] for r in rows} for t, rows in data["trackers"].items()}
+    assert ran["bytetrack"]["plus"] == SocialTrackConfig.preset("plus").to_dict()  # boxmot ByteTrack: the preset
+    botsort = SocialTrackConfig.from_dict(ran["botsort"]["plus"])  # BoT-SORT with its camera motion: host motion
+    assert not botsort.vackf and not botsort.frame_shift and botsort.confidence_weight == 0.0
+    assert ran["bytetrack"]["baseline"] is None and ran["bytetrack"]["full"] == SocialTrackConfig().to_dict()
+    assert "- BoT-SORT+plus: vackf=False, gmcs=False, stmp=False" in report
+    assert "- ByteTrack+VACKF+GMCS+STMP: the paper defaults" in report
+
+
 def test_speed_writes_a_fresh_run_folder_and_removes_its_temp_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     tmp = tmp_path / "tmp"

@@ -80,7 +80,7 @@ def test_patch_dispatches_on_the_host_class_and_its_subclasses():
 
     from socialtrack_plugins.adapters.boxmot import SocialByteTrack
 
-    plain = st.patch(ByteTrack(), gmcs=False, stmp=False)
+    plain = st.patch(ByteTrack(), gmcs=False, stmp=False, config="paper")
     assert type(plain.kalman_filter).__name__ == "VACKF"
     sub = SocialByteTrack()  # patched at construction; patching again with the same settings is a no-op
     assert st.patch(sub) is sub

@@ -46,13 +46,13 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trackers", default=None,
                    help="comma list of bytetrack, botsort (default both; UAVDT: bytetrack, as the paper's Table 2)")
     p.add_argument("--rows", default=None,
-                   help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp (the default) "
-                        "and the presets crossing and plus, with plus's parts one at a time: plus_no_vackf,"
-                        "plus_no_stmp,plus_no_decay,plus_no_shift,plus_no_mahalanobis,plus_no_velocity_noise,"
-                        "plus_no_reupdate,plus_no_confidence,plus_no_detection_box,plus_no_hmiou,plus_no_shift_prior, "
-                        "and with the "
-                        "sequence's camera motion (GMC files; ByteTrack on boxmot and trackers, patched rows on ultralytics) "
-                        "baseline_cmc,plus_cmc (docs/plus.md), e.g. --rows baseline,plus,plus_no_vackf,plus_no_decay")
+                   help="comma list of rows: the paper's baseline,vackf,vackf_gmcs,full,gmcs,stmp, the presets plus "
+                        "and crossing, plus's parts one at a time (plus_no_vackf,plus_no_decay,plus_no_shift,"
+                        "plus_no_mahalanobis,plus_no_velocity_noise,plus_no_reupdate,plus_no_confidence,"
+                        "plus_no_detection_box,plus_no_hmiou), and with the sequence's "
+                        "camera motion (GMC files; ByteTrack on boxmot and trackers, patched rows on ultralytics) "
+                        "baseline_cmc,plus_cmc; default: the paper's rows and plus (the main job), e.g. --rows "
+                        "baseline,plus,plus_no_vackf,plus_no_decay")
     p.add_argument("--data", default=None, help="MOT17 half-val folder (default: the bundled benchmarks/data/MOT17)")
     p.add_argument("--sequences", default=None, help="comma list of sequence names (default: all 7)")
     p.add_argument("--frames", type=positive_int, default=None,
@@ -270,7 +270,7 @@ def cmd_ablation(args) -> int:
                              "output_filter_of": groups}
         plus_rows = [r for r in rows if r.preset is not None]
         if plus_rows:  # recorded only when plus rows ran, so paper-only reports are unchanged
-            meta["plus_config"] = A.row_config(A.PLUS_ROWS[0], base_cfg, args.plus_config).to_dict()
+            meta["plus_config"] = A.row_config(A.PLUS_ROWS[0], base_cfg, args.plus_config).config.to_dict()
         from socialtrack_plugins.data.mot import MOT17_VAL_SEQUENCES
 
         from .report import write_ablation_report

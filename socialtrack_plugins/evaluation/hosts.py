@@ -387,8 +387,8 @@ class TrackerRunner:
                 config = config.replace(**changes) if changes else config
                 tracker = adapter.patch(tracker, config=config, **options)
             else:
-                tracker = adapter.patch(tracker, config=config, vackf=row.vackf, gmcs=row.gmcs, stmp=row.stmp,
-                                        **options)
+                tracker = adapter.patch(tracker, config="paper" if config is None else config, vackf=row.vackf,
+                                        gmcs=row.gmcs, stmp=row.stmp, **options)
         elif options:
             tracker = adapter.apply_protocol(tracker, **options)
         self.tracker = tracker

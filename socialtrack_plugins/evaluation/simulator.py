@@ -217,10 +217,9 @@ SIMULATOR_PRESETS: dict[str, dict] = {
 
 #: ``SimulatorParams`` overrides that make the simulated errors and scores persist along an object as a real
 #: detector's do: the lag-1 autocorrelations of the bundled YOLOX-X detections on the MOT17 **train** half
-#: (benchmarks/results/detection_errors.md, score >= 0.6: the four box-error components 0.77-0.83, mean 0.80; the
-#: score logit 0.965, 0.955 at >= 0.1). The presets' spreads are kept. Off unless asked for
-#: (``frame_shift_screen.py --sim-persistent``): every committed figure on simulated detections uses independent
-#: frames.
+#: (score >= 0.6: the four box-error components 0.77-0.83, mean 0.80; the score logit 0.965, 0.955 at >= 0.1;
+#: ``evaluation/detection_stats.py``). The presets' spreads are kept. Off unless given as ``SimulatorParams``
+#: overrides: every committed figure on simulated detections uses independent frames.
 PERSISTENT = {"jitter_rho": 0.80, "score_rho": 0.96}
 
 

@@ -109,7 +109,7 @@ def _host(name: str, seq: str = "MOT17-09-FRCNN", **kw):
 
 def _make(name: str, seq: str = "MOT17-09-FRCNN", **kw):
     gmc = {"gmc_file": _gmc(seq)} if name == "botsort" else {}
-    return ad.make_tracker(name, sequence=seq, **gmc, **kw)
+    return ad.make_tracker(name, sequence=seq, **gmc, **{"config": "paper", **kw})
 
 
 HOSTS = ["bytetrack", "botsort"]
@@ -237,11 +237,11 @@ def test_cmc_official_formula_matches_botsort_reference():
     host_cmc = _run(_host("botsort", seq), frames)  # boxmot's own formula gives different boxes
     assert any(x.shape != y.shape or np.abs(_sorted(x) - _sorted(y)).max() > 1e-3 for x, y in zip(ref, host_cmc))
     with pytest.raises(ValueError, match="cmc must be"):
-        ad.patch(BotSort(use_embeddings=False, use_cmc=False), cmc="kron")
+        ad.patch(BotSort(use_embeddings=False, use_cmc=False), cmc="kron", config="paper")
     # an instance override would shadow the generated subclass's method: patch() refuses it
     ref_t.reset()
     with pytest.raises(ValueError, match="shadow"):
-        ad.patch(ref_t, stmp=False)
+        ad.patch(ref_t, stmp=False, config="paper")
     assert not ad.is_patched(ref_t) and type(ref_t) is BotSort
 
 
@@ -355,9 +355,9 @@ def test_per_class_vackf_only_equals_host():
         f[1::2, 5] = 1.0  # two classes
     ref = _run(ByteTrack(per_class=True, track_thresh=0.6), frames)
     lin = _run(ad.patch(ByteTrack(per_class=True, track_thresh=0.6), vackf=False, gmcs=False, stmp=False,
-                        adaptive=False), frames)
+                        adaptive=False, config="paper"), frames)
     _assert_same(ref, lin, atol=1e-3)
-    _assert_valid(_run(ad.patch(ByteTrack(per_class=True, track_thresh=0.6), gmcs=False, stmp=False), frames))
+    _assert_valid(_run(ad.patch(ByteTrack(per_class=True, track_thresh=0.6), gmcs=False, stmp=False, config="paper"), frames))
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -394,7 +394,7 @@ def test_unpatch_restores_host_behaviour(host):
     ref = _run(_host(host, "MOT17-10-FRCNN"), frames)
     t = _host(host, "MOT17-10-FRCNN")
     host_kf = t.kalman_filter
-    ad.patch(t, stmp_model=CVPredictor())
+    ad.patch(t, stmp_model=CVPredictor(), config="paper")
     _run(t, frames[:10])
     ad.unpatch(t)
     # the host's reset() (run by unpatch because frames were seen) rebuilds its own linear filter
@@ -432,7 +432,7 @@ def test_subclasses_and_register_unregister(tmp_path):
 
     t = ad.SocialByteTrack(track_thresh=0.6, socialtrack={"gmcs": False}, stmp=False)
     assert isinstance(t, ByteTrack) and isinstance(t.kalman_filter, VACKF) and t.socialtrack.handler is None
-    b = ad.SocialBotSort(use_embeddings=False, use_cmc=False, vackf=False, gmcs=False, stmp=False)
+    b = ad.SocialBotSort(use_embeddings=False, use_cmc=False, vackf=False, gmcs=False, stmp=False, socialtrack="paper")
     assert b.socialtrack.mode == "host"
     cfg = tmp_path / "st.yaml"
     SocialTrackConfig(stmp=False, lowq_max_missed=5).to_yaml(cfg)
@@ -501,13 +501,13 @@ def test_boxmot_replay_with_injected_patched_tracker(cached_build, tmp_path):
     from boxmot.engine.eval.replay import replay_build
     from boxmot.trackers.specs import TrackerSpec
 
-    t = ad.make_tracker("bytetrack", stmp_model=CVPredictor())
+    t = ad.make_tracker("bytetrack", stmp_model=CVPredictor(), config="paper")
     result = replay_build(cached_build, TrackerSpec("bytetrack"), split="val", output_dir=tmp_path, tracker=t)
     assert result.frames == 40
     assert t.socialtrack.stats["frames"] == 40 and t.socialtrack.stats["gmcs"] > 0
     files = _read_results(tmp_path)
     for seq in _REPLAY_SEQS:
-        direct = _run(ad.make_tracker("bytetrack", stmp_model=CVPredictor()), _frames(seq, 20))
+        direct = _run(ad.make_tracker("bytetrack", stmp_model=CVPredictor(), config="paper"), _frames(seq, 20))
         rows = np.concatenate([np.c_[np.full(len(o), k + 1), o[:, 4], o[:, 0:2], o[:, 2:4] - o[:, 0:2]]
                                for k, o in enumerate(direct)])
         np.testing.assert_allclose(files[seq][:, :6], rows, atol=1e-3)
@@ -562,51 +562,51 @@ def test_errors():
     from boxmot.trackers.box.bytetrack.native import NativeByteTrackTracker
 
     with pytest.raises(TypeError, match="supports boxmot ByteTrack and BotSort"):
-        ad.patch(object())
+        ad.patch(object(), config="paper")
     from boxmot import OcSort
 
     with pytest.raises(TypeError):
-        ad.patch(OcSort())
+        ad.patch(OcSort(), config="paper")
     native = object.__new__(NativeByteTrackTracker)  # no C++ build needed to test the guard
     with pytest.raises(ValueError, match="C\\+\\+ backend"):
-        ad.patch(native)
+        ad.patch(native, config="paper")
     with pytest.raises(ValueError, match="OBB"):
-        ad.patch(ByteTrack(is_obb=True))
+        ad.patch(ByteTrack(is_obb=True), config="paper")
     with pytest.raises(ValueError, match="per_class"):
-        ad.patch(ByteTrack(per_class=True))
-    per_class = ad.patch(ByteTrack(per_class=True), gmcs=False, stmp=False)  # VACKF alone is fine per class
+        ad.patch(ByteTrack(per_class=True), config="paper")
+    per_class = ad.patch(ByteTrack(per_class=True), gmcs=False, stmp=False, config="paper")  # VACKF alone is fine per class
     assert isinstance(per_class.kalman_filter, VACKF)
     with pytest.raises(ValueError, match="variable_dt"):
-        ad.patch(ByteTrack(variable_dt=True))
-    t = ad.patch(ByteTrack(), stmp=False)
+        ad.patch(ByteTrack(variable_dt=True), config="paper")
+    t = ad.patch(ByteTrack(), stmp=False, config="paper")
     state = t.socialtrack
-    assert ad.patch(t, stmp=False) is t and t.socialtrack is state  # same settings: no-op
+    assert ad.patch(t, stmp=False, config="paper") is t and t.socialtrack is state  # same settings: no-op
     assert ad.patch(t, config={"stmp": False}) is t
     with pytest.raises(ValueError, match="different settings.*gmcs_noise_scale"):
         ad.patch(t, stmp=False, config={"gmcs_noise_scale": 3.0})
     with pytest.raises(ValueError, match="different settings"):
-        ad.patch(t)  # stmp now True
-    b = ad.patch(BotSort(use_embeddings=False, use_cmc=False), stmp=False, cmc="official")
-    assert ad.patch(b, stmp=False, cmc="official") is b and get_options(b).cmc == "official"
-    assert ad.patch(b, stmp=False) is b and get_options(b).cmc == "official"  # host options left as they are
+        ad.patch(t, config="paper")  # stmp now True
+    b = ad.patch(BotSort(use_embeddings=False, use_cmc=False), stmp=False, cmc="official", config="paper")
+    assert ad.patch(b, stmp=False, cmc="official", config="paper") is b and get_options(b).cmc == "official"
+    assert ad.patch(b, stmp=False, config="paper") is b and get_options(b).cmc == "official"  # host options left as they are
     with pytest.raises(ValueError, match="cmc='official' is a BotSort option"):
-        ad.patch(ByteTrack(), cmc="official")
+        ad.patch(ByteTrack(), cmc="official", config="paper")
     with pytest.raises(ValueError, match="new_track_thresh must be"):
-        ad.patch(ByteTrack(), new_track_thresh=1.5)
+        ad.patch(ByteTrack(), new_track_thresh=1.5, config="paper")
     with pytest.raises(TypeError, match="unknown keyword"):
-        ad.patch(ByteTrack(), det_thresh=0.7)
+        ad.patch(ByteTrack(), det_thresh=0.7, config="paper")
     used = ByteTrack()
     used.update(np.array([[10, 10, 50, 90, 0.9, 0]], np.float32))
     with pytest.raises(ValueError, match="before its first update"):
-        ad.patch(used)
+        ad.patch(used, config="paper")
     with pytest.raises(ValueError, match="unknown SocialTrackConfig key"):
         ad.patch(ByteTrack(), config={"gmcs_thresh": 1})
     with pytest.raises(TypeError, match="config must be"):
         ad.patch(ByteTrack(), config=3)
     with pytest.raises(ValueError, match="host must be"):
-        ad.make_tracker("sort")
+        ad.make_tracker("sort", config="paper")
     with pytest.raises(ValueError, match="BotSort only"):
-        ad.make_tracker("bytetrack", gmc_file="x.txt")
+        ad.make_tracker("bytetrack", gmc_file="x.txt", config="paper")
 
 
 def test_yaml_config_and_toggles(tmp_path):
@@ -627,5 +627,5 @@ def test_official_host_kwargs():
     assert ad.official_host_kwargs("bytetrack", "MOT17-13-FRCNN")["track_buffer"] == 25
     k = ad.official_host_kwargs("botsort", "MOT17-09-FRCNN")
     assert k["track_high_thresh"] == 0.6 and k["new_track_thresh"] == 0.7 and not k["use_embeddings"]
-    t = ad.make_tracker("bytetrack", sequence="MOT17-02-FRCNN", vackf=False, gmcs=False, stmp=False)
+    t = ad.make_tracker("bytetrack", sequence="MOT17-02-FRCNN", vackf=False, gmcs=False, stmp=False, config="paper")
     assert t.det_thresh == pytest.approx(0.7) and t.match_thresh == 0.9

@@ -1,5 +1,5 @@
 """SocialTrack+ ``confidence_weight`` through the boxmot adapter (the one host that wires it; the others refuse
-it), and ``association_hosts``, which scopes it.
+it), and where the presets take it (``PRESET_TABLE``).
 
 A 60 x 80 px box stands at x = 100 for 6 frames while its detection score falls by 0.05 a frame (0.95 .. 0.70), so
 its expected score (the linear prediction) is 0.65. In frame 7 two detections overlap it: one 6.5 px to
@@ -72,14 +72,14 @@ def test_the_second_association_takes_the_low_score_detection_the_track_expects(
     assert cx_on > 100.0
 
 
-def test_association_hosts_scopes_the_term(tmp_path):
-    """A host that ``association_hosts`` does not name runs with the weight resolved to 0 (and builds, although its
-    adapter does not wire the term); one it names keeps the weight."""
-    scoped = OFF.replace(confidence_weight=0.5, association_hosts="boxmot")
-    other = Driver("ultralytics-bytetrack", None, tmp_path).build(scoped)
+def test_the_presets_take_the_term_where_their_tables_say(tmp_path):
+    """"crossing" on a host whose adapter does not wire the term runs with the weight resolved to 0 (and builds);
+    on boxmot BotSort it keeps the weight, which "plus" leaves at 0 there."""
+    other = Driver("ultralytics-bytetrack", None, tmp_path).build("crossing")
     assert other.socialtrack.config.confidence_weight == 0.0
-    kept = Driver("boxmot-botsort", None, tmp_path).build(scoped)
+    kept = Driver("boxmot-botsort", None, tmp_path).build("crossing")
     assert kept.socialtrack.config.confidence_weight == 0.5 and kept.socialtrack.confidences is not None
+    assert Driver("boxmot-botsort", None, tmp_path).build("plus").socialtrack.config.confidence_weight == 0.0
 
 
 @pytest.mark.parametrize("host", ["ultralytics-bytetrack", "trackers-bytetrack"])

@@ -65,10 +65,10 @@ def _boxmot(kind: str) -> _Host:
     def make():
         if kind == "bytetrack":
             t = ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30, min_conf=0.1)
-            return ad.patch(t, new_track_thresh=0.7)
+            return ad.patch(t, new_track_thresh=0.7, config="paper")
         t = BotSort(track_high_thresh=0.6, track_low_thresh=0.1, new_track_thresh=0.7, match_thresh=0.8,
                     use_cmc=False, fuse_first_associate=True, use_embeddings=False)
-        return ad.patch(t, camera_motion=FileCMC(warps))
+        return ad.patch(t, camera_motion=FileCMC(warps), config="paper")
 
     def step(t, dets):
         out = np.asarray(t.update(dets), dtype=np.float64)
@@ -95,8 +95,8 @@ def _ultralytics(kind: str) -> _Host:
 
     def make():
         if kind == "bytetrack":
-            return ad.patch(BYTETracker(args))
-        return ad.patch(BOTSORT(args), camera_motion=FileCMC(warps))
+            return ad.patch(BYTETracker(args), config="paper")
+        return ad.patch(BOTSORT(args), camera_motion=FileCMC(warps), config="paper")
 
     def step(t, dets):
         out = t.update(Boxes(dets, shape), img if kind == "botsort" else None)
@@ -141,7 +141,7 @@ def _official(kind: str, mods) -> _Host:
     cls = module.BYTETracker if kind == "bytetrack" else module.BoTSORT
 
     def make():
-        return ad.patch(cls(args))
+        return ad.patch(cls(args), config="paper")
 
     def step(t, dets):
         d = dets[:, :5].astype(np.float64)

@@ -38,7 +38,7 @@ def _run(host: str, config: SocialTrackConfig) -> list[np.ndarray]:
 
 @pytest.mark.parametrize("host", ["bytetrack", "botsort"])
 def test_updated_tracks_report_their_detection_box_and_keep_their_ids(host):
-    base = SocialTrackConfig.preset("plus").replace(association_hosts="")
+    base = SocialTrackConfig.preset("crossing")  # with the detection-box output on both boxmot hosts
     off = _run(host, base.replace(output_detection_box=False))
     on = _run(host, base.replace(output_detection_box=True))
     dets = _frames()

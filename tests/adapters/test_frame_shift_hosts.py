@@ -87,15 +87,12 @@ def _relabelled(outs: list[np.ndarray]) -> list[np.ndarray]:
     return res
 
 
-def test_frame_shift_with_cmc_false_switches_it_off_on_a_camera_motion_host():
+def test_plus_has_no_frame_shift_on_a_camera_motion_host_and_a_config_of_ones_own_keeps_it():
     drv = Driver("boxmot-botsort")
     warps = np.tile(np.eye(2, 3), (10, 1, 1))
-    t = drv.build(_cfg(frame_shift_with_cmc=False), warps=warps)
-    assert t.socialtrack.config.frame_shift is False
-    t = drv.build(_cfg(frame_shift_with_cmc=True), warps=warps)
-    assert t.socialtrack.config.frame_shift is True
-    t = drv.build(_cfg(frame_shift_with_cmc=False))  # no camera-motion source: the shift stays on
-    assert t.socialtrack.config.frame_shift is True
+    assert drv.build("plus", warps=warps).socialtrack.config.frame_shift is False  # PRESET_TABLE: host motion
+    assert drv.build(_cfg(), warps=warps).socialtrack.config.frame_shift is True  # no preset: as given
+    assert drv.build("plus").socialtrack.config.frame_shift is True  # no camera-motion source
 
 
 def test_trackers_botsort_with_cmc_refuses_frame_shift_but_takes_plus():
@@ -107,12 +104,10 @@ def test_trackers_botsort_with_cmc_refuses_frame_shift_but_takes_plus():
 
     tracker = BoTSORTTracker(enable_cmc=True)
     with pytest.raises(ValueError, match="frame_shift"):
-        ad.patch(tracker, config=_cfg(frame_shift_with_cmc=True))
+        ad.patch(tracker, config=_cfg())
     assert not ad.is_patched(tracker)
     ad.patch(tracker, config="plus")
     assert tracker.socialtrack.config.frame_shift is False
-
-
 
 
 def test_trackers_tentative_tracks_do_not_vote():
@@ -162,21 +157,17 @@ earlier is 0 (a box is 40 px wide), below every host's gate."""
 
 
 @pytest.mark.parametrize("host", HOSTS)
-def test_a_pan_keeps_every_id_with_the_prior_and_loses_them_without(host, official_modules, tmp_path):
-    """``frame_shift_prior``: the shift moves positions only, so every frame of a pan has to be found anew; at
-    40 px / frame the plain search finds no pair, while the previous frame's shift as the start finds all 8."""
+def test_a_pan_keeps_every_id_with_the_frame_shift(host, official_modules, tmp_path):
+    """The shift moves positions only, so every frame of a pan has to be found anew; at 40 px / frame and more a
+    search from zero finds no pair (tests/social/test_frame_shift.py), while the search from the previous frame's
+    shift finds one in every pan frame and carries all 8 ids through."""
     drv = Driver(host, official_modules, tmp_path)
     offsets = np.cumsum(PAN_SPEEDS)
     frames = [_rows(CENTRES)] * 6 + [_rows(CENTRES + [u, 0.0]) for u in offsets]
-    outs = {}
-    for prior in (True, False):
-        t = drv.build(_cfg(frame_shift_prior=prior), adaptive=False)
-        outs[prior] = [drv.feed(t, f) for f in frames]
-        if prior:
-            assert t.socialtrack.stats["frame_shift"] == len(PAN_SPEEDS)
-    before = _ids(outs[True][5])
+    t = drv.build(_cfg(), adaptive=False)
+    outs = [drv.feed(t, f) for f in frames]
+    assert t.socialtrack.stats["frame_shift"] == len(PAN_SPEEDS)
+    before = _ids(outs[5])
     assert len(before) == 8
-    assert _ids(outs[True][-1]) == before, "the prior must carry the ids through the pan"
-    np.testing.assert_allclose(np.sort(outs[True][-1][:, 0]), np.sort(CENTRES[:, 0] + offsets[-1] - W / 2),
-                               atol=1e-3)
-    assert not (_ids(outs[False][-1]) & _ids(outs[False][5])), "without the prior the pan loses the 8 tracks"
+    assert _ids(outs[-1]) == before, "the shift from the previous frame's must carry the ids through the pan"
+    np.testing.assert_allclose(np.sort(outs[-1][:, 0]), np.sort(CENTRES[:, 0] + offsets[-1] - W / 2), atol=1e-3)

@@ -1,5 +1,5 @@
 """SocialTrack+ ``height_modulated_iou`` (Hybrid-SORT's height-modulated IoU) through the boxmot adapter, the one
-that wires it (the others refuse it), and ``association_hosts``, which scopes it.
+that wires it (the others refuse it), and where the presets take it (``PRESET_TABLE``).
 
 A crafted frame: two tracks (A at x = 100, B at x = 300, 60 x 80 px) stand for three frames; in frame 4 A's
 detection (score 0.9) lies 5 px lower, B's (score 0.3, below ByteTrack's track_thresh) 2 px right and 10 px
@@ -10,6 +10,8 @@ of the boxes the stage saw: ``1 - cost_on = (1 - cost_off) x HIoU``.
 from __future__ import annotations
 
 from pathlib import Path
+
+import importlib
 
 import numpy as np
 import pytest
@@ -123,19 +125,17 @@ def test_off_by_default_the_host_output_bit_for_bit_on_bundled_data(host, tmp_pa
     assert any(a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(outs["base"], outs["on"]))
 
 
-def test_config_validation_and_association_hosts_scope(tmp_path):
+def test_config_validation_and_where_the_presets_take_it(tmp_path):
     with pytest.raises(ValueError, match="height_modulated_iou"):
         SocialTrackConfig(height_modulated_iou="true")
     with pytest.raises(ValueError, match="height_modulated_iou"):
         SocialTrackConfig(height_modulated_iou=1)
     assert SocialTrackConfig.from_dict({"height_modulated_iou": True}).height_modulated_iou is True
-    scoped = ON.replace(association_hosts="boxmot.ByteTrack")
-    assert scoped.host_names("height_modulated_iou") == ("boxmot.ByteTrack",)
-    other = Driver("boxmot-botsort", None, tmp_path).build(scoped)
-    assert other.socialtrack.config.height_modulated_iou is False
-    kept = Driver("boxmot-bytetrack", None, tmp_path).build(scoped)
-    assert kept.socialtrack.config.height_modulated_iou is True
-    elsewhere = Driver("ultralytics-bytetrack", None, tmp_path).build(ON.replace(association_hosts="boxmot"))
+    # "plus" takes it on boxmot ByteTrack, not on BotSort ("crossing" does), nor on the hosts that do not wire it
+    assert Driver("boxmot-bytetrack", None, tmp_path).build("plus").socialtrack.config.height_modulated_iou is True
+    assert Driver("boxmot-botsort", None, tmp_path).build("plus").socialtrack.config.height_modulated_iou is False
+    assert Driver("boxmot-botsort", None, tmp_path).build("crossing").socialtrack.config.height_modulated_iou is True
+    elsewhere = Driver("ultralytics-bytetrack", None, tmp_path).build("crossing")
     assert elsewhere.socialtrack.config.height_modulated_iou is False
 
 

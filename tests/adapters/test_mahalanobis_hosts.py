@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialtrack_plugins.adapters._common import camera_aware
 from socialtrack_plugins.config import SocialTrackConfig
 from socialtrack_plugins.social.cost import apply_bonus
 
@@ -55,7 +54,7 @@ def test_the_cost_is_the_host_cost_minus_the_reference_bonus_inside_the_gate(hos
     against an independent reference: the VACKF's public ``project`` per track, the explicit inverse,
     ``max(0, 1 - d2 / chi2)``."""
     drv = Driver(host, official_modules, tmp_path)
-    cfg = SocialTrackConfig.preset("plus").replace(mahalanobis_weight=0.25, host_own_on="", mahalanobis_hosts="")
+    cfg = drv.build("plus").socialtrack.config.replace(mahalanobis_weight=0.25)  # "plus" as this host runs it
     t = drv.build(cfg)
     state = t.socialtrack
     calls = []
@@ -95,21 +94,9 @@ def test_hosts_that_do_not_wire_it_refuse_it(host, official_modules, tmp_path):
         drv.build(OFF.replace(mahalanobis_weight=0.25))
 
 
-def test_mahalanobis_hosts_and_camera_motion_resolve_it_off():
-    cfg = OFF.replace(mahalanobis_weight=0.25, mahalanobis_hosts="boxmot", mahalanobis_with_cmc=False)
-    assert camera_aware(cfg, False, "boxmot.ByteTrack").mahalanobis_weight == 0.25
-    assert camera_aware(cfg, False, "ultralytics.BYTETracker").mahalanobis_weight == 0.0
-    assert camera_aware(cfg, True, "boxmot.BotSort").mahalanobis_weight == 0.0
-    named = cfg.replace(mahalanobis_hosts="ultralytics.BYTETracker, boxmot.ByteTrack")
-    assert camera_aware(named, False, "boxmot.ByteTrack").mahalanobis_weight == 0.25
-    assert camera_aware(named, False, "boxmot.BotSort").mahalanobis_weight == 0.0
-    assert camera_aware(cfg.replace(mahalanobis_hosts=""), False, "official.BYTETracker").mahalanobis_weight == 0.25
-
-
 @pytest.mark.parametrize("field, value, match", [
     ("mahalanobis_weight", 1.5, r"\[0, 1\]"), ("mahalanobis_weight", float("nan"), "mahalanobis_weight"),
-    ("mahalanobis_chi2", 0.0, "> 0"), ("mahalanobis_hosts", "mmtrack", "adapter"),
-    ("mahalanobis_hosts", "boxmot.1x", "adapter"), ("mahalanobis_with_cmc", 1, "True or False"),
+    ("mahalanobis_chi2", 0.0, r"\(0, inf\)"),
 ])
 def test_bad_settings_are_named(field, value, match):
     with pytest.raises(ValueError, match=match):

@@ -180,7 +180,7 @@ def test_standin_kalman_filters_match_ultralytics_filters(hosts):
 def test_modules_off_output_identical_to_host(hosts, flavour):
     seq = "MOT17-02-FRCNN"
     ref = _run(_make(hosts, flavour, seq), seq)
-    tracker = ad.patch(_make(hosts, flavour, seq), vackf=False, gmcs=False, stmp=False)
+    tracker = ad.patch(_make(hosts, flavour, seq), vackf=False, gmcs=False, stmp=False, config="paper")
     assert tracker.socialtrack.mode == "host" and not isinstance(tracker.kalman_filter, VACKF)
     out = _run(tracker, seq)
     assert sum(len(f) for f in ref) > 1000
@@ -193,7 +193,7 @@ def test_linear_vackf_reproduces_host_through_every_seam(hosts, flavour):
     warps for MOT17-02) and tracker.kalman_filter == the official linear filter and 8x8 multi_gmc."""
     seq = "MOT17-02-FRCNN"
     ref = _run(_make(hosts, flavour, seq), seq)
-    tracker = ad.patch(_make(hosts, flavour, seq), gmcs=False, stmp=False, adaptive=False)
+    tracker = ad.patch(_make(hosts, flavour, seq), gmcs=False, stmp=False, adaptive=False, config="paper")
     out = _run(tracker, seq)
     assert all(t.mean.shape == (9,) for t in tracker.tracked_stracks)
     _equal(ref, out, atol=1e-6)
@@ -219,7 +219,7 @@ def test_patch_module_is_behaviour_neutral_for_unpatched_trackers(hosts, flavour
 def test_modules_on_valid_on_all_val_half_sequences(hosts, flavour):
     totals = {"gmcs": 0, "stmp": 0}
     for seq in MOT17_VAL_SEQUENCES:
-        tracker = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model())
+        tracker = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model(), config="paper")
         assert isinstance(tracker.kalman_filter, VACKF) and tracker.kalman_filter.adaptive
         out = _run(tracker, seq, 40)
         assert sum(len(f) for f in out) > 0, seq
@@ -237,7 +237,7 @@ def test_seam_position_in_the_official_call_order(hosts, monkeypatch):
     """handler.step runs between the 1st and 2nd association, with 'high' tracks already updated in this frame and
     'low' tracks not."""
     seq = "MOT17-04-FRCNN"
-    tracker = ad.patch(_make(hosts, "bytetrack", seq), stmp_model=_stmp_model())
+    tracker = ad.patch(_make(hosts, "bytetrack", seq), stmp_model=_stmp_model(), config="paper")
     events: list = []
     real = hosts.bt.matching._real
     real_iou = real.iou_distance
@@ -270,7 +270,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(hosts, flavour):
     shared_kf = module.STrack.shared_kalman
 
     def make():
-        a = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model())
+        a = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model(), config="paper")
         b = ad.patch(_make(hosts, flavour, seq), config={"gmcs": False, "accel_threshold": 0.3},
                      stmp_model=_stmp_model())
         return [a, b, _make(hosts, flavour, seq)]
@@ -293,7 +293,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(hosts, flavour):
 def test_unpatch_restores_host_behaviour(hosts, flavour):
     seq = "MOT17-10-FRCNN"
     ref = _run(_make(hosts, flavour, seq), seq, 60)
-    tracker = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model())
+    tracker = ad.patch(_make(hosts, flavour, seq), stmp_model=_stmp_model(), config="paper")
     _run(tracker, seq, 30)
     module = hosts.bt if flavour == "bytetrack" else hosts.bs
     with pytest.raises(ValueError, match="still alive"):
@@ -313,24 +313,24 @@ def test_unpatch_restores_host_behaviour(hosts, flavour):
 # ---------------------------------------------------------------------------------------------------------------
 def test_errors(hosts):
     with pytest.raises(ad.UnsupportedHostError, match="is not an official"):
-        ad.patch(object())
+        ad.patch(object(), config="paper")
     ul = pytest.importorskip("ultralytics.trackers.byte_tracker")
     with pytest.raises(ValueError, match="adapters.ultralytics"):
-        ad.patch(ul.BYTETracker.__new__(ul.BYTETracker))
+        ad.patch(ul.BYTETracker.__new__(ul.BYTETracker), config="paper")
     with pytest.raises(TypeError, match="neither BYTETracker"):
         ad.patch_module(types.ModuleType("not_a_tracker"))
     fake = types.ModuleType("fake_tracker_module")
     fake.BYTETracker = type("BYTETracker", (), {})
     with pytest.raises(ValueError, match="lacks STrack"):
         ad.patch_module(fake)
-    tracker = ad.patch(hosts.bt.BYTETracker(_byte_args()), gmcs=False, stmp=False)
-    assert ad.patch(tracker, gmcs=False, stmp=False) is tracker
+    tracker = ad.patch(hosts.bt.BYTETracker(_byte_args()), gmcs=False, stmp=False, config="paper")
+    assert ad.patch(tracker, gmcs=False, stmp=False, config="paper") is tracker
     with pytest.raises(ValueError, match="different settings"):
         ad.patch(tracker, gmcs=False, stmp=False, config={"accel_threshold": 0.2})
     started = hosts.bt.BYTETracker(_byte_args())
     started.update(np.array([[10.0, 10.0, 50.0, 90.0, 0.9]]), (100, 100), (100, 100))
     with pytest.raises(ValueError, match="already run 1 frame"):
-        ad.patch(started)
+        ad.patch(started, config="paper")
     with pytest.raises(ValueError, match="not patched"):
         ad.unpatch(hosts.bt.BYTETracker(_byte_args()))
 
@@ -345,7 +345,7 @@ def test_unexpected_update_flow_is_refused(hosts):
             bt.matching.linear_assignment(np.zeros((0, 0)), thresh=0.8)
             return []
 
-    tracker = ad.patch(OneStage(_byte_args()), stmp_model=_ConstantVelocity())
+    tracker = ad.patch(OneStage(_byte_args()), stmp_model=_ConstantVelocity(), config="paper")
     with pytest.raises(RuntimeError, match="unexpected sequence of matching calls"):
         tracker.update(np.zeros((0, 5)), (10, 10), (10, 10))
 
@@ -359,13 +359,13 @@ def test_config_from_yaml_and_top_level_dispatch(hosts, tmp_path):
     assert t.kalman_filter.measurement == "xywh" and t.socialtrack.handler is not None
     import socialtrack_plugins
 
-    t2 = socialtrack_plugins.patch(hosts.bt.BYTETracker(_byte_args()), vackf=False, gmcs=False, stmp=False)
+    t2 = socialtrack_plugins.patch(hosts.bt.BYTETracker(_byte_args()), vackf=False, gmcs=False, stmp=False, config="paper")
     assert t2.socialtrack.host == "official.BYTETracker" and t2.kalman_filter.__class__.__name__ == "KalmanFilter"
 
 
 def test_handler_history_follows_the_camera_warp_once_per_frame(hosts):
     seq = "MOT17-02-FRCNN"
-    tracker = ad.patch(_make(hosts, "botsort", seq), stmp_model=_stmp_model())
+    tracker = ad.patch(_make(hosts, "botsort", seq), stmp_model=_stmp_model(), config="paper")
     seen = []
     tracker.socialtrack.handler.apply_camera_motion = lambda w: seen.append(np.array(w))
     _run(tracker, seq, 20)

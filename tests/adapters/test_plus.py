@@ -1,5 +1,5 @@
-"""SocialTrack+ on the host adapters (docs/plus.md): the camera-aware switches, the "plus" preset on a
-camera-motion host and on real data, and the boxmot-only options on the other adapters.
+"""SocialTrack+ on the host adapters (docs/plus.md): the presets as boxmot's ``PRESET_TABLE`` resolves them, the
+"plus" preset on real data, and the options the other adapters do not wire.
 """
 from __future__ import annotations
 
@@ -15,38 +15,23 @@ from socialtrack_plugins.config import SocialTrackConfig
 # ------------------------------------------------------------------------------------------------------------------
 # boxmot
 # ------------------------------------------------------------------------------------------------------------------
-def test_boxmot_camera_aware_switches_decided_at_patch_time():
-    plus = SocialTrackConfig.preset("plus").replace(stmp=True)  # STMP on, so that its camera switch shows
-    bt = _boxmot_tracker_plain("bytetrack", plus)
-    assert bt.socialtrack.mode == "adaptive" and bt.socialtrack.config.stmp
-    bs = _boxmot_tracker_plain("botsort", plus)  # no camera motion: as ByteTrack
-    assert bs.socialtrack.mode == "adaptive" and bs.socialtrack.config.stmp
-    bs_cmc = _boxmot_tracker_plain("botsort", plus, warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))
-    assert bs_cmc.socialtrack.mode == "linear" and not bs_cmc.socialtrack.config.stmp
-    decay = plus.replace(lost_velocity_decay_with_cmc=0.9)
-    assert _boxmot_tracker_plain("bytetrack", decay).socialtrack.config.lost_velocity_decay == plus.lost_velocity_decay
-    cmc = _boxmot_tracker_plain("botsort", decay, warps=np.repeat(np.eye(2, 3)[None], 3, axis=0))
-    assert cmc.socialtrack.config.lost_velocity_decay == pytest.approx(0.9)
-
-
-def test_boxmot_plus_on_a_camera_motion_host_is_the_hosts_own_motion():
-    """On BoT-SORT with camera motion "plus" resolves to the plus_no_decay ablation row: VACKF linear (the host's
-    filter in the 9-state layout), no velocity decay, STMP off."""
-    from socialtrack_plugins.evaluation.ablation import select_rows
+def test_boxmot_presets_are_decided_at_patch_time_from_the_host_and_its_camera_motion():
+    from socialtrack_plugins.adapters._common import HOST_ASSOCIATION, HOST_MOTION
 
     plus = SocialTrackConfig.preset("plus")
-    (row,) = select_rows(["plus_no_decay"])
-    no_decay = plus.replace(**dict(row.overrides))
     warps = np.repeat(np.eye(2, 3)[None], 3, axis=0)
-    a = _boxmot_tracker_plain("botsort", plus, warps=warps).socialtrack
-    b = _boxmot_tracker_plain("botsort", no_decay, warps=warps).socialtrack
-    assert a.mode == b.mode == "linear"
-    for name in ("lost_velocity_decay", "stmp", "gmcs", "frame_shift"):
-        assert getattr(a.config, name) == getattr(b.config, name), name
-    assert a.config.lost_velocity_decay == 1.0 and not a.config.stmp
-    assert not a.config.frame_shift
-    # without camera motion the decay stays on
-    assert _boxmot_tracker_plain("bytetrack", plus).socialtrack.config.lost_velocity_decay < 1.0
+    bt = _boxmot_tracker_plain("bytetrack", "plus").socialtrack
+    assert bt.mode == "adaptive" and bt.config == plus
+    bs = _boxmot_tracker_plain("botsort", "plus").socialtrack  # no camera motion: without the association options
+    assert bs.mode == "adaptive" and bs.config == plus.replace(**HOST_ASSOCIATION)
+    bs_cmc = _boxmot_tracker_plain("botsort", "plus", warps=warps).socialtrack  # the host's motion model
+    assert bs_cmc.mode == "host" and bs_cmc.kf is None and bs_cmc.config == plus.replace(**HOST_MOTION,
+                                                                                        **HOST_ASSOCIATION)
+    crossing = _boxmot_tracker_plain("botsort", "crossing", warps=warps).socialtrack
+    assert crossing.mode == "linear" and crossing.config == SocialTrackConfig.preset("crossing").replace(**HOST_MOTION)
+    # a config of one's own runs as given, camera motion or not
+    own = plus.replace(stmp=True)
+    assert _boxmot_tracker_plain("botsort", own, warps=warps).socialtrack.config == own
 
 
 def _boxmot_tracker_plain(kind, config, warps=None):
@@ -93,7 +78,7 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     if config != "plus":  # every option of the preset on, its STMP included
         cfg = cfg.replace(stmp=True)
     if config == "plus_reupdate":
-        cfg = cfg.replace(reupdate=True, reupdate_with_cmc=True, lost_velocity_decay=0.9, gmcs=True)
+        cfg = cfg.replace(reupdate=True, lost_velocity_decay=0.9, gmcs=True)
     if kind == "bytetrack":
         t = ad.patch(ByteTrack(track_thresh=0.6, match_thresh=0.9, track_buffer=30, min_conf=0.1), config=cfg)
     else:
@@ -108,11 +93,11 @@ def test_boxmot_plus_preset_on_real_data_finite_unique_ids_copy_pickle(kind, con
     b, c = copy.deepcopy(t), pickle.loads(pickle.dumps(t))
     rest = run(t, frames[100:])
     _check_outputs(head + rest, 4)
-    # the decay runs where the resolved config has one (not on a camera-motion host: PRESETS["plus"])
+    # the decay runs where the resolved config has one ("plus": not on a camera-motion host, PRESET_TABLE)
     assert (t.socialtrack.stats.get("decayed", 0) > 0) == (t.socialtrack.config.lost_velocity_decay < 1.0)
     # the re-update runs where the resolved config keeps it ("plus": not on a camera-motion host)
     assert (t.socialtrack.stats.get("reupdate", 0) > 0) == t.socialtrack.config.reupdate
-    assert t.socialtrack.config.reupdate == (kind == "bytetrack" or config == "plus_reupdate")
+    assert t.socialtrack.config.reupdate == (kind == "bytetrack" or config != "plus")  # the others: as given
     for other in (b, c):
         again = run(other, frames[100:])
         assert all(np.array_equal(x, y) for x, y in zip(rest, again))
@@ -143,34 +128,30 @@ def _trackers_bytetrack():
 
 
 @pytest.mark.parametrize("make", [_ultralytics_bytetracker, _trackers_bytetrack])
-@pytest.mark.parametrize("option", [dict(reupdate=True, reupdate_hosts="")])
-def test_other_adapters_refuse_the_boxmot_only_options_and_take_plus(make, option):
+def test_other_adapters_refuse_the_options_they_do_not_wire_and_take_plus(make):
+    from socialtrack_plugins.adapters._common import HOST_ASSOCIATION, HOST_TRACKING
+
     ad, tracker = make()
-    name = next(iter(option))
-    plus = SocialTrackConfig.preset("plus").replace(host_own_on="")  # the preset's options, on every host
-    if make is _ultralytics_bytetracker and name == "reupdate":  # wired there (adapters._common.ULTRALYTICS_WIRES)
-        ad.patch(tracker, config=plus.replace(**option))
-        assert tracker.socialtrack.config.reupdate
+    family = ad.__name__.rpartition(".")[2]
+    own = SocialTrackConfig.preset("plus").replace(**HOST_ASSOCIATION, mahalanobis_weight=0.0)  # not a preset
+    if family == "ultralytics":  # the re-update is wired there (WIRES)
+        ad.patch(tracker, config=own)
+        assert tracker.socialtrack.config == own and tracker.socialtrack.handler is not None
         ad, tracker = make()
     else:
-        with pytest.raises(ValueError, match=name):
-            ad.patch(tracker, config=plus.replace(**option))
+        with pytest.raises(ValueError, match="reupdate"):
+            ad.patch(tracker, config=own)
         assert not ad.is_patched(tracker)
-    ad.patch(tracker, config=plus)
-    # the preset's mahalanobis_hosts and std_weight_velocity_hosts ("boxmot,official") resolve the bonus off and the
-    # velocity noise to the hosts' 1/160 on the adapters they do not name; reupdate_hosts the re-update
-    assert plus.mahalanobis_weight > 0 and "ultralytics" not in plus.mahalanobis_hosts
-    assert plus.std_weight_velocity != 1 / 160 and "ultralytics" not in plus.std_weight_velocity_hosts
-    family = ad.__name__.rpartition(".")[2]
-    # and association_hosts ("boxmot") the confidence term, the detection-box output and the height-modulated IoU
-    assert plus.confidence_weight > 0 and plus.output_detection_box and plus.host_names("confidence_weight") == (
-        "boxmot.ByteTrack",)
-    assert plus.height_modulated_iou and plus.host_names("height_modulated_iou") == ("boxmot.ByteTrack",)
-    assert tracker.socialtrack.config == plus.replace(mahalanobis_weight=0.0, std_weight_velocity=1 / 160,
-                                                      reupdate=family in plus.host_names("reupdate"),
-                                                      confidence_weight=0.0, output_detection_box=False,
-                                                      height_modulated_iou=False)
-    assert tracker.socialtrack.handler is not None
+    for option in ("confidence_weight", "output_detection_box", "height_modulated_iou"):
+        with pytest.raises(ValueError, match=option):
+            make()[0].patch(make()[1], config=own.replace(reupdate=False, **{option: 0.5 if "weight" in option
+                                                                                else True}))
+    ad.patch(tracker, config="plus")  # "plus" resolves to what this adapter wires and its table keeps
+    want = (SocialTrackConfig.preset("plus").replace(**HOST_ASSOCIATION, mahalanobis_weight=0.0,
+                                                     std_weight_velocity=1 / 160, reupdate=False)
+            if family == "ultralytics" else SocialTrackConfig(**HOST_TRACKING))
+    assert tracker.socialtrack.config == want
+    assert tracker.socialtrack.mode == ("adaptive" if family == "ultralytics" else "host")
     ad, tracker = make()
     ad.patch(tracker, config=SocialTrackConfig(vackf=False, gmcs=False, stmp=False, lost_velocity_decay=0.9))
     assert tracker.socialtrack.handler is not None and tracker.socialtrack.mode == "linear"

@@ -1,6 +1,5 @@
-"""SocialTrack+ ``reupdate`` across the adapters: ``reupdate_hosts`` and ``reupdate_with_cmc`` decide at patch time
-where it runs; the adapters that do not wire it accept a config whose host list leaves them out and refuse one that
-does not."""
+"""SocialTrack+ ``reupdate`` across the adapters: the presets take it where the adapters' ``PRESET_TABLE`` says
+(boxmot without camera motion); the adapters that do not wire it refuse it by name in a config of one's own."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from socialtrack_plugins.adapters._common import camera_aware
 from socialtrack_plugins.config import SocialTrackConfig
 
 HERE = Path(__file__).resolve().parent
@@ -16,24 +14,17 @@ from host_drivers import Driver, real_frames  # noqa: F401
 OFF = SocialTrackConfig(vackf=False, gmcs=False, stmp=False)
 
 
-def test_reupdate_hosts_and_camera_motion_resolve_it_off():
-    cfg = OFF.replace(reupdate=True, reupdate_hosts="boxmot", reupdate_with_cmc=False)
-    assert camera_aware(cfg, False, "boxmot.ByteTrack").reupdate
-    assert not camera_aware(cfg, False, "ultralytics.BYTETracker").reupdate
-    assert not camera_aware(cfg, True, "boxmot.BotSort").reupdate  # camera motion
-    assert camera_aware(cfg.replace(reupdate_with_cmc=True), True, "boxmot.BotSort").reupdate
-    named = cfg.replace(reupdate_hosts="boxmot.ByteTrack")
-    assert camera_aware(named, False, "boxmot.ByteTrack").reupdate
-    assert not camera_aware(named, False, "boxmot.BotSort").reupdate
-    assert camera_aware(cfg.replace(reupdate_hosts=""), False, "official.BYTETracker").reupdate
+def test_plus_runs_the_reupdate_on_boxmot_without_camera_motion_only():
+    from socialtrack_plugins.adapters import ADAPTERS
+    from socialtrack_plugins.adapters._common import for_host
 
+    import importlib
 
-def test_plus_runs_the_reupdate_on_boxmot_bytetrack_only():
+    pytest.importorskip("boxmot"), pytest.importorskip("ultralytics"), pytest.importorskip("trackers")
     plus = SocialTrackConfig.preset("plus")
-    assert plus.reupdate and not plus.reupdate_with_cmc and plus.host_names("reupdate") == ("boxmot",)
-    resolved = {(h, cmc): camera_aware(plus, cmc, h).reupdate
-                for h in ("boxmot.ByteTrack", "boxmot.BotSort", "ultralytics.BYTETracker", "official.BYTETracker",
-                          "trackers.BoTSORTTracker") for cmc in (False, True)}
+    resolved = {key: for_host(plus, table, *key).reupdate for name in ADAPTERS
+                for table in [importlib.import_module(f"socialtrack_plugins.adapters.{name}").PRESET_TABLE]
+                for key in table}
     assert {k for k, v in resolved.items() if v} == {("boxmot.ByteTrack", False), ("boxmot.BotSort", False)}
 
 
@@ -45,16 +36,7 @@ def test_every_host_takes_plus_and_the_unwired_ones_refuse_reupdate(host, offici
     assert t.socialtrack.config.reupdate == (host == "boxmot-bytetrack")
     if drv.family not in ("boxmot", "ultralytics"):
         with pytest.raises(ValueError, match="reupdate"):
-            Driver(host, official_modules, tmp_path).build(OFF.replace(reupdate=True))  # reupdate_hosts "": all
-
-
-@pytest.mark.parametrize("field, value, match", [
-    ("reupdate_hosts", "mmtrack", "adapter"), ("reupdate_hosts", "boxmot.1x", "adapter"),
-    ("reupdate_hosts", 3, "reupdate_hosts"), ("reupdate_with_cmc", 1, "True or False"),
-])
-def test_bad_settings_are_named(field, value, match):
-    with pytest.raises(ValueError, match=match):
-        SocialTrackConfig(**{field: value})
+            Driver(host, official_modules, tmp_path).build(OFF.replace(reupdate=True))
 
 
 def _walker(f: int, cx0: float = 200.0, speed: float = 4.0) -> list[float]:
@@ -69,7 +51,7 @@ def test_a_refound_track_is_rebuilt_from_its_last_detection(host, official_modul
     snapshot of its last detection, predicted and updated along boxes interpolated to the new detection, through
     the patched filter's public predict / update."""
     drv = Driver(host, official_modules, tmp_path)
-    t = drv.build(OFF.replace(reupdate=True, reupdate_hosts=""))
+    t = drv.build(OFF.replace(reupdate=True))
     far = [900.0, 60.0, 940.0, 140.0, 0.9, 0.0]
     for f in range(8):
         drv.feed(t, np.array([_walker(f), far]))

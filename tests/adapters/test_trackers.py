@@ -60,7 +60,7 @@ def _host(name: str, seq: str, **kw):
 
 def _make(name: str, seq: str, **kw):
     gmc = {"gmc_file": _seq(seq).warps} if name == "botsort" else {}
-    return ad.make_tracker(name, sequence=seq, **gmc, **kw)
+    return ad.make_tracker(name, sequence=seq, **gmc, **{"config": "paper", **kw})
 
 
 def _step(t, det):
@@ -147,7 +147,7 @@ def test_botsort_camera_motion_reaches_patched_tracks():
     seq = "MOT17-13-FRCNN"  # moving camera
     frames = _frames(seq, 120)
     with_cmc = _run(_make("botsort", seq, vackf=False, gmcs=False, stmp=False, adaptive=False), frames)
-    without = _run(ad.make_tracker("botsort", sequence=seq, vackf=False, gmcs=False, stmp=False, adaptive=False),
+    without = _run(ad.make_tracker("botsort", sequence=seq, vackf=False, gmcs=False, stmp=False, adaptive=False, config="paper"),
                    frames)
     assert _differs(with_cmc, without)
     t = _make("botsort", seq, adaptive=False, vackf=False, gmcs=False, stmp=False)
@@ -155,7 +155,7 @@ def test_botsort_camera_motion_reaches_patched_tracks():
     assert t.cmc.estimate(IMG) is None and t.cmc.inner.index == 1
     # installed after patch: wrapped as well, and the same output as installing it before
     late = ad.patch(BoTSORTTracker(**ad.official_host_kwargs("botsort", seq)), vackf=False, gmcs=False, stmp=False,
-                    adaptive=False)
+                    adaptive=False, config="paper")
     ad.apply_protocol(late, camera_motion=_seq(seq).warps)
     assert isinstance(late.cmc, ad._CMCSeam)
     _assert_same(with_cmc, _run(late, frames))
@@ -291,7 +291,7 @@ def test_unpatch_restores_host_behaviour(host):
     ref = _run(_host(host, seq), frames)
     t = _host(host, seq)
     iou, cmc, est = t.iou, getattr(t, "cmc", None), t.state_estimator_class
-    ad.patch(t, stmp_model=CVPredictor())
+    ad.patch(t, stmp_model=CVPredictor(), config="paper")
     assert type(t) is not HOSTS[host] and t.state_estimator_class is not est
     _run(t, frames[:10])
     ad.unpatch(t)
@@ -367,31 +367,31 @@ def test_evaluation_runner_on_trackers_host(tracker):
 
 def test_errors():
     with pytest.raises(ad.UnsupportedHostError):
-        ad.patch(SORTTracker())
+        ad.patch(SORTTracker(), config="paper")
     with pytest.raises(ad.UnsupportedHostError, match="CBIoU"):
-        ad.patch(CBIoUTracker())
+        ad.patch(CBIoUTracker(), config="paper")
     with pytest.raises(TypeError):  # UnsupportedHostError is a TypeError
-        ad.patch(object())
+        ad.patch(object(), config="paper")
     with pytest.raises(ValueError, match="XYXYStateEstimator"):
-        ad.patch(ByteTrackTracker(state_estimator_class=XCYCSRStateEstimator))
+        ad.patch(ByteTrackTracker(state_estimator_class=XCYCSRStateEstimator), config="paper")
     assert ad.patch(ByteTrackTracker(state_estimator_class=XCYCSRStateEstimator), vackf=False, gmcs=False,
-                    stmp=False).socialtrack.mode == "host"
+                    stmp=False, config="paper").socialtrack.mode == "host"
     with pytest.raises(ValueError, match="XCYCWHStateEstimator"):
-        ad.patch(BoTSORTTracker(state_estimator_class=XYXYStateEstimator, enable_cmc=False))
+        ad.patch(BoTSORTTracker(state_estimator_class=XYXYStateEstimator, enable_cmc=False), config="paper")
     t = ByteTrackTracker()
     t.update(_frames("MOT17-09-FRCNN", 1)[0])
     with pytest.raises(ValueError, match="before its first update"):
-        ad.patch(t)
-    t = ad.patch(ByteTrackTracker(), stmp_model=CVPredictor())
+        ad.patch(t, config="paper")
+    t = ad.patch(ByteTrackTracker(), stmp_model=CVPredictor(), config="paper")
     with pytest.raises(ValueError, match="timestamp"):
         t.update(_frames("MOT17-09-FRCNN", 1)[0], timestamp=0.0)
-    assert ad.patch(t, stmp_model=CVPredictor()) is t  # same settings: no-op
+    assert ad.patch(t, stmp_model=CVPredictor(), config="paper") is t  # same settings: no-op
     with pytest.raises(ValueError, match="already patched"):
-        ad.patch(t, gmcs=False)
+        ad.patch(t, gmcs=False, config="paper")
     with pytest.raises(TypeError, match="unknown keyword"):
-        ad.patch(ByteTrackTracker(), frame_rate=30)
+        ad.patch(ByteTrackTracker(), frame_rate=30, config="paper")
     with pytest.raises(ValueError, match="track_activation_threshold"):
-        ad.patch(ByteTrackTracker(), new_track_thresh=0.7)
+        ad.patch(ByteTrackTracker(), new_track_thresh=0.7, config="paper")
     with pytest.raises(ValueError, match="boxmot"):
         ad.apply_protocol(ByteTrackTracker(), iou="official")
     # (ByteTrackTracker takes camera_motion since the seventh SocialTrack+ step: tests/adapters/
@@ -401,7 +401,7 @@ def test_errors():
     with pytest.raises(ValueError, match="camera_motion must be"):
         ad.apply_protocol(BoTSORTTracker(enable_cmc=False), camera_motion=3)
     # VACKF alone takes timestamps (frame_step as dt)
-    v = ad.patch(ByteTrackTracker(), gmcs=False, stmp=False)
+    v = ad.patch(ByteTrackTracker(), gmcs=False, stmp=False, config="paper")
     for k, f in enumerate(_frames("MOT17-09-FRCNN", 5)):
         v.update(f, timestamp=k / 30.0)
     assert all(np.isfinite(tr.state_estimator.mean).all() for tr in v.tracks)

@@ -127,7 +127,7 @@ def test_modules_off_output_identical_to_host_frame_by_frame(host):
     boxes, warps = _seq("MOT17-02-FRCNN")
     w = warps if host is BOTSORT else None
     ref = _run(host(_args()), boxes, w)
-    tracker = ad.patch(host(_args()), vackf=False, gmcs=False, stmp=False)
+    tracker = ad.patch(host(_args()), vackf=False, gmcs=False, stmp=False, config="paper")
     assert tracker.socialtrack.mode == "host" and tracker.socialtrack.handler is None
     out = _run(tracker, boxes, w)
     assert sum(len(o) for o in ref) > 1000  # the sequence really produced tracks
@@ -145,7 +145,7 @@ def test_linear_vackf_reproduces_host_including_camera_motion(host):
     assert np.abs(warps - np.eye(2, 3)).max() > 1e-3  # the warps are not all identities
     w = warps if host is BOTSORT else None
     ref = _run(host(_args()), boxes, w)
-    tracker = ad.patch(host(_args()), gmcs=False, stmp=False, adaptive=False)
+    tracker = ad.patch(host(_args()), gmcs=False, stmp=False, adaptive=False, config="paper")
     assert isinstance(tracker.kalman_filter, VACKF) and not tracker.kalman_filter.adaptive
     out = _run(tracker, boxes, w)
     assert all(t.mean.shape == (9,) for t in tracker.tracked_stracks)
@@ -163,7 +163,7 @@ def test_modules_on_valid_on_all_val_half_sequences(host):
     totals = {"gmcs": 0, "stmp": 0, "none": 0}
     for seq in MOT17_VAL_SEQUENCES:
         boxes, warps = _seq(seq, 40)
-        tracker = ad.patch(host(_args()), stmp_model=_stmp_model())
+        tracker = ad.patch(host(_args()), stmp_model=_stmp_model(), config="paper")
         assert tracker.socialtrack.mode == "adaptive"
         out = _run(tracker, boxes, warps if host is BOTSORT else None)
         _assert_valid(out)
@@ -178,7 +178,7 @@ def test_modules_on_valid_on_all_val_half_sequences(host):
 def test_seam_sees_first_stage_state():
     """At _post_first_association, 'high' tracks carry this frame's detection update and 'low' ones do not."""
     boxes, _ = _seq("MOT17-04-FRCNN", 30)
-    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model())
+    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model(), config="paper")
     seen = []
     real_step = tracker.socialtrack.handler.step
 
@@ -204,7 +204,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
     shared = (STrack.shared_kalman, BOTrack.shared_kalman)
 
     def make():
-        a = ad.patch(host(_args()), stmp_model=_stmp_model())
+        a = ad.patch(host(_args()), stmp_model=_stmp_model(), config="paper")
         b = ad.patch(host(_args()), config={"gmcs": False, "accel_threshold": 0.3}, stmp_model=_stmp_model())
         return a, b, host(_args())
 
@@ -228,7 +228,7 @@ def test_two_patched_and_one_unpatched_do_not_interfere(host):
 def test_unpatch_and_fresh_instance_restore_host_behaviour():
     boxes, _ = _seq("MOT17-10-FRCNN", 60)
     ref = _run(BYTETracker(_args()), boxes)
-    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model())
+    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model(), config="paper")
     patched = _run(tracker, boxes)
     assert not all(np.array_equal(a, b) for a, b in zip(ref, patched))
     ad.unpatch(tracker)
@@ -242,7 +242,7 @@ def test_unpatch_and_fresh_instance_restore_host_behaviour():
 
 def test_reset_keeps_vackf_and_clears_history():
     boxes, _ = _seq("MOT17-11-FRCNN", 40)
-    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model())
+    tracker = ad.patch(BYTETracker(_args()), stmp_model=_stmp_model(), config="paper")
     first = _run(tracker, boxes)
     kf = tracker.kalman_filter
     tracker.reset()
@@ -255,7 +255,7 @@ def test_reset_keeps_vackf_and_clears_history():
 
 def test_patch_changes_only_this_instance_class():
     a, b = BYTETracker(_args()), BYTETracker(_args())
-    ad.patch(a, vackf=False, gmcs=False, stmp=False)
+    ad.patch(a, vackf=False, gmcs=False, stmp=False, config="paper")
     assert type(a) is ad.SocialBYTETracker and type(b) is BYTETracker
     assert BYTETracker.multi_predict is not ad.SocialBYTETracker.multi_predict
     assert isinstance(a, BYTETracker)
@@ -265,7 +265,7 @@ def test_user_subclass_is_patched_through_a_derived_class():
     class MyTracker(BOTSORT):
         pass
 
-    t = ad.patch(MyTracker(_args()), gmcs=False, stmp=False)
+    t = ad.patch(MyTracker(_args()), gmcs=False, stmp=False, config="paper")
     assert isinstance(t, MyTracker) and isinstance(t, ad._SocialBotMixin)
     assert isinstance(t.kalman_filter, VACKF) and t.kalman_filter.measurement == "xywh"
     ad.unpatch(t)
@@ -278,27 +278,27 @@ def test_user_subclass_is_patched_through_a_derived_class():
 def test_errors_unknown_hosts():
     for bad in (object(), SimpleNamespace(frame_id=0)):
         with pytest.raises(ad.UnsupportedHostError, match="not an ultralytics"):
-            ad.patch(bad)
+            ad.patch(bad, config="paper")
     for cls in (FASTTracker, OCSORT):  # BYTETracker subclasses with their own flows (host type check only)
         with pytest.raises(ValueError, match="is not supported"):  # UnsupportedHostError: TypeError + ValueError
-            ad.patch(cls.__new__(cls))
+            ad.patch(cls.__new__(cls), config="paper")
     with pytest.raises(TypeError):
-        ad.patch(OCSORT.__new__(OCSORT))
+        ad.patch(OCSORT.__new__(OCSORT), config="paper")
 
 
 def test_errors_obb_repatch_started_unpatched():
-    tracker = ad.patch(BYTETracker(_args()), gmcs=False, stmp=False)
+    tracker = ad.patch(BYTETracker(_args()), gmcs=False, stmp=False, config="paper")
     obb = OBB(np.array([[50.0, 50.0, 20.0, 10.0, 0.3, 0.9, 0.0]]), (100, 100)).numpy()
     with pytest.raises(ValueError, match="oriented boxes"):
         tracker.update(obb)
     # same settings: no-op; different settings: ValueError naming the difference
-    assert ad.patch(tracker, gmcs=False, stmp=False) is tracker
+    assert ad.patch(tracker, gmcs=False, stmp=False, config="paper") is tracker
     with pytest.raises(ValueError, match="already patched with different settings.*gmcs"):
-        ad.patch(tracker, gmcs=True, stmp=False)
+        ad.patch(tracker, gmcs=True, stmp=False, config="paper")
     started = BYTETracker(_args())
     started.update(Boxes(np.array([[10.0, 10.0, 40.0, 80.0, 0.9, 0.0]]), (100, 100)))
     with pytest.raises(ValueError, match="already run 1 frame"):
-        ad.patch(started)
+        ad.patch(started, config="paper")
     with pytest.raises(ValueError, match="not patched"):
         ad.unpatch(BYTETracker(_args()))
     with pytest.raises(ValueError, match="unknown tracker"):
@@ -311,24 +311,20 @@ def test_errors_obb_repatch_started_unpatched():
 # configuration
 # ---------------------------------------------------------------------------------------------------------------
 def test_shipped_yamls_host_keys_and_socialtrack_section():
-    """Host keys equal ultralytics' stock YAML; the socialtrack: section sets the toggles, its values are the config
-    defaults (no number is duplicated there), and every field it names in comments is a real config field."""
-    import re
-
+    """Host keys equal ultralytics' stock YAML; the socialtrack: section names the preset "plus", which a tracker
+    built from the YAML resolves for its host."""
     from ultralytics.utils import ROOT
 
-    fields = set(SocialTrackConfig().to_dict())
     for name, host in (("bytetrack", "bytetrack.yaml"), ("botsort", "botsort.yaml")):
         path = ad.tracker_yaml(name)
         with open(path, encoding="utf-8") as fh:
             text = fh.read()
         data = yaml.safe_load(text)
         assert data["tracker_type"] == f"social{name}"
-        assert SocialTrackConfig.from_dict(data["socialtrack"]) == SocialTrackConfig()
-        assert SocialTrackConfig.from_yaml(path) == SocialTrackConfig()
-        named = set(data["socialtrack"]) | set(re.findall(r"^  # (\w+):", text, flags=re.M))
-        assert named <= fields, named - fields
-        assert {"vackf", "gmcs", "stmp", "accel_threshold", "gmcs_similarity_threshold"} <= named
+        assert data["socialtrack"] == "plus"
+        assert SocialTrackConfig.from_yaml(path) == SocialTrackConfig.preset("plus")
+        t = (ad.SocialBYTETracker if name == "bytetrack" else ad.SocialBOTSORT)(IterableSimpleNamespace(**data))
+        assert t.socialtrack.config == ad.effective_config(t, "plus")
         with open(ROOT / "cfg" / "trackers" / host, encoding="utf-8") as fh:
             stock = yaml.safe_load(fh)
         # the stock host keys, plus (ByteTrack) SocialTrack+'s camera motion from the frames, off as shipped
@@ -349,7 +345,7 @@ def test_yaml_and_dict_configs_and_keyword_overrides(tmp_path):
     # a tracker YAML's socialtrack: section reaches a tracker built the way model.track builds it
     with open(ad.tracker_yaml("botsort"), encoding="utf-8") as fh:
         data = yaml.safe_load(fh)
-    data["socialtrack"].update(stmp=False, gmcs_similarity_threshold=0.8)
+    data["socialtrack"] = {"stmp": False, "gmcs_similarity_threshold": 0.8}
     t3 = ad.SocialBOTSORT(IterableSimpleNamespace(**data))
     assert t3.socialtrack.config.stmp is False and t3.socialtrack.config.gmcs_similarity_threshold == 0.8
     assert isinstance(t3.kalman_filter, VACKF) and t3.kalman_filter.measurement == "xywh"
@@ -433,10 +429,14 @@ def test_model_track_with_shipped_yaml_offline(no_network, name, cls):
         if res[0].boxes.id is not None:
             ids.append(sorted(res[0].boxes.id.int().tolist()))
     tracker = model.predictor.trackers[0]
-    assert type(tracker).__name__ == cls and isinstance(tracker.kalman_filter, VACKF)
+    # the shipped YAMLs name "plus": VACKF on BYTETracker; BOTSORT, with its GMC on, keeps the host's motion model
+    assert type(tracker).__name__ == cls and tracker.socialtrack.config == ad.effective_config(tracker, "plus")
+    vackf = cls == "SocialBYTETracker"
+    assert isinstance(tracker.kalman_filter, VACKF) == vackf and tracker.socialtrack.mode == ("adaptive" if vackf
+                                                                                            else "host")
     assert tracker.socialtrack.stats["frames_recorded"] == len(frames)
     assert ids and ids[-1] == [1, 2]  # the two synthetic objects keep their ids
-    assert all(t.mean.shape == (9,) for t in tracker.tracked_stracks)
+    assert all(t.mean.shape == ((9,) if vackf else (8,)) for t in tracker.tracked_stracks)
     assert no_network == []
 
 
@@ -464,7 +464,7 @@ def test_host_contract_second_association_ids_idx_and_degenerate_boxes(cls):
 
 def test_handler_history_follows_the_camera_warp_once_per_frame():
     boxes, warps = _seq("MOT17-02-FRCNN", 20)
-    tracker = ad.patch(BOTSORT(_args()), stmp_model=_stmp_model())
+    tracker = ad.patch(BOTSORT(_args()), stmp_model=_stmp_model(), config="paper")
     seen = []
     tracker.socialtrack.handler.apply_camera_motion = lambda w: seen.append(np.array(w))
     _run(tracker, boxes, warps)
@@ -475,11 +475,12 @@ def test_handler_history_follows_the_camera_warp_once_per_frame():
 
 
 @pytest.mark.parametrize("name", ["socialbytetrack", "socialbotsort"])
-def test_shipped_yaml_names_every_config_field(name):
-    """A field added to SocialTrackConfig must be documented in the shipped tracker YAMLs' socialtrack section."""
+def test_shipped_yaml_points_to_the_page_that_names_every_config_field(name):
+    """The shipped tracker YAMLs' socialtrack section points to docs/config.md, which names every field."""
     import dataclasses
 
     text = Path(ad.tracker_yaml(name)).read_text()
-    section = text[text.index("socialtrack:"):]
-    missing = [f.name for f in dataclasses.fields(SocialTrackConfig) if f"{f.name}:" not in section]
-    assert not missing, f"{name}.yaml does not name {missing}"
+    assert "docs/config.md" in text[text.index("# SocialTrack plug-ins"):]
+    page = (Path(__file__).resolve().parents[2] / "docs" / "config.md").read_text(encoding="utf-8")
+    missing = [f.name for f in dataclasses.fields(SocialTrackConfig) if f"`{f.name}`" not in page]
+    assert not missing, f"docs/config.md does not name {missing}"

@@ -99,19 +99,6 @@ def test_correlated_degradation_makes_misses_persistent_and_errors_autocorrelate
     assert all(np.array_equal(a.detections, b.detections) for a, b in zip(again, degrade_sequences(seqs, 0, "correlated")))
 
 
-def test_committed_table_is_what_the_bundled_data_give():
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[2]
-    out = subprocess.run([sys.executable, "benchmarks/detection_errors.py"], cwd=root, capture_output=True, text=True,
-                         check=True)
-    committed = (root / "benchmarks" / "results" / "detection_errors.md").read_text().splitlines()
-    body = [k for k, line in enumerate(committed) if not line.startswith(("- command:", "- commit "))]
-    assert [out.stdout.splitlines()[k] for k in body] == [committed[k] for k in body]
-
-
 def test_simulator_persistence_gives_the_asked_autocorrelations(tmp_path):
     """``SimulatorParams.jitter_rho`` / ``score_rho``: the simulated errors and score logits of the bundled DanceTrack
     subset have lag-1 autocorrelations near the asked values (independent frames: near 0), spreads unchanged."""

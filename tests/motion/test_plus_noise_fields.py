@@ -60,9 +60,6 @@ def test_measurement_noise_scale_is_boxmots_measurement_noise_scale(measurement,
         assert np.all(np.diag(u2[1][0])[:2] < np.diag(u1[1][0])[:2])  # the pseudo-measurement's R scales too
     with pytest.raises(ValueError, match="measurement_noise_scale must be in"):
         SocialTrackConfig(measurement_noise_scale=0.0)
-    from socialtrack_plugins.adapters._common import camera_aware, kf_mode
+    from socialtrack_plugins.adapters._common import kf_mode
 
-    cfg = SocialTrackConfig(measurement_noise_scale=0.5)
-    assert camera_aware(cfg, host_cmc=True).measurement_noise_scale == 0.5  # one factor on every host
-    assert camera_aware(cfg, host_cmc=False).measurement_noise_scale == 0.5
     assert kf_mode(SocialTrackConfig(vackf=False, gmcs=False, stmp=False, measurement_noise_scale=0.5)) == "linear"
