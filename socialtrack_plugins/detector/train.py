@@ -49,7 +49,7 @@ class ModelEMA:
 
 class SGD:
     """SGD with Nesterov momentum and decoupled-from-nothing L2 weight decay, the update of ``torch.optim.SGD``
-    (dampening 0): ``g = grad + wd * p``; ``buf = g`` on the first step, else ``buf = momentum * buf + g``;
+    (dampening 0): ``g = grad + wd * p``; ``buf = g`` at the first update, else ``buf = momentum * buf + g``;
     ``p -= lr * (g + momentum * buf)``. Written out because constructing any ``torch.optim`` optimizer imports
     ``torch._dynamo`` (about 10 s on this machine), which would dominate short runs and the tests.
     """

@@ -1,5 +1,5 @@
 """How a detector's output differs from the ground truth, per object over time: the statistics that
-``simulator.DegradeParams.preset("correlated")`` is fitted to (``benchmarks/detection_errors.py``).
+``simulator.DegradeParams.preset("correlated")`` is fitted to (measured on the MOT17 train half's detections).
 
 Matching: in each frame the detections with ``score >= min_score`` are matched one-to-one to the scored ground-truth
 boxes (MOT17: consider flag 1, class 1) by the Hungarian assignment on IoU, pairs below ``min_iou`` dropped. Each

@@ -234,8 +234,8 @@ class DegradeParams:
     the jitter is a small localisation error of the same form as the simulator's, independent per detection.
 
     ``preset("correlated")``: the detector's errors on unseen frames are persistent per object
-    (``benchmarks/results/detection_errors.md``): val-half misses come in runs (P(miss | missed before) 0.81, mean
-    run 5.1 frames, against 0.65 / 2.8 on the train half) and its box errors have a lag-1 autocorrelation of
+    (``evaluation/detection_stats.py`` on the bundled detections): val-half misses come in runs (P(miss | missed
+    before) 0.81, mean run 5.1 frames, against 0.65 / 2.8 on the train half) and its box errors have a lag-1 autocorrelation of
     0.82-0.91. Independent drops and white jitter make the train half *less* like that (mean miss run 1.3 frames,
     autocorrelation 0.43-0.70). The correlated preset drops and jitters along each ground-truth object instead
     (``drop_persistence``, ``jitter_rho``; :func:`degrade` then needs the ground truth), with per-axis jitter

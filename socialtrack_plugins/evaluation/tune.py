@@ -926,13 +926,19 @@ class TuneDataset:
 @dataclass
 class RunnerEvaluator:
     """``config -> {dataset: TrackEval summary}`` by running the host tracker (patched with ``config``, or unpatched
-    for ``None``) on every sequence of every dataset through the evaluation runner. Picklable (``--workers``)."""
+    for ``None``) on every sequence of every dataset through the evaluation runner. Picklable (``--workers``).
+
+    ``base_preset``: the preset the study's base config is (``SocialTrackConfig.preset_name``), or None. With one, a
+    trial runs as a preset row: the preset as the host's adapter resolves it (``PRESET_TABLE``), then the fields in
+    which the trial differs from the preset, so the base config (trial 0) is what ``patch()`` runs on that host and
+    every trial differs from it only in its sampled values."""
 
     host: str
     datasets: list[TuneDataset]
     workdir: Path
     emulation: Any = None
     workers: int = 1
+    base_preset: str | None = None
 
     def __call__(self, config: SocialTrackConfig | None) -> dict[str, dict[str, float]]:
         import shutil
@@ -947,6 +953,14 @@ class RunnerEvaluator:
         for ds in self.datasets:
             if config is None:
                 row, cfg = RowSpec("baseline", "baseline", patched=False), None
+            elif self.base_preset is not None:
+                from .ablation import PresetRowConfig
+
+                preset = SocialTrackConfig.preset(self.base_preset)
+                trial = config.replace(**dict(ds.overrides)).to_dict()
+                changes = {k: v for k, v in trial.items() if preset.to_dict()[k] != v}
+                row = RowSpec("trial", "trial", patched=True, preset=self.base_preset)
+                cfg = PresetRowConfig(preset, changes)
             else:
                 cfg = config.replace(**dict(ds.overrides))
                 row = RowSpec("trial", "trial", vackf=cfg.vackf, gmcs=cfg.gmcs, stmp=cfg.stmp, patched=True)

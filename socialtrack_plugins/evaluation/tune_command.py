@@ -151,7 +151,7 @@ def cmd_tune(args) -> int:
             if existing is not None:  # a resume: the same objective, data, base config and search space
                 T.check_same_study(existing, args.objective, args.aggregate,
                                    T.study_definition(definition, space, base))
-        evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs")
+        evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs", base_preset=base.preset_name)
         meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
         stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"
         header = {

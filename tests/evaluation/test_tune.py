@@ -292,3 +292,33 @@ def test_a_trial_left_running_by_a_dead_process_is_failed_and_run_again(tmp_path
     r = T.run_study(**kw)
     assert [t["state"] for t in r.trials] == ["COMPLETE", "FAIL", "COMPLETE"]
     assert r.trials[2]["params"] == {"gmcs_noise_scale": 4.25}  # its configuration, run again
+
+
+def test_a_study_on_a_preset_runs_each_trial_as_the_host_resolves_the_preset(tmp_path):
+    """``RunnerEvaluator(base_preset="plus")``: a trial is the preset as the host's adapter resolves it, then the
+    fields the trial samples. On roboflow trackers' ByteTrackTracker (``PRESET_TABLE``: the host's own tracking)
+    trial 0 scores exactly the unpatched host; on ultralytics BYTETracker a trial equals the literal config "plus"
+    resolves to there with the sampled field changed; an unwired option is refused by name."""
+    pytest.importorskip("trackers")
+    pytest.importorskip("ultralytics")
+    from socialtrack_plugins.adapters import ultralytics as ua
+    from socialtrack_plugins.adapters._common import for_host
+    from socialtrack_plugins.evaluation.datasets import load_mot17
+    from socialtrack_plugins.evaluation.protocols import PROTOCOLS
+    from socialtrack_plugins.evaluation.tune import RunnerEvaluator, TuneDataset
+
+    ds = TuneDataset("mot17", load_mot17(None, ["MOT17-09-FRCNN"]), PROTOCOLS["bytetrack"], {"stmp_weights": "uavdt"})
+    plus = SocialTrackConfig.preset("plus")
+    on_trackers = RunnerEvaluator("trackers", [ds], tmp_path / "t", base_preset="plus")
+    assert on_trackers(plus) == on_trackers(None)
+    with pytest.raises(ValueError, match="mahalanobis_weight"):
+        on_trackers(plus.replace(mahalanobis_weight=0.1))
+    resolved = for_host(plus, ua.PRESET_TABLE, "ultralytics.BYTETracker", False)
+    assert resolved != plus and resolved.mahalanobis_weight == 0.0
+    on_ultralytics = RunnerEvaluator("ultralytics", [ds], tmp_path / "u", base_preset="plus")
+    literal = RunnerEvaluator("ultralytics", [ds], tmp_path / "l")
+    trial = plus.replace(mahalanobis_weight=0.1)
+    assert on_ultralytics(trial) == literal(resolved.replace(mahalanobis_weight=0.1))
+    assert on_ultralytics(plus) == literal(resolved) != literal(plus.replace(confidence_weight=0.0,
+                                                                          output_detection_box=False,
+                                                                          height_modulated_iou=False))
