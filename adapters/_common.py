@@ -19,7 +19,8 @@ Stable API (other adapters import these names; signatures do not change without 
     Which motion filter a patched tracker runs. ``"host"``: every module off (``needs_handler`` False, VACKF off)
     and ``adaptive`` not given -> the host's own filter is left in place (output identical to unpatched).
     ``"adaptive"``: VACKF with its acceleration law (paper §3.C, Eq. 1-6). ``"linear"``: VACKF with
-    ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used when a handler module is on but
+    ``adaptive=False`` (numerically the host's linear KF, 9-state layout) — used for VACKF with
+    ``vackf_acceleration`` False, when a handler module is on but
     VACKF is off, because the pseudo-updates need ``VACKF.update_position``, and when VACKF is off but the
     ``std_weight_position`` / ``std_weight_velocity`` differ from the host's, ``measurement_noise_scale`` is not 1
     or the Mahalanobis bonus is on (the host's filter would ignore them). ``adaptive`` (True / False) forces the
@@ -187,7 +188,7 @@ def kf_mode(config: SocialTrackConfig, adaptive: bool | None = None) -> str:
             raise TypeError(f"adaptive must be True, False or None; got {adaptive!r}")
         return "adaptive" if adaptive else "linear"
     if config.vackf:
-        return "adaptive"
+        return "adaptive" if config.vackf_acceleration else "linear"
     if (needs_handler(config) or config.mahalanobis_weight > 0
             or config.std_weight_position != _DEFAULTS.std_weight_position
             or config.std_weight_velocity != _DEFAULTS.std_weight_velocity
@@ -205,11 +206,12 @@ def needs_handler(config: SocialTrackConfig) -> bool:
 _DEFAULTS = SocialTrackConfig()
 #: the preset ``patch()`` and ``register()`` use when no config is given
 DEFAULT_PRESET = "plus"
-#: a host that compensates camera motion itself keeps its own motion model: its Kalman filter and noise, no frame
+#: a host that compensates camera motion itself keeps its own motion model: its linear Kalman filter (as VACKF's
+#: constant-velocity case, numerically the same, batched with its camera-motion step) and velocity noise, no frame
 #: shift, no re-update of re-found tracks, no lost-track velocity decay, no Mahalanobis bonus
-HOST_MOTION: dict[str, Any] = {"vackf": False, "std_weight_velocity": _DEFAULTS.std_weight_velocity,
-                               "frame_shift": False, "reupdate": False, "lost_velocity_decay": 1.0,
-                               "mahalanobis_weight": 0.0}
+HOST_MOTION: dict[str, Any] = {"vackf_acceleration": False,
+                               "std_weight_velocity": _DEFAULTS.std_weight_velocity, "frame_shift": False,
+                               "reupdate": False, "lost_velocity_decay": 1.0, "mahalanobis_weight": 0.0}
 #: the host's own association cost and output box
 HOST_ASSOCIATION: dict[str, Any] = {"confidence_weight": 0.0, "output_detection_box": False,
                                     "height_modulated_iou": False}

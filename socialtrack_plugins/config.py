@@ -1,6 +1,6 @@
 """SocialTrackConfig: the settings that ship, each named once with its unit and default.
 
-One frozen dataclass of 29 fields: the paper's hyperparameters (VACKF, GMCS, STMP) and the options a shipped preset
+One frozen dataclass of 30 fields: the paper's hyperparameters (VACKF, GMCS, STMP) and the options a shipped preset
 sets. It is validated once, in ``__post_init__``, from one table (``_RANGES``), whichever way it was built (the
 constructor, ``replace``, ``from_dict``, ``from_yaml``, ``coerce``, a tracker YAML's ``socialtrack:`` section, a
 config file named by an environment variable): a ``ValueError`` names the field for a switch that is not a real ``bool``
@@ -100,6 +100,10 @@ class SocialTrackConfig:
     """Cascade-LSTM fallback when GMCS finds no neighbour (paper §3.E)."""
 
     # ---- VACKF (Eq. 1-6) ---------------------------------------------------------------------
+    vackf_acceleration: bool = True
+    """VACKF's acceleration law (Eq. 3-6). False: its constant-velocity case, numerically the host's linear Kalman
+    filter in the 9-state layout (the adapters run it on a host that compensates camera motion, where the
+    acceleration state would absorb nothing but noise; docs/adapters.md)."""
     accel_threshold: float = 0.1
     """|a| at or below this is snapped to 0 (constant-velocity mode). Unit: pixels / frame^2 along the velocity
     direction. Paper Eq. 3."""

@@ -188,9 +188,9 @@ def test_the_main_job_adds_baseline_vs_plus_and_prints_what_each_patched_row_ran
     ran = {t: {r["row"]["key"]: r["effective_config"] for r in rows} for t, rows in data["trackers"].items()}
     assert ran["bytetrack"]["plus"] == SocialTrackConfig.preset("plus").to_dict()  # boxmot ByteTrack: the preset
     botsort = SocialTrackConfig.from_dict(ran["botsort"]["plus"])  # BoT-SORT with its camera motion: host motion
-    assert not botsort.vackf and not botsort.frame_shift and botsort.confidence_weight == 0.0
+    assert not botsort.vackf_acceleration and not botsort.frame_shift and botsort.confidence_weight == 0.0
     assert ran["bytetrack"]["baseline"] is None and ran["bytetrack"]["full"] == SocialTrackConfig().to_dict()
-    assert "- BoT-SORT+plus: vackf=False, gmcs=False, stmp=False" in report
+    assert "- BoT-SORT+plus: gmcs=False, stmp=False, vackf_acceleration=False, std_weight_acceleration" in report
     assert "- ByteTrack+VACKF+GMCS+STMP: the paper defaults" in report
 
 

@@ -178,7 +178,7 @@ def test_plus_with_camera_motion_resolves_as_on_a_camera_motion_host():
     _, warps = _pan_scene()
     t = ad.patch(_bytetrack(), config="plus", camera_motion=warps)
     cfg = t.socialtrack.config
-    assert t.socialtrack.mode == "host"  # PRESET_TABLE: the host's motion model with camera motion
+    assert t.socialtrack.mode == "linear"  # PRESET_TABLE: the host's motion model (VACKF's CV case)
     assert not cfg.frame_shift and cfg.mahalanobis_weight == 0.0 and cfg.lost_velocity_decay == 1.0
     plain = ad.patch(_bytetrack(), config="plus").socialtrack
     assert plain.mode == "adaptive" and plain.config.frame_shift and plain.config.mahalanobis_weight > 0
@@ -200,7 +200,7 @@ def test_unpatch_keeps_the_camera_motion_and_copies_continue_alike():
 
 def test_on_real_data_plus_with_camera_motion_equals_the_host_with_camera_motion():
     """MOT17-05 val half (bundled detections and GMC warps), 200 frames: ``plus`` given camera motion resolves to
-    the host's own motion model with the warp; without its three association-side options on boxmot ByteTrack (the
+    the host's own motion model with the warp (VACKF's constant-velocity case, numerically the host's filter); without its three association-side options on boxmot ByteTrack (the
     tracklet-confidence term, the height-modulated IoU and the detection-box output, which act whatever the motion
     model) it gives the same tracks as the unpatched host with the same warps; both differ from the host without
     them."""
@@ -289,7 +289,7 @@ def test_ultralytics_unpatched_bytetrack_refuses_camera_motion_and_plus_resolves
     with pytest.raises(ValueError, match="applied by the patched tracker only"):
         ua.apply_protocol(_ultra_bytetrack(), camera_motion=warps)
     t = ua.patch(_ultra_bytetrack(), config="plus", camera_motion=warps)
-    assert t.socialtrack.mode == "host" and not t.socialtrack.config.frame_shift
+    assert t.socialtrack.mode == "linear" and not t.socialtrack.config.frame_shift
     with pytest.raises(ValueError, match="camera_motion must be a GMC file"):
         ua.patch(_ultra_bytetrack(), config="plus", camera_motion=object())
 
@@ -316,7 +316,7 @@ def test_ultralytics_social_bytetrack_with_gmc_method_estimates_the_pan_from_the
                                        track_buffer=30, match_thresh=0.8, fuse_score=True, gmc_method=method)
         t = SocialBYTETracker(args, config="plus")
         assert hasattr(t, "gmc") == (method != "none")
-        assert (t.socialtrack.mode == "host") == (method != "none")  # a camera-motion host: the host's motion
+        assert (t.socialtrack.mode == "linear") == (method != "none")  # a camera-motion host: the host's motion
         outs = [_ultra_feed(t, f, img) for f, img in zip(frames, images)]
         ids[method] = (_ids(outs[STATIC - 1]), _ids(outs[-1]))
     assert len(ids["sparseOptFlow"][0]) == 8 and ids["sparseOptFlow"][1] == ids["sparseOptFlow"][0]

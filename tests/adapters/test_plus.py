@@ -25,8 +25,7 @@ def test_boxmot_presets_are_decided_at_patch_time_from_the_host_and_its_camera_m
     bs = _boxmot_tracker_plain("botsort", "plus").socialtrack  # no camera motion: without the association options
     assert bs.mode == "adaptive" and bs.config == plus.replace(**HOST_ASSOCIATION)
     bs_cmc = _boxmot_tracker_plain("botsort", "plus", warps=warps).socialtrack  # the host's motion model
-    assert bs_cmc.mode == "host" and bs_cmc.kf is None and bs_cmc.config == plus.replace(**HOST_MOTION,
-                                                                                        **HOST_ASSOCIATION)
+    assert bs_cmc.mode == "linear" and bs_cmc.config == plus.replace(**HOST_MOTION, **HOST_ASSOCIATION)
     crossing = _boxmot_tracker_plain("botsort", "crossing", warps=warps).socialtrack
     assert crossing.mode == "linear" and crossing.config == SocialTrackConfig.preset("crossing").replace(**HOST_MOTION)
     # a config of one's own runs as given, camera motion or not

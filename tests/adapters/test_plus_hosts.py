@@ -35,7 +35,7 @@ def test_a_preset_runs_as_its_hosts_table_says_and_any_other_config_as_given(dri
             continue  # the boxmot driver's BotSort takes camera motion from a source only
         st = driver.build("plus", **source).socialtrack
         assert all(getattr(st.config, k) == v for k, v in HOST_MOTION.items()), source
-        assert st.mode == "host" and st.kf is None, source  # the host's own motion model
+        assert st.mode == "linear" and not st.kf.adaptive, source  # the host's motion model (VACKF's CV case)
         crossing = driver.build("crossing", **source).socialtrack
         assert crossing.mode == "linear" and crossing.config.measurement_noise_scale == 0.1, source
 
@@ -44,7 +44,7 @@ def test_ultralytics_constructor_resolves_the_preset_from_gmc_method():
     pytest.importorskip("ultralytics")
     from socialtrack_plugins.adapters.ultralytics import SocialBOTSORT
 
-    assert SocialBOTSORT(ultra_args(gmc_method="sparseOptFlow"), config="plus").socialtrack.mode == "host"
+    assert SocialBOTSORT(ultra_args(gmc_method="sparseOptFlow"), config="plus").socialtrack.mode == "linear"
     t = SocialBOTSORT(ultra_args(gmc_method="none"), config="plus")
     assert t.socialtrack.mode == "adaptive" and t.socialtrack.config.frame_shift
 

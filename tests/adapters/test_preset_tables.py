@@ -86,9 +86,11 @@ def test_plus_on_trackers_bytetrack_is_the_hosts_own_tracking_row_for_row(tmp_pa
 @pytest.mark.parametrize("driver", ["boxmot-botsort", "ultralytics-botsort", "official-botsort", "trackers-botsort"],
                          indirect=True)
 def test_plus_on_a_camera_motion_botsort_is_the_hosts_own_tracking_on_real_data(driver):
+    """HOST_MOTION: VACKF's constant-velocity case, numerically the host's filter: the same ids and, to float
+    precision, the same boxes as the unpatched host with the same camera motion."""
     frames, warps = real_frames(120)
     patched = driver.build("plus", warps=warps)
-    assert patched.socialtrack.mode == "host"
+    assert patched.socialtrack.mode == "linear"
     plain = driver.build(None, warps=warps, patched=False)
     counter = driver.counter()
     outs = []
@@ -98,4 +100,6 @@ def test_plus_on_a_camera_motion_botsort_is_the_hosts_own_tracking_on_real_data(
         outs.append([driver.feed(tracker, f) for f in frames])
     assert sum(len(o) for o in outs[0]) > 0
     for k, (a, b) in enumerate(zip(*outs)):
-        np.testing.assert_array_equal(a, b, err_msg=f"frame {k}")
+        assert a.shape == b.shape, f"frame {k}"
+        np.testing.assert_array_equal(a[:, 4], b[:, 4], err_msg=f"frame {k}")  # the ids
+        np.testing.assert_allclose(a[:, :4], b[:, :4], rtol=0, atol=1e-6, err_msg=f"frame {k}")

@@ -430,13 +430,13 @@ def test_model_track_with_shipped_yaml_offline(no_network, name, cls):
             ids.append(sorted(res[0].boxes.id.int().tolist()))
     tracker = model.predictor.trackers[0]
     # the shipped YAMLs name "plus": VACKF on BYTETracker; BOTSORT, with its GMC on, keeps the host's motion model
+    # (VACKF's constant-velocity case)
     assert type(tracker).__name__ == cls and tracker.socialtrack.config == ad.effective_config(tracker, "plus")
-    vackf = cls == "SocialBYTETracker"
-    assert isinstance(tracker.kalman_filter, VACKF) == vackf and tracker.socialtrack.mode == ("adaptive" if vackf
-                                                                                            else "host")
+    assert isinstance(tracker.kalman_filter, VACKF)
+    assert tracker.socialtrack.mode == ("adaptive" if cls == "SocialBYTETracker" else "linear")
     assert tracker.socialtrack.stats["frames_recorded"] == len(frames)
     assert ids and ids[-1] == [1, 2]  # the two synthetic objects keep their ids
-    assert all(t.mean.shape == ((9,) if vackf else (8,)) for t in tracker.tracked_stracks)
+    assert all(t.mean.shape == (9,) for t in tracker.tracked_stracks)
     assert no_network == []
 
 

@@ -70,7 +70,7 @@ def test_camera_rows_give_bytetrack_the_sequence_warps_where_the_adapter_wires_t
     base = TrackerRunner("boxmot", proto, seq, rows["baseline_cmc"])
     plus = TrackerRunner("boxmot", proto, seq, rows["plus_cmc"], config=A.row_config(rows["plus_cmc"], None))
     assert not ad.is_patched(base.tracker) and ad.has_camera_motion(base.tracker) and base.cmc is not None
-    assert ad.is_patched(plus.tracker) and plus.tracker.socialtrack.mode == "host"  # PRESET_TABLE: host motion
+    assert ad.is_patched(plus.tracker) and plus.tracker.socialtrack.mode == "linear"  # PRESET_TABLE: host motion
     assert plus.effective_config() == ad.effective_config(plus.tracker, "plus", camera_motion=seq.warps).to_dict()
     for host, row in (("official", "plus_cmc"), ("ultralytics", "baseline_cmc")):
         with pytest.raises(ValueError, match="wired on boxmot"):
