@@ -9,9 +9,6 @@ prove that an unmodified checkout of the official repositories runs (np.float, c
 """
 from __future__ import annotations
 
-import gc
-import importlib
-import sys
 import types
 from functools import lru_cache
 from pathlib import Path
@@ -20,6 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from host_drivers import standin_modules
 from socialtrack_plugins.adapters import official as ad
 from socialtrack_plugins.data import (
     MOT17_VAL_SEQUENCES,
@@ -32,31 +30,15 @@ from socialtrack_plugins.data.bundled import mot17_split
 from socialtrack_plugins.motion import VACKF
 
 HERE = Path(__file__).resolve().parent
-STANDIN = HERE / "official_standin"
 REPO = Path(__file__).resolve().parents[2]
 VAL = mot17_split("val-half")  # the bundled MOT17 val half (benchmarks/data, package data)
-_STANDIN_MODULES = ("standin_core", "yolox", "tracker")
-
-
-def _drop_standin_modules() -> None:
-    for name in list(sys.modules):
-        if name in _STANDIN_MODULES or name.startswith(("yolox.", "tracker.")):
-            del sys.modules[name]
 
 
 @pytest.fixture
 def hosts():
     """Freshly imported stand-in modules (unpatched) for every test; removed again afterwards."""
-    _drop_standin_modules()
-    sys.path.insert(0, str(STANDIN))
-    try:
-        bt = importlib.import_module("yolox.tracker.byte_tracker")
-        bs = importlib.import_module("tracker.bot_sort")
-        yield SimpleNamespace(bt=bt, bs=bs)
-    finally:
-        gc.collect()
-        sys.path.remove(str(STANDIN))
-        _drop_standin_modules()
+    with standin_modules() as modules:
+        yield modules
 
 
 # ---------------------------------------------------------------------------------------------------------------
