@@ -235,7 +235,8 @@ class SocialTrackConfig:
     def preset_name(self) -> str | None:
         """The name of the preset this config equals field for field, or None (a config of its own)."""
         mine = self.to_dict()
-        return next((name for name in PRESETS if type(self)(**PRESETS[name]).to_dict() == mine), None)
+        defaults = {f.name: f.default for f in fields(self)}
+        return next((name for name, values in PRESETS.items() if {**defaults, **values} == mine), None)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -957,8 +957,9 @@ class RunnerEvaluator:
                 from .ablation import PresetRowConfig
 
                 preset = SocialTrackConfig.preset(self.base_preset)
+                base = preset.to_dict()
                 trial = config.replace(**dict(ds.overrides)).to_dict()
-                changes = {k: v for k, v in trial.items() if preset.to_dict()[k] != v}
+                changes = {k: v for k, v in trial.items() if base[k] != v}
                 row = RowSpec("trial", "trial", patched=True, preset=self.base_preset)
                 cfg = PresetRowConfig(preset, changes)
             else:
