@@ -24,14 +24,26 @@ value. ``unit`` and ``note`` keys are free text for the reader. A space is check
 before any trial runs (unknown fields, wrong types, empty ranges, values the config refuses): the error names the
 field.
 
-Storage: an SQLite file (``sqlite:///DIR/study.db``, the default) or an Optuna journal file
-(``journal:PATH``, safe for several local processes), or any SQLAlchemy URL (``postgresql://...``) for several
-machines working on one study. Re-running with the same storage and study name resumes it and adds ``--trials``
-new trials; a resume on other data, another base configuration or another search space is refused, naming what
-differs (the study records them when it is created). Trial 0 of a new study is the base configuration, so
-``tune.md`` can compare the best trial with it; it is run again on resume until it has finished once.
-Sampler: TPE, seeded (``--seed``) for a new study; a resumed study's processes draw fresh seeds
-(:func:`sampler_seed`), so that they sample configurations not sampled before.
+Storage: an SQLite file (``sqlite:///DIR/study.db``, the default), an Optuna journal file (``journal:PATH``, safe
+for several processes of one machine), or a database server's SQLAlchemy URL (``postgresql+psycopg://...``, the
+``tune-pg`` extra) for several machines working on one study. Re-running with the same storage and study name resumes
+it and adds ``--trials`` new trials; a resume on other data, another base configuration or another search space is
+refused, naming what differs (the study records them when it is created; the data by a fingerprint of its
+sequences, so another machine may hold it under another path).
+
+Several processes on one study, on one machine or many:
+
+- Trial 0 of a new study is the base configuration, so ``tune.md`` can compare the best trial with it; it runs once
+  per study, queued again only while no base trial has finished, waits or runs.
+- A process does not evaluate a configuration that a finished or running trial of the study already has: such a trial
+  is marked FAIL with the user attribute ``repeats`` and does not count towards ``--trials``
+  (:func:`repeated_trial`). The TPE sampler runs with ``constant_liar``, so that processes sampling at the same time
+  steer away from each other's running trials; a resumed study's processes draw fresh seeds (:func:`sampler_seed`).
+- A trial left RUNNING by a process that died is failed and its configuration queued again: by the next process to
+  start on the study on the same machine (the trial records its machine and process id), and, on an RDB storage
+  (SQLite, a server), by any process on any machine once the trial's heartbeat (every ``heartbeat_s`` seconds) is
+  ``2 * heartbeat_s`` old.
+- Any process can write ``best.yaml`` and ``tune.md`` from the shared study (:func:`write_outputs`, ``--report``).
 """
 from __future__ import annotations
 
@@ -46,20 +58,27 @@ from socialtrack_plugins.config import SocialTrackConfig
 
 __all__ = [
     "AGGREGATES",
+    "HEARTBEAT_S",
+    "MAX_REPEATS",
     "OBJECTIVES",
     "ParamSpec",
+    "RepeatedConfiguration",
     "SearchSpace",
     "TuneResult",
     "check_same_study",
     "default_space_path",
     "describe_storage",
     "existing_study",
+    "hide_password",
     "open_study",
+    "optuna_storage",
+    "repeated_trial",
     "resolve_storage",
     "run_study",
     "sampler_seed",
     "study_definition",
     "study_names",
+    "study_result",
     "write_outputs",
 ]
 
@@ -300,26 +319,66 @@ class JournalPath:
     path: str
 
 
-def optuna_storage(spec):
-    """The Optuna storage of a spec from :func:`resolve_storage` (a URL string, or a :class:`JournalPath`)."""
+HEARTBEAT_S = 60
+"""Seconds between the heartbeats a running trial records in an RDB storage; one that is ``2 * HEARTBEAT_S`` old
+marks the trial's process dead (``--heartbeat``)."""
+
+
+def optuna_storage(spec, heartbeat_s: int | None = None):
+    """The Optuna storage of a spec from :func:`resolve_storage`: a :class:`JournalPath` opens its journal file; a URL
+    is returned as it is, or, with ``heartbeat_s``, opened as an ``RDBStorage`` whose running trials record a
+    heartbeat every ``heartbeat_s`` seconds (:data:`HEARTBEAT_S`) and whose trials found stale are queued again."""
+    import warnings
+
+    import optuna
+
     if isinstance(spec, JournalPath):
-        import optuna
         from optuna.storages.journal import JournalFileBackend
 
         return optuna.storages.JournalStorage(JournalFileBackend(spec.path))
-    return spec
+    if heartbeat_s is None:
+        return spec
+    if isinstance(heartbeat_s, bool) or not isinstance(heartbeat_s, int) or heartbeat_s < 1:
+        raise ValueError(f"heartbeat must be a whole number of seconds >= 1; got {heartbeat_s!r}")
+    engine = {} if spec.startswith("sqlite") else {"pool_pre_ping": True}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RDBStorage(spec, engine_kwargs=engine, heartbeat_interval=heartbeat_s,
+                                          grace_period=2 * heartbeat_s, heartbeat_stale_trial_callback=_retry_stale)
+
+
+def _retry_stale(study, trial) -> None:
+    """Queue again the configuration of ``trial``, which Optuna has just failed because its heartbeat stopped."""
+    attrs = {"retry_of": trial.number, "retry_reason": "its process stopped sending heartbeats"}
+    if trial.user_attrs.get("role") == "base":
+        attrs["role"] = "base"
+    study.enqueue_trial(dict(trial.params), user_attrs=attrs)
 
 
 def describe_storage(spec) -> str:
-    """``spec`` (from :func:`resolve_storage`) as the user writes it."""
-    return f"journal:{spec.path}" if isinstance(spec, JournalPath) else str(spec)
+    """``spec`` (from :func:`resolve_storage`) as the user writes it, a password in a URL shown as ``***``."""
+    return f"journal:{spec.path}" if isinstance(spec, JournalPath) else hide_password(str(spec))
+
+
+def hide_password(text: str) -> str:
+    """``text`` with the password of a database URL in it (``scheme://user:PASSWORD@host``) shown as ``***``."""
+    import re
+
+    return re.sub(r"(\w[\w+.-]*://[^:/@\s]*:)[^@\s]*@", r"\1***@", text)
 
 
 def _storage_error(spec, exc: BaseException) -> ValueError:
+    if isinstance(exc, ModuleNotFoundError) or isinstance(getattr(exc, "__cause__", None), ModuleNotFoundError):
+        return ValueError(f"storage {describe_storage(spec)} needs a database driver that is not installed ({exc}); "
+                          "for PostgreSQL: pip install 'socialtrack-plugins[tune-pg]' and a URL "
+                          "postgresql+psycopg://USER:PASSWORD@HOST/DB")
     reason = str(getattr(exc, "orig", None) or exc).strip().splitlines()
     reason = reason[0] if reason else type(exc).__name__
+    advice = ("give another --storage, or move that file away to start anew"
+              if isinstance(spec, JournalPath) or _sqlite_path(spec) is not None
+              else "check that the server runs and that the URL's user, password, host and database are right")
     return ValueError(f"storage {describe_storage(spec)} cannot be opened as an Optuna storage "
-                      f"({type(exc).__name__}: {reason}); give another --storage, or move that file away to start anew")
+                      f"({type(exc).__name__}: {reason}); {advice}")
 
 
 def _is_creation_race(exc: BaseException) -> bool:
@@ -331,13 +390,14 @@ def _is_creation_race(exc: BaseException) -> bool:
     if isinstance(exc, sa_exc.IntegrityError):
         return True
     text = str(exc).lower()
-    return isinstance(exc, sa_exc.OperationalError) and ("already exists" in text or "locked" in text)
+    return isinstance(exc, sa_exc.DBAPIError) and any(
+        w in text for w in ("already exists", "locked", "duplicate key", "could not serialize"))
 
 
 def _storage_failures() -> tuple[type[BaseException], ...]:
     import optuna
 
-    types: list[type[BaseException]] = [ValueError, OSError, optuna.exceptions.StorageInternalError]
+    types: list[type[BaseException]] = [ValueError, OSError, ImportError, optuna.exceptions.StorageInternalError]
     try:
         from sqlalchemy import exc as sa_exc
     except ImportError:  # pragma: no cover
@@ -347,15 +407,16 @@ def _storage_failures() -> tuple[type[BaseException], ...]:
     return tuple(types)
 
 
-def _open_storage(spec, attempts: int = 6):
-    """The opened Optuna storage of ``spec``. A storage that cannot be opened (not a database, a corrupt file, a
-    journal that is not Optuna's) raises a one-line ``ValueError``; a schema that another process is creating at the
-    same moment is waited for (a few tries, 50 ms doubling)."""
+def _open_storage(spec, heartbeat_s: int | None = None, attempts: int = 8):
+    """The opened Optuna storage of ``spec`` (:func:`optuna_storage`). A storage that cannot be opened (not a
+    database, a corrupt file, a journal that is not Optuna's, a server that does not answer, a driver that is not
+    installed) raises a one-line ``ValueError``; a schema that another process is creating at the same moment is
+    waited for (a few tries, 50 ms doubling)."""
     import optuna
 
     for attempt in range(attempts):
         try:
-            return optuna.storages.get_storage(optuna_storage(spec))
+            return optuna.storages.get_storage(optuna_storage(spec, heartbeat_s))
         except _storage_failures() as exc:
             if attempt + 1 < attempts and _is_creation_race(exc):
                 time.sleep(0.05 * 2 ** attempt)
@@ -457,17 +518,18 @@ def _direction(objective: str) -> str:
 
 
 def _open(spec, study_name: str, objective: str, aggregate: str, definition: Mapping[str, Any] | None,
-          wait_s: float = 10.0):
+          wait_s: float = 10.0, heartbeat_s: int | None = None):
     """``(study, created)``: the study, created in storage ``spec`` if new (``created`` says that this call made it;
     two processes creating it at once get one study), else loaded and checked by :func:`check_same_study`. A study
-    that another process has just created is given ``wait_s`` to record its attributes."""
+    that another process has just created is given ``wait_s`` to record its attributes. ``heartbeat_s``: see
+    :func:`optuna_storage`."""
     import optuna
     from optuna.study import StudyDirection
 
     direction = _direction(objective)
     if aggregate not in AGGREGATES:
         raise ValueError(f"aggregate must be one of {AGGREGATES}; got {aggregate!r}")
-    storage = _open_storage(spec)
+    storage = _open_storage(spec, heartbeat_s)
     try:
         try:
             storage.create_new_study([StudyDirection.MINIMIZE if direction == "minimize" else StudyDirection.MAXIMIZE],
@@ -487,12 +549,18 @@ def _open(spec, study_name: str, objective: str, aggregate: str, definition: Map
 
 
 def open_study(storage, study_name: str, objective: str, seed: int, aggregate: str = "mean",
-               definition: Mapping[str, Any] | None = None):
-    """The study (created if new, else checked by :func:`check_same_study`) with a TPE sampler seeded ``seed``."""
+               definition: Mapping[str, Any] | None = None, heartbeat_s: int | None = None):
+    """The study (created if new, else checked by :func:`check_same_study`) with a TPE sampler seeded ``seed`` that
+    treats the study's running trials as if they had scored badly (``constant_liar``), so that processes sampling
+    at the same time keep apart."""
+    import warnings
+
     import optuna
 
-    study, _ = _open(storage, study_name, objective, aggregate, definition)
-    study.sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5)
+    study, _ = _open(storage, study_name, objective, aggregate, definition, heartbeat_s=heartbeat_s)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        study.sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=5, constant_liar=True)
     return study
 
 
@@ -627,33 +695,101 @@ def objective_value(metrics: Mapping[str, Mapping[str, float]], objective: str, 
     return max(deltas) if objective == "IDSW" else min(deltas)
 
 
+MAX_REPEATS = 25
+"""Consecutive sampled configurations that all repeat earlier trials after which a process stops: the search space
+(or what is left of it) has been tried."""
+
+
+class RepeatedConfiguration(Exception):
+    """A trial's configuration is that of another finished or running trial of the study (it is not evaluated)."""
+
+
+def repeated_trial(study, trial) -> int | None:
+    """The number of another trial of ``study``, COMPLETE or RUNNING, whose configuration (user attribute
+    ``config``) is ``trial``'s; ``None`` when there is none. Every process records a trial's configuration before
+    it calls this, so of two processes that sample one configuration at once at least the later one sees the other."""
+    import optuna
+
+    S = optuna.trial.TrialState
+    mine = trial.user_attrs.get("config")
+    for t in study.get_trials(deepcopy=False, states=(S.COMPLETE, S.RUNNING)):
+        if t.number != trial.number and t.user_attrs.get("config") == mine:
+            return t.number
+    return None
+
+
+class _QuietRepeats:
+    """A logging filter for Optuna's optimiser: drops its 'Trial N failed' warnings for the trials in ``numbers``
+    (repeated configurations, which are not failures)."""
+
+    def __init__(self) -> None:
+        self.numbers: set[int] = set()
+
+    def filter(self, record) -> bool:
+        text = record.getMessage()
+        return not any(text.startswith(f"Trial {n} failed ") for n in self.numbers)
+
+
 def _optimise(storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None,
-              aggregate: str = "mean") -> None:
+              aggregate: str = "mean", heartbeat_s: int | None = HEARTBEAT_S) -> int:
     """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process); ``seed`` is this
-    process's sampler seed (:func:`sampler_seed`). Every trial records the process that runs it (``process``)."""
+    process's sampler seed (:func:`sampler_seed`). Every trial records the process that runs it (``process``) and
+    its configuration (``config``) before it is evaluated; a trial that repeats another's configuration
+    (:func:`repeated_trial`) is failed unevaluated and not counted. Returns the number of such repeats; stops early
+    after :data:`MAX_REPEATS` repeats in a row."""
+    import logging
+
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = open_study(storage, study_name, objective, seed, aggregate)
+    quiet = _QuietRepeats()
+    logging.getLogger("optuna.study._optimize").addFilter(quiet)
+    study = open_study(storage, study_name, objective, seed, aggregate, heartbeat_s=heartbeat_s)
     baseline = study.user_attrs.get("baseline")
+    counts = {"done": 0, "repeats": 0, "in_a_row": 0}
 
     def run_trial(trial) -> float:
         trial.set_user_attr("process", _process_tag())
         try:
             cfg = space.sample(trial, base)
+            trial.set_user_attr("config", cfg.to_dict())
+            earlier = repeated_trial(study, trial)
+            if earlier is not None:
+                quiet.numbers.add(trial.number)
+                trial.set_user_attr("repeats", earlier)
+                raise RepeatedConfiguration(f"trial {trial.number} repeats the configuration of trial {earlier}")
             t0 = time.perf_counter()
             metrics = evaluate(cfg)
         except KeyboardInterrupt:
             trial.set_user_attr("interrupted", "Ctrl-C")
             raise
         trial.set_user_attr("metrics", {k: dict(v) for k, v in metrics.items()})
-        trial.set_user_attr("config", cfg.to_dict())
         trial.set_user_attr("seconds", time.perf_counter() - t0)
         return objective_value(metrics, objective, aggregate, baseline)
 
-    callbacks = [lambda st, tr: on_trial(tr)] if on_trial is not None else None
-    study.optimize(run_trial, n_trials=n_trials, callbacks=callbacks, catch=())
+    def after(st, frozen) -> None:
+        if "repeats" in frozen.user_attrs:
+            counts["repeats"] += 1
+            counts["in_a_row"] += 1
+            if counts["in_a_row"] >= MAX_REPEATS:
+                print(f"socialtrack tune: the last {MAX_REPEATS} configurations sampled all repeat earlier trials; "
+                      f"the search space looks exhausted, so this process stops after {counts['done']} trial(s)",
+                      flush=True)
+                st.stop()
+            return
+        counts["done"] += 1
+        counts["in_a_row"] = 0
+        if on_trial is not None:
+            on_trial(frozen)
+        if counts["done"] >= n_trials:
+            st.stop()
+
+    try:
+        study.optimize(run_trial, n_trials=None, callbacks=[after], catch=(RepeatedConfiguration,))
+    finally:
+        logging.getLogger("optuna.study._optimize").removeFilter(quiet)
+    return counts["repeats"]
 
 
 def _worker_main(args: tuple) -> None:
@@ -667,7 +803,7 @@ def _worker_main(args: tuple) -> None:
 def run_study(*, storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, workers: int = 1, progress: bool = True,
               study_attrs: Mapping[str, Any] | None = None, aggregate: str = "mean",
-              definition: Mapping[str, Any] | None = None) -> TuneResult:
+              definition: Mapping[str, Any] | None = None, heartbeat_s: int | None = HEARTBEAT_S) -> TuneResult:
     """Add ``n_trials`` trials to the study, creating it if new.
 
     A new study records what defines it as user attributes: ``objective``, ``aggregate``, ``definition``
@@ -675,6 +811,9 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
     base configuration. Resuming checks them (:func:`check_same_study`); then trials that this host's dead processes
     left RUNNING are marked FAIL, and the configurations of interrupted trials, and the base configuration while
     no base trial finished, are queued again (they count towards ``n_trials``). Sampler seeds: :func:`sampler_seed`.
+    Trials that repeat a configuration of the study are not evaluated and do not count (:func:`repeated_trial`).
+    ``heartbeat_s`` (RDB storages; ``None``: no heartbeat) lets any process fail and queue again a trial whose
+    process stopped, on any machine (:func:`optuna_storage`).
 
     ``workers > 1`` runs trials in that many spawned processes on the same storage (an SQLite file serialises
     their writes; prefer ``journal:`` or a server URL for many workers). Ctrl-C stops the study: running trials are
@@ -724,11 +863,11 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
     try:
         if workers == 1:
             _optimise(storage, study_name, objective, sampler_seed(seed, created, n_started), space, base, evaluate,
-                      n_trials, on_trial, aggregate)
+                      n_trials, on_trial, aggregate, heartbeat_s)
         else:
             seeds = [sampler_seed(seed, created, n_started, 1 + i) for i in range(workers)]
             _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, n_trials, workers, study, bar,
-                          done_before, aggregate)
+                          done_before, aggregate, heartbeat_s)
     except KeyboardInterrupt:
         interrupted = True
         _fail_running(study, pids=[os.getpid()], reason="Ctrl-C")
@@ -739,14 +878,14 @@ def run_study(*, storage, study_name: str, objective: str, seed: int, space: Sea
 
 
 def _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, n_trials, workers, study, bar,
-                  done_before, aggregate="mean") -> None:
+                  done_before, aggregate="mean", heartbeat_s=HEARTBEAT_S) -> None:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     shares = [n_trials // workers + (1 if i < n_trials % workers else 0) for i in range(workers)]
     procs = [ctx.Process(target=_worker_main,
                          args=((storage, study_name, objective, seeds[i], space, base, evaluate, n, None,
-                                aggregate),))
+                                aggregate, heartbeat_s),))
              for i, n in enumerate(shares) if n]
     for p in procs:
         p.start()
@@ -754,7 +893,8 @@ def _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, 
         seen = 0
         while any(p.is_alive() for p in procs):
             time.sleep(1.0)
-            finished = sum(1 for t in study.get_trials(deepcopy=False) if t.state.is_finished()) - done_before
+            finished = sum(1 for t in study.get_trials(deepcopy=False)[done_before:]
+                           if t.state.is_finished() and "repeats" not in t.user_attrs)
             if bar is not None and finished > seen:
                 bar.update(finished - seen)
                 seen = finished
@@ -773,6 +913,11 @@ def _run_parallel(storage, study_name, objective, seeds, space, base, evaluate, 
         raise
 
 
+def study_result(study) -> TuneResult:
+    """The :class:`TuneResult` of ``study`` as it stands (all its trials, from every process that worked on it)."""
+    return _result(study, study.user_attrs.get("objective", "HOTA"), False)
+
+
 def _result(study, objective: str, interrupted: bool) -> TuneResult:
     recs = _records(study)
     complete = [r for r in recs if r["state"] == "COMPLETE"]
@@ -788,18 +933,36 @@ def _result(study, objective: str, interrupted: bool) -> TuneResult:
 def _records(study) -> list[dict]:
     out = []
     for t in study.get_trials(deepcopy=False):
+        proc = t.user_attrs.get("process") or {}
         out.append({"number": t.number, "state": t.state.name, "value": t.value, "params": dict(t.params),
                     "metrics": t.user_attrs.get("metrics"), "config": t.user_attrs.get("config"),
-                    "seconds": t.user_attrs.get("seconds"), "role": t.user_attrs.get("role")})
+                    "seconds": t.user_attrs.get("seconds"), "role": t.user_attrs.get("role"),
+                    "repeats": t.user_attrs.get("repeats"), "retry_of": t.user_attrs.get("retry_of"),
+                    "worker": f"{proc['host']}:{proc['pid']}" if proc.get("host") else None})
     return out
+
+
+def _state_text(r: Mapping[str, Any], retried_as: Mapping[int, int]) -> str:
+    """A trial's state as ``tune.md`` shows it: repeats and re-runs say which trial they concern."""
+    if r.get("repeats") is not None:
+        return f"skipped: repeats {r['repeats']}"
+    text = r["state"]
+    if r["number"] in retried_as:
+        text += f", run again as {retried_as[r['number']]}"
+    if r.get("retry_of") is not None:
+        text += f" (re-run of {r['retry_of']})"
+    return text
 
 
 # ------------------------------------------------------------------------------------------------------------------
 # outputs
 # ------------------------------------------------------------------------------------------------------------------
 def write_outputs(result: TuneResult, out_dir: Path, *, header: Mapping[str, Any], study=None) -> dict[str, Path]:
-    """``best.yaml`` (a config ``config=`` accepts, headed by its provenance), ``tune.md`` and PNG plots."""
+    """``best.yaml`` (a config ``config=`` accepts, headed by its provenance), ``tune.md`` and PNG plots, each file
+    written whole or not at all (any process of a study may write them from the shared study at any time)."""
     import yaml
+
+    from socialtrack_plugins.cmdline import atomic_write_text
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -812,9 +975,9 @@ def write_outputs(result: TuneResult, out_dir: Path, *, header: Mapping[str, Any
     lines = [f"# {k}: {v}" for k, v in head.items()]
     body = yaml.safe_dump(best_cfg.to_dict(), sort_keys=False)
     paths["best"] = out_dir / "best.yaml"
-    paths["best"].write_text("\n".join(lines) + "\n" + body, encoding="utf-8")
+    atomic_write_text(paths["best"], "\n".join(lines) + "\n" + body)
     paths["md"] = out_dir / "tune.md"
-    paths["md"].write_text(_markdown(result, head), encoding="utf-8")
+    atomic_write_text(paths["md"], _markdown(result, head))
     if study is not None:
         paths.update(_plots(study, result, out_dir))
     return paths
@@ -830,8 +993,13 @@ def _markdown(result: TuneResult, head: Mapping[str, Any]) -> str:
     out = [f"# socialtrack tune: study `{result.study_name}`", ""]
     out += [f"- {k}: {v}" for k, v in head.items()]
     finished = [r for r in result.trials if r["state"] == "COMPLETE"]
-    out.append(f"- trials: {len(result.trials)} ({len(finished)} complete)"
+    repeats = [r for r in result.trials if r.get("repeats") is not None]
+    workers = sorted({r["worker"] for r in result.trials if r.get("worker") and r.get("repeats") is None})
+    hosts = sorted({w.rsplit(":", 1)[0] for w in workers})
+    out.append(f"- trials: {len(result.trials)} ({len(finished)} complete"
+               + (f", {len(repeats)} skipped as repeats" if repeats else "") + ")"
                + ("; **interrupted** (finished trials kept)" if result.interrupted else ""))
+    out.append(f"- processes: {len(workers)} on {len(hosts)} machine(s) ({', '.join(hosts)})")
     out.append("")
     datasets = sorted((result.best or {}).get("metrics") or {})
     cols = ("HOTA", "IDF1", "MOTA", "IDSW")
@@ -847,20 +1015,25 @@ def _markdown(result: TuneResult, head: Mapping[str, Any]) -> str:
     out += [f"- `{k}`: {_fmt(v)}" for k, v in sorted(result.best["params"].items())]
     names = sorted({k for r in result.trials for k in r["params"]})
     per_ds = [f"{result.objective} {ds}" for ds in datasets]
-    out += ["", "## Trials", "", "| # | state | " + result.value_label + " | " + " | ".join(per_ds + ["s"] + names)
-            + " |", "|---|---|---|" + "---|" * (len(per_ds) + 1 + len(names))]
+    out += ["", "## Trials", "", "| # | state | " + result.value_label + " | "
+            + " | ".join(per_ds + ["s", "process"] + names) + " |",
+            "|---|---|---|" + "---|" * (len(per_ds) + 2 + len(names))]
+    retried_as = {r["retry_of"]: r["number"] for r in result.trials if r.get("retry_of") is not None}
     for r in result.trials:
         val = "" if r["value"] is None else f"{r['value']:.3f}"
         secs = "" if r["seconds"] is None else f"{r['seconds']:.0f}"
         ms = r.get("metrics") or {}
         dvals = [_fmt((ms.get(ds) or {}).get(result.objective, "")) for ds in datasets]
-        out.append(f"| {r['number']} | {r['state']} | {val} | " + " | ".join(dvals + [secs]) + " | "
+        out.append(f"| {r['number']} | {_state_text(r, retried_as)} | {val} | "
+                   + " | ".join(dvals + [secs, r.get("worker") or ""]) + " | "
                    + " | ".join(_fmt(r["params"].get(n, "")) for n in names) + " |")
     return "\n".join(out) + "\n"
 
 
 def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
     import matplotlib
+
+    from socialtrack_plugins.cmdline import atomic_path
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -882,7 +1055,8 @@ def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
         ax.legend()
         fig.tight_layout()
         paths["history"] = out_dir / "history.png"
-        fig.savefig(paths["history"], dpi=110)
+        with atomic_path(paths["history"]) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
     try:
         import warnings
@@ -902,7 +1076,8 @@ def _plots(study, result: TuneResult, out_dir: Path) -> dict[str, Path]:
         ax.set_title(f"{result.study_name}: parameter importances")
         fig.tight_layout()
         paths["importances"] = out_dir / "importances.png"
-        fig.savefig(paths["importances"], dpi=110)
+        with atomic_path(paths["importances"]) as tmp:
+            fig.savefig(tmp, dpi=110)
         plt.close(fig)
     return paths
 

@@ -24,6 +24,8 @@ from .dataset_select import DATASETS, SPLITS
 
 
 def register(subparsers) -> None:
+    from .tune import HEARTBEAT_S
+
     t = subparsers.add_parser(
         "tune", help="choose SocialTrackConfig values on training data with Optuna (TPE)",
         description="Tune SocialTrackConfig fields on training data (Optuna TPE); writes DIR/best.yaml, tune.md, plots.")
@@ -36,8 +38,15 @@ def register(subparsers) -> None:
     t.add_argument("--host", choices=("boxmot", "ultralytics"), default="boxmot")
     t.add_argument("--trials", type=positive_int, default=20, help="trials to add to the study (default 20)")
     t.add_argument("--storage", default=None,
-                   help="Optuna storage: an SQLAlchemy URL (sqlite:///study.db, postgresql://...) or journal:PATH "
+                   help="Optuna storage: an SQLAlchemy URL (sqlite:///study.db; a server for several machines, e.g. "
+                        "postgresql+psycopg://USER:PASSWORD@HOST/DB with the tune-pg extra) or journal:PATH "
                         "(default: sqlite file DIR/study.db)")
+    t.add_argument("--heartbeat", type=positive_int, default=HEARTBEAT_S, metavar="SECONDS",
+                   help="SQLAlchemy storages: a running trial records a heartbeat this often; one silent for twice "
+                        "as long is failed and run again by any process of the study (default %(default)s)")
+    t.add_argument("--report", action="store_true",
+                   help="run no trial: write DIR/best.yaml and tune.md from the study in --storage (--study) as it "
+                        "stands, e.g. on any machine of a study that several run")
     t.add_argument("--study", default=None, help="study name (default: derived from datasets, tracker and host)")
     t.add_argument("--out", default=None, help="output folder DIR (default: a fresh runs/tune/expN)")
     t.add_argument("--exist-ok", action="store_true", help="write into an existing --out that holds other files")
@@ -85,18 +94,91 @@ def build_datasets(names: Sequence[str], split: str, tracker: str, args: Any, wo
     return out
 
 
+def data_fingerprint(sequences: Sequence[Any]) -> str:
+    """A digest of what the trials read of ``sequences`` (``SequenceData``): names, sizes, frame rates, detections,
+    camera-motion warps, ignore regions and ground-truth files. Equal data gives equal digests wherever it lies."""
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.sha256()
+    for seq in sequences:
+        h.update(f"{seq.name}/{seq.length}/{seq.frame_rate}/{seq.width}x{seq.height}".encode())
+        for arr in (seq.detections, seq.warps, seq.ignore_regions):
+            h.update(b"-" if arr is None else np.ascontiguousarray(arr, dtype=np.float64).tobytes())
+        gt = Path(seq.gt_folder) / seq.name / "gt" / "gt.txt"
+        h.update(gt.read_bytes() if gt.is_file() else b"no gt")
+    return h.hexdigest()[:16]
+
+
 def study_definition(args: Any, names: Sequence[str], datasets: Sequence[Any]) -> dict[str, Any]:
     """The data side of what defines a study (recorded when it is created, checked on resume; ``tune`` adds the
-    base config and the search space): datasets and their sequences, split, frames, tracker, host and the inputs and
-    seeds of simulated or degraded detections."""
-    def path(p):
-        return None if p is None else str(Path(p).expanduser().resolve())
-
+    base config and the search space): datasets and their sequences, a fingerprint of each dataset's data
+    (:func:`data_fingerprint`: not its path, so machines that hold the data in other folders share a study), split,
+    frames, tracker, host and the seeds of simulated or degraded detections."""
     return {"datasets": list(names), "split": args.split, "tracker": args.tracker, "host": args.host,
             "frames": args.frames, "sequences": {d.name: [s.name for s in d.sequences] for d in datasets},
+            "data": {d.name: data_fingerprint(d.sequences) for d in datasets},
             "sim_seed": args.sim_seed, "degrade_dets": args.degrade_dets, "simulate_dets": args.simulate_dets,
-            "data": path(args.data), "dets": path(args.dets), "gmc": path(args.gmc),
             "sim_overrides": getattr(args, "sim_overrides", None)}
+
+
+def _command_line() -> list[str] | None:
+    """This command's arguments for the outputs' provenance (a database password shown as ``***``), or ``None``
+    when it was not started as ``socialtrack``."""
+    from .tune import hide_password
+
+    if not (sys.argv and sys.argv[0].endswith("socialtrack")):
+        return None
+    return [hide_password(a) for a in sys.argv[1:]]
+
+
+def default_study_name(args: Any) -> str:
+    """The study name when ``--study`` is not given: datasets, split, tracker and host."""
+    return "-".join(["+".join(dict.fromkeys(args.dataset or ["mot17"])), args.split, args.tracker, args.host])
+
+
+_OUTPUTS = {"best.yaml", "tune.md", "history.png", "importances.png", "study.db"}
+
+
+def cmd_report(args) -> int:
+    """``socialtrack tune --report``: ``best.yaml``, ``tune.md`` and the plots of the study as it stands, from any
+    machine that reaches its storage; runs no trial and reads no data."""
+    from . import tune as T
+    from .ablation import provenance
+
+    with user_input():
+        study_name = args.study or default_study_name(args)
+        if args.storage is None and not args.out:
+            raise ValueError("--report needs the study's --storage (or the --out folder holding its study.db)")
+        out_dir = Path(args.out) if args.out else fresh_run_dir(Path("runs") / "tune")
+        if out_dir.exists() and not out_dir.is_dir():
+            raise ValueError(f"--out {out_dir}: exists and is not a folder")
+        others = sorted(p.name for p in out_dir.iterdir() if p.name not in _OUTPUTS) if out_dir.is_dir() else []
+        if others and not args.exist_ok:
+            raise ValueError(f"--out {out_dir} holds other files than a study's outputs ({', '.join(others[:3])}); "
+                             "give an empty or a study's folder, or pass --exist-ok")
+        storage = T.resolve_storage(args.storage, out_dir)
+        study = T.existing_study(storage, study_name)
+        if study is None:
+            held = ", ".join(repr(n) for n in T.study_names(storage))
+            raise ValueError(f"storage {T.describe_storage(storage)} holds no study {study_name!r}"
+                             + (f" (it holds {held})" if held else ""))
+        result = T.study_result(study)
+        if result.best is None:
+            raise ValueError(f"study {study_name!r} has no finished trial yet; nothing to write")
+    meta = provenance(_command_line())
+    header = {**(study.user_attrs.get("header") or {}),
+              "commit": f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else ""),
+              "command": meta.get("command")}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = T.write_outputs(result, out_dir, header=header, study=study)
+    done = sum(1 for r in result.trials if r["state"] == "COMPLETE")
+    running = sum(1 for r in result.trials if r["state"] == "RUNNING")
+    best = result.best
+    print(f"study {study_name!r}: {len(result.trials)} trial(s), {done} complete, {running} running; best trial "
+          f"{best['number']}: {result.value_label} {best['value']:.3f} -> {paths['best']}, {paths['md']}")
+    return 0
 
 
 def cmd_tune(args) -> int:
@@ -105,6 +187,8 @@ def cmd_tune(args) -> int:
     from . import tune as T
     from .ablation import provenance
 
+    if args.report:
+        return cmd_report(args)
     with user_input():  # arguments, config, search space and output folder, before any trial
         if args.trials < 1:
             raise ValueError(f"--trials must be >= 1; got {args.trials}")
@@ -120,7 +204,7 @@ def cmd_tune(args) -> int:
         names = list(dict.fromkeys(args.dataset or ["mot17"]))
         base = SocialTrackConfig.coerce(args.config)
         space = T.SearchSpace.from_yaml(args.space or T.default_space_path(), base=base)
-        study_name = args.study or "-".join(["+".join(names), args.split, args.tracker, args.host])
+        study_name = args.study or default_study_name(args)
         # output folder: fresh by default; an existing one that holds files only when its storage holds the study
         # (a resume) or with --exist-ok
         out_dir = None
@@ -143,16 +227,15 @@ def cmd_tune(args) -> int:
             datasets = build_datasets(names, args.split, args.tracker, args, workdir)
             if out_dir is None:  # created once the inputs are known to be good
                 out_dir = fresh_run_dir(Path("runs") / "tune")
-            else:
-                out_dir.mkdir(parents=True, exist_ok=True)
             storage = T.resolve_storage(args.storage, out_dir)
             definition = study_definition(args, names, datasets)
             existing = T.existing_study(storage, study_name)
             if existing is not None:  # a resume: the same objective, data, base config and search space
                 T.check_same_study(existing, args.objective, args.aggregate,
                                    T.study_definition(definition, space, base))
+            out_dir.mkdir(parents=True, exist_ok=True)
         evaluate = T.RunnerEvaluator(args.host, datasets, workdir / "jobs", base_preset=base.preset_name)
-        meta = provenance(sys.argv[1:] if sys.argv and sys.argv[0].endswith("socialtrack") else None)
+        meta = provenance(_command_line())
         stamp = "tuned on the val half" if args.split == "val-half" else "tuned on training data only"
         header = {
             "dataset": " + ".join(f"{d.name} ({len(d.sequences)} seqs"
@@ -166,10 +249,12 @@ def cmd_tune(args) -> int:
         }
         print(f"study {study_name!r} on {header['dataset']}, {args.split} ({stamp}); {args.trials} trial(s), "
               f"{args.workers} worker(s); output {out_dir}", flush=True)
+        study_header = {k: header[k] for k in ("dataset", "split", "host", "note", "frames")}
         result = T.run_study(storage=storage, study_name=study_name, objective=args.objective, seed=args.seed,
                              space=space, base=base, evaluate=evaluate, n_trials=args.trials, workers=args.workers,
-                             progress=not args.no_progress, study_attrs={"split": args.split, "datasets": names},
-                             aggregate=args.aggregate, definition=definition)
+                             progress=not args.no_progress, aggregate=args.aggregate, definition=definition,
+                             study_attrs={"split": args.split, "datasets": names, "header": study_header},
+                             heartbeat_s=args.heartbeat)
         import optuna
 
         study = optuna.load_study(study_name=study_name, storage=T.optuna_storage(storage))

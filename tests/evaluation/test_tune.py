@@ -4,6 +4,9 @@ The end-to-end run on real bundled data (runner + TrackEval) is in test_tune_cli
 """
 from __future__ import annotations
 
+import os
+import time
+
 import pytest
 
 optuna = pytest.importorskip("optuna")
@@ -322,3 +325,108 @@ def test_a_study_on_a_preset_runs_each_trial_as_the_host_resolves_the_preset(tmp
     assert on_ultralytics(plus) == literal(resolved) != literal(plus.replace(confidence_weight=0.0,
                                                                           output_detection_box=False,
                                                                           height_modulated_iou=False))
+
+
+def _grid_study(tmp_path, **over):
+    """A space of four configurations (a switch and a two-valued integer), so that the sampler runs out of them."""
+    space = _space({"gmcs": {"type": "bool"}, "lowq_max_missed": {"type": "int", "low": 0, "high": 1}})
+    return _gmcs_study(tmp_path, space=space, **over)
+
+
+def test_a_configuration_is_evaluated_once_and_an_exhausted_space_stops_the_study(tmp_path, capsys):
+    calls = []
+
+    def evaluate(cfg):
+        if cfg is not None:
+            calls.append((cfg.gmcs, cfg.lowq_max_missed))
+        return _evaluate(cfg)
+
+    r = T.run_study(**_grid_study(tmp_path, n_trials=8, evaluate=evaluate))
+    assert sorted(calls) == [(False, 0), (False, 1), (True, 0), (True, 1)]  # the base config (True, 0) among them
+    complete = [t for t in r.trials if t["state"] == "COMPLETE"]
+    repeats = [t for t in r.trials if t["repeats"] is not None]
+    assert len(complete) == 4 and r.trials[-T.MAX_REPEATS:] == repeats[-T.MAX_REPEATS:]  # then it stopped
+    by_number = {t["number"]: t for t in r.trials}
+    for t in repeats:  # each names a finished trial with the same configuration, and was not evaluated
+        assert t["state"] == "FAIL" and t["metrics"] is None
+        assert by_number[t["repeats"]]["state"] == "COMPLETE" and by_number[t["repeats"]]["config"] == t["config"]
+    assert "search space looks exhausted" in capsys.readouterr().out
+    md = T._markdown(r, {})
+    assert f"| {repeats[0]['number']} | skipped: repeats {repeats[0]['repeats']} |" in md
+    assert f"{len(repeats)} skipped as repeats" in md
+
+
+def test_a_running_trial_of_another_process_counts_as_a_repeat(tmp_path):
+    kw = _gmcs_study(tmp_path, n_trials=1)
+    T.run_study(**kw)
+    study = optuna.load_study(study_name="s", storage=T.optuna_storage(kw["storage"]))
+    running = study.ask()
+    running.set_user_attr("config", SocialTrackConfig(gmcs_noise_scale=4.0).to_dict())
+    mine = study.ask()
+    mine.set_user_attr("config", SocialTrackConfig(gmcs_noise_scale=4.0).to_dict())
+    other = study.ask()
+    other.set_user_attr("config", SocialTrackConfig(gmcs_noise_scale=4.5).to_dict())
+    assert T.repeated_trial(study, mine) == running.number
+    assert T.repeated_trial(study, running) == mine.number  # of two at once, each sees the other
+    assert T.repeated_trial(study, other) is None
+
+
+def test_a_trial_whose_heartbeat_stopped_is_failed_and_run_again_from_any_machine(tmp_path):
+    kw = _gmcs_study(tmp_path, n_trials=1, heartbeat_s=1)
+    T.run_study(**kw)
+    storage = optuna.storages.get_storage(T.optuna_storage(kw["storage"], heartbeat_s=1))
+    study = optuna.load_study(study_name="s", storage=storage)
+    study.enqueue_trial({"gmcs_noise_scale": 4.25})
+    with pytest.warns(UserWarning, match="Heartbeat"):  # Optuna's note that a trial asked by hand records none
+        trial = study.ask()
+    trial.suggest_float("gmcs_noise_scale", 0.5, 6.0)
+    # a process of another machine, which this one cannot look up: only the heartbeat tells
+    trial.set_user_attr("process", {"host": "another-machine", "pid": os.getpid()})
+    storage.record_heartbeat(trial._trial_id)
+
+    time.sleep(3.5)  # older than the grace period, 2 * heartbeat_s (SQLite's clock counts whole seconds)
+    r = T.run_study(**kw)
+    assert [t["state"] for t in r.trials] == ["COMPLETE", "FAIL", "COMPLETE"]
+    assert r.trials[2]["params"] == {"gmcs_noise_scale": 4.25} and r.trials[2]["retry_of"] == 1
+    md = T._markdown(r, {})
+    assert "| 1 | FAIL, run again as 2 |" in md and "COMPLETE (re-run of 1)" in md
+
+
+def test_without_a_heartbeat_a_trial_of_another_machine_is_left_running(tmp_path):
+    kw = _gmcs_study(tmp_path, n_trials=1, heartbeat_s=None)
+    T.run_study(**kw)
+    study = optuna.load_study(study_name="s", storage=T.optuna_storage(kw["storage"]))
+    trial = study.ask()
+    trial.suggest_float("gmcs_noise_scale", 0.5, 6.0)
+    trial.set_user_attr("process", {"host": "another-machine", "pid": os.getpid()})
+    r = T.run_study(**kw)
+    assert [t["state"] for t in r.trials] == ["COMPLETE", "RUNNING", "COMPLETE"]
+
+
+def test_the_data_fingerprint_follows_the_data_not_its_folder(tmp_path):
+    import numpy as np
+
+    from socialtrack_plugins.evaluation.datasets import SequenceData
+    from socialtrack_plugins.evaluation.tune_command import data_fingerprint
+
+    def seq(folder, score=0.9):
+        (folder / "S" / "gt").mkdir(parents=True)
+        (folder / "S" / "gt" / "gt.txt").write_text("1,1,10,10,5,5,1,1,1\n")
+        dets = np.array([[1, 0, 10, 10, 5, 5, score]], dtype=float)
+        return SequenceData("S", 1, 30.0, 640, 480, dets, folder)
+
+    a, b = data_fingerprint([seq(tmp_path / "a")]), data_fingerprint([seq(tmp_path / "b")])
+    assert a == b
+    assert data_fingerprint([seq(tmp_path / "c", score=0.8)]) != a
+    (tmp_path / "b" / "S" / "gt" / "gt.txt").write_text("1,1,10,10,5,6,1,1,1\n")
+    assert data_fingerprint([SequenceData("S", 1, 30.0, 640, 480, np.array([[1, 0, 10, 10, 5, 5, 0.9]]),
+                                          tmp_path / "b")]) != a
+
+
+def test_a_server_that_does_not_answer_is_a_one_line_error_without_the_password(tmp_path):
+    pytest.importorskip("psycopg")
+    url = f"postgresql+psycopg://tuner:secret@/study?host={tmp_path / 'no-server'}&port=5432"
+    with pytest.raises(ValueError) as info:
+        T.run_study(**_gmcs_study(tmp_path, storage=url, n_trials=1))
+    msg = str(info.value)
+    assert "\n" not in msg and "tuner:***@" in msg and "secret" not in msg and "server runs" in msg, msg
