@@ -578,17 +578,23 @@ def sampler_seed(seed: int, created: bool, n_started: int, stream: int = 0) -> i
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:4], "little")
 
 
-_HOST = None
+_TAG: dict | None = None
 
 
 def _process_tag() -> dict:
-    """Which process runs a trial (user attribute ``process`` of every trial): host name and process id."""
-    global _HOST
-    if _HOST is None:
+    """Which process runs a trial (user attribute ``process`` of every trial): host name, boot id (Linux; ``None``
+    elsewhere) and process id. Host name and boot id together tell whether a trial ran on this machine since it last
+    started, so that its process id can be looked up here."""
+    global _TAG
+    if _TAG is None:
         import socket
 
-        _HOST = socket.gethostname()
-    return {"host": _HOST, "pid": os.getpid()}
+        try:
+            boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip() or None
+        except OSError:
+            boot = None
+        _TAG = {"host": socket.gethostname(), "boot": boot}
+    return {**_TAG, "pid": os.getpid()}
 
 
 def _alive(pid: int) -> bool:
@@ -610,17 +616,19 @@ def _alive(pid: int) -> bool:
 
 
 def _fail_running(study, *, pids: Sequence[int] | None = None, reason: str = "its process ended") -> list[int]:
-    """Mark FAIL (user attribute ``interrupted``) the RUNNING trials of this host's processes ``pids``, or, with
-    ``pids=None``, of this host's processes that no longer run. Trials of other hosts, and trials that do not say
-    which process runs them, are left alone. Returns their numbers."""
+    """Mark FAIL (user attribute ``interrupted``) the RUNNING trials of this machine's processes ``pids``, or, with
+    ``pids=None``, of this machine's processes that no longer run. Trials of other machines (another host name or
+    boot id: :func:`_process_tag`), and trials that do not say which process runs them, are left alone (to the
+    heartbeat). Returns their numbers."""
     import optuna
 
-    here = _process_tag()["host"]
+    here = _process_tag()
     done = []
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
         proc = t.user_attrs.get("process") or {}
         pid = proc.get("pid")
-        if proc.get("host") != here or not isinstance(pid, int):
+        elsewhere = proc.get("host") != here["host"] or proc.get("boot", here["boot"]) != here["boot"]
+        if elsewhere or not isinstance(pid, int):
             continue
         if (pid not in pids) if pids is not None else _alive(pid):
             continue

@@ -138,7 +138,8 @@ def default_study_name(args: Any) -> str:
     return "-".join(["+".join(dict.fromkeys(args.dataset or ["mot17"])), args.split, args.tracker, args.host])
 
 
-_OUTPUTS = {"best.yaml", "tune.md", "history.png", "importances.png", "study.db"}
+_OUTPUTS = {"best.yaml", "tune.md", "study.db"}
+"""Files that mark a folder as one that ``tune`` wrote (``--report`` writes into it without ``--exist-ok``)."""
 
 
 def cmd_report(args) -> int:
@@ -154,10 +155,10 @@ def cmd_report(args) -> int:
         out_dir = Path(args.out) if args.out else fresh_run_dir(Path("runs") / "tune")
         if out_dir.exists() and not out_dir.is_dir():
             raise ValueError(f"--out {out_dir}: exists and is not a folder")
-        others = sorted(p.name for p in out_dir.iterdir() if p.name not in _OUTPUTS) if out_dir.is_dir() else []
-        if others and not args.exist_ok:
-            raise ValueError(f"--out {out_dir} holds other files than a study's outputs ({', '.join(others[:3])}); "
-                             "give an empty or a study's folder, or pass --exist-ok")
+        held = sorted(p.name for p in out_dir.iterdir()) if out_dir.is_dir() else []
+        if held and not (set(held) & _OUTPUTS) and not args.exist_ok:
+            raise ValueError(f"--out {out_dir} holds files and is no tune folder ({', '.join(held[:3])}); give an "
+                             "empty folder or one that tune wrote, or pass --exist-ok")
         storage = T.resolve_storage(args.storage, out_dir)
         study = T.existing_study(storage, study_name)
         if study is None:

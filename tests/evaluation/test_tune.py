@@ -392,13 +392,22 @@ def test_a_trial_whose_heartbeat_stopped_is_failed_and_run_again_from_any_machin
     assert "| 1 | FAIL, run again as 2 |" in md and "COMPLETE (re-run of 1)" in md
 
 
-def test_without_a_heartbeat_a_trial_of_another_machine_is_left_running(tmp_path):
+@pytest.mark.parametrize("where", ["another host", "this host name, another boot"])
+def test_without_a_heartbeat_a_trial_of_another_machine_is_left_running(tmp_path, where):
+    import socket
+    import subprocess
+    import sys
+
     kw = _gmcs_study(tmp_path, n_trials=1, heartbeat_s=None)
     T.run_study(**kw)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()  # a process id that runs nothing here, which a process of that machine may still have
     study = optuna.load_study(study_name="s", storage=T.optuna_storage(kw["storage"]))
     trial = study.ask()
     trial.suggest_float("gmcs_noise_scale", 0.5, 6.0)
-    trial.set_user_attr("process", {"host": "another-machine", "pid": os.getpid()})
+    tag = ({"host": "another-machine", "pid": dead.pid} if where == "another host"
+           else {"host": socket.gethostname(), "boot": "another-boot", "pid": dead.pid})
+    trial.set_user_attr("process", tag)
     r = T.run_study(**kw)
     assert [t["state"] for t in r.trials] == ["COMPLETE", "RUNNING", "COMPLETE"]
 
