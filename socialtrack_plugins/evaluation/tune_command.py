@@ -152,14 +152,15 @@ def cmd_report(args) -> int:
         study_name = args.study or default_study_name(args)
         if args.storage is None and not args.out:
             raise ValueError("--report needs the study's --storage (or the --out folder holding its study.db)")
-        out_dir = Path(args.out) if args.out else fresh_run_dir(Path("runs") / "tune")
-        if out_dir.exists() and not out_dir.is_dir():
-            raise ValueError(f"--out {out_dir}: exists and is not a folder")
-        held = sorted(p.name for p in out_dir.iterdir()) if out_dir.is_dir() else []
-        if held and not (set(held) & _OUTPUTS) and not args.exist_ok:
-            raise ValueError(f"--out {out_dir} holds files and is no tune folder ({', '.join(held[:3])}); give an "
-                             "empty folder or one that tune wrote, or pass --exist-ok")
-        storage = T.resolve_storage(args.storage, out_dir)
+        out_dir = Path(args.out) if args.out else None
+        if out_dir is not None and out_dir.exists():
+            if not out_dir.is_dir():
+                raise ValueError(f"--out {out_dir}: exists and is not a folder")
+            held = sorted(p.name for p in out_dir.iterdir())
+            if held and not (set(held) & _OUTPUTS) and not args.exist_ok:
+                raise ValueError(f"--out {out_dir} holds files and is no tune folder ({', '.join(held[:3])}); give "
+                                 "an empty folder or one that tune wrote, or pass --exist-ok")
+        storage = T.resolve_storage(args.storage, out_dir or Path("."))
         study = T.existing_study(storage, study_name)
         if study is None:
             held = ", ".join(repr(n) for n in T.study_names(storage))
@@ -172,7 +173,8 @@ def cmd_report(args) -> int:
     header = {**(study.user_attrs.get("header") or {}),
               "commit": f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else ""),
               "command": meta.get("command")}
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir is None:
+        out_dir = fresh_run_dir(Path("runs") / "tune")
     paths = T.write_outputs(result, out_dir, header=header, study=study)
     done = sum(1 for r in result.trials if r["state"] == "COMPLETE")
     running = sum(1 for r in result.trials if r["state"] == "RUNNING")

@@ -89,3 +89,18 @@ def test_corrupt_study_database_is_a_one_line_error(tmp_path, capsys):
     (tmp_path / "o").mkdir()
     (tmp_path / "o" / "study.db").write_bytes(b"\x13not sqlite\x00" * 300)
     _user_error(capsys, [*TINY, "--trials", "1", "--out", str(tmp_path / "o")], "cannot be opened")
+
+
+def test_report_of_a_study_that_the_storage_does_not_hold_is_a_user_error(tmp_path, capsys):
+    out = tmp_path / "study"
+    assert main([*QUICK, "--trials", "1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    db = f"sqlite:///{out / 'study.db'}"
+    _user_error(capsys, ["tune", "--report", "--storage", db, "--study", "other", "--out", str(tmp_path / "r")],
+                "holds no study 'other' (it holds 'mot17-train-half-bytetrack-boxmot')")
+    assert not (tmp_path / "r").exists()
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "mine.txt").write_text("keep\n")
+    _user_error(capsys, ["tune", "--report", "--storage", db, "--out", str(tmp_path / "notes")], "is no tune folder")
+    assert main(["tune", "--report", "--out", str(out)]) == 0  # the study's own folder: its study.db, the default
+    assert "| 0 | COMPLETE |" in (out / "tune.md").read_text()
