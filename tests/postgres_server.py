@@ -8,6 +8,7 @@ PostgreSQL refuses to run as root, so as root the server runs as the ``postgres`
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -46,7 +47,7 @@ def _as_server_user(argv: list[str]) -> list[str]:
     runuser = shutil.which("runuser")
     if runuser:
         return [runuser, "-u", "postgres", "--", *argv]
-    return ["su", "postgres", "-s", "/bin/sh", "-c", " ".join(f"'{a}'" for a in argv)]
+    return ["su", "postgres", "-s", "/bin/sh", "-c", shlex.join(argv)]
 
 
 @dataclass

@@ -1026,7 +1026,8 @@ def _markdown(result: TuneResult, head: Mapping[str, Any]) -> str:
     out += ["", "## Trials", "", "| # | state | " + result.value_label + " | "
             + " | ".join(per_ds + ["s", "process"] + names) + " |",
             "|---|---|---|" + "---|" * (len(per_ds) + 2 + len(names))]
-    retried_as = {r["retry_of"]: r["number"] for r in result.trials if r.get("retry_of") is not None}
+    retried_as = {r["retry_of"]: r["number"] for r in result.trials
+                  if r.get("retry_of") is not None and r.get("repeats") is None}
     for r in result.trials:
         val = "" if r["value"] is None else f"{r['value']:.3f}"
         secs = "" if r["seconds"] is None else f"{r['seconds']:.0f}"
