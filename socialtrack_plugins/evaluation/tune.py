@@ -349,7 +349,13 @@ def optuna_storage(spec, heartbeat_s: int | None = None):
 
 def _retry_stale(study, trial) -> None:
     """Queue again the configuration of ``trial``, which Optuna has just failed because its heartbeat stopped."""
-    attrs = {"retry_of": trial.number, "retry_reason": "its process stopped sending heartbeats"}
+    _enqueue_retry(study, trial, "its process stopped sending heartbeats")
+
+
+def _enqueue_retry(study, trial, reason: str) -> None:
+    """Queue ``trial``'s configuration again as a new trial (user attributes ``retry_of``, ``retry_reason``; a
+    re-run of the base configuration keeps ``role: base``)."""
+    attrs = {"retry_of": trial.number, "retry_reason": reason}
     if trial.user_attrs.get("role") == "base":
         attrs["role"] = "base"
     study.enqueue_trial(dict(trial.params), user_attrs=attrs)
@@ -652,7 +658,7 @@ def _requeue(study, space: "SearchSpace", base: SocialTrackConfig) -> None:
     for t in trials:
         if (t.state == S.FAIL and t.user_attrs.get("interrupted") and t.user_attrs.get("role") != "base"
                 and t.number not in again):
-            study.enqueue_trial(dict(t.params), user_attrs={"retry_of": t.number})
+            _enqueue_retry(study, t, f"interrupted: {t.user_attrs['interrupted']}")
     if not any(t.user_attrs.get("role") == "base" and t.state in (S.COMPLETE, S.WAITING, S.RUNNING) for t in trials):
         study.enqueue_trial(space.base_params(base), user_attrs={"role": "base"})
 
@@ -740,12 +746,12 @@ class _QuietRepeats:
 
 def _optimise(storage, study_name: str, objective: str, seed: int, space: SearchSpace, base: SocialTrackConfig,
               evaluate: Evaluate, n_trials: int, on_trial: Callable[[Any], None] | None = None,
-              aggregate: str = "mean", heartbeat_s: int | None = HEARTBEAT_S) -> int:
+              aggregate: str = "mean", heartbeat_s: int | None = HEARTBEAT_S) -> None:
     """Run ``n_trials`` trials in this process (also the body of each ``--workers`` process); ``seed`` is this
     process's sampler seed (:func:`sampler_seed`). Every trial records the process that runs it (``process``) and
     its configuration (``config``) before it is evaluated; a trial that repeats another's configuration
-    (:func:`repeated_trial`) is failed unevaluated and not counted. Returns the number of such repeats; stops early
-    after :data:`MAX_REPEATS` repeats in a row."""
+    (:func:`repeated_trial`) is failed unevaluated and not counted; the process stops early after
+    :data:`MAX_REPEATS` repeats in a row."""
     import logging
 
     import optuna
@@ -755,7 +761,7 @@ def _optimise(storage, study_name: str, objective: str, seed: int, space: Search
     logging.getLogger("optuna.study._optimize").addFilter(quiet)
     study = open_study(storage, study_name, objective, seed, aggregate, heartbeat_s=heartbeat_s)
     baseline = study.user_attrs.get("baseline")
-    counts = {"done": 0, "repeats": 0, "in_a_row": 0}
+    counts = {"done": 0, "in_a_row": 0}
 
     def run_trial(trial) -> float:
         trial.set_user_attr("process", _process_tag())
@@ -778,7 +784,6 @@ def _optimise(storage, study_name: str, objective: str, seed: int, space: Search
 
     def after(st, frozen) -> None:
         if "repeats" in frozen.user_attrs:
-            counts["repeats"] += 1
             counts["in_a_row"] += 1
             if counts["in_a_row"] >= MAX_REPEATS:
                 print(f"socialtrack tune: the last {MAX_REPEATS} configurations sampled all repeat earlier trials; "
@@ -797,7 +802,6 @@ def _optimise(storage, study_name: str, objective: str, seed: int, space: Search
         study.optimize(run_trial, n_trials=None, callbacks=[after], catch=(RepeatedConfiguration,))
     finally:
         logging.getLogger("optuna.study._optimize").removeFilter(quiet)
-    return counts["repeats"]
 
 
 def _worker_main(args: tuple) -> None:

@@ -123,6 +123,19 @@ def study_definition(args: Any, names: Sequence[str], datasets: Sequence[Any]) -
             "sim_overrides": getattr(args, "sim_overrides", None)}
 
 
+def _commit_text(meta: dict) -> str:
+    """The commit line of the outputs' header, from :func:`.ablation.provenance`."""
+    return f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else "")
+
+
+def _held_studies(storage) -> str:
+    """`` (it holds 'a', 'b')`` for the studies in ``storage``, or nothing when it holds none."""
+    from .tune import study_names
+
+    held = ", ".join(repr(n) for n in study_names(storage))
+    return f" (it holds {held})" if held else ""
+
+
 def _command_line() -> list[str] | None:
     """This command's arguments for the outputs' provenance (a database password shown as ``***``), or ``None``
     when it was not started as ``socialtrack``."""
@@ -163,15 +176,14 @@ def cmd_report(args) -> int:
         storage = T.resolve_storage(args.storage, out_dir or Path("."))
         study = T.existing_study(storage, study_name)
         if study is None:
-            held = ", ".join(repr(n) for n in T.study_names(storage))
             raise ValueError(f"storage {T.describe_storage(storage)} holds no study {study_name!r}"
-                             + (f" (it holds {held})" if held else ""))
+                             + _held_studies(storage))
         result = T.study_result(study)
         if result.best is None:
             raise ValueError(f"study {study_name!r} has no finished trial yet; nothing to write")
     meta = provenance(_command_line())
     header = {**(study.user_attrs.get("header") or {}),
-              "commit": f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else ""),
+              "commit": _commit_text(meta),
               "command": meta.get("command")}
     if out_dir is None:
         out_dir = fresh_run_dir(Path("runs") / "tune")
@@ -218,10 +230,9 @@ def cmd_tune(args) -> int:
             if out_dir.is_dir() and any(out_dir.iterdir()) and not args.exist_ok:
                 storage = T.resolve_storage(args.storage, out_dir)
                 if T.existing_study(storage, study_name) is None:
-                    held = ", ".join(repr(n) for n in T.study_names(storage))
                     raise ValueError(
                         f"--out {out_dir} holds files and storage {T.describe_storage(storage)} holds no study "
-                        f"{study_name!r} to resume" + (f" (it holds {held})" if held else "")
+                        f"{study_name!r} to resume" + _held_studies(storage)
                         + "; pass --exist-ok to start that study and write into the folder, or give the --storage "
                         "and --study of a study to resume")
     workdir = Path(tempfile.mkdtemp(prefix="socialtrack-tune-"))
@@ -247,7 +258,7 @@ def cmd_tune(args) -> int:
                                   for d in datasets),
             "split": args.split, "host": f"{args.host} {args.tracker}", "note": stamp,
             "frames": args.frames or "all",
-            "commit": f"{meta.get('commit')}" + (" (+ uncommitted changes)" if meta.get("dirty") else ""),
+            "commit": _commit_text(meta),
             "command": meta.get("command"),
         }
         print(f"study {study_name!r} on {header['dataset']}, {args.split} ({stamp}); {args.trials} trial(s), "

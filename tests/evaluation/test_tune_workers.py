@@ -96,10 +96,11 @@ def _check_study(trials) -> None:
 
 def _wait_for_running_trial(p: subprocess.Popen, storage: str, log: Path):
     """The trial that process ``p`` is evaluating, once it has recorded its configuration."""
+    study = _study(storage)  # opened once: each read below sees the trials that other processes add
     deadline = time.monotonic() + WAIT_S
     while time.monotonic() < deadline:
         assert p.poll() is None, f"the third process ended before it was killed:\n{log.read_text()}"
-        for t in _study(storage).get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
             if (t.user_attrs.get("process") or {}).get("pid") == p.pid and "config" in t.user_attrs:
                 return t
         time.sleep(0.05)
